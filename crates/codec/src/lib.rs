@@ -1,0 +1,1 @@
+//! gcz-codec (placeholder; being written).

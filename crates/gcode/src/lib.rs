@@ -1,0 +1,1 @@
+//! gcz-gcode (placeholder; being written).

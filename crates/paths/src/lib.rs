@@ -1,0 +1,1 @@
+//! gcz-paths (placeholder; being written).

@@ -1,0 +1,1 @@
+//! gcz-planner (placeholder; being written).

@@ -1,0 +1,1 @@
+//! gcz-send (placeholder; being written).

@@ -1,0 +1,9 @@
+//! (being written)
+use crate::util::{CliError, CliResult};
+
+#[derive(clap::Args)]
+pub struct Args {}
+
+pub fn run(_a: Args) -> CliResult {
+    Err(CliError::other("this subcommand is not built yet"))
+}
