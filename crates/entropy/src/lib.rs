@@ -1,0 +1,1 @@
+//! gcz-entropy (placeholder; being written).
