@@ -1,0 +1,1 @@
+//! gcz-traverse (placeholder; being written).
