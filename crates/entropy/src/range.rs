@@ -1,0 +1,486 @@
+//! Carry-less binary range coder in the style of LZMA's `rc`, with adaptive
+//! bit models.
+//!
+//! * 32-bit range, 64-bit `low` with a cached byte and a count of pending
+//!   `0xFF` bytes for carry propagation (exactly LZMA's `ShiftLow`).
+//! * Probabilities are 15-bit and mixed from two rates ([`BitModel`]).
+//! * LZMA's always-zero first output byte is not written, so an encoder that
+//!   coded nothing produces 4 bytes and every coded stream is
+//!   `4 + (number of renormalisations)` bytes long; the decoder reads exactly
+//!   that many bytes, so it can tell truncation (it had to invent bytes) and
+//!   trailing garbage (bytes left over) apart from a good stream.
+
+use crate::Error;
+
+/// Number of bits of probability precision.
+pub(crate) const PROB_BITS: u32 = 15;
+const PROB_ONE: u16 = 1 << PROB_BITS;
+const TOP: u32 = 1 << 24;
+/// Adaptation shift of the fast half of a [`BitModel`].
+const FAST_SHIFT: u32 = 4;
+/// Adaptation shift of the slow half of a [`BitModel`].
+const SLOW_SHIFT: u32 = 7;
+
+/// An adaptive probability for one binary decision.
+///
+/// It keeps two estimates of P(bit = 0), one adapting fast (shift 4) and one
+/// slowly (shift 7), and codes with their mean. This follows short bursts
+/// and still converges close to a skewed stationary probability (the
+/// cheapest a bit can get is about 0.003 bits).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BitModel {
+    fast: u16,
+    slow: u16,
+}
+
+impl Default for BitModel {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl BitModel {
+    /// A model at P(0) = 1/2.
+    pub const fn new() -> Self {
+        BitModel {
+            fast: PROB_ONE / 2,
+            slow: PROB_ONE / 2,
+        }
+    }
+
+    /// Current probability of a 0 bit, scaled to `1 << 15`; always in
+    /// `[71, 32768 - 71]`.
+    #[inline(always)]
+    pub fn p0(&self) -> u32 {
+        (self.fast as u32 + self.slow as u32) >> 1
+    }
+
+    #[inline(always)]
+    fn update(&mut self, bit: bool) {
+        if bit {
+            self.fast -= self.fast >> FAST_SHIFT;
+            self.slow -= self.slow >> SLOW_SHIFT;
+        } else {
+            self.fast += (PROB_ONE - self.fast) >> FAST_SHIFT;
+            self.slow += (PROB_ONE - self.slow) >> SLOW_SHIFT;
+        }
+    }
+
+    /// Estimated cost in bits of coding `bit` with this model now (for
+    /// callers that want to choose between models; not used by the coder).
+    pub fn cost(&self, bit: bool) -> f64 {
+        let p0 = self.p0() as f64 / PROB_ONE as f64;
+        let p = if bit { 1.0 - p0 } else { p0 };
+        -p.log2()
+    }
+}
+
+/// Range encoder. Create with [`RangeEncoder::new`], code bits with models
+/// or as raw bits, then [`finish`](RangeEncoder::finish) to get the bytes.
+#[derive(Debug, Clone)]
+pub struct RangeEncoder {
+    low: u64,
+    range: u32,
+    cache: u8,
+    cache_size: u64,
+    /// LZMA's first output byte is always 0; we drop it.
+    skip_first: bool,
+    out: Vec<u8>,
+}
+
+impl Default for RangeEncoder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl RangeEncoder {
+    /// A new, empty encoder.
+    pub fn new() -> Self {
+        Self::with_capacity(0)
+    }
+
+    /// A new encoder whose output buffer starts with `cap` bytes reserved.
+    pub fn with_capacity(cap: usize) -> Self {
+        RangeEncoder {
+            low: 0,
+            range: u32::MAX,
+            cache: 0,
+            cache_size: 1,
+            skip_first: true,
+            out: Vec::with_capacity(cap),
+        }
+    }
+
+    #[inline(always)]
+    fn shift_low(&mut self) {
+        if (self.low as u32) < 0xFF00_0000 || (self.low >> 32) != 0 {
+            let carry = (self.low >> 32) as u8;
+            let mut temp = self.cache;
+            loop {
+                if self.skip_first {
+                    // The very first byte is the initial cache (0) and can
+                    // never receive a carry: low + range <= 2^32 at start.
+                    debug_assert_eq!(temp.wrapping_add(carry), 0);
+                    self.skip_first = false;
+                } else {
+                    self.out.push(temp.wrapping_add(carry));
+                }
+                temp = 0xFF;
+                self.cache_size -= 1;
+                if self.cache_size == 0 {
+                    break;
+                }
+            }
+            self.cache = (self.low >> 24) as u8;
+        }
+        self.cache_size += 1;
+        self.low = (self.low & 0x00FF_FFFF) << 8;
+    }
+
+    #[inline(always)]
+    fn normalize(&mut self) {
+        while self.range < TOP {
+            self.range <<= 8;
+            self.shift_low();
+        }
+    }
+
+    /// Codes one bit with an adaptive model and updates the model.
+    #[inline(always)]
+    pub fn encode_bit(&mut self, m: &mut BitModel, bit: bool) {
+        let bound = (self.range >> PROB_BITS) * m.p0();
+        if bit {
+            self.low += bound as u64;
+            self.range -= bound;
+        } else {
+            self.range = bound;
+        }
+        m.update(bit);
+        self.normalize();
+    }
+
+    /// Codes the low `nbits` bits of `value` (MSB first) at probability 1/2
+    /// each. `nbits` may be 0..=64; higher bits of `value` are ignored.
+    #[inline]
+    pub fn encode_direct(&mut self, value: u64, nbits: u32) {
+        debug_assert!(nbits <= 64);
+        let mut left = nbits.min(64);
+        while left > 0 {
+            let n = left.min(16);
+            left -= n;
+            let chunk = ((value >> left) as u32) & ((1u32 << n) - 1);
+            self.range >>= n;
+            self.low += chunk as u64 * self.range as u64;
+            self.normalize();
+        }
+    }
+
+    /// Bytes written so far (the final size is this plus at most 5).
+    pub fn len(&self) -> usize {
+        self.out.len()
+    }
+
+    /// True if no byte has been written yet.
+    pub fn is_empty(&self) -> bool {
+        self.out.is_empty()
+    }
+
+    /// Flushes the coder and returns the coded bytes (at least 4).
+    pub fn finish(mut self) -> Vec<u8> {
+        for _ in 0..5 {
+            self.shift_low();
+        }
+        self.out
+    }
+}
+
+/// Range decoder over a byte slice produced by [`RangeEncoder::finish`].
+///
+/// Decoding never panics. Reading past the end of the buffer feeds zero
+/// bytes and remembers it: [`check`](RangeDecoder::check) and
+/// [`finish`](RangeDecoder::finish) then return [`Error::Truncated`].
+/// Bit models keep their invariants whatever the input, so a corrupt stream
+/// only yields wrong values, which the caller bounds (it passes counts) and
+/// which `check` usually detects.
+#[derive(Debug, Clone)]
+pub struct RangeDecoder<'a> {
+    buf: &'a [u8],
+    pos: usize,
+    range: u32,
+    code: u32,
+    overrun: usize,
+}
+
+impl<'a> RangeDecoder<'a> {
+    /// Starts decoding `buf`. Fails if it is shorter than the 4 bytes every
+    /// stream has.
+    pub fn new(buf: &'a [u8]) -> Result<Self, Error> {
+        if buf.len() < 4 {
+            return Err(Error::Truncated { offset: buf.len() });
+        }
+        let code = u32::from_be_bytes([buf[0], buf[1], buf[2], buf[3]]);
+        if code == u32::MAX {
+            return Err(Error::Corrupt {
+                offset: 0,
+                what: "range coder start value out of range",
+            });
+        }
+        Ok(RangeDecoder {
+            buf,
+            pos: 4,
+            range: u32::MAX,
+            code,
+            overrun: 0,
+        })
+    }
+
+    #[inline(always)]
+    fn next_byte(&mut self) -> u32 {
+        match self.buf.get(self.pos) {
+            Some(&b) => {
+                self.pos += 1;
+                b as u32
+            }
+            None => {
+                self.overrun += 1;
+                0
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn normalize(&mut self) {
+        while self.range < TOP {
+            self.range <<= 8;
+            self.code = (self.code << 8) | self.next_byte();
+        }
+    }
+
+    /// Decodes one bit with an adaptive model and updates the model.
+    #[inline(always)]
+    pub fn decode_bit(&mut self, m: &mut BitModel) -> bool {
+        let bound = (self.range >> PROB_BITS) * m.p0();
+        let bit = self.code >= bound;
+        if bit {
+            self.code = self.code.wrapping_sub(bound);
+            self.range -= bound;
+        } else {
+            self.range = bound;
+        }
+        m.update(bit);
+        self.normalize();
+        bit
+    }
+
+    /// Decodes `nbits` (0..=64) raw bits written by
+    /// [`RangeEncoder::encode_direct`].
+    #[inline]
+    pub fn decode_direct(&mut self, nbits: u32) -> u64 {
+        let mut left = nbits.min(64);
+        let mut v = 0u64;
+        while left > 0 {
+            let n = left.min(16);
+            left -= n;
+            self.range >>= n;
+            // range >= 2^8 here, never 0.
+            let mut c = self.code / self.range;
+            let max = (1u32 << n) - 1;
+            if c > max {
+                // Only on corrupt input; `check` reports it (code stays >= range).
+                c = max;
+            }
+            self.code = self.code.wrapping_sub(c.wrapping_mul(self.range));
+            v = (v << n) | c as u64;
+            self.normalize();
+        }
+        v
+    }
+
+    /// Byte offset of the next byte the decoder will read.
+    pub fn position(&self) -> usize {
+        self.pos
+    }
+
+    /// Ok if everything decoded so far came from real bytes of a plausible
+    /// stream: no read past the end, and the coder state is consistent.
+    pub fn check(&self) -> Result<(), Error> {
+        if self.overrun > 0 {
+            return Err(Error::Truncated {
+                offset: self.buf.len(),
+            });
+        }
+        if self.code >= self.range {
+            return Err(Error::Corrupt {
+                offset: self.pos,
+                what: "range coder state inconsistent",
+            });
+        }
+        Ok(())
+    }
+
+    /// Ends decoding: like [`check`](RangeDecoder::check), and also fails if
+    /// bytes are left over after the end of the stream.
+    pub fn finish(self) -> Result<(), Error> {
+        self.check()?;
+        if self.pos != self.buf.len() {
+            return Err(Error::TrailingBytes {
+                offset: self.pos,
+                len: self.buf.len(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A binary tree of [`BitModel`]s coding symbols of `BITS` bits (MSB first),
+/// e.g. `BitTree<8>` for bytes.
+#[derive(Clone, Debug)]
+pub struct BitTree<const BITS: u32> {
+    probs: Box<[BitModel]>,
+}
+
+impl<const BITS: u32> Default for BitTree<BITS> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const BITS: u32> BitTree<BITS> {
+    const SIZE: usize = {
+        assert!(BITS >= 1 && BITS <= 16, "BitTree supports 1..=16 bits");
+        1 << BITS
+    };
+
+    /// A tree with all nodes at P = 1/2.
+    pub fn new() -> Self {
+        BitTree {
+            probs: vec![BitModel::new(); Self::SIZE].into_boxed_slice(),
+        }
+    }
+
+    /// Codes the low `BITS` bits of `sym`.
+    #[inline]
+    pub fn encode(&mut self, enc: &mut RangeEncoder, sym: u32) {
+        let mut m = 1usize;
+        for i in (0..BITS).rev() {
+            let bit = (sym >> i) & 1 != 0;
+            enc.encode_bit(&mut self.probs[m & (Self::SIZE - 1)], bit);
+            m = (m << 1) | bit as usize;
+        }
+    }
+
+    /// Decodes a symbol in `0..1 << BITS`.
+    #[inline]
+    pub fn decode(&mut self, dec: &mut RangeDecoder<'_>) -> u32 {
+        let mut m = 1usize;
+        for _ in 0..BITS {
+            let bit = dec.decode_bit(&mut self.probs[m & (Self::SIZE - 1)]);
+            m = (m << 1) | bit as usize;
+        }
+        (m - Self::SIZE) as u32
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_stream_is_four_bytes_and_decodes() {
+        let bytes = RangeEncoder::new().finish();
+        assert_eq!(bytes, vec![0, 0, 0, 0]);
+        let dec = RangeDecoder::new(&bytes).unwrap();
+        dec.finish().unwrap();
+    }
+
+    #[test]
+    fn short_buffer_is_truncated() {
+        assert_eq!(
+            RangeDecoder::new(&[0, 0]).unwrap_err(),
+            Error::Truncated { offset: 2 }
+        );
+    }
+
+    #[test]
+    fn bits_round_trip_and_skewed_bits_are_cheap() {
+        let bits: Vec<bool> = (0..10_000).map(|i| i % 97 == 0).collect();
+        let mut enc = RangeEncoder::new();
+        let mut m = BitModel::new();
+        for &b in &bits {
+            enc.encode_bit(&mut m, b);
+        }
+        let bytes = enc.finish();
+        // ~104 ones in 10k bits: entropy ~ 0.08 bits/bit -> ~100 bytes.
+        assert!(bytes.len() < 200, "{} bytes", bytes.len());
+        let mut dec = RangeDecoder::new(&bytes).unwrap();
+        let mut m = BitModel::new();
+        for &b in &bits {
+            assert_eq!(dec.decode_bit(&mut m), b);
+        }
+        dec.finish().unwrap();
+    }
+
+    #[test]
+    fn truncation_and_trailing_bytes_are_reported() {
+        let mut enc = RangeEncoder::new();
+        let mut t = BitTree::<8>::new();
+        for i in 0..1000u32 {
+            t.encode(&mut enc, (i * 7919) & 255);
+        }
+        let bytes = enc.finish();
+        let cut = &bytes[..bytes.len() - 1];
+        let mut dec = RangeDecoder::new(cut).unwrap();
+        let mut t = BitTree::<8>::new();
+        for _ in 0..1000 {
+            t.decode(&mut dec);
+        }
+        assert!(matches!(dec.check(), Err(Error::Truncated { .. })));
+
+        let mut long = bytes.clone();
+        long.push(0);
+        let mut dec = RangeDecoder::new(&long).unwrap();
+        let mut t = BitTree::<8>::new();
+        for _ in 0..1000 {
+            t.decode(&mut dec);
+        }
+        assert!(matches!(dec.finish(), Err(Error::TrailingBytes { .. })));
+    }
+
+    #[test]
+    fn direct_bits_round_trip() {
+        let vals: Vec<(u64, u32)> = vec![
+            (0, 0),
+            (1, 1),
+            (0xABCD, 16),
+            (0x1_2345, 17),
+            (u64::MAX, 64),
+            (0x8000_0000_0000_0001, 64),
+            (5, 3),
+        ];
+        let mut enc = RangeEncoder::new();
+        for &(v, n) in &vals {
+            enc.encode_direct(v, n);
+        }
+        let bytes = enc.finish();
+        let mut dec = RangeDecoder::new(&bytes).unwrap();
+        for &(v, n) in &vals {
+            let mask = if n == 64 { u64::MAX } else { (1u64 << n) - 1 };
+            assert_eq!(dec.decode_direct(n), v & mask);
+        }
+        dec.finish().unwrap();
+    }
+
+    #[test]
+    fn model_probability_stays_in_bounds() {
+        let mut m = BitModel::new();
+        for _ in 0..10_000 {
+            m.update(true);
+        }
+        assert!(m.p0() >= 64, "{}", m.p0());
+        for _ in 0..10_000 {
+            m.update(false);
+        }
+        assert!(m.p0() <= (1 << PROB_BITS) - 64, "{}", m.p0());
+    }
+}
