@@ -1,1 +1,40 @@
-//! gcz-planner (placeholder; being written).
+//! gcz-planner: the geometry and orchestration stage of the Voronoi planner.
+//!
+//! Pipeline: a [`Solid`] (built-in cube, sphere, holed block, or an STL
+//! mesh) is cut into horizontal [`Section`]s; [`Cells`] (random 3D sites,
+//! a vertical square grid) are cut at the same heights (the section of a 3D
+//! Voronoi diagram is a 2D power diagram, see [`cells`]); the two are
+//! overlaid into a [`LayerGraph`] whose nodes carry topological identities
+//! ([`NodeKey`]) and compact numbers stable from layer to layer
+//! ([`Numbering`]).
+//!
+//! ```
+//! use gcz_planner::{layer, Cells, CellSpec, Solid};
+//! let cube = Solid::cube(30.0);
+//! let b = cube.bbox();
+//! let cells = Cells::new(&CellSpec::Grid { nx: 8, ny: 8 }, b.min, b.max);
+//! let sec = &cube.sections(&[0.05])[0];
+//! let g = layer::build(sec, &cells.diagram(0.05), &cells);
+//! assert_eq!(g.nodes.len(), 81); // the 9 x 9 lattice of an 8 x 8 grid
+//! assert_eq!(g.cells.len(), 64);
+//! ```
+
+pub mod cells;
+pub mod geom;
+pub mod layer;
+pub mod solid;
+
+pub use cells::{CellSpec, Cells};
+pub use layer::{LayerGraph, NodeKey, Numbering};
+pub use solid::{Mesh, Section, Solid};
+
+/// Errors of the planner.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    #[error("STL: {0}")]
+    Stl(String),
+    #[error("cells {0}")]
+    Cells(String),
+    #[error("{0}")]
+    Invalid(String),
+}
