@@ -257,7 +257,12 @@ impl Parser {
                         self.string_arg(text, i, numbered);
                         return &self.tokens;
                     }
-                    let e = self.other_end(text, i);
+                    // a quoted string (RepRapFirmware `M550 P"my printer"`) stays one token
+                    let e = if c == b'"' {
+                        memchr::memchr(b'"', &text[i + 1..]).map_or(n, |k| i + k + 2)
+                    } else {
+                        self.other_end(text, i)
+                    };
                     self.push(TokenKind::Other, i, e, 0, None);
                     i = e;
                     first = false;
