@@ -1,0 +1,144 @@
+//! Cells of a graph drawing: the faces of the rotation system given by the
+//! node positions (neighbours sorted counter-clockwise). For a planar
+//! straight-line drawing, such as a layer's Voronoi section, these are the
+//! Voronoi cells plus the outer boundary (and one face per hole), i.e. the
+//! thesis's "list of Voronoi cells, including boundary as a cell". Every
+//! directed edge (dart) lies on exactly one face, so tracing every face once
+//! traverses every edge exactly twice, once in each direction (the
+//! argument of the thesis's Figure 3.2). For a non-planar drawing the faces
+//! are those of the embedding on some surface the rotation system defines;
+//! the same property holds.
+
+#![allow(dead_code)] // used by the cell-based algorithms as they land
+
+use crate::graph::Graph;
+
+/// The faces, as cyclic sequences of darts. A dart is an adjacency entry
+/// index of [`Graph`] (entry `k` of node `u` pointing to `w` is the dart
+/// u->w).
+#[derive(Debug)]
+#[allow(dead_code)] // used by the cell-based algorithms as they land
+pub(crate) struct Faces {
+    /// Face of each dart.
+    pub dart_face: Vec<u32>,
+    /// Source node of each dart.
+    pub dart_src: Vec<u32>,
+    /// Face `f` is `seq[start[f]..start[f + 1]]` (darts in traversal order).
+    pub start: Vec<u32>,
+    pub seq: Vec<u32>,
+}
+
+impl Faces {
+    pub fn count(&self) -> usize {
+        self.start.len() - 1
+    }
+    pub fn darts(&self, f: u32) -> &[u32] {
+        &self.seq[self.start[f as usize] as usize..self.start[f as usize + 1] as usize]
+    }
+}
+
+/// The dart that follows `k` (u->w) on its face: at w, the neighbour just
+/// clockwise of u, which keeps the face on the left.
+#[inline]
+pub(crate) fn next_dart(g: &Graph, k: u32) -> u32 {
+    let t = g.twin[k as usize];
+    let w = g.adj[k as usize].0 as usize;
+    let s = g.adj_start[w];
+    let d = g.adj_start[w + 1] - s;
+    let i = t - s;
+    s + (i + d - 1) % d
+}
+
+pub(crate) fn faces(g: &Graph) -> &Faces {
+    g.faces.get_or_init(|| compute(g))
+}
+
+fn compute(g: &Graph) -> Faces {
+    let nd = g.adj.len();
+    let mut dart_src = vec![0u32; nd];
+    for v in 0..g.node_count() {
+        for k in g.adj_start[v]..g.adj_start[v + 1] {
+            dart_src[k as usize] = v as u32;
+        }
+    }
+    let mut dart_face = vec![u32::MAX; nd];
+    let mut start = vec![0u32];
+    let mut seq = Vec::with_capacity(nd);
+    for k0 in 0..nd as u32 {
+        if dart_face[k0 as usize] != u32::MAX {
+            continue;
+        }
+        let f = (start.len() - 1) as u32;
+        let mut k = k0;
+        loop {
+            dart_face[k as usize] = f;
+            seq.push(k);
+            k = next_dart(g, k);
+            if k == k0 {
+                break;
+            }
+        }
+        start.push(seq.len() as u32);
+    }
+    Faces {
+        dart_face,
+        dart_src,
+        start,
+        seq,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::graph::Point;
+    use crate::test_graphs::grid;
+
+    #[test]
+    fn square_with_diagonal_has_three_faces() {
+        // 0(0,0) 1(1,0) 2(1,1) 3(0,1), diagonal 0-2
+        let g = Graph::new(
+            [
+                (0, Point::new(0.0, 0.0)),
+                (1, Point::new(1.0, 0.0)),
+                (2, Point::new(1.0, 1.0)),
+                (3, Point::new(0.0, 1.0)),
+            ],
+            [(0, 1), (1, 2), (2, 3), (3, 0), (0, 2)],
+        )
+        .unwrap();
+        let f = faces(&g);
+        assert_eq!(f.count(), 3);
+        let mut sizes: Vec<usize> = (0..3).map(|i| f.darts(i).len()).collect();
+        sizes.sort();
+        assert_eq!(sizes, vec![3, 3, 4]);
+    }
+
+    #[test]
+    fn grid_faces_are_cells_plus_boundary() {
+        let g = grid(4); // 4x4 cells
+        let f = faces(&g);
+        assert_eq!(f.count(), 16 + 1);
+        assert_eq!(f.seq.len(), 2 * g.edge_count());
+    }
+
+    #[test]
+    fn a_spur_is_walked_out_and_back_inside_its_face() {
+        // triangle 0,1,2 with a spur 2-3
+        let g = Graph::new(
+            [
+                (0, Point::new(0.0, 0.0)),
+                (1, Point::new(2.0, 0.0)),
+                (2, Point::new(1.0, 1.0)),
+                (3, Point::new(1.0, 3.0)),
+            ],
+            [(0, 1), (1, 2), (2, 0), (2, 3)],
+        )
+        .unwrap();
+        let f = faces(&g);
+        assert_eq!(f.count(), 2);
+        let mut sizes: Vec<usize> = (0..2).map(|i| f.darts(i).len()).collect();
+        sizes.sort();
+        assert_eq!(sizes, vec![3, 5]);
+    }
+}
