@@ -11,7 +11,7 @@
 //! | lines | [`lines`] (zero-copy iterator over a buffer / mmap), [`LineReader`] (streaming, bounded memory) | `\n`, `\r\n`, no final newline; a lone `\r` stays in the text |
 //! | numbers | [`Number`] | keeps the exact text (`+`, `-0`, `007`, `.5`, `5.`, trailing zeros) and the value |
 //! | tokens | [`Parser::parse`] -> [`Token`]s of a [`TokenKind`] | words, `N`, `*`, `;`/`( )` comments, `%`, string args, Klipper extended commands, other bytes |
-//! | helpers | [`command`], [`param`], [`extended_command`], [`extended_param`], [`thumbnail_marker`] | |
+//! | helpers | [`command`], [`param`], [`extended_command`], [`extended_param`], [`checksum`], [`verify_checksum`], [`thumbnail_marker`] | |
 //! | state | [`MachineState::apply`] -> [`Motion`]; [`LayerTracker`] | G90/G91, M82/M83, G92, G20/G21, G0-G3, G28, layers |
 //!
 //! ```
@@ -61,4 +61,12 @@ pub use lines::{lines, Ending, Error, Line, LineReader, Lines, DEFAULT_MAX_LINE}
 pub use number::Number;
 pub use state::{ArcParams, Layer, LayerTracker, MachineState, Motion, MotionKind};
 pub use thumbnail::{thumbnail_marker, ThumbnailMarker};
-pub use token::{command, extended_command, extended_param, param, Parser, Token, TokenKind};
+pub use token::{
+    checksum, command, extended_command, extended_param, param, verify_checksum, Parser, Token,
+    TokenKind,
+};
+
+/// The README's examples, compiled and run as doc tests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -169,7 +169,9 @@ pub const DEFAULT_MAX_LINE: usize = 16 << 20;
 
 /// Streaming line reader over any [`BufRead`], with the same splitting
 /// rules as [`lines`] and a maximum line length so that memory stays bounded
-/// for any input.
+/// for any input: the line buffer never holds more than `max + 1` bytes (its
+/// capacity stays below about twice that), and a longer line is an
+/// [`Error::LineTooLong`] naming its line number and byte offset.
 ///
 /// ```
 /// use gcz_gcode::{Ending, LineReader};

@@ -449,6 +449,8 @@ mod tests {
         assert_eq!(st.tool(), Some(1));
         let (st, _) = run("G1 X5 Y6 Z7\nG28 X\nG28 Y0");
         assert_eq!(st.position(), [0.0, 0.0, 7.0, 0.0]);
+        let (st, _) = run("G1 X5 Y6 Z7\nG28 XY");
+        assert_eq!(st.position(), [0.0, 0.0, 7.0, 0.0]);
     }
 
     #[test]

@@ -247,8 +247,22 @@ impl Parser {
                         i = e;
                         first = false;
                     } else {
-                        self.push(TokenKind::Letter, i, i + 1, c, None);
-                        i += 1;
+                        // `XYZ` (G28) are letters; a longer word or one with `_`
+                        // (`M1002 judge_flag x`) is one verbatim token
+                        let mut e = i + 1;
+                        while e < n && (text[e].is_ascii_alphabetic() || text[e] == b'_') {
+                            e += 1;
+                        }
+                        if e - i > 3 || text[i..e].contains(&b'_') {
+                            while e < n && (text[e].is_ascii_alphanumeric() || text[e] == b'_') {
+                                e += 1;
+                            }
+                            self.push(TokenKind::Other, i, e, 0, None);
+                            i = e;
+                        } else {
+                            self.push(TokenKind::Letter, i, i + 1, c, None);
+                            i += 1;
+                        }
                         first = false;
                     }
                 }
@@ -453,6 +467,25 @@ pub fn param(tokens: &[Token], letter: u8) -> Option<Number> {
         .and_then(|t| t.number)
 }
 
+/// RepRap/Marlin line checksum: the XOR of all bytes (for a numbered line,
+/// everything before the `*`).
+#[inline]
+pub fn checksum(bytes: &[u8]) -> u8 {
+    bytes.iter().fold(0, |a, &b| a ^ b)
+}
+
+/// Check the `*` checksum of a tokenized line: `None` if the line has no
+/// checksum token, else whether it matches [`checksum`] of the bytes before it.
+pub fn verify_checksum(tokens: &[Token], text: &[u8]) -> Option<bool> {
+    let t = tokens
+        .iter()
+        .rev()
+        .find(|t| t.kind == TokenKind::Checksum)?;
+    let want = t.number?.as_int()?;
+    let before = text.get(..t.start as usize)?;
+    Some(i64::from(checksum(before)) == want)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -551,6 +584,14 @@ mod tests {
             k(&[(Word, "M110"), (Space, " "), (Word, "N100")])
         );
         assert_eq!(kinds("*x"), k(&[(Other, "*x")]));
+        // the well-known host handshake line
+        let mut p = Parser::new();
+        let text = b"N0 M110 N0*125";
+        assert_eq!(verify_checksum(p.parse(text), text), Some(true));
+        let text = b"N0 M110 N1*125";
+        assert_eq!(verify_checksum(p.parse(text), text), Some(false));
+        assert_eq!(verify_checksum(p.parse(b"G1 X1"), b"G1 X1"), None);
+        assert_eq!(checksum(b"N0 M110 N0"), 125);
     }
 
     #[test]
@@ -579,6 +620,42 @@ mod tests {
             ])
         );
         assert_eq!(kinds("G28X"), k(&[(Word, "G28"), (Letter, "X")]));
+        assert_eq!(
+            kinds("G28 XYZ"),
+            k(&[
+                (Word, "G28"),
+                (Space, " "),
+                (Letter, "X"),
+                (Letter, "Y"),
+                (Letter, "Z")
+            ])
+        );
+        assert_eq!(
+            kinds("M1002 gcode_claim_action : 5"),
+            k(&[
+                (Word, "M1002"),
+                (Space, " "),
+                (Other, "gcode_claim_action"),
+                (Space, " "),
+                (Other, ":"),
+                (Space, " "),
+                (Other, "5")
+            ])
+        );
+        assert_eq!(
+            kinds("M1 abcd2"),
+            k(&[(Word, "M1"), (Space, " "), (StringArg, "abcd2")])
+        );
+        assert_eq!(
+            kinds("G4 abcd2 x_1"),
+            k(&[
+                (Word, "G4"),
+                (Space, " "),
+                (Other, "abcd2"),
+                (Space, " "),
+                (Other, "x_1")
+            ])
+        );
         assert_eq!(
             kinds("G1 X- 12"),
             k(&[
