@@ -33,8 +33,13 @@
 //! ```
 
 mod format;
+mod from_gcode;
+mod gcode_writer;
+mod numbering;
 
 pub use format::{
     Coord, CoordError, FileKind, Geometry, Layer, ModelError, PathFile, Point, ReadError,
     ReadErrorKind, Step,
 };
+pub use from_gcode::{gcode_to_paths, ConvertError, ConvertOptions, ConvertReport, NODES_COMMENT};
+pub use gcode_writer::{GcodeWriter, PrintSettings, SettingsError, WriteError};

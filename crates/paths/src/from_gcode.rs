@@ -1,0 +1,714 @@
+//! G-code -> [`PathFile`]: extrusion moves become path edges, moves without
+//! extrusion become `G` travels, everything else is dropped (and counted in
+//! the [`ConvertReport`]).
+//!
+//! Layers: a new layer starts with an extruding X/Y move at a Z other than
+//! the current layer's (the rule of `gcz_gcode::LayerTracker`; z-hops during
+//! travel are not layers). Node numbers follow the rule of
+//! [`crate::numbering`](self#numbering) (see the crate README). Coordinates
+//! keep the text of the G-code's X/Y/Z words; see [`gcode_to_paths`].
+
+use crate::format::{parse_path_tokens, Coord, Layer, PathFile, Point, Step};
+use crate::numbering::{apply_hint, key, number_layer};
+use gcz_gcode::{command, extended_command, lines, MachineState, MotionKind, Parser, TokenKind};
+use std::sync::Arc;
+
+/// The comment that carries a layer's node numbers (a paths.txt line) in
+/// G-code written by [`crate::GcodeWriter`], so that paths -> G-code ->
+/// paths gives back the same numbers.
+pub const NODES_COMMENT: &str = ";GCZ_NODES:";
+
+/// Choices for input the format cannot hold as is.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConvertOptions {
+    /// Put extrusion moves that change Z (spiral vase, non-planar) into flat
+    /// layers instead of refusing the file. A move stays in the current
+    /// layer until its start Z is `flatten_step` or more above the layer's
+    /// Z; then it starts a new layer at its start Z. The move's own Z change
+    /// is dropped (it is printed at its layer's Z).
+    pub flatten: bool,
+    /// Height step of `flatten`, mm; `None` = the height of the last flat
+    /// layer (difference of the last two layer Zs, or the first layer's Z),
+    /// 0.2 mm if there is none.
+    pub flatten_step: Option<f64>,
+    /// Cut extruding G2/G3 arcs into chords instead of refusing the file.
+    pub linearize_arcs: bool,
+    /// Largest distance (mm) between an arc and its chords.
+    pub arc_tolerance: f64,
+    /// Use `;GCZ_NODES:` comments (see [`NODES_COMMENT`]) for node numbers
+    /// when they match the moves.
+    pub node_comments: bool,
+}
+
+impl Default for ConvertOptions {
+    fn default() -> Self {
+        ConvertOptions {
+            flatten: false,
+            flatten_step: None,
+            linearize_arcs: false,
+            arc_tolerance: 0.01,
+            node_comments: true,
+        }
+    }
+}
+
+/// What the conversion kept and dropped.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ConvertReport {
+    pub lines: u64,
+    pub layers: usize,
+    /// Layers written as 2.5D lines.
+    pub repeat_layers: usize,
+    /// Extruding X/Y moves, kept as path edges.
+    pub extrusion_moves: u64,
+    /// Moves without extrusion (X/Y travels, Z changes, z-hops): each run
+    /// of them between two extrusions of a layer is one `G` (also when it
+    /// comes back to where it started: `3 G 3`).
+    pub travel_moves: u64,
+    /// Moves that retract (E decreases), dropped.
+    pub retractions: u64,
+    /// Moves that extrude without moving X/Y (unretracts, primes), dropped.
+    pub extrude_only_moves: u64,
+    /// Extruding moves that end where they start at the file's precision, dropped.
+    pub zero_length_moves: u64,
+    /// Lines with a non-motion command (M104, G28, G92, T1, SET_..., G1 F..), dropped.
+    pub other_commands: u64,
+    /// Tool changes (T words): the format has a single tool.
+    pub tool_changes: u64,
+    /// Arcs cut into chords, and the chords made.
+    pub arcs_linearized: u64,
+    pub arc_chords: u64,
+    /// Extrusion moves that changed Z, flattened into a layer.
+    pub flattened_moves: u64,
+    /// `;GCZ_NODES:` comments used, and ignored (not matching the moves).
+    pub hints_used: u64,
+    pub hints_ignored: u64,
+}
+
+/// Why a G-code file was refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ConvertError {
+    #[error(
+        "this is binary G-code (.bgcode, it starts with GCDE); convert it to text G-code first"
+    )]
+    Binary,
+    #[error("line {line}: extrusion while Z changes (from {from} to {to} mm): a spiral-vase or non-planar file, and the paths format has flat layers; --flatten puts such moves into flat layers")]
+    NonPlanar { line: u64, from: f64, to: f64 },
+    #[error("line {line}: an extruding arc (G2/G3), and the paths format has straight edges only; --linearize-arcs cuts arcs into chords")]
+    Arc { line: u64 },
+    #[error("line {line}: arc cannot be linearized: {why}")]
+    BadArc { line: u64, why: &'static str },
+    #[error("line {line}: coordinate {value} is not a finite number")]
+    BadCoord { line: u64, value: f64 },
+    #[error("no extrusion move in {lines} lines ({travels} moves without E increase): nothing to convert (CNC and laser G-code has no extrusion)")]
+    NoExtrusion { lines: u64, travels: u64 },
+}
+
+/// The text of each axis at the current position.
+struct Texts {
+    c: [Coord; 3],
+    dec: [usize; 3],
+}
+
+impl Texts {
+    fn new() -> Texts {
+        let zero = || Coord::parse("0").expect("literal");
+        Texts {
+            c: [zero(), zero(), zero()],
+            dec: [3; 3],
+        }
+    }
+
+    fn point(&self) -> Point {
+        Point {
+            x: self.c[0].clone(),
+            y: self.c[1].clone(),
+        }
+    }
+
+    #[allow(clippy::needless_range_loop)] // k indexes four parallel arrays
+    /// After a line: each axis takes the text of its word when that word is
+    /// the position (absolute mode, mm); otherwise keeps its text if still
+    /// right, or is formatted with the axis's last precision.
+    fn update(
+        &mut self,
+        toks: &[gcz_gcode::Token],
+        st: &MachineState,
+        positional: bool,
+        line: u64,
+    ) -> Result<(), ConvertError> {
+        let pos = st.position();
+        for k in 0..3 {
+            let word = if positional {
+                toks.iter()
+                    .find(|t| t.is_word(b"XYZ"[k]))
+                    .and_then(|t| t.number)
+            } else {
+                None
+            };
+            if let Some(n) = word {
+                self.dec[k] = n.decimals as usize;
+                if !st.relative_xyz() && !st.inches() && n.value() == pos[k] {
+                    let text = n.to_vec();
+                    if let Some(c) = std::str::from_utf8(&text)
+                        .ok()
+                        .and_then(|t| Coord::parse(t).ok())
+                    {
+                        self.c[k] = c;
+                        continue;
+                    }
+                }
+            }
+            if self.c[k].value() != pos[k] {
+                let dec = if st.inches() {
+                    self.dec[k].max(3)
+                } else {
+                    self.dec[k]
+                };
+                self.c[k] = Coord::from_f64(pos[k], dec).ok_or(ConvertError::BadCoord {
+                    line,
+                    value: pos[k],
+                })?;
+            }
+        }
+        Ok(())
+    }
+}
+
+struct LayerBuild {
+    z: Coord,
+    zval: f64,
+    segments: Vec<Vec<Point>>,
+    hint: Option<Vec<Step>>,
+}
+
+struct Builder {
+    layers: Vec<Layer>,
+    cur: Option<LayerBuild>,
+    report: ConvertReport,
+    node_comments: bool,
+    /// A travel happened since the last extrusion: the next edge starts a
+    /// new segment even if it starts where the last one ended.
+    broken: bool,
+}
+
+impl Builder {
+    fn finish_layer(&mut self) {
+        let Some(b) = self.cur.take() else { return };
+        let prev = self.layers.last().map(|l| Arc::clone(&l.geometry));
+        let prev_nodes: &[Option<Point>] = prev.as_ref().map_or(&[], |g| &g.nodes);
+        let mut geometry = None;
+        if let Some(h) = &b.hint {
+            let steps: usize = b.segments.iter().map(|s| s.len() + 1).sum();
+            let cap = prev_nodes.len() + 2 * steps + 1024;
+            match apply_hint(&b.segments, h, cap) {
+                Some(g) => {
+                    self.report.hints_used += 1;
+                    geometry = Some(g);
+                }
+                None => self.report.hints_ignored += 1,
+            }
+        }
+        let g = geometry.unwrap_or_else(|| number_layer(&b.segments, prev_nodes));
+        let geometry = match prev {
+            Some(p) if *p == g => {
+                self.report.repeat_layers += 1;
+                p
+            }
+            _ => Arc::new(g),
+        };
+        self.layers.push(Layer { geometry, z: b.z });
+    }
+
+    fn start_layer(&mut self, z: Coord, zval: f64, hint: Option<Vec<Step>>) {
+        self.finish_layer();
+        self.cur = Some(LayerBuild {
+            z,
+            zval,
+            segments: Vec::new(),
+            hint: if self.node_comments { hint } else { None },
+        });
+    }
+
+    /// Adds the edges from `from` through `pts` to the current layer.
+    fn add(&mut self, from: Point, pts: Vec<Point>) {
+        let Some(b) = self.cur.as_mut() else { return };
+        let continues = !std::mem::take(&mut self.broken)
+            && b.segments
+                .last()
+                .and_then(|s| s.last())
+                .is_some_and(|p| key(p) == key(&from));
+        if !continues {
+            b.segments.push(vec![from]);
+        }
+        let seg = b.segments.last_mut().expect("pushed above");
+        for p in pts {
+            if seg.last().is_some_and(|q| key(q) == key(&p)) {
+                continue;
+            }
+            seg.push(p);
+        }
+    }
+}
+
+/// Converts G-code text to the path model. See [`ConvertOptions`] for the
+/// choices on non-planar input and arcs, [`ConvertReport`] for what is
+/// dropped.
+///
+/// Coordinates keep the text of the X/Y/Z words (`X10.50` stays `10.50`);
+/// an axis not written on the line keeps its last text. Where the position
+/// is computed (relative G91 moves, inches, G92/G28 changes, arc chords) it
+/// is written with the decimals of that axis's last word (at least 3 for
+/// inches and arc chords).
+pub fn gcode_to_paths(
+    input: &[u8],
+    opts: &ConvertOptions,
+) -> Result<(PathFile, ConvertReport), ConvertError> {
+    if input.starts_with(b"GCDE") {
+        return Err(ConvertError::Binary);
+    }
+    let mut parser = Parser::new();
+    let mut st = MachineState::new();
+    let mut texts = Texts::new();
+    let mut pending_hint: Option<Vec<Step>> = None;
+    let mut b = Builder {
+        layers: Vec::new(),
+        cur: None,
+        report: ConvertReport::default(),
+        node_comments: opts.node_comments,
+        broken: false,
+    };
+    // Flat layer heights seen, for the flatten step.
+    let mut last_flat_step: Option<f64> = None;
+    let mut prev_layer_z: Option<f64> = None;
+    let mut lineno = 0u64;
+    for line in lines(input) {
+        lineno += 1;
+        let toks = parser.parse(line.text);
+        for t in toks {
+            if t.kind == TokenKind::Comment {
+                if let Some(rest) = t.bytes(line.text).strip_prefix(NODES_COMMENT.as_bytes()) {
+                    let parsed = std::str::from_utf8(rest)
+                        .ok()
+                        .and_then(|s| parse_path_tokens(s.trim_end()).ok());
+                    if pending_hint.is_some() {
+                        b.report.hints_ignored += 1;
+                    }
+                    match parsed {
+                        Some(h) => pending_hint = Some(h),
+                        None => {
+                            pending_hint = None;
+                            b.report.hints_ignored += 1;
+                        }
+                    }
+                }
+            }
+            if t.is_word(b'T') {
+                b.report.tool_changes += 1;
+            }
+        }
+        let from_pt = texts.point();
+        let from_z = texts.c[2].clone();
+        let motion = st.apply(line.text, toks);
+        let is_g92 =
+            matches!(command(toks, line.text), Some((b'G', n)) if n.scaled(1) == Some(920));
+        texts.update(toks, &st, motion.is_some() || is_g92, lineno)?;
+        let Some(m) = motion else {
+            if command(toks, line.text).is_some() || extended_command(toks, line.text).is_some() {
+                b.report.other_commands += 1;
+            }
+            continue;
+        };
+        if m.retract {
+            b.report.retractions += 1;
+            if m.from[..3] != m.to[..3] {
+                b.broken = true;
+            }
+            continue;
+        }
+        if !m.extrudes {
+            // Any travel, even one that comes back (or does not move), is
+            // kept as a `G`: the G-code stopped extruding and moved.
+            b.report.travel_moves += 1;
+            b.broken = true;
+            continue;
+        }
+        let is_arc = matches!(m.kind, MotionKind::ArcCw | MotionKind::ArcCcw);
+        if !m.moves_xy() && !is_arc {
+            b.report.extrude_only_moves += 1;
+            continue;
+        }
+        if is_arc && !opts.linearize_arcs {
+            return Err(ConvertError::Arc { line: lineno });
+        }
+        let nonplanar = m.from[2] != m.to[2];
+        if nonplanar && !opts.flatten {
+            return Err(ConvertError::NonPlanar {
+                line: lineno,
+                from: m.from[2],
+                to: m.to[2],
+            });
+        }
+        // The points this move visits after its start.
+        let end = texts.point();
+        let pts = if is_arc {
+            let arc = m.arc.unwrap_or_default();
+            let chord = linearize(
+                [m.from[0], m.from[1]],
+                [m.to[0], m.to[1]],
+                m.kind == MotionKind::ArcCw,
+                arc,
+                opts.arc_tolerance,
+            )
+            .map_err(|why| ConvertError::BadArc { line: lineno, why })?;
+            let dx = texts.dec[0].max(3);
+            let dy = texts.dec[1].max(3);
+            let mut v = Vec::with_capacity(chord.len() + 1);
+            for [x, y] in chord {
+                let bad = |value| ConvertError::BadCoord {
+                    line: lineno,
+                    value,
+                };
+                v.push(Point {
+                    x: Coord::from_f64(x, dx).ok_or(bad(x))?,
+                    y: Coord::from_f64(y, dy).ok_or(bad(y))?,
+                });
+            }
+            v.push(end);
+            b.report.arcs_linearized += 1;
+            v
+        } else {
+            vec![end]
+        };
+        let pts: Vec<Point> = {
+            let mut last = key(&from_pt);
+            pts.into_iter()
+                .filter(|p| {
+                    let k = key(p);
+                    let keep = k != last;
+                    last = k;
+                    keep
+                })
+                .collect()
+        };
+        if pts.is_empty() {
+            b.report.zero_length_moves += 1;
+            continue;
+        }
+        if is_arc {
+            b.report.arc_chords += pts.len() as u64;
+        }
+        // Which layer.
+        let (z, zval) = if nonplanar {
+            b.report.flattened_moves += 1;
+            (from_z, m.from[2])
+        } else {
+            (texts.c[2].clone(), m.to[2])
+        };
+        let new_layer = match &b.cur {
+            None => true,
+            Some(c) if nonplanar => {
+                let step = opts.flatten_step.or(last_flat_step).unwrap_or(0.2);
+                zval - c.zval >= step - 1e-9
+            }
+            Some(c) => (zval - c.zval).abs() > 1e-6,
+        };
+        if new_layer {
+            if !nonplanar {
+                if let Some(p) = prev_layer_z {
+                    if zval > p {
+                        last_flat_step = Some(zval - p);
+                    }
+                } else if zval > 0.0 {
+                    last_flat_step = Some(zval);
+                }
+            }
+            prev_layer_z = Some(zval);
+            b.start_layer(z, zval, pending_hint.take());
+        }
+        b.report.extrusion_moves += 1;
+        b.add(from_pt, pts);
+    }
+    b.finish_layer();
+    b.report.lines = lineno;
+    b.report.layers = b.layers.len();
+    if b.layers.is_empty() {
+        return Err(ConvertError::NoExtrusion {
+            lines: lineno,
+            travels: b.report.travel_moves,
+        });
+    }
+    Ok((PathFile { layers: b.layers }, b.report))
+}
+
+/// The intermediate points (not the start, not the end) of an arc cut into
+/// chords no farther than `tol` from it. At most 10 000 chords.
+pub(crate) fn linearize(
+    from: [f64; 2],
+    to: [f64; 2],
+    cw: bool,
+    arc: gcz_gcode::ArcParams,
+    tol: f64,
+) -> Result<Vec<[f64; 2]>, &'static str> {
+    use std::f64::consts::{PI, TAU};
+    let centre = match arc.r {
+        Some(r) => {
+            let (dx, dy) = (to[0] - from[0], to[1] - from[1]);
+            let d = dx.hypot(dy);
+            if d == 0.0 {
+                return Err("R form with the same start and end point");
+            }
+            let h2 = r * r - d * d / 4.0;
+            if h2 < -1e-9 * r * r {
+                return Err("radius smaller than half the distance between the points");
+            }
+            let h = h2.max(0.0).sqrt();
+            // Left of the chord for a counter-clockwise arc up to 180 degrees.
+            let mut s = if cw { -1.0 } else { 1.0 };
+            if r < 0.0 {
+                s = -s;
+            }
+            let (mx, my) = ((from[0] + to[0]) / 2.0, (from[1] + to[1]) / 2.0);
+            [mx - dy / d * h * s, my + dx / d * h * s]
+        }
+        None => [from[0] + arc.i, from[1] + arc.j],
+    };
+    let r = (from[0] - centre[0]).hypot(from[1] - centre[1]);
+    if !(r.is_finite() && r > 0.0) {
+        return Err("zero radius (no I/J/R offset)");
+    }
+    let a0 = (from[1] - centre[1]).atan2(from[0] - centre[0]);
+    let a1 = (to[1] - centre[1]).atan2(to[0] - centre[0]);
+    let mut sweep = if cw { a0 - a1 } else { a1 - a0 };
+    while sweep < 0.0 {
+        sweep += TAU;
+    }
+    if sweep <= 1e-12 {
+        sweep = TAU; // start = end: a full circle
+    }
+    let theta = if tol >= r {
+        PI
+    } else {
+        (2.0 * (1.0 - tol / r).acos()).max(1e-9)
+    };
+    let n = ((sweep / theta).ceil() as usize).clamp(1, 10_000);
+    let dir = if cw { -1.0 } else { 1.0 };
+    Ok((1..n)
+        .map(|i| {
+            let a = a0 + dir * sweep * i as f64 / n as f64;
+            [centre[0] + r * a.cos(), centre[1] + r * a.sin()]
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn conv(src: &str) -> (String, String, ConvertReport) {
+        conv_with(src, &ConvertOptions::default())
+    }
+    fn conv_with(src: &str, o: &ConvertOptions) -> (String, String, ConvertReport) {
+        let (pf, r) = gcode_to_paths(src.as_bytes(), o).unwrap();
+        let (p, c) = pf.write().unwrap();
+        (
+            String::from_utf8(p).unwrap(),
+            String::from_utf8(c).unwrap(),
+            r,
+        )
+    }
+
+    #[test]
+    fn square_two_layers_2_5d_and_travel() {
+        let src = "G90\nM82\nG1 Z0.20 F600\nG0 X10.00 Y10.00\nG1 X20.00 Y10.00 E1\nG1 Y20.00 E2\n\
+                   G1 X10.00 E3\nG1 Y10.00 E4\nG1 E3.2\nG0 X30 Y30\nG1 E4\nG1 X31 E5\n\
+                   G1 Z0.40\nG0 X10.00 Y10.00\nG1 X20.00 Y10.00 E6\nG1 Y20.00 E7\nG1 X10.00 E8\n\
+                   G1 Y10.00 E9\nG0 X30 Y30\nG1 X31 E10\nM104 S0\n";
+        let (p, c, r) = conv(src);
+        assert_eq!(p, "0 1 2 3 0 G 4 5\n\n");
+        assert_eq!(
+            c,
+            "10.00,10.00 20.00,10.00 20.00,20.00 10.00,20.00 30,30 31,30 0.20\n0.40\n"
+        );
+        assert_eq!(r.layers, 2);
+        assert_eq!(r.repeat_layers, 1);
+        assert_eq!(r.extrusion_moves, 10);
+        assert_eq!(r.retractions, 1);
+        assert_eq!(r.extrude_only_moves, 1);
+        assert_eq!(r.other_commands, 3); // G90, M82, M104
+    }
+
+    #[test]
+    fn numbers_kept_from_previous_layer_and_x() {
+        // Layer 2 drops the first square corner 0 and adds a new point.
+        let src = "G1 Z1 F600\nG0 X0 Y0\nG1 X1 Y0 E1\nG1 X1 Y1 E2\nG1 X0 Y0 E3\n\
+                   G1 Z2\nG0 X1 Y1\nG1 X1 Y0 E4\n";
+        let (p, c, _) = conv(src);
+        assert_eq!(p, "0 1 2 0\n2 1\n");
+        assert_eq!(c, "0,0 1,0 1,1 1\nx 1,0 1,1 2\n");
+    }
+
+    #[test]
+    fn relative_moves_and_relative_e() {
+        let src =
+            "G21\nM83\nG1 Z0.3\nG1 X1.5 Y2.25 F1000\nG91\nG1 X1.0 E0.5\nG1 Y1.00 E0.5\nG1 E-0.8\n";
+        let (p, c, r) = conv(src);
+        assert_eq!(p, "0 1 2\n");
+        assert_eq!(c, "1.5,2.25 2.5,2.25 2.5,3.25 0.3\n");
+        assert_eq!(r.retractions, 1);
+    }
+
+    #[test]
+    fn only_y_written_reuses_x_text() {
+        let (_, c, _) = conv("G1 Z0.2\nG1 X1.250 Y0.5\nG1 Y3 E1\n");
+        assert_eq!(c, "1.250,0.5 1.250,3 0.2\n");
+    }
+
+    #[test]
+    fn travel_that_returns_is_kept() {
+        let src = "G1 Z0.2\nG1 X1 Y0 E1\nG0 X5\nG0 X1\nG1 X2 E2\nG1 E1\nG1 E2\nG1 X3 E3\n";
+        let (p, _, r) = conv(src);
+        // The retraction and unretraction in place do not break the path.
+        assert_eq!(p, "0 1 G 1 2 3\n");
+        assert_eq!(r.travel_moves, 3); // with the first G1 Z0.2
+    }
+
+    #[test]
+    fn z_hop_is_not_a_layer() {
+        let src = "G1 Z0.2\nG1 X1 Y0 E1\nG1 X2 E2\nG1 Z0.6\nG0 X5 Y5\nG1 Z0.2\nG1 X6 E3\n";
+        let (p, c, _) = conv(src);
+        assert_eq!(p, "0 1 2 G 3 4\n");
+        assert_eq!(c, "0,0 1,0 2,0 5,5 6,5 0.2\n");
+    }
+
+    #[test]
+    fn refusals() {
+        let o = ConvertOptions::default();
+        let e = gcode_to_paths(b"G1 Z0.2\nG1 X1 Y1 E1\nG1 X2 Y2 Z0.25 E2\n", &o).unwrap_err();
+        assert_eq!(
+            e,
+            ConvertError::NonPlanar {
+                line: 3,
+                from: 0.2,
+                to: 0.25
+            }
+        );
+        let e = gcode_to_paths(b"G1 Z0.2\nG1 X1 Y1 E1\nG2 X3 Y1 I1 J0 E2\n", &o).unwrap_err();
+        assert_eq!(e, ConvertError::Arc { line: 3 });
+        assert!(e.to_string().contains("--linearize-arcs"));
+        let e = gcode_to_paths(b"G0 X1 Y1\nG1 X2 Y2 F100\n", &o).unwrap_err();
+        assert!(matches!(
+            e,
+            ConvertError::NoExtrusion {
+                lines: 2,
+                travels: 2
+            }
+        ));
+        assert_eq!(
+            gcode_to_paths(b"GCDE\x01\x00", &o).unwrap_err(),
+            ConvertError::Binary
+        );
+        // Travel arcs are fine.
+        assert!(gcode_to_paths(b"G1 Z0.2\nG2 X2 Y0 I1 J0\nG1 X3 E1\n", &o).is_ok());
+    }
+
+    #[test]
+    fn arcs_linearized() {
+        let o = ConvertOptions {
+            linearize_arcs: true,
+            arc_tolerance: 0.01,
+            ..ConvertOptions::default()
+        };
+        // Half circle of radius 1 from (0,0) to (2,0) around (1,0), clockwise
+        // (through (1,1)).
+        let (pf, r) =
+            gcode_to_paths(b"G1 Z0.2\nG1 X0.00 Y0.00\nG2 X2.00 Y0.00 I1 J0 E1\n", &o).unwrap();
+        assert_eq!(r.arcs_linearized, 1);
+        let g = &pf.layers[0].geometry;
+        let pts: Vec<(f64, f64)> = g
+            .path
+            .iter()
+            .map(|s| match s {
+                Step::Node(n) => {
+                    let p = g.node(*n).unwrap();
+                    (p.x.value(), p.y.value())
+                }
+                Step::Travel => panic!("no travel"),
+            })
+            .collect();
+        // theta = 2 acos(0.99) = 0.28308 rad: ceil(pi / theta) = 12 chords.
+        assert_eq!(pts.len(), 13);
+        assert_eq!(pts[0], (0.0, 0.0));
+        assert_eq!(pts[12], (2.0, 0.0));
+        for &(x, y) in &pts {
+            assert!(((x - 1.0).hypot(y) - 1.0).abs() < 0.002, "{x},{y}");
+            assert!(
+                y >= 0.0,
+                "clockwise from (0,0) around (1,0) goes through y > 0"
+            );
+        }
+        assert_eq!(g.node(1).unwrap().x.text().len(), 5); // 3 decimals
+                                                          // R form, counter-clockwise, same half circle below.
+        let l = linearize(
+            [0.0, 0.0],
+            [2.0, 0.0],
+            false,
+            gcz_gcode::ArcParams {
+                i: 0.0,
+                j: 0.0,
+                r: Some(1.0),
+            },
+            0.01,
+        )
+        .unwrap();
+        assert!(l
+            .iter()
+            .all(|p| p[1] < 0.0 && ((p[0] - 1.0).hypot(p[1]) - 1.0).abs() < 1e-9));
+        // Full circle when start = end.
+        let l = linearize(
+            [0.0, 0.0],
+            [0.0, 0.0],
+            false,
+            gcz_gcode::ArcParams {
+                i: 1.0,
+                j: 0.0,
+                r: None,
+            },
+            0.01,
+        )
+        .unwrap();
+        assert_eq!(l.len(), 22); // ceil(2 pi / 0.28308) = 23 chords
+    }
+
+    #[test]
+    fn flatten_vase() {
+        // Two flat layers of 0.2, then a spiral rising 0.1 per move.
+        let src = "G1 Z0.2\nG1 X0 Y0\nG1 X1 E1\nG1 Z0.4\nG1 X0 E2\n\
+                   G1 X1 Z0.5 E3\nG1 X0 Z0.6 E4\nG1 X1 Z0.7 E5\nG1 X0 Z0.8 E6\n";
+        let o = ConvertOptions {
+            flatten: true,
+            ..ConvertOptions::default()
+        };
+        let (p, c, r) = conv_with(src, &o);
+        // Moves starting at 0.4 and 0.5 go to layer 0.4; at 0.6 and 0.7 to a new layer 0.6.
+        assert_eq!(p, "0 1\n1 0 1 0\n0 1 0\n");
+        assert_eq!(c, "0,0 1,0 0.2\n0,0 1,0 0.4\n0,0 1,0 0.6\n");
+        assert_eq!(r.flattened_moves, 4);
+    }
+
+    #[test]
+    fn node_comments() {
+        let src = ";GCZ_NODES:3 2 3\nG1 Z1\nG1 X0 Y0\nG1 X1 E1\nG1 X0 E2\n";
+        let (p, c, r) = conv(src);
+        assert_eq!((p.as_str(), c.as_str()), ("3 2 3\n", "x x 1,0 0,0 1\n"));
+        assert_eq!(r.hints_used, 1);
+        let o = ConvertOptions {
+            node_comments: false,
+            ..ConvertOptions::default()
+        };
+        assert_eq!(conv_with(src, &o).0, "0 1 0\n");
+        // A comment that does not fit the moves is ignored.
+        let (p, _, r) = conv(";GCZ_NODES:3 2\nG1 Z1\nG1 X0 Y0\nG1 X1 E1\nG1 X0 E2\n");
+        assert_eq!((p.as_str(), r.hints_ignored), ("0 1 0\n", 1));
+    }
+}
