@@ -1,20 +1,586 @@
 //! The path converter (thesis 3.2, Algorithms 3-4): turns a U-turn-heavy
-//! closed walk into a U-turn-free one. (Being written: for now the
-//! guaranteed transition repair of [`crate::transitions`].)
+//! closed walk into a U-turn-free one.
+//!
+//! Algorithm 3 (path breaker) cuts the walk at every U-turn into subpaths,
+//! which are U-turn-free. Algorithm 4 (path generator) sorts them into
+//! chains (different ends) and loops (same ends), takes the longest chain
+//! (else the longest loop) as the main path, and grows it: first with a
+//! chain that fits at one of its ends (reversed if need be: "full
+//! reversal"), where a U-turn at the join may be removed by reversing a
+//! closed part of the main path that ends there ("partial loop change");
+//! else with a loop inserted where it shares a node with the main path,
+//! started at that node ("loop change") and reversed if need be, or, when
+//! the main path is itself closed, the main path inserted into the loop.
+//!
+//! Choices where the pseudocode is ambiguous, fixed so that the worked
+//! example of section 3.2 comes out exactly as printed (a unit test checks
+//! it):
+//! - The loop condition "while Chains is not empty and Loops is not empty"
+//!   is read as "or" (otherwise the example would stop with chains left).
+//! - A chain is tried at the end, then at the beginning, then reversed at
+//!   the beginning, then reversed at the end; a U-turn-free placement wins
+//!   over one that needs a partial loop change.
+//! - A loop is first tried with the (closed) main path inserted into it at
+//!   a shared node, then inserted into the main path at the first shared
+//!   node of the loop (in loop order) and that node's first occurrence in
+//!   the main path; forward before reversed. A loop whose end-to-start join
+//!   is a U-turn is not rotated (the text: "no loop change can be made").
+//! - The generator can get stuck (pieces left that touch the main path
+//!   only where no placement avoids a U-turn, or chains that touch it only
+//!   inside). The thesis does not say what then; here the pieces left are
+//!   joined by the transition repair of [`crate::transitions`], which always
+//!   succeeds, so the result has no U-turn at any node of degree >= 2.
+//!
+//! The candidates are found through per-node indexes (chains by end node,
+//! loops by the nodes they share with the main path) instead of scanning
+//! the lists, which keeps the order of Algorithm 4 while making it close
+//! to linear.
+//!
+//! ```
+//! use gcz_traverse::{converter::Converter, generate, metrics, validate, Traversal};
+//! let g = generate::grid(4);
+//! let w = Converter.plan(&g, None).unwrap(); // Hierholzer, then converted
+//! validate(&g, &w).unwrap();
+//! assert_eq!(metrics(&g, &w).u_turns, 0);
+//! ```
 
 use crate::components::{forced_u_turns, plan_by_component};
-use crate::graph::Graph;
+use crate::graph::{Graph, NIL};
 use crate::walk::u_turns_in;
-use crate::{Error, Planned, Point, Traversal};
+use crate::{Error, Planned, Point, Traversal, Walk};
+use std::collections::BTreeSet;
 
-/// Hierholzer's walk, then the converter.
+/// Hierholzer's walk (Algorithm 1), then the converter.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Converter;
 
-/// Converts a closed walk of one component (internal indices) into one
-/// starting at `s` without U-turns at nodes of degree >= 2.
+/// Algorithm 3: cuts a node sequence at every U-turn (a-v-a is cut at v:
+/// the first part ends at v, the next starts at v).
+pub(crate) fn break_at_u_turns(seq: &[u32]) -> Vec<Vec<u32>> {
+    let mut out = Vec::new();
+    let mut cur: Vec<u32> = Vec::new();
+    for (i, &v) in seq.iter().enumerate() {
+        cur.push(v);
+        if i >= 1 && i + 1 < seq.len() && seq[i - 1] == seq[i + 1] {
+            out.push(std::mem::take(&mut cur));
+            cur.push(v);
+        }
+    }
+    if cur.len() >= 2 {
+        out.push(cur);
+    }
+    out
+}
+
+/// Result of Algorithm 4: the main path and the pieces it could not take.
+pub(crate) struct Generated {
+    pub main: Vec<u32>,
+    pub left: Vec<Vec<u32>>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Place {
+    EndFwd,
+    BeginFwd,
+    BeginRev,
+    EndRev,
+}
+
+struct Main {
+    node: Vec<u32>,
+    next: Vec<u32>,
+    prev: Vec<u32>,
+    head: u32,
+    tail: u32,
+    /// occurrences (entries) of each node, in creation order
+    occ: Vec<Vec<u32>>,
+}
+
+impl Main {
+    fn new(seq: &[u32], nodes: usize) -> Main {
+        let mut m = Main {
+            node: Vec::with_capacity(seq.len() * 2),
+            next: Vec::new(),
+            prev: Vec::new(),
+            head: NIL,
+            tail: NIL,
+            occ: vec![Vec::new(); nodes],
+        };
+        for &v in seq {
+            m.push_back(v);
+        }
+        m
+    }
+    fn alloc(&mut self, v: u32) -> u32 {
+        let i = self.node.len() as u32;
+        self.node.push(v);
+        self.next.push(NIL);
+        self.prev.push(NIL);
+        self.occ[v as usize].push(i);
+        i
+    }
+    fn push_back(&mut self, v: u32) -> u32 {
+        let i = self.alloc(v);
+        if self.tail == NIL {
+            self.head = i;
+        } else {
+            self.next[self.tail as usize] = i;
+            self.prev[i as usize] = self.tail;
+        }
+        self.tail = i;
+        i
+    }
+    fn push_front(&mut self, v: u32) -> u32 {
+        let i = self.alloc(v);
+        if self.head == NIL {
+            self.tail = i;
+        } else {
+            self.prev[self.head as usize] = i;
+            self.next[i as usize] = self.head;
+        }
+        self.head = i;
+        i
+    }
+    /// Inserts `seq` (nodes) right after entry `at`.
+    fn insert_after(&mut self, at: u32, seq: impl Iterator<Item = u32>) {
+        let after = self.next[at as usize];
+        let mut last = at;
+        for v in seq {
+            let i = self.alloc(v);
+            self.prev[i as usize] = last;
+            self.next[last as usize] = i;
+            last = i;
+        }
+        self.next[last as usize] = after;
+        if after == NIL {
+            self.tail = last;
+        } else {
+            self.prev[after as usize] = last;
+        }
+    }
+    fn nd(&self, e: u32) -> u32 {
+        if e == NIL {
+            NIL
+        } else {
+            self.node[e as usize]
+        }
+    }
+    fn head_node(&self) -> u32 {
+        self.node[self.head as usize]
+    }
+    fn tail_node(&self) -> u32 {
+        self.node[self.tail as usize]
+    }
+    /// second node and second-to-last node
+    fn second(&self) -> u32 {
+        self.nd(self.next[self.head as usize])
+    }
+    fn penult(&self) -> u32 {
+        self.nd(self.prev[self.tail as usize])
+    }
+    fn closed(&self) -> bool {
+        self.head != self.tail && self.head_node() == self.tail_node()
+    }
+    /// Reverses the entries from `a` to `b` (a before or equal b).
+    fn reverse(&mut self, a: u32, b: u32) {
+        let mut seg = Vec::new();
+        let mut e = a;
+        loop {
+            seg.push(e);
+            if e == b || e == NIL {
+                break;
+            }
+            e = self.next[e as usize];
+        }
+        let before = self.prev[a as usize];
+        let after = self.next[b as usize];
+        seg.reverse();
+        let mut last = before;
+        for &x in &seg {
+            self.prev[x as usize] = last;
+            if last == NIL {
+                self.head = x;
+            } else {
+                self.next[last as usize] = x;
+            }
+            last = x;
+        }
+        self.next[last as usize] = after;
+        if after == NIL {
+            self.tail = last;
+        } else {
+            self.prev[after as usize] = last;
+        }
+    }
+    fn to_vec(&self) -> Vec<u32> {
+        let mut out = Vec::with_capacity(self.node.len());
+        let mut e = self.head;
+        while e != NIL {
+            out.push(self.node[e as usize]);
+            e = self.next[e as usize];
+        }
+        out
+    }
+}
+
+/// Algorithm 4 (and Algorithm 7, which is the same generator) on U-turn
+/// free pieces of one component. `nodes` bounds the node indices.
+pub(crate) fn generate(pieces: Vec<Vec<u32>>, nodes: usize) -> Generated {
+    let pieces: Vec<Vec<u32>> = pieces.into_iter().filter(|p| p.len() >= 2).collect();
+    if pieces.is_empty() {
+        return Generated {
+            main: Vec::new(),
+            left: Vec::new(),
+        };
+    }
+    let is_loop = |p: &Vec<u32>| p[0] == p[p.len() - 1];
+    let mut chains: Vec<Vec<u32>> = Vec::new();
+    let mut loops: Vec<Vec<u32>> = Vec::new();
+    for p in pieces {
+        if is_loop(&p) {
+            loops.push(p);
+        } else {
+            chains.push(p);
+        }
+    }
+    // longest chain (first of the longest), else longest loop
+    let main_seq = if !chains.is_empty() {
+        let i = longest(&chains);
+        chains.remove(i)
+    } else {
+        let i = longest(&loops);
+        loops.remove(i)
+    };
+    let mut chain_alive = vec![true; chains.len()];
+    let mut loop_alive = vec![true; loops.len()];
+    let mut chain_at: Vec<Vec<u32>> = vec![Vec::new(); nodes];
+    for (i, c) in chains.iter().enumerate() {
+        chain_at[c[0] as usize].push(i as u32);
+        chain_at[c[c.len() - 1] as usize].push(i as u32);
+    }
+    let mut loop_at: Vec<Vec<u32>> = vec![Vec::new(); nodes];
+    for (i, l) in loops.iter().enumerate() {
+        for &v in &l[..l.len() - 1] {
+            if loop_at[v as usize].last() != Some(&(i as u32)) {
+                loop_at[v as usize].push(i as u32);
+            }
+        }
+    }
+    let mut m = Main::new(&main_seq, nodes);
+    let mut touching: BTreeSet<u32> = BTreeSet::new();
+    let mut seen = vec![false; nodes];
+    let mut mark = |v: u32, touching: &mut BTreeSet<u32>| {
+        if !seen[v as usize] {
+            seen[v as usize] = true;
+            for &l in &loop_at[v as usize] {
+                touching.insert(l);
+            }
+        }
+    };
+    for &v in &main_seq {
+        mark(v, &mut touching);
+    }
+    let mut chains_left = chains.len();
+    let mut loops_left = loops.len();
+    let mut cands: Vec<u32> = Vec::new();
+    while chains_left > 0 || loops_left > 0 {
+        // chains
+        cands.clear();
+        cands.extend(
+            chain_at[m.head_node() as usize]
+                .iter()
+                .chain(chain_at[m.tail_node() as usize].iter())
+                .copied()
+                .filter(|&c| chain_alive[c as usize]),
+        );
+        cands.sort_unstable();
+        cands.dedup();
+        let mut appended = false;
+        for &c in &cands {
+            let ch = &chains[c as usize];
+            if let Some(added) = place_chain(&mut m, ch) {
+                chain_alive[c as usize] = false;
+                chains_left -= 1;
+                for v in added {
+                    mark(v, &mut touching);
+                }
+                appended = true;
+                break;
+            }
+        }
+        if appended {
+            continue;
+        }
+        // loops
+        let mut inserted = None;
+        let mut dead = Vec::new();
+        for &l in touching.iter() {
+            if !loop_alive[l as usize] {
+                dead.push(l);
+                continue;
+            }
+            if insert_loop(&mut m, &loops[l as usize]) {
+                inserted = Some(l);
+                break;
+            }
+        }
+        for d in dead {
+            touching.remove(&d);
+        }
+        match inserted {
+            Some(l) => {
+                loop_alive[l as usize] = false;
+                loops_left -= 1;
+                touching.remove(&l);
+                for &v in &loops[l as usize] {
+                    mark(v, &mut touching);
+                }
+            }
+            None => break, // stuck
+        }
+    }
+    let mut left = Vec::new();
+    for (i, c) in chains.into_iter().enumerate() {
+        if chain_alive[i] {
+            left.push(c);
+        }
+    }
+    for (i, l) in loops.into_iter().enumerate() {
+        if loop_alive[i] {
+            left.push(l);
+        }
+    }
+    Generated {
+        main: m.to_vec(),
+        left,
+    }
+}
+
+fn longest(v: &[Vec<u32>]) -> usize {
+    let mut best = 0;
+    for (i, p) in v.iter().enumerate() {
+        if p.len() > v[best].len() {
+            best = i;
+        }
+    }
+    best
+}
+
+/// Tries to add chain `c` at an end of the main path; returns the nodes
+/// added on success.
+fn place_chain(m: &mut Main, c: &[u32]) -> Option<Vec<u32>> {
+    let k = c.len();
+    let (h, t) = (m.head_node(), m.tail_node());
+    let (sec, pen) = (m.second(), m.penult());
+    // (placement, endpoint matches, join is U-turn-free)
+    let opts = [
+        (Place::EndFwd, t == c[0], pen != c[1]),
+        (Place::BeginFwd, h == c[k - 1], c[k - 2] != sec),
+        (Place::BeginRev, h == c[0], c[1] != sec),
+        (Place::EndRev, t == c[k - 1], pen != c[k - 2]),
+    ];
+    let mut chosen = opts.iter().find(|o| o.1 && o.2).map(|o| o.0);
+    if chosen.is_none() {
+        // partial loop change: reverse a closed part of the main path ending
+        // (or starting) at the join so that the join has no U-turn
+        for o in opts.iter().filter(|o| o.1) {
+            // the chain's node next to the join
+            let x = match o.0 {
+                Place::EndFwd | Place::BeginRev => c[1],
+                Place::BeginFwd | Place::EndRev => c[k - 2],
+            };
+            if partial_loop_change(m, matches!(o.0, Place::EndFwd | Place::EndRev), x) {
+                chosen = Some(o.0);
+                break;
+            }
+        }
+    }
+    let p = chosen?;
+    let added: Vec<u32> = match p {
+        Place::EndFwd => c[1..].to_vec(),
+        Place::EndRev => c[..k - 1].iter().rev().copied().collect(),
+        Place::BeginFwd => c[..k - 1].to_vec(),
+        Place::BeginRev => c[1..].iter().rev().copied().collect(),
+    };
+    match p {
+        Place::EndFwd | Place::EndRev => {
+            for &v in &added {
+                m.push_back(v);
+            }
+        }
+        Place::BeginFwd | Place::BeginRev => {
+            for &v in added.iter().rev() {
+                m.push_front(v);
+            }
+        }
+    }
+    Some(added)
+}
+
+/// Reverses a closed part of the main path at its end (`at_end`) or start
+/// so that the end's neighbour differs from `x`, without a new U-turn.
+fn partial_loop_change(m: &mut Main, at_end: bool, x: u32) -> bool {
+    if at_end {
+        let e = m.tail_node();
+        let occ = m.occ[e as usize].clone();
+        for j in occ {
+            if j == m.tail {
+                continue;
+            }
+            let before = m.nd(m.prev[j as usize]);
+            let after = m.nd(m.next[j as usize]);
+            let pen = m.penult();
+            // new join at j: before -> e -> pen; new end: after -> e -> x
+            if after != x && (before == NIL || before != pen) {
+                let tail = m.tail;
+                m.reverse(j, tail);
+                return true;
+            }
+        }
+    } else {
+        let e = m.head_node();
+        let occ = m.occ[e as usize].clone();
+        for j in occ {
+            if j == m.head {
+                continue;
+            }
+            let before = m.nd(m.prev[j as usize]);
+            let after = m.nd(m.next[j as usize]);
+            let sec = m.second();
+            // new join at j: sec -> e -> after; new start: e -> before
+            if before != x && (after == NIL || after != sec) {
+                let head = m.head;
+                m.reverse(head, j);
+                return true;
+            }
+        }
+    }
+    false
+}
+
+/// Tries to insert loop `l` (l[0] == l[last]) into the main path.
+fn insert_loop(m: &mut Main, l: &[u32]) -> bool {
+    let k = l.len() - 1; // number of steps
+    let closure_u = k >= 2 && l[1] == l[k - 1];
+    let rev: Vec<u32> = l.iter().rev().copied().collect();
+    // (i) the closed main path inserted into the loop at a shared node
+    if m.closed() {
+        let mn = m.head_node();
+        let (sec, pen) = (m.second(), m.penult());
+        for lp in [l, &rev[..]] {
+            for i in 0..k {
+                if lp[i] != mn {
+                    continue;
+                }
+                // l_0..l_{i-1}, [main], l_{i+1}..l_k
+                let j1 = i == 0 || lp[i - 1] != sec;
+                let j2 = lp[i + 1] != pen;
+                if j1 && j2 {
+                    // prepend l_0..l_{i-1} in order, append l_{i+1}..l_k
+                    let head = m.head;
+                    let mut first = NIL;
+                    for &v in lp[..i].iter() {
+                        let e = m.alloc(v);
+                        if first == NIL {
+                            first = e;
+                        } else {
+                            let p = m.node.len() as u32 - 2;
+                            m.next[p as usize] = e;
+                            m.prev[e as usize] = p;
+                        }
+                    }
+                    if first != NIL {
+                        let lastp = m.node.len() as u32 - 1;
+                        m.next[lastp as usize] = head;
+                        m.prev[head as usize] = lastp;
+                        m.head = first;
+                    }
+                    for &v in &lp[i + 1..] {
+                        m.push_back(v);
+                    }
+                    return true;
+                }
+            }
+        }
+    }
+    // (ii) the loop inserted into the main path at a shared node
+    for i in 0..k {
+        if closure_u && i != 0 {
+            break;
+        }
+        let v = l[i];
+        if m.occ[v as usize].is_empty() {
+            continue;
+        }
+        // rotated loop r = l_i .. l_k(=l_0) .. l_i
+        let r: Vec<u32> = l[i..].iter().chain(l[1..=i].iter()).copied().collect();
+        for ent_i in 0..m.occ[v as usize].len() {
+            let ent = m.occ[v as usize][ent_i];
+            let a = m.nd(m.prev[ent as usize]);
+            let b = m.nd(m.next[ent as usize]);
+            let fwd_ok = (a == NIL || a != r[1]) && (b == NIL || r[k - 1] != b);
+            let rev_ok = (a == NIL || a != r[k - 1]) && (b == NIL || r[1] != b);
+            if fwd_ok {
+                m.insert_after(ent, r[1..].iter().copied());
+                return true;
+            }
+            if rev_ok {
+                m.insert_after(ent, r[..k].iter().rev().copied());
+                return true;
+            }
+        }
+    }
+    false
+}
+
+/// Algorithms 3 and 4 on a closed walk of one component (internal indices),
+/// then the walk is started at `s`; whatever the generator could not join
+/// is joined by the transition repair.
 pub(crate) fn convert_closed(g: &Graph, seq: Vec<u32>, s: u32) -> Vec<u32> {
-    crate::transitions::finish(seq, s, g.node_count())
+    if u_turns_in(&seq) == 0 {
+        return crate::transitions::finish(seq, s, g.node_count());
+    }
+    let pieces = break_at_u_turns(&seq);
+    finish_pieces(g, pieces, s, &seq)
+}
+
+/// Generator + finishing, shared with the proposed updater.
+pub(crate) fn finish_pieces(
+    g: &Graph,
+    pieces: Vec<Vec<u32>>,
+    s: u32,
+    fallback: &[u32],
+) -> Vec<u32> {
+    let gen = generate(pieces, g.node_count());
+    if gen.left.is_empty() {
+        return crate::transitions::finish(gen.main, s, g.node_count());
+    }
+    let mut all: Vec<(&[u32], bool)> = vec![(&gen.main, true)];
+    for p in &gen.left {
+        all.push((p, true));
+    }
+    crate::transitions::repaired(&all, s, g.node_count(), fallback)
+}
+
+/// Converts any valid walk of `g` (for instance one from `yaman` or
+/// `hierholzer`) into one without U-turns at nodes of degree >= 2, each
+/// component's closed walk started where it started before. Segments that
+/// are not closed walks of a whole component are left as they are.
+pub fn convert(g: &Graph, walk: &Walk) -> Walk {
+    let segs = walk.segments();
+    let mut out = Vec::new();
+    for seg in segs {
+        let idx: Option<Vec<u32>> = seg.iter().map(|&id| g.index_of(id)).collect();
+        match idx {
+            Some(ix) if ix.len() >= 3 && ix[0] == ix[ix.len() - 1] => {
+                let s = ix[0];
+                let c = convert_closed(g, ix, s);
+                out.push(c.iter().map(|&v| g.ids[v as usize]).collect::<Vec<_>>());
+            }
+            _ => out.push(seg),
+        }
+    }
+    Walk::from_segments(out)
 }
 
 impl Traversal for Converter {
@@ -36,5 +602,77 @@ impl Traversal for Converter {
             u_turns_before_fallback: before,
             forced_u_turns: forced,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_graphs::{converter_example, grid, random_planar};
+    use crate::{metrics, validate};
+
+    fn ids(g: &Graph, v: &[u32]) -> Vec<u32> {
+        v.iter().map(|&i| g.ids[i as usize]).collect()
+    }
+    fn idx(g: &Graph, v: &[u32]) -> Vec<u32> {
+        v.iter().map(|&i| g.index_of(i).unwrap()).collect()
+    }
+
+    /// Section 3.2, step by step as printed.
+    #[test]
+    fn thesis_example_3_2() {
+        let g = converter_example();
+        let input = [
+            8, 9, 8, 2, 1, 2, 3, 4, 3, 9, 5, 4, 5, 6, 7, 0, 4, 0, 1, 0, 7, 6, 5, 9, 3, 2, 8,
+        ];
+        validate(&g, &Walk::from_segments([input])).unwrap();
+        let pieces = break_at_u_turns(&idx(&g, &input));
+        let pieces_ids: Vec<Vec<u32>> = pieces.iter().map(|p| ids(&g, p)).collect();
+        assert_eq!(
+            pieces_ids,
+            vec![
+                vec![8, 9],
+                vec![9, 8, 2, 1],
+                vec![1, 2, 3, 4],
+                vec![4, 3, 9, 5, 4],
+                vec![4, 5, 6, 7, 0, 4],
+                vec![4, 0, 1],
+                vec![1, 0, 7, 6, 5, 9, 3, 2, 8],
+            ]
+        );
+        let gen = generate(pieces, g.node_count());
+        assert!(gen.left.is_empty());
+        let out = ids(&g, &gen.main);
+        assert_eq!(
+            out,
+            vec![1, 0, 4, 5, 6, 7, 0, 4, 3, 9, 8, 2, 1, 0, 7, 6, 5, 9, 3, 2, 8, 9, 5, 4, 3, 2, 1]
+        );
+        let w = Walk::from_segments([out]);
+        validate(&g, &w).unwrap();
+        assert_eq!(metrics(&g, &w).u_turns, 0);
+    }
+
+    #[test]
+    fn partial_loop_change_fixes_a_join() {
+        // main 1-2-3-1-4 ... constructed directly on a Main
+        let mut m = Main::new(&[0, 1, 2, 0, 3], 5);
+        // append chain 3-? not needed; test reversal at the start:
+        // head 0, occurrence at index 3; the chain wants to join with its node 1
+        assert!(partial_loop_change(&mut m, false, 1));
+        assert_eq!(m.to_vec(), vec![0, 2, 1, 0, 3]);
+        let mut m = Main::new(&[3, 0, 1, 2, 0], 5);
+        assert!(partial_loop_change(&mut m, true, 2));
+        assert_eq!(m.to_vec(), vec![3, 0, 2, 1, 0]);
+    }
+
+    #[test]
+    fn converter_removes_hierholzers_u_turns() {
+        for g in [grid(6), random_planar(7, 2), converter_example()] {
+            let h = crate::hierholzer::Hierholzer.plan(&g, None).unwrap();
+            let c = convert(&g, &h);
+            validate(&g, &c).unwrap();
+            assert_eq!(metrics(&g, &c).u_turns, 0);
+            assert_eq!(c.first(), h.first());
+        }
     }
 }

@@ -9,15 +9,12 @@
 //! are those of the embedding on some surface the rotation system defines;
 //! the same property holds.
 
-#![allow(dead_code)] // used by the cell-based algorithms as they land
-
 use crate::graph::Graph;
 
 /// The faces, as cyclic sequences of darts. A dart is an adjacency entry
 /// index of [`Graph`] (entry `k` of node `u` pointing to `w` is the dart
 /// u->w).
 #[derive(Debug)]
-#[allow(dead_code)] // used by the cell-based algorithms as they land
 pub(crate) struct Faces {
     /// Face of each dart.
     pub dart_face: Vec<u32>,
@@ -29,8 +26,19 @@ pub(crate) struct Faces {
 }
 
 impl Faces {
+    #[cfg(test)]
     pub fn count(&self) -> usize {
         self.start.len() - 1
+    }
+    pub fn len(&self) -> usize {
+        self.start.len() - 1
+    }
+    /// The face's nodes, closed (first == last).
+    pub fn nodes(&self, f: u32) -> impl Iterator<Item = u32> + '_ {
+        let d = self.darts(f);
+        d.iter()
+            .chain(d.first())
+            .map(move |&k| self.dart_src[k as usize])
     }
     pub fn darts(&self, f: u32) -> &[u32] {
         &self.seq[self.start[f as usize] as usize..self.start[f as usize + 1] as usize]

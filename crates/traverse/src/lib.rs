@@ -45,9 +45,12 @@ pub(crate) mod faces;
 pub mod generate;
 mod graph;
 pub mod hierholzer;
+pub mod improved_naive;
 pub mod modified_hierholzer;
+pub mod naive;
 pub(crate) mod transitions;
 mod walk;
+pub mod yaman;
 
 pub use graph::{Graph, NodeId, Point};
 pub use walk::{metrics, validate, Metrics, Step, Walk};
@@ -148,6 +151,9 @@ pub fn by_name(name: &str) -> Option<Box<dyn Traversal + Send + Sync>> {
         "hierholzer" => Some(Box::new(hierholzer::Hierholzer)),
         "modified-hierholzer" => Some(Box::new(modified_hierholzer::ModifiedHierholzer)),
         "converter" => Some(Box::new(converter::Converter)),
+        "naive" => Some(Box::new(naive::Naive)),
+        "improved-naive" => Some(Box::new(improved_naive::ImprovedNaive)),
+        "yaman" => Some(Box::new(yaman::Yaman)),
         _ => None,
     }
 }
