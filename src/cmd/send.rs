@@ -1,9 +1,220 @@
-//! (being written)
-use crate::util::{CliError, CliResult};
+//! `gcz send`: stream G-code (plain or `.gcz`) to a printer's serial port
+//! over the RepRap/Marlin protocol (see crates/send).
+
+use crate::util::{read_input, show, CliError, CliResult};
+use gcz_send::cli::{open_port, stop_on_ctrl_c, ProgressBar};
+use gcz_send::{lines_from_reader, send, Config, Observer, Program, RawLines, SendError, StartAt};
+use std::fs::File;
+use std::io::{self, BufReader, Cursor, Read};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 #[derive(clap::Args)]
-pub struct Args {}
+#[command(
+    after_help = "Examples:\n  gcz send part.gcode --port /dev/ttyUSB0\n  gcz send part.gcz --port /dev/ttyACM0 --baud 250000 --meatpack\n  gcz send part.gcode --port /dev/ttyUSB0 --from-line 18342   # resume after Ctrl-C"
+)]
+pub struct Args {
+    /// G-code or .gcz file to print ('-' for standard input).
+    pub input: PathBuf,
+    /// Serial port of the printer, e.g. /dev/ttyUSB0.
+    #[arg(long)]
+    pub port: String,
+    /// Baud rate.
+    #[arg(long, default_value_t = 115200)]
+    pub baud: u32,
+    /// Skip the first N lines of the input (resume where a send stopped).
+    #[arg(long, value_name = "N", conflicts_with = "from_layer")]
+    pub from_line: Option<u64>,
+    /// Start at layer N (0 = first layer; layers found from ;LAYER comments
+    /// or Z changes of extruding moves). Skips the start G-code too.
+    #[arg(long, value_name = "N")]
+    pub from_layer: Option<u32>,
+    /// Keep several lines in flight (up to 127 bytes and the firmware's
+    /// command buffer, learned from ADVANCED_OK); default is one at a time.
+    #[arg(long)]
+    pub pipeline: bool,
+    /// Ask the firmware for MeatPack packing (used only if it reports ON).
+    #[arg(long)]
+    pub meatpack: bool,
+    /// Seconds without an answer before M105 is sent to provoke one.
+    #[arg(long, value_name = "SECS", default_value_t = 10.0)]
+    pub timeout: f64,
+    /// Seconds to wait for 'start' from a firmware that reboots on open.
+    #[arg(long, value_name = "SECS", default_value_t = 5.0)]
+    pub startup_wait: f64,
+    /// Consecutive resend requests of one line before giving up.
+    #[arg(long, value_name = "N", default_value_t = 10)]
+    pub max_resends: u32,
+    /// No progress bar or notes; only errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
 
-pub fn run(_a: Args) -> CliResult {
-    Err(CliError::other("this subcommand is not built yet"))
+fn secs(v: f64, what: &str) -> CliResult<Duration> {
+    Duration::try_from_secs_f64(v).map_err(|_| {
+        CliError::input(format!(
+            "--{what} must be a non-negative number of seconds, not {v}"
+        ))
+    })
+}
+
+/// Lines of a `.gcz`, decoded one block at a time.
+struct GczLines<R: Read> {
+    reader: gcz_codec::Reader<R>,
+    data: Vec<u8>,
+    pos: usize,
+    done: bool,
+}
+
+impl<R: Read> Iterator for GczLines<R> {
+    type Item = io::Result<Vec<u8>>;
+    fn next(&mut self) -> Option<Self::Item> {
+        loop {
+            if let Some(nl) = self.data[self.pos..].iter().position(|&b| b == b'\n') {
+                let line = self.data[self.pos..self.pos + nl].to_vec();
+                self.pos += nl + 1;
+                return Some(Ok(line));
+            }
+            if self.done {
+                if self.pos < self.data.len() {
+                    let line = self.data[self.pos..].to_vec();
+                    self.pos = self.data.len();
+                    return Some(Ok(line));
+                }
+                return None;
+            }
+            match self.reader.next_block() {
+                Ok(Some(block)) => {
+                    // Keep a line cut by the block boundary.
+                    let mut rest = self.data.split_off(self.pos);
+                    rest.extend_from_slice(&block.data);
+                    self.data = rest;
+                    self.pos = 0;
+                }
+                Ok(None) => self.done = true,
+                Err(e) => {
+                    self.done = true;
+                    self.data.clear();
+                    self.pos = 0;
+                    return Some(Err(io::Error::new(
+                        io::ErrorKind::InvalidData,
+                        e.to_string(),
+                    )));
+                }
+            }
+        }
+    }
+}
+
+fn is_gcz(path: &Path) -> CliResult<bool> {
+    let mut f = File::open(path)
+        .map_err(|e| CliError::other(format!("cannot open {}: {e}", path.display())))?;
+    let mut magic = [0u8; 8];
+    let mut got = 0;
+    while got < magic.len() {
+        match f.read(&mut magic[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) => {
+                return Err(CliError::other(format!(
+                    "cannot read {}: {e}",
+                    path.display()
+                )))
+            }
+        }
+    }
+    Ok(got == magic.len() && magic == gcz_codec::container::MAGIC)
+}
+
+/// The input as raw lines, and its line count when cheaply known.
+fn open_source(path: &Path) -> CliResult<(RawLines, Option<u64>)> {
+    if path == Path::new("-") {
+        let data = read_input(path)?.to_vec();
+        let total = count_lines(&data);
+        return Ok((lines_from_reader(Cursor::new(data)), Some(total)));
+    }
+    if is_gcz(path)? {
+        let f = File::open(path)
+            .map_err(|e| CliError::other(format!("cannot open {}: {e}", path.display())))?;
+        let reader = gcz_codec::Reader::new(BufReader::new(f), gcz_codec::Limits::default())
+            .map_err(|e| {
+                CliError::input(format!("{} is not a readable .gcz: {e}", path.display()))
+            })?;
+        let it = GczLines {
+            reader,
+            data: Vec::new(),
+            pos: 0,
+            done: false,
+        };
+        return Ok((Box::new(it), None));
+    }
+    let total = count_lines(&read_input(path)?);
+    let f = File::open(path)
+        .map_err(|e| CliError::other(format!("cannot open {}: {e}", path.display())))?;
+    Ok((
+        lines_from_reader(BufReader::with_capacity(1 << 16, f)),
+        Some(total),
+    ))
+}
+
+fn count_lines(data: &[u8]) -> u64 {
+    let n = data.iter().filter(|&&b| b == b'\n').count() as u64;
+    n + u64::from(!data.is_empty() && data.last() != Some(&b'\n'))
+}
+
+struct Silent;
+impl Observer for Silent {}
+
+pub fn run(a: Args) -> CliResult {
+    let cfg = Config {
+        timeout: secs(a.timeout, "timeout")?,
+        startup_wait: secs(a.startup_wait, "startup-wait")?,
+        max_resends: a.max_resends,
+        pipeline: a.pipeline,
+        meatpack: a.meatpack,
+        ..Config::default()
+    };
+    let start = match (a.from_line, a.from_layer) {
+        (Some(n), _) => StartAt::Line(n),
+        (None, Some(l)) => StartAt::Layer(l),
+        (None, None) => StartAt::Beginning,
+    };
+    let (raw, total) = open_source(&a.input)?;
+    let program = Program::new(raw, start);
+    let port = open_port(&a.port, a.baud)
+        .map_err(|e| CliError::other(format!("cannot open serial port {}: {e}", a.port)))?;
+    let stop = stop_on_ctrl_c()
+        .map_err(|e| CliError::other(format!("cannot install the Ctrl-C handler: {e}")))?;
+    let t0 = Instant::now();
+    let mut silent = Silent;
+    let mut bar_obs = ProgressBar::new(total);
+    let observer: &mut dyn Observer = if a.quiet { &mut silent } else { &mut bar_obs };
+    let result = send(cfg, port, program, stop, observer);
+    bar_obs.finish();
+    match result {
+        Ok(r) => {
+            if !a.quiet {
+                let secs = t0.elapsed().as_secs_f64();
+                eprintln!(
+                    "gcz send: {} lines of {} sent in {:.1} s ({} resend requests, {} timeouts{}{})",
+                    r.lines,
+                    show(&a.input),
+                    secs,
+                    r.resend_requests,
+                    r.timeouts,
+                    if r.meatpack {
+                        format!(", MeatPack {} -> {} bytes", r.plain_bytes, r.wire_bytes)
+                    } else {
+                        String::new()
+                    },
+                    if r.advanced_ok { ", ADVANCED_OK" } else { "" },
+                );
+            }
+            Ok(())
+        }
+        Err(e @ SendError::Source { .. }) => {
+            Err(CliError::input(format!("{}: {e}", show(&a.input))))
+        }
+        Err(e) => Err(CliError::other(e.to_string())),
+    }
 }

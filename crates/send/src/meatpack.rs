@@ -1,0 +1,311 @@
+//! MeatPack: the 4-bit packing of G-code that Marlin (`MEATPACK_ON_SERIAL_PORT_1`)
+//! and Prusa firmware decode on the serial port.
+//!
+//! The 15 most common G-code characters (`0`-`9`, `.`, space, newline, `G`,
+//! `X`) get a 4-bit code; two of them fill one byte, low nibble first. The
+//! code `0b1111` in a nibble means "this character follows as a full byte".
+//! When both nibbles are `0b1111` (the byte `0xFF`) two full bytes follow.
+//! Two `0xFF` bytes in a row are a control signal: the next byte is a command
+//! ([`CMD_ENABLE`], [`CMD_DISABLE`], ...), answered by the firmware with a
+//! state report such as `[MP] PV01 ON ESP`. In "no spaces" mode the space's
+//! code stands for `E` instead, and the host must send lines without spaces.
+//!
+//! [`pack_line`] is the host side; [`Unpacker`] is a port of Marlin's
+//! `MeatPack::handle_rx_char` state machine (used by the emulator, and
+//! tested against the packer).
+
+/// The two bytes that announce a command.
+pub const SIGNAL: [u8; 2] = [0xFF, 0xFF];
+/// Command: start unpacking.
+pub const CMD_ENABLE: u8 = 0xFB;
+/// Command: stop unpacking.
+pub const CMD_DISABLE: u8 = 0xFA;
+/// Command: reset to the power-on state (off, spaces kept).
+pub const CMD_RESET: u8 = 0xF9;
+/// Command: report the state only.
+pub const CMD_QUERY: u8 = 0xF8;
+/// Command: the space code stands for `E` (host strips spaces).
+pub const CMD_NO_SPACES_ON: u8 = 0xF7;
+/// Command: the space code stands for a space again.
+pub const CMD_NO_SPACES_OFF: u8 = 0xF6;
+
+const TABLE: [u8; 15] = [
+    b'0', b'1', b'2', b'3', b'4', b'5', b'6', b'7', b'8', b'9', b'.', b' ', b'\n', b'G', b'X',
+];
+const SPACE_IDX: usize = 11;
+
+/// The three bytes that send one command.
+pub fn command(cmd: u8) -> [u8; 3] {
+    [SIGNAL[0], SIGNAL[1], cmd]
+}
+
+fn code(c: u8, no_spaces: bool) -> Option<u8> {
+    if no_spaces && c == b'E' {
+        return Some(SPACE_IDX as u8);
+    }
+    if no_spaces && c == b' ' {
+        return None;
+    }
+    TABLE.iter().position(|&t| t == c).map(|p| p as u8)
+}
+
+/// Why a line cannot be packed.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum PackError {
+    /// A `0xFF` byte could form the command signal with its neighbour.
+    #[error("the line holds a 0xFF byte, which MeatPack cannot carry")]
+    FfByte,
+    /// In no-spaces mode the line must not contain spaces.
+    #[error("the line holds a space, which MeatPack's no-spaces mode cannot carry")]
+    Space,
+}
+
+/// Packs one line (without its newline; the newline is added) for a
+/// firmware with MeatPack on. `no_spaces` must match the firmware's mode.
+///
+/// ```
+/// use gcz_send::meatpack::{pack_line, Unpacker, command, CMD_ENABLE};
+/// let mut u = Unpacker::default();
+/// let mut out = Vec::new();
+/// for b in command(CMD_ENABLE).into_iter().chain(pack_line(b"G1 X10.5", false).unwrap()) {
+///     u.push(b, &mut out);
+/// }
+/// assert_eq!(out, b"G1 X10.5\n");
+/// assert!(pack_line(b"G1 X10.5", false).unwrap().len() < 9);
+/// ```
+pub fn pack_line(line: &[u8], no_spaces: bool) -> Result<Vec<u8>, PackError> {
+    if line.contains(&0xFF) {
+        return Err(PackError::FfByte);
+    }
+    if no_spaces && line.contains(&b' ') {
+        return Err(PackError::Space);
+    }
+    let mut chars = Vec::with_capacity(line.len() + 2);
+    chars.extend_from_slice(line);
+    chars.push(b'\n');
+    if chars.len() % 2 == 1 {
+        // The decoder drops the character paired after a packed newline.
+        chars.push(b'\n');
+    }
+    let mut out = Vec::with_capacity(chars.len());
+    for pair in chars.chunks_exact(2) {
+        let (a, b) = (pair[0], pair[1]);
+        match (code(a, no_spaces), code(b, no_spaces)) {
+            (Some(ca), Some(cb)) => out.push(ca | (cb << 4)),
+            (Some(ca), None) => {
+                out.push(ca | 0xF0);
+                out.push(b);
+            }
+            (None, Some(cb)) => {
+                out.push(0x0F | (cb << 4));
+                out.push(a);
+            }
+            (None, None) => {
+                out.push(0xFF);
+                out.push(a);
+                out.push(b);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The firmware's MeatPack decoder (a port of Marlin's `meatpack.cpp`):
+/// bytes in, G-code bytes out, commands handled in band.
+#[derive(Debug, Clone, Default)]
+pub struct Unpacker {
+    active: bool,
+    no_spaces: bool,
+    cmd_is_next: bool,
+    cmd_count: u8,
+    full_char_count: u8,
+    second_char: u8,
+    reports: Vec<String>,
+}
+
+impl Unpacker {
+    /// Whether packing is on.
+    pub fn active(&self) -> bool {
+        self.active
+    }
+
+    /// Whether no-spaces mode is on.
+    pub fn no_spaces(&self) -> bool {
+        self.no_spaces
+    }
+
+    /// State reports produced by commands since the last call, as the
+    /// firmware prints them (`[MP] PV01 ON ESP`).
+    pub fn take_reports(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.reports)
+    }
+
+    fn report(&mut self) {
+        self.reports.push(format!(
+            "[MP] PV01 {} {}",
+            if self.active { "ON" } else { "OFF" },
+            if self.no_spaces { "NSP" } else { "ESP" }
+        ));
+    }
+
+    fn lookup(&self, nibble: u8) -> u8 {
+        let idx = usize::from(nibble & 0x0F);
+        if idx == SPACE_IDX && self.no_spaces {
+            b'E'
+        } else {
+            TABLE.get(idx).copied().unwrap_or(0)
+        }
+    }
+
+    fn handle_command(&mut self, c: u8) {
+        match c {
+            CMD_ENABLE => self.active = true,
+            CMD_DISABLE => self.active = false,
+            CMD_RESET => {
+                self.active = false;
+                self.no_spaces = false;
+                self.cmd_is_next = false;
+                self.second_char = 0;
+                self.cmd_count = 0;
+                self.full_char_count = 0;
+            }
+            CMD_NO_SPACES_ON => self.no_spaces = true,
+            CMD_NO_SPACES_OFF => self.no_spaces = false,
+            _ => {}
+        }
+        self.report();
+    }
+
+    fn inner(&mut self, c: u8, out: &mut Vec<u8>) {
+        if !self.active {
+            out.push(c);
+            return;
+        }
+        if self.full_char_count == 0 {
+            let first_literal = c & 0x0F == 0x0F;
+            let second_literal = c & 0xF0 == 0xF0;
+            let first = self.lookup(c);
+            let second = self.lookup(c >> 4);
+            if first_literal {
+                self.full_char_count += 1;
+                if second_literal {
+                    self.full_char_count += 1;
+                } else {
+                    self.second_char = second;
+                }
+            } else {
+                out.push(first);
+                if first != b'\n' {
+                    if second_literal {
+                        self.full_char_count += 1;
+                    } else {
+                        out.push(second);
+                    }
+                }
+            }
+        } else {
+            out.push(c);
+            if self.second_char != 0 {
+                out.push(self.second_char);
+                self.second_char = 0;
+            }
+            self.full_char_count -= 1;
+        }
+    }
+
+    /// Feeds one received byte; decoded bytes are appended to `out`.
+    pub fn push(&mut self, c: u8, out: &mut Vec<u8>) {
+        if c == 0xFF {
+            if self.cmd_count > 0 {
+                self.cmd_is_next = true;
+                self.cmd_count = 0;
+            } else {
+                self.cmd_count += 1;
+            }
+            return;
+        }
+        if self.cmd_is_next {
+            self.handle_command(c);
+            self.cmd_is_next = false;
+            return;
+        }
+        if self.cmd_count > 0 {
+            self.inner(0xFF, out);
+            self.cmd_count = 0;
+        }
+        self.inner(c, out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn unpack(bytes: &[u8], u: &mut Unpacker) -> Vec<u8> {
+        let mut out = Vec::new();
+        for &b in bytes {
+            u.push(b, &mut out);
+        }
+        out
+    }
+
+    #[test]
+    fn by_hand() {
+        // "G1\n" + pad: 'G'=13,'1'=1 -> 0x1D ; '\n'=12,'\n'=12 -> 0xCC
+        assert_eq!(pack_line(b"G1", false).unwrap(), vec![0x1D, 0xCC]);
+        // "M1\n" -> 'M' literal first, '1' packed: 0x1F then 'M'; '\n' + pad 0xCC
+        assert_eq!(pack_line(b"M1", false).unwrap(), vec![0x1F, b'M', 0xCC]);
+        // "MZ" -> both literal: 0xFF 'M' 'Z', then "\n\n"
+        assert_eq!(
+            pack_line(b"MZ", false).unwrap(),
+            vec![0xFF, b'M', b'Z', 0xCC]
+        );
+        let mut u = Unpacker::default();
+        assert_eq!(unpack(&command(CMD_ENABLE), &mut u), b"");
+        assert_eq!(u.take_reports(), vec!["[MP] PV01 ON ESP".to_string()]);
+        assert_eq!(unpack(&[0x1F, b'M', 0xCC], &mut u), b"M1\n");
+        assert_eq!(unpack(&[0xFF, b'M', b'Z', 0xCC], &mut u), b"MZ\n");
+        assert_eq!(unpack(&command(CMD_DISABLE), &mut u), b"");
+        assert_eq!(unpack(b"G1\n", &mut u), b"G1\n");
+    }
+
+    #[test]
+    fn no_spaces_mode() {
+        let mut u = Unpacker::default();
+        unpack(&command(CMD_ENABLE), &mut u);
+        unpack(&command(CMD_NO_SPACES_ON), &mut u);
+        assert_eq!(
+            u.take_reports().last().map(String::as_str),
+            Some("[MP] PV01 ON NSP")
+        );
+        let p = pack_line(b"G1X1E2.5", true).unwrap();
+        assert_eq!(unpack(&p, &mut u), b"G1X1E2.5\n");
+        assert_eq!(pack_line(b"G1 X1", true), Err(PackError::Space));
+    }
+
+    proptest! {
+        #[test]
+        fn pack_unpack_round_trip(
+            lines in proptest::collection::vec(
+                proptest::collection::vec(prop_oneof![
+                    8 => proptest::sample::select(b"0123456789. GXEYFMZ-;".to_vec()),
+                    1 => 0u8..0xFF,
+                ], 0..60), 1..20),
+            no_spaces in any::<bool>())
+        {
+            let mut u = Unpacker::default();
+            let mut wire = command(CMD_ENABLE).to_vec();
+            if no_spaces { wire.extend(command(CMD_NO_SPACES_ON)); }
+            let mut expect = Vec::new();
+            for l in &lines {
+                let l: Vec<u8> = l.iter().copied().filter(|&c| c != b'\n' && !(no_spaces && c == b' ')).collect();
+                wire.extend(pack_line(&l, no_spaces).unwrap());
+                expect.extend_from_slice(&l);
+                expect.push(b'\n');
+            }
+            prop_assert_eq!(unpack(&wire, &mut u), expect);
+            // Packed G-code made of table characters is about half the size.
+        }
+    }
+}

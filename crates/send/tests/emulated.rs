@@ -1,0 +1,351 @@
+//! The sender against the emulated Marlin on a pty pair, with faults.
+//! Every test checks that the emulator executed exactly the program's
+//! lines, in order, none twice, none lost.
+
+use gcz_send::emulator::{EmuConfig, EmuLog, Emulator, Fault};
+use gcz_send::{
+    clean_line, lines_from_reader, send, Config, Program, Quiet, Report, SendError, StartAt,
+};
+use std::io::Cursor;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+fn gcode(lines: usize) -> String {
+    let mut s = String::from("; test program\nG28 ; home\nM83\n");
+    for i in 0..lines {
+        s.push_str(&format!(
+            "G1 X{}.{} Y{} E0.{:03} F1800\n",
+            i % 200,
+            i % 10,
+            (i * 7) % 150,
+            i % 1000
+        ));
+        if i % 10 == 0 {
+            s.push_str(&format!(";LAYER:{}\n\n", i / 10));
+        }
+    }
+    s.push_str("M84 ; motors off\n");
+    s
+}
+
+fn expected(text: &str) -> Vec<String> {
+    text.lines()
+        .filter_map(|l| clean_line(l.as_bytes()))
+        .map(|v| String::from_utf8(v).unwrap())
+        .collect()
+}
+
+fn run(text: &str, cfg: Config, emu: EmuConfig) -> (Result<Report, SendError>, EmuLog) {
+    let (printer, port) = Emulator::spawn(emu).unwrap();
+    let program = Program::new(
+        lines_from_reader(Cursor::new(text.as_bytes().to_vec())),
+        StartAt::Beginning,
+    );
+    let t = Instant::now();
+    let r = send(
+        cfg,
+        port,
+        program,
+        Arc::new(AtomicBool::new(false)),
+        &mut Quiet,
+    );
+    assert!(
+        t.elapsed() < Duration::from_secs(20),
+        "took {:?}",
+        t.elapsed()
+    );
+    std::thread::sleep(Duration::from_millis(20));
+    (r, printer.finish())
+}
+
+/// Exactly the expected lines, numbered 1.., with the confirming M105 at
+/// the end when the report says one was sent.
+fn assert_exact(text: &str, report: &Report, log: &EmuLog) {
+    let want = expected(text);
+    let mut got = log.program();
+    if report.confirmed {
+        let last = got.pop().expect("confirming M105");
+        assert_eq!(last.1, "M105");
+    }
+    let texts: Vec<String> = got.iter().map(|x| x.1.clone()).collect();
+    assert_eq!(
+        texts.len(),
+        want.len(),
+        "executed {} lines, expected {}",
+        texts.len(),
+        want.len()
+    );
+    for (i, (g, w)) in texts.iter().zip(&want).enumerate() {
+        assert_eq!(g, w, "line {i}");
+    }
+    for (i, (n, _)) in got.iter().enumerate() {
+        assert_eq!(*n, i as u64 + 1, "numbers in order, none twice");
+    }
+    assert_eq!(report.lines, want.len() as u64);
+}
+
+#[test]
+fn clean_run() {
+    let text = gcode(200);
+    let (r, log) = run(&text, Config::fast(), EmuConfig::default());
+    let r = r.unwrap();
+    assert_exact(&text, &r, &log);
+    assert_eq!(r.resend_requests, 0);
+    assert_eq!(r.timeouts, 0);
+    assert!(log.errors.is_empty());
+}
+
+#[test]
+fn corrupted_bytes_both_resend_styles() {
+    let text = gcode(120);
+    for ok_after_resend in [false, true] {
+        let emu = EmuConfig {
+            ok_after_resend,
+            faults: vec![
+                Fault::Corrupt { n: 5, times: 1 },
+                Fault::Corrupt { n: 40, times: 3 },
+                Fault::Corrupt { n: 41, times: 1 },
+                Fault::Corrupt { n: 100, times: 2 },
+            ],
+            ..EmuConfig::default()
+        };
+        let (r, log) = run(&text, Config::fast(), emu);
+        let r = r.unwrap();
+        assert_exact(&text, &r, &log);
+        assert_eq!(r.resend_requests, 7, "{r:?}");
+        assert!(log
+            .errors
+            .iter()
+            .any(|e| e.starts_with("Error:checksum mismatch, Last Line: ")
+                || e.starts_with("Error:Line Number is not Last Line Number+1, Last Line: ")));
+        if ok_after_resend {
+            assert_eq!(r.swallowed_oks, 7, "{r:?}");
+        }
+        assert_eq!(r.timeouts, 0, "no stall: {r:?}");
+    }
+}
+
+#[test]
+fn lost_lines_are_asked_again() {
+    let text = gcode(60);
+    let emu = EmuConfig {
+        faults: vec![
+            Fault::Lose { n: 10, times: 1 },
+            Fault::Lose { n: 30, times: 2 },
+        ],
+        ..EmuConfig::default()
+    };
+    let (r, log) = run(&text, Config::fast(), emu);
+    let r = r.unwrap();
+    assert_exact(&text, &r, &log);
+    assert!(r.timeouts >= 3, "{r:?}");
+    assert!(
+        log.errors
+            .iter()
+            .any(|e| e == "Error:Line Number is not Last Line Number+1, Last Line: 9"),
+        "{:?}",
+        log.errors
+    );
+}
+
+#[test]
+fn dropped_and_garbled_oks() {
+    let text = gcode(60);
+    let emu = EmuConfig {
+        faults: vec![
+            Fault::DropOk { n: 7 },
+            Fault::GarbleOk { n: 20 },
+            Fault::DropOk { n: 63 },
+        ],
+        ..EmuConfig::default()
+    };
+    let (r, log) = run(&text, Config::fast(), emu);
+    let r = r.unwrap();
+    assert_exact(&text, &r, &log);
+    assert_eq!(r.timeouts, 3, "{r:?}");
+}
+
+#[test]
+fn busy_storm_extends_the_timeout() {
+    let text = gcode(30);
+    let emu = EmuConfig {
+        faults: vec![Fault::Busy {
+            n: 3,
+            count: 12,
+            interval: Duration::from_millis(100),
+        }],
+        ..EmuConfig::default()
+    };
+    // 1.3 s of busy against a 300 ms timeout.
+    let (r, log) = run(&text, Config::fast(), emu);
+    let r = r.unwrap();
+    assert_exact(&text, &r, &log);
+    assert_eq!(r.timeouts, 0, "{r:?}");
+    assert!(r.busy >= 10, "{r:?}");
+}
+
+#[test]
+fn silence_sends_m105() {
+    let text = gcode(30);
+    let emu = EmuConfig {
+        faults: vec![Fault::Silence {
+            n: 4,
+            duration: Duration::from_millis(700),
+        }],
+        ..EmuConfig::default()
+    };
+    let (r, log) = run(&text, Config::fast(), emu);
+    let r = r.unwrap();
+    assert_exact(&text, &r, &log);
+    assert!(r.timeouts >= 1, "{r:?}");
+    assert!(log
+        .executed
+        .iter()
+        .any(|e| e.n.is_none() && e.text == "M105"));
+}
+
+#[test]
+fn wait_is_a_prompt() {
+    let text = gcode(30);
+    let cfg = Config {
+        timeout: Duration::from_secs(5),
+        ..Config::fast()
+    };
+    let emu = EmuConfig {
+        idle_wait: Some(Duration::from_millis(100)),
+        faults: vec![Fault::DropOk { n: 5 }, Fault::Lose { n: 12, times: 1 }],
+        ..EmuConfig::default()
+    };
+    let t = Instant::now();
+    let (r, log) = run(&text, cfg, emu);
+    let r = r.unwrap();
+    assert_exact(&text, &r, &log);
+    assert!(r.waits >= 2, "{r:?}");
+    assert_eq!(r.timeouts, 0);
+    assert!(t.elapsed() < Duration::from_secs(3));
+}
+
+#[test]
+fn halt_stops_with_the_printers_words() {
+    let text = gcode(50);
+    let emu = EmuConfig {
+        faults: vec![Fault::Halt {
+            n: 20,
+            message: "Thermal Runaway, system stopped! Heater_ID: 0".into(),
+        }],
+        ..EmuConfig::default()
+    };
+    let (r, log) = run(&text, Config::fast(), emu);
+    let e = r.unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, SendError::Printer { n: 20, .. }), "{msg}");
+    assert!(msg.contains("Thermal Runaway"), "{msg}");
+    assert_eq!(log.program().len(), 20);
+}
+
+#[test]
+fn endless_corruption_gives_up() {
+    let text = gcode(20);
+    let emu = EmuConfig {
+        faults: vec![Fault::Corrupt { n: 6, times: 1000 }],
+        ..EmuConfig::default()
+    };
+    let (r, log) = run(&text, Config::fast(), emu);
+    let e = r.unwrap_err();
+    assert!(
+        matches!(
+            e,
+            SendError::TooManyResends {
+                n: 6,
+                count: 11,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("N6"), "{e}");
+    assert_eq!(log.program().len(), 5);
+}
+
+#[test]
+fn no_answer_gives_up() {
+    let text = gcode(20);
+    let emu = EmuConfig {
+        faults: vec![Fault::Silence {
+            n: 3,
+            duration: Duration::from_secs(30),
+        }],
+        ..EmuConfig::default()
+    };
+    let cfg = Config {
+        max_timeouts: 2,
+        timeout: Duration::from_millis(150),
+        ..Config::fast()
+    };
+    let (r, _log) = run(&text, cfg, emu);
+    let e = r.unwrap_err();
+    assert!(matches!(e, SendError::NoAnswer { n: 3, .. }), "{e}");
+}
+
+#[test]
+fn reboot_on_open_and_temperature_reports() {
+    let text = gcode(40);
+    let emu = EmuConfig {
+        boot: Some(Duration::from_millis(300)),
+        autoreport: Some(Duration::from_millis(5)),
+        ..EmuConfig::default()
+    };
+    let cfg = Config {
+        startup_wait: Duration::from_secs(2),
+        ..Config::fast()
+    };
+    let (r, log) = run(&text, cfg, emu);
+    let r = r.unwrap();
+    assert_exact(&text, &r, &log);
+    assert_eq!(r.timeouts, 0);
+}
+
+#[test]
+fn stop_flag_finishes_cleanly() {
+    let text = gcode(2000);
+    let (printer, port) = Emulator::spawn(EmuConfig {
+        exec_time: Duration::from_millis(1),
+        ..EmuConfig::default()
+    })
+    .unwrap();
+    let program = Program::new(
+        lines_from_reader(Cursor::new(text.as_bytes().to_vec())),
+        StartAt::Beginning,
+    );
+    let stop = Arc::new(AtomicBool::new(false));
+    let s2 = stop.clone();
+    std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(300));
+        s2.store(true, std::sync::atomic::Ordering::SeqCst);
+    });
+    let e = send(Config::fast(), port, program, stop, &mut Quiet).unwrap_err();
+    let log = printer.finish();
+    let SendError::Interrupted { file_line, n } = e else {
+        panic!("{e}")
+    };
+    let prog = log.program();
+    assert_eq!(
+        prog.len() as u64,
+        n,
+        "everything acked was executed, nothing more"
+    );
+    assert!(n > 5 && n < 2000);
+    // Resuming from that input line sends exactly the rest.
+    let rest = Program::new(
+        lines_from_reader(Cursor::new(text.as_bytes().to_vec())),
+        StartAt::Line(file_line),
+    );
+    let (printer2, port2) = Emulator::spawn(EmuConfig::default()).unwrap();
+    let r2 = send(Config::fast(), port2, rest, Default::default(), &mut Quiet).unwrap();
+    let log2 = printer2.finish();
+    let mut all: Vec<String> = prog.into_iter().map(|x| x.1).collect();
+    all.extend(log2.program().into_iter().map(|x| x.1));
+    assert_eq!(all, expected(&text));
+    assert!(r2.lines > 0);
+}

@@ -1,0 +1,148 @@
+//! `gcz send` end to end: the binary against the emulated Marlin on a pty.
+
+use gcz_send::clean_line;
+use gcz_send::emulator::{EmuConfig, Emulator, Fault};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn program(n: usize) -> String {
+    let mut s = String::from("; made by a test\nG28\nM83\n");
+    for i in 0..n {
+        if i % 20 == 0 {
+            s.push_str(&format!(
+                ";LAYER:{}\nG1 Z{:.1}\n",
+                i / 20,
+                0.2 * (i / 20 + 1) as f64
+            ));
+        }
+        s.push_str(&format!(
+            "G1 X{} Y{} E0.05 ; extrude\n",
+            i % 100,
+            (i * 3) % 100
+        ));
+    }
+    s.push_str("M84\n");
+    s
+}
+
+fn cleaned(text: &str) -> Vec<String> {
+    text.lines()
+        .filter_map(|l| clean_line(l.as_bytes()))
+        .map(|v| String::from_utf8(v).unwrap())
+        .collect()
+}
+
+fn gcz(args: &[&str], emu: &Emulator) -> std::process::Output {
+    let t = Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_gcz"))
+        .arg("send")
+        .args(args)
+        .args([
+            "--port",
+            emu.port_name(),
+            "--timeout",
+            "0.3",
+            "--startup-wait",
+            "0.5",
+        ])
+        .output()
+        .unwrap();
+    assert!(t.elapsed() < Duration::from_secs(20));
+    out
+}
+
+#[test]
+fn sends_a_file_with_faults() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("part.gcode");
+    let text = program(80);
+    std::fs::write(&path, &text).unwrap();
+    let (emu, _keep_open) = Emulator::spawn(EmuConfig {
+        faults: vec![Fault::Corrupt { n: 9, times: 2 }, Fault::DropOk { n: 30 }],
+        ..EmuConfig::default()
+    })
+    .unwrap();
+    let out = gcz(&[path.to_str().unwrap()], &emu);
+    let log = emu.finish();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut got: Vec<String> = log.program().into_iter().map(|x| x.1).collect();
+    let want = cleaned(&text);
+    if got.len() == want.len() + 1 {
+        assert_eq!(got.pop().as_deref(), Some("M105"));
+    }
+    assert_eq!(got, want);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(&format!("{} lines", want.len())), "{err}");
+}
+
+#[test]
+fn from_line_and_from_layer() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("part.gcode");
+    let text = program(60);
+    std::fs::write(&path, &text).unwrap();
+    let all: Vec<&str> = text.lines().collect();
+
+    let (emu, _k) = Emulator::spawn(EmuConfig::default()).unwrap();
+    let out = gcz(&[path.to_str().unwrap(), "--from-line", "10"], &emu);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let got: Vec<String> = emu.finish().program().into_iter().map(|x| x.1).collect();
+    assert_eq!(got, cleaned(&all[10..].join("\n")));
+
+    let (emu, _k) = Emulator::spawn(EmuConfig::default()).unwrap();
+    let out = gcz(&[path.to_str().unwrap(), "--from-layer", "2"], &emu);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let got: Vec<String> = emu.finish().program().into_iter().map(|x| x.1).collect();
+    let start = all.iter().position(|l| *l == ";LAYER:2").unwrap();
+    assert_eq!(got, cleaned(&all[start..].join("\n")));
+    assert_eq!(got[0], "G1 Z0.6");
+}
+
+#[test]
+fn halt_is_one_sentence_with_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("part.gcode");
+    std::fs::write(&path, program(30)).unwrap();
+    let (emu, _k) = Emulator::spawn(EmuConfig {
+        faults: vec![Fault::Halt {
+            n: 12,
+            message: "Printer halted. kill() called!".into(),
+        }],
+        ..EmuConfig::default()
+    })
+    .unwrap();
+    let out = gcz(&[path.to_str().unwrap(), "--quiet"], &emu);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("N12") && err.contains("kill() called"),
+        "{err}"
+    );
+    // N12 is input line 14 (a comment line and a ;LAYER comment before it are not sent).
+    assert!(err.contains("input line 14"), "{err}");
+}
+
+#[test]
+fn missing_port_is_a_clear_error() {
+    let out = Command::new(env!("CARGO_BIN_EXE_gcz"))
+        .args(["send", "Cargo.toml", "--port", "/nonexistent/tty"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("cannot open serial port /nonexistent/tty")
+    );
+}
