@@ -48,6 +48,7 @@ pub mod hierholzer;
 pub mod improved_naive;
 pub mod modified_hierholzer;
 pub mod naive;
+pub mod proposed;
 pub(crate) mod transitions;
 mod walk;
 pub mod yaman;
@@ -154,6 +155,7 @@ pub fn by_name(name: &str) -> Option<Box<dyn Traversal + Send + Sync>> {
         "naive" => Some(Box::new(naive::Naive)),
         "improved-naive" => Some(Box::new(improved_naive::ImprovedNaive)),
         "yaman" => Some(Box::new(yaman::Yaman)),
+        "proposed" => Some(Box::new(proposed::Proposed)),
         _ => None,
     }
 }

@@ -9,7 +9,11 @@
 //! *bidirectional* double tracings, where each edge must be traversed once
 //! in each direction, which these algorithms do not require).
 
-use gcz_traverse::{by_name, metrics, validate, Graph, NodeId, Point, ALGORITHMS};
+use gcz_traverse::proposed::Proposed;
+use gcz_traverse::{
+    by_name, converter, generate, metrics, validate, Graph, LayerUpdater, NodeId, Point, Traversal,
+    ALGORITHMS,
+};
 use proptest::prelude::*;
 
 /// A random graph: n nodes at random positions, random edges (as index
@@ -37,6 +41,49 @@ fn graph_strategy(max_n: usize) -> impl Strategy<Value = Graph> {
             )
             .unwrap()
         })
+}
+
+type Parts = (Vec<(NodeId, Point)>, Vec<(NodeId, NodeId)>);
+
+fn parts(g: &Graph) -> Parts {
+    (g.nodes().collect(), g.edges().collect())
+}
+
+/// Mutates a graph slightly: removes and adds some edges, moves some nodes,
+/// drops a node, adds a node.
+fn mutate(p: &Parts, seed: u64) -> Graph {
+    let mut rng = generate::Rng::new(seed);
+    let (mut nodes, mut edges) = p.clone();
+    for n in nodes.iter_mut() {
+        if rng.below(4) == 0 {
+            n.1.x += rng.f64() - 0.5;
+            n.1.y += rng.f64() - 0.5;
+        }
+    }
+    if !nodes.is_empty() && rng.below(3) == 0 {
+        let gone = nodes.remove(rng.below(nodes.len())).0;
+        edges.retain(|&(a, b)| a != gone && b != gone);
+    }
+    let k = rng.below(edges.len() / 4 + 2);
+    for _ in 0..k {
+        if !edges.is_empty() {
+            edges.remove(rng.below(edges.len()));
+        }
+    }
+    let fresh = nodes.iter().map(|n| n.0).max().unwrap_or(0) + 1;
+    nodes.push((fresh, Point::new(rng.f64() * 100.0, rng.f64() * 100.0)));
+    for _ in 0..k + 1 {
+        let a = nodes[rng.below(nodes.len())].0;
+        let b = nodes[rng.below(nodes.len())].0;
+        if a != b
+            && !edges
+                .iter()
+                .any(|&(x, y)| (x, y) == (a, b) || (x, y) == (b, a))
+        {
+            edges.push((a, b));
+        }
+    }
+    Graph::new(nodes, edges).unwrap()
 }
 
 fn implemented() -> Vec<&'static str> {
@@ -91,4 +138,129 @@ proptest! {
             }
         }
     }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    /// proposed on layer n+1, given layer n's walk, is a valid U-turn-free
+    /// (but for forced ones) walk of layer n+1 without travels inside a
+    /// component, over several layers of small random changes.
+    #[test]
+    fn proposed_updates_stay_valid(g in graph_strategy(40), seed in 0u64..1000) {
+        let mut prev = g;
+        let mut walk = Proposed.plan(&prev, None).unwrap();
+        for layer in 0..4u64 {
+            let next = mutate(&parts(&prev), seed * 10 + layer);
+            let start = walk.last().and_then(|id| prev.position(id));
+            let (p, _) = Proposed.update_report(&prev, &walk, &next, start).unwrap();
+            prop_assert!(validate(&next, &p.walk).is_ok(), "{:?}", validate(&next, &p.walk));
+            let m = metrics(&next, &p.walk);
+            prop_assert_eq!(m.fast_travels, next.component_count().saturating_sub(1));
+            prop_assert_eq!(m.u_turns, p.forced_u_turns);
+            prev = next;
+            walk = p.walk;
+        }
+    }
+
+    /// A walk of one graph handed to the updater with an unrelated graph
+    /// (ids that clash, edges that do not exist) is still answered validly.
+    #[test]
+    fn proposed_survives_unrelated_previous_walks(a in graph_strategy(25), b in graph_strategy(25)) {
+        let wa = by_name("hierholzer").unwrap().plan(&a, None).unwrap();
+        let w = Proposed.update(&a, &wa, &b, None).unwrap();
+        prop_assert!(validate(&b, &w).is_ok());
+    }
+
+    /// The converter applied on top of any algorithm's walk.
+    #[test]
+    fn converter_on_top_of_anything(g in graph_strategy(40)) {
+        for name in ["hierholzer", "yaman", "naive", "improved-naive"] {
+            let w = by_name(name).unwrap().plan(&g, None).unwrap();
+            let c = converter::convert(&g, &w);
+            prop_assert!(validate(&g, &c).is_ok());
+            if ["hierholzer", "yaman"].contains(&name) {
+                prop_assert_eq!(metrics(&g, &c).u_turns, gcz_traverse::converter::Converter.plan_report(&g, None).unwrap().forced_u_turns);
+            }
+        }
+    }
+}
+
+#[test]
+fn grids_planar_and_disconnected_graphs() {
+    // square grids n x n, random planar subdivisions, and their disjoint unions
+    let mut cases: Vec<Graph> = Vec::new();
+    for n in [1, 2, 3, 8, 21] {
+        cases.push(generate::grid(n));
+    }
+    for seed in 0..4 {
+        cases.push(generate::random_planar(10, seed));
+    }
+    // two islands: a grid and a shifted planar graph (ids offset)
+    let (mut nodes, mut edges) = parts(&generate::grid(4));
+    let (n2, e2) = parts(&generate::random_planar(5, 9));
+    nodes.extend(
+        n2.iter()
+            .map(|&(id, p)| (id + 1000, Point::new(p.x + 20.0, p.y))),
+    );
+    edges.extend(e2.iter().map(|&(a, b)| (a + 1000, b + 1000)));
+    // and a lone triangle
+    nodes.extend([
+        (5000, Point::new(-10.0, 0.0)),
+        (5001, Point::new(-9.0, 0.0)),
+        (5002, Point::new(-9.5, 1.0)),
+    ]);
+    edges.extend([(5000, 5001), (5001, 5002), (5002, 5000)]);
+    cases.push(Graph::new(nodes, edges).unwrap());
+    for g in &cases {
+        let comps = g.component_count();
+        for name in ALGORITHMS {
+            let p = by_name(name)
+                .unwrap()
+                .plan_report(g, Some(Point::new(0.2, 0.1)))
+                .unwrap();
+            validate(g, &p.walk).unwrap();
+            let m = metrics(g, &p.walk);
+            if !["naive", "improved-naive"].contains(name) {
+                assert_eq!(m.fast_travels, comps - 1, "{name}");
+            }
+            if ["modified-hierholzer", "converter", "proposed"].contains(name) {
+                assert_eq!(m.u_turns, 0, "{name}");
+            }
+        }
+    }
+}
+
+#[test]
+fn leaves_are_reported_not_failed() {
+    // a square with a spur 2-4 and a pendant path 0-5-6
+    let g = Graph::new(
+        [
+            (0, Point::new(0.0, 0.0)),
+            (1, Point::new(1.0, 0.0)),
+            (2, Point::new(1.0, 1.0)),
+            (3, Point::new(0.0, 1.0)),
+            (4, Point::new(2.0, 2.0)),
+            (5, Point::new(-1.0, -1.0)),
+            (6, Point::new(-2.0, -1.0)),
+        ],
+        [(0, 1), (1, 2), (2, 3), (3, 0), (2, 4), (0, 5), (5, 6)],
+    )
+    .unwrap();
+    for name in ["modified-hierholzer", "converter", "proposed"] {
+        let p = by_name(name)
+            .unwrap()
+            .plan_report(&g, Some(Point::new(0.5, 0.5)))
+            .unwrap();
+        validate(&g, &p.walk).unwrap();
+        assert_eq!(p.forced_u_turns, 2);
+        assert_eq!(metrics(&g, &p.walk).u_turns, 2, "{name}: {}", p.walk);
+    }
+    // started at a leaf, that leaf's turn is the walk's end, not a U-turn
+    let p = by_name("modified-hierholzer")
+        .unwrap()
+        .plan_report(&g, Some(Point::new(2.0, 2.0)))
+        .unwrap();
+    assert_eq!(p.walk.first(), Some(4));
+    assert_eq!(metrics(&g, &p.walk).u_turns, 1);
 }
