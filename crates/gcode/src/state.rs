@@ -469,6 +469,72 @@ mod tests {
     }
 
     #[test]
+    fn klipper_e_mode_and_inch_g92() {
+        let mut st = MachineState::new();
+        st.g90_sets_e = false;
+        let mut p = Parser::new();
+        let mut last = None;
+        for l in [
+            "G1 X1 E1",
+            "G91",
+            "G1 X1 E1",
+            "G90",
+            "G1 X5 E5",
+            "G20",
+            "G92 X1 E1",
+        ] {
+            last = st.apply(l.as_bytes(), p.parse(l.as_bytes())).or(last);
+        }
+        // under G91 E was relative (2), after G90 absolute again (5)
+        assert_eq!(last.unwrap().to, [5.0, 0.0, 0.0, 5.0]);
+        assert_eq!(st.position(), [25.4, 0.0, 0.0, 25.4]);
+    }
+
+    proptest::proptest! {
+        /// The same path written in absolute and in relative coordinates ends
+        /// in the same positions after every move.
+        #[test]
+        fn relative_equals_absolute(moves in proptest::collection::vec((-500i64..500, -500i64..500, 0i64..50, -20i64..100), 1..30),
+                                    inches in proptest::bool::ANY) {
+            let unit = if inches { 25.4 } else { 1.0 };
+            let head = if inches { "G20\n" } else { "" };
+            let (mut abs, mut rel) = (format!("{head}G90\nM82\n"), format!("{head}G91\n"));
+            let mut cur = [0i64; 4];
+            for (k, m) in moves.iter().enumerate() {
+                let next = [m.0, m.1, m.2, m.3];
+                abs.push_str(&format!("G1 X{} Y{} Z{} E{}\n", f(next[0]), f(next[1]), f(next[2]), f(next[3])));
+                let d: Vec<i64> = (0..4).map(|i| next[i] - cur[i]).collect();
+                if k % 2 == 0 {
+                    rel.push_str(&format!("G1 X{} Y{} Z{} E{}\n", f(d[0]), f(d[1]), f(d[2]), f(d[3])));
+                } else {
+                    // no-space lower-case spelling, words in another order
+                    rel.push_str(&format!("g1e{}z{}y{}x{}\n", f(d[3]), f(d[2]), f(d[1]), f(d[0])));
+                }
+                cur = next;
+            }
+            let (sa, va) = run(&abs);
+            let (sr, vr) = run(&rel);
+            let ma: Vec<Motion> = va.into_iter().flatten().collect();
+            let mr: Vec<Motion> = vr.into_iter().flatten().collect();
+            proptest::prop_assert_eq!(ma.len(), moves.len());
+            proptest::prop_assert_eq!(mr.len(), moves.len());
+            for ((a, r), m) in ma.iter().zip(&mr).zip(&moves) {
+                proptest::prop_assert!(close(a.to, r.to), "{:?} vs {:?}", a.to, r.to);
+                let want = [m.0, m.1, m.2, m.3].map(|v| v as f64 / 100.0 * unit);
+                proptest::prop_assert!(close(a.to, want));
+                proptest::prop_assert_eq!(a.extrudes, r.extrudes);
+                proptest::prop_assert_eq!(a.retract, r.retract);
+            }
+            proptest::prop_assert!(close(sa.position(), sr.position()));
+        }
+    }
+
+    /// Hundredths as G-code text: 123 -> "1.23", -5 -> "-0.05".
+    fn f(v: i64) -> String {
+        crate::Number::from_scaled(v, 2).to_string()
+    }
+
+    #[test]
     fn layers_ignore_z_hop() {
         let src = "G1 Z0.2\nG1 X1 Y1 E1\nG1 X2 E2\nG1 E1.5\nG1 Z0.6\nG0 X5 Y5\nG1 E2\nG1 Z0.2\nG1 X6 E3\n\
                    G1 Z0.4\nG1 X7 E4\nG1 Z0.8\nG1 X8\nG1 Z0.4\nG1 X9 E5";
