@@ -1,9 +1,265 @@
-//! (being written)
-use crate::util::{CliError, CliResult};
+//! `gcz encode IN... [-o OUT]`: compress files (or standard input) to `.gcz`.
+//! Several inputs are encoded in parallel; each output is written through a
+//! temporary file, so a failure leaves nothing behind.
+
+use std::fs;
+use std::io::{self, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use gcz_codec::{EncodeOptions, ModelChoice};
+
+use crate::util::{show, AtomicOutput, CliError, CliResult};
 
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Files to compress (`-` for standard input).
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Output file (only with one input; `-` for standard output). Default: IN.gcz.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Overwrite existing output files.
+    #[arg(short, long)]
+    pub force: bool,
+    /// Nominal block size (decoded bytes), e.g. 512K, 2M; max 16M.
+    #[arg(long, default_value = "2M", value_parser = parse_size)]
+    pub block_size: usize,
+    /// zstd level for the text streams (1..=22).
+    #[arg(short = 'l', long, default_value_t = 19, value_parser = clap::value_parser!(i32).range(1..=22))]
+    pub level: i32,
+    /// Store every block verbatim through zstd (no G-code model): the baseline.
+    #[arg(long)]
+    pub verbatim: bool,
+    /// Number of files encoded at once (default: the number of CPUs).
+    #[arg(short, long)]
+    pub jobs: Option<usize>,
+    /// Print a line per file with sizes and speed.
+    #[arg(short, long)]
+    pub verbose: bool,
+    /// No progress bar.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
 
-pub fn run(_a: Args) -> CliResult {
-    Err(CliError::other("this subcommand is not built yet"))
+/// Parses `123`, `64K`, `2M` (binary units).
+pub fn parse_size(s: &str) -> Result<usize, String> {
+    let t = s.trim();
+    let (num, mul) = match t.char_indices().last() {
+        Some((i, 'k' | 'K')) => (&t[..i], 1usize << 10),
+        Some((i, 'm' | 'M')) => (&t[..i], 1 << 20),
+        _ => (t, 1),
+    };
+    let n: usize = num
+        .parse()
+        .map_err(|_| format!("{s:?} is not a size like 512K or 2M"))?;
+    let v = n.checked_mul(mul).ok_or("size too large")?;
+    if v == 0 || v > gcz_codec::encoder::MAX_BLOCK_SIZE {
+        return Err(format!(
+            "block size must be between 1 byte and {} MiB",
+            gcz_codec::encoder::MAX_BLOCK_SIZE >> 20
+        ));
+    }
+    Ok(v)
+}
+
+/// A one-line progress bar on standard error, shown only on a terminal and
+/// for inputs of more than 4 MB.
+pub struct Progress {
+    label: String,
+    total: u64,
+    enabled: bool,
+    start: Instant,
+    last: Option<Instant>,
+}
+
+impl Progress {
+    pub fn new(label: &str, total: u64, quiet: bool) -> Self {
+        Progress {
+            label: label.to_string(),
+            total,
+            enabled: !quiet && total > 4_000_000 && io::stderr().is_terminal(),
+            start: Instant::now(),
+            last: None,
+        }
+    }
+
+    pub fn update(&mut self, done: u64) {
+        if !self.enabled {
+            return;
+        }
+        let now = Instant::now();
+        if self
+            .last
+            .is_some_and(|t| now - t < Duration::from_millis(100))
+        {
+            return;
+        }
+        self.last = Some(now);
+        let frac = (done as f64 / self.total.max(1) as f64).min(1.0);
+        let width = 30;
+        let fill = (frac * width as f64) as usize;
+        let secs = self.start.elapsed().as_secs_f64().max(1e-6);
+        let mut e = io::stderr().lock();
+        let _ = write!(
+            e,
+            "\r{} [{}{}] {:3.0}% {:.1} MB/s",
+            self.label,
+            "#".repeat(fill),
+            " ".repeat(width - fill),
+            frac * 100.0,
+            done as f64 / secs / 1e6
+        );
+        let _ = e.flush();
+    }
+
+    pub fn finish(&self) {
+        if self.enabled && self.last.is_some() {
+            let _ = write!(io::stderr(), "\r\x1b[2K");
+        }
+    }
+}
+
+/// Maps a codec error on `path` to a CLI error (exit 2 for bad input).
+pub fn codec_error(path: &Path, e: gcz_codec::Error) -> CliError {
+    let msg = format!("{}: {e}", show(path));
+    match e {
+        gcz_codec::Error::Io(ref io) if io.kind() != io::ErrorKind::UnexpectedEof => {
+            CliError::other(msg)
+        }
+        _ => CliError::input(msg),
+    }
+}
+
+fn default_output(input: &Path) -> PathBuf {
+    if input == Path::new("-") {
+        return PathBuf::from("-");
+    }
+    let mut s = input.as_os_str().to_owned();
+    s.push(".gcz");
+    PathBuf::from(s)
+}
+
+fn encode_one(input: &Path, output: &Path, a: &Args, opts: &EncodeOptions) -> CliResult {
+    let t0 = Instant::now();
+    let (reader, size): (Box<dyn io::Read>, Option<u64>) = if input == Path::new("-") {
+        (Box::new(io::stdin().lock()), None)
+    } else {
+        let f = fs::File::open(input)
+            .map_err(|e| CliError::other(format!("cannot open {}: {e}", input.display())))?;
+        let m = f
+            .metadata()
+            .map_err(|e| CliError::other(format!("cannot read {}: {e}", input.display())))?;
+        if m.is_dir() {
+            return Err(CliError::input(format!(
+                "{} is a directory, not a file",
+                input.display()
+            )));
+        }
+        let size = if m.is_file() { Some(m.len()) } else { None };
+        (Box::new(f), size)
+    };
+    let mut out = AtomicOutput::create(output, a.force)?;
+    let mut bar = Progress::new(
+        &input.display().to_string(),
+        size.unwrap_or(0),
+        a.quiet || a.inputs.len() > 1,
+    );
+    let res = gcz_codec::encode_reader(reader, &mut out, opts, size, |n| bar.update(n));
+    bar.finish();
+    let stats = res.map_err(|e| match e {
+        gcz_codec::Error::Io(e) => {
+            CliError::other(format!("encoding {} to {}: {e}", show(input), show(output)))
+        }
+        e => codec_error(input, e),
+    })?;
+    out.commit()?;
+    if a.verbose {
+        let secs = t0.elapsed().as_secs_f64().max(1e-9);
+        eprintln!(
+            "{}: {} -> {} bytes ({:.2}x), {} blocks, {:.1} MB/s",
+            show(input),
+            stats.original_size,
+            stats.encoded_size,
+            stats.original_size as f64 / stats.encoded_size.max(1) as f64,
+            stats.blocks,
+            stats.original_size as f64 / secs / 1e6
+        );
+    }
+    Ok(())
+}
+
+pub fn run(a: Args) -> CliResult {
+    if a.output.is_some() && a.inputs.len() > 1 {
+        return Err(CliError::other("-o/--output needs exactly one input file"));
+    }
+    if a.inputs.iter().filter(|p| *p == Path::new("-")).count() > 1 {
+        return Err(CliError::other("standard input can be read only once"));
+    }
+    let opts = EncodeOptions {
+        block_size: a.block_size,
+        zstd_level: a.level,
+        model: if a.verbatim {
+            ModelChoice::Verbatim
+        } else {
+            ModelChoice::Auto
+        },
+    };
+    let jobs: Vec<(PathBuf, PathBuf)> = a
+        .inputs
+        .iter()
+        .map(|i| {
+            let o = a.output.clone().unwrap_or_else(|| default_output(i));
+            (i.clone(), o)
+        })
+        .collect();
+    if jobs.len() == 1 {
+        return encode_one(&jobs[0].0, &jobs[0].1, &a, &opts);
+    }
+    let threads = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .clamp(1, jobs.len());
+    let next = AtomicUsize::new(0);
+    let errors: Mutex<Vec<(usize, CliError)>> = Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some((inp, out)) = jobs.get(i) else {
+                    break;
+                };
+                if let Err(e) = encode_one(inp, out, &a, &opts) {
+                    errors
+                        .lock()
+                        .unwrap_or_else(|p| p.into_inner())
+                        .push((i, e));
+                }
+            });
+        }
+    });
+    let mut errs = errors.into_inner().unwrap_or_else(|p| p.into_inner());
+    errs.sort_by_key(|(i, _)| *i);
+    let n = errs.len();
+    let mut it = errs.into_iter().map(|(_, e)| e);
+    match it.next() {
+        None => Ok(()),
+        Some(first) => {
+            let mut code = first.code;
+            for e in it {
+                eprintln!("gcz: {e}");
+                code = code.max(e.code);
+            }
+            Err(CliError {
+                message: if n > 1 {
+                    format!("{} ({n} files failed)", first.message)
+                } else {
+                    first.message
+                },
+                code,
+            })
+        }
+    }
 }

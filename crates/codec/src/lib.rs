@@ -1,1 +1,52 @@
-//! gcz-codec (placeholder; being written).
+//! gcz-codec: lossless, structure-aware compression of G-code into `.gcz`.
+//!
+//! The pipeline, one module per stage:
+//!
+//! 1. **lines** – the input is cut into *blocks* of whole lines (by default
+//!    about 2 MiB, ending where a new layer starts; see [`encoder`]). Every
+//!    block decodes on its own, so a reader can start at any layer.
+//! 2. **model** – each block's lines become *streams* ([`model`]): the
+//!    columnar G-code model splits them into command ids, per-letter numbers,
+//!    comments and a verbatim fallback; the verbatim model keeps the bytes.
+//! 3. **stream coding** – each stream is stored raw, with zstd, or with an
+//!    entropy coder, whichever is smallest ([`streams`]).
+//! 4. **blocks** – framed with a header (position in the original, first
+//!    line, layer and Z, stream table, xxh3 of the decoded bytes) and a
+//!    CRC32 ([`container`]).
+//! 5. **file** – a header (magic, version), the blocks, an index of the
+//!    blocks and a fixed footer with the whole original's xxh3.
+//!
+//! The byte layout is specified in `FORMAT.md` at the repository root.
+//! Decoding checks every checksum and never allocates more than [`Limits`]
+//! allow, whatever a damaged or hostile file claims.
+//!
+//! ```
+//! use gcz_codec::{decode, encode, EncodeOptions};
+//!
+//! let gcode = b";LAYER_CHANGE\nG1 Z0.2 F7800\nG1 X10.5 Y20 E0.0312\nG1 X12 Y20 E0.0624\n";
+//! let gcz = encode(gcode, &EncodeOptions::default()).unwrap();
+//! assert_eq!(&gcz[..4], b"\x89GCZ");
+//! assert_eq!(decode(&gcz).unwrap(), gcode);
+//! ```
+
+pub mod bytes;
+pub mod container;
+pub mod decoder;
+pub mod encoder;
+mod error;
+pub mod info;
+pub mod layers;
+mod limits;
+pub mod model;
+pub mod streams;
+
+pub use decoder::{
+    decode, decode_block_at, decode_to, read_index, salvage, Block, DecodeStats, FileIndex, Reader,
+    SalvageReport,
+};
+pub use encoder::{
+    encode, encode_reader, encode_to, EncodeOptions, EncodeStats, Encoder, ModelChoice,
+};
+pub use error::{Error, Place, Result};
+pub use info::{inspect, FileInfo};
+pub use limits::Limits;

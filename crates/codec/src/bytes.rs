@@ -1,0 +1,154 @@
+//! Little helpers to write and read the container's integers: fixed-width
+//! little-endian and LEB128 varints (unsigned; signed ones zigzag-mapped).
+//! Reading is bounds-checked: running off the end is an error for `place`.
+
+use crate::{Error, Place, Result};
+
+/// Appends an unsigned LEB128 varint.
+#[inline]
+pub fn put_varint(out: &mut Vec<u8>, mut v: u64) {
+    while v >= 0x80 {
+        out.push((v as u8) | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
+}
+
+/// Zigzag mapping of a signed integer to an unsigned one (0,-1,1,-2 -> 0,1,2,3).
+#[inline]
+pub fn zigzag(v: i64) -> u64 {
+    ((v << 1) ^ (v >> 63)) as u64
+}
+
+/// Inverse of [`zigzag`].
+#[inline]
+pub fn unzigzag(v: u64) -> i64 {
+    ((v >> 1) as i64) ^ -((v & 1) as i64)
+}
+
+/// Appends a zigzag-mapped signed varint.
+#[inline]
+pub fn put_svarint(out: &mut Vec<u8>, v: i64) {
+    put_varint(out, zigzag(v));
+}
+
+/// A bounds-checked reader over a byte slice; errors name `place`.
+pub struct Cursor<'a> {
+    pub buf: &'a [u8],
+    pub pos: usize,
+    pub place: Place,
+}
+
+impl<'a> Cursor<'a> {
+    pub fn new(buf: &'a [u8], place: Place) -> Self {
+        Cursor { buf, pos: 0, place }
+    }
+
+    pub fn remaining(&self) -> usize {
+        self.buf.len() - self.pos
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos >= self.buf.len()
+    }
+
+    fn short(&self) -> Error {
+        Error::corrupt(self.place, "a field runs past the end of its section")
+    }
+
+    pub fn bytes(&mut self, n: usize) -> Result<&'a [u8]> {
+        if self.remaining() < n {
+            return Err(self.short());
+        }
+        let s = &self.buf[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(s)
+    }
+
+    pub fn u8(&mut self) -> Result<u8> {
+        Ok(self.bytes(1)?[0])
+    }
+
+    pub fn u16(&mut self) -> Result<u16> {
+        let b = self.bytes(2)?;
+        Ok(u16::from_le_bytes([b[0], b[1]]))
+    }
+
+    pub fn u32(&mut self) -> Result<u32> {
+        let b = self.bytes(4)?;
+        Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    }
+
+    pub fn u64(&mut self) -> Result<u64> {
+        let b = self.bytes(8)?;
+        let mut a = [0u8; 8];
+        a.copy_from_slice(b);
+        Ok(u64::from_le_bytes(a))
+    }
+
+    #[inline]
+    pub fn varint(&mut self) -> Result<u64> {
+        let mut v: u64 = 0;
+        let mut shift = 0u32;
+        loop {
+            let Some(&b) = self.buf.get(self.pos) else {
+                return Err(self.short());
+            };
+            self.pos += 1;
+            if shift == 63 && b > 1 {
+                return Err(Error::corrupt(self.place, "varint overflows 64 bits"));
+            }
+            v |= u64::from(b & 0x7f) << shift;
+            if b & 0x80 == 0 {
+                return Ok(v);
+            }
+            shift += 7;
+            if shift > 63 {
+                return Err(Error::corrupt(self.place, "varint longer than 10 bytes"));
+            }
+        }
+    }
+
+    #[inline]
+    pub fn svarint(&mut self) -> Result<i64> {
+        Ok(unzigzag(self.varint()?))
+    }
+
+    /// A varint that must fit in `usize` and be at most `max`.
+    pub fn len(&mut self, max: u64, what: &'static str) -> Result<usize> {
+        let v = self.varint()?;
+        crate::Limits::check(v, max, what, self.place)?;
+        usize::try_from(v).map_err(|_| Error::corrupt(self.place, format!("{what} too large")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn varint_roundtrip(v: u64, s: i64) {
+            let mut b = Vec::new();
+            put_varint(&mut b, v);
+            put_svarint(&mut b, s);
+            let mut c = Cursor::new(&b, Place::Header);
+            prop_assert_eq!(c.varint().unwrap(), v);
+            prop_assert_eq!(c.svarint().unwrap(), s);
+            prop_assert!(c.is_empty());
+        }
+    }
+
+    #[test]
+    fn varint_errors() {
+        let mut c = Cursor::new(&[0x80, 0x80], Place::Header);
+        assert!(c.varint().is_err());
+        let over = [0xff; 11];
+        let mut c = Cursor::new(&over, Place::Header);
+        assert!(c.varint().is_err());
+        assert_eq!(zigzag(-1), 1);
+        assert_eq!(zigzag(1), 2);
+        assert_eq!(unzigzag(3), -2);
+    }
+}

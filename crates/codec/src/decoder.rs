@@ -1,0 +1,502 @@
+//! The decoder: reads a `.gcz` sequentially from any `io::Read` (blocks are
+//! self-delimiting, the index is only needed for seeking), checks every
+//! checksum, and yields one decoded block at a time, so memory stays bounded
+//! by one block. Also: random access to blocks through the index, salvage of
+//! intact blocks from a damaged file, and the summary `gcz info` prints.
+
+use std::io::{Read, Write};
+
+use xxhash_rust::xxh3::{xxh3_64, Xxh3};
+
+use crate::container::{
+    parse_index, BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_MAGIC, FOOTER_LEN, HEADER_LEN,
+    INDEX_ENTRY_LEN, INDEX_MAGIC, SIZE_UNKNOWN,
+};
+use crate::streams::decode_stream;
+use crate::{model, Error, Limits, Place, Result};
+
+/// One decoded block.
+#[derive(Debug, Clone)]
+pub struct Block {
+    pub header: BlockHeader,
+    /// Offset of the block's magic in the `.gcz` file.
+    pub offset: u64,
+    /// Stored size of the block (magic to CRC inclusive).
+    pub stored_size: u64,
+    /// The original bytes of the block.
+    pub data: Vec<u8>,
+}
+
+fn read_exact_or<R: Read>(r: &mut R, buf: &mut [u8], place: Place) -> Result<()> {
+    r.read_exact(buf).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::UnexpectedEof {
+            Error::Truncated { place }
+        } else {
+            Error::Io(e)
+        }
+    })
+}
+
+/// Reads `n` bytes into a new vector, growing it in steps so that a lying
+/// length field on a short file cannot make us allocate the claimed size up front.
+fn read_vec<R: Read>(r: &mut R, n: u64, place: Place) -> Result<Vec<u8>> {
+    let mut v = Vec::new();
+    let got = r.by_ref().take(n).read_to_end(&mut v)?;
+    if (got as u64) < n {
+        return Err(Error::Truncated { place });
+    }
+    Ok(v)
+}
+
+/// Reads the rest of a block whose 4-byte magic has been consumed; checks its CRC.
+/// Returns the header, the payload and the stored size.
+fn read_block_body<R: Read>(
+    r: &mut R,
+    n: u64,
+    offset: u64,
+    limits: &Limits,
+) -> Result<(BlockHeader, Vec<u8>, u64)> {
+    let place = Place::Block { n, offset };
+    let mut crc = crc32fast::Hasher::new();
+    crc.update(&BLOCK_MAGIC);
+    let mut l = [0u8; 4];
+    read_exact_or(r, &mut l, place)?;
+    crc.update(&l);
+    let hlen = u64::from(u32::from_le_bytes(l));
+    Limits::check(hlen, limits.max_block_header, "block header size", place)?;
+    let hb = read_vec(r, hlen, place)?;
+    crc.update(&hb);
+    // The header is parsed before the CRC check only to learn the payload
+    // size (bounded by the limits); the CRC then covers header and payload.
+    let h = BlockHeader::parse(&hb, place, limits)?;
+    let payload = read_vec(r, h.payload_len(), place)?;
+    crc.update(&payload);
+    let mut c = [0u8; 4];
+    read_exact_or(r, &mut c, place)?;
+    if crc.finalize() != u32::from_le_bytes(c) {
+        return Err(Error::Checksum {
+            place,
+            what: "block CRC32",
+        });
+    }
+    if h.n != n {
+        return Err(Error::corrupt(
+            place,
+            format!("block says it is number {}", h.n),
+        ));
+    }
+    let stored = 12 + hlen + h.payload_len();
+    Ok((h, payload, stored))
+}
+
+/// Decodes a block's payload into its original bytes, checking the block's xxh3.
+pub fn decode_payload(
+    h: &BlockHeader,
+    payload: &[u8],
+    place: Place,
+    limits: &Limits,
+) -> Result<Vec<u8>> {
+    let mut streams = Vec::with_capacity(h.streams.len());
+    let mut at = 0usize;
+    for s in &h.streams {
+        let len = s.coded_len as usize;
+        let coded = payload
+            .get(at..at + len)
+            .ok_or_else(|| Error::corrupt(place, "stream table larger than payload"))?;
+        at += len;
+        streams.push((
+            s.id,
+            decode_stream(s.coding, coded, s.raw_len, place, s.id, limits)?,
+        ));
+    }
+    let size = h.decoded_size as usize;
+    let mut out = Vec::with_capacity(size);
+    model::decode(h.model, &streams, size, place, limits, &mut out)?;
+    if out.len() != size {
+        return Err(Error::corrupt(
+            place,
+            format!("decoded {} bytes, header says {size}", out.len()),
+        ));
+    }
+    if xxh3_64(&out) != h.xxh3 {
+        return Err(Error::Checksum {
+            place,
+            what: "decoded-content xxh3",
+        });
+    }
+    Ok(out)
+}
+
+/// Sequential reader of a `.gcz` stream.
+pub struct Reader<R: Read> {
+    r: R,
+    limits: Limits,
+    /// The file header.
+    pub header: FileHeader,
+    pos: u64,
+    seen: Vec<IndexEntry>,
+    hasher: Xxh3,
+    decoded: u64,
+    lines: u64,
+    footer: Option<Footer>,
+}
+
+impl<R: Read> Reader<R> {
+    /// Reads and checks the file header.
+    pub fn new(mut r: R, limits: Limits) -> Result<Self> {
+        let mut b = [0u8; HEADER_LEN];
+        let mut got = 0;
+        while got < HEADER_LEN {
+            match r.read(&mut b[got..]) {
+                Ok(0) => break,
+                Ok(n) => got += n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e.into()),
+            }
+        }
+        let header = FileHeader::parse(&b[..got])?;
+        Ok(Reader {
+            r,
+            limits,
+            header,
+            pos: HEADER_LEN as u64,
+            seen: Vec::new(),
+            hasher: Xxh3::new(),
+            decoded: 0,
+            lines: 0,
+            footer: None,
+        })
+    }
+
+    /// Number of blocks read so far.
+    pub fn blocks_read(&self) -> u64 {
+        self.seen.len() as u64
+    }
+
+    /// Bytes of the `.gcz` consumed so far.
+    pub fn position(&self) -> u64 {
+        self.pos
+    }
+
+    /// The footer, once the last block has been read.
+    pub fn footer(&self) -> Option<&Footer> {
+        self.footer.as_ref()
+    }
+
+    /// Decodes the next block; `Ok(None)` after the last one, once the index,
+    /// footer and whole-content checksum have been checked.
+    pub fn next_block(&mut self) -> Result<Option<Block>> {
+        if self.footer.is_some() {
+            return Ok(None);
+        }
+        let n = self.seen.len() as u64;
+        let place = Place::Block {
+            n,
+            offset: self.pos,
+        };
+        let mut tag = [0u8; 4];
+        read_exact_or(&mut self.r, &mut tag, place)?;
+        if tag == INDEX_MAGIC {
+            self.finish_index()?;
+            return Ok(None);
+        }
+        if tag != BLOCK_MAGIC {
+            return Err(Error::corrupt(place, "block magic missing"));
+        }
+        let (h, payload, stored) = read_block_body(&mut self.r, n, self.pos, &self.limits)?;
+        if h.decoded_offset != self.decoded || h.first_line != self.lines {
+            return Err(Error::corrupt(
+                place,
+                "block position does not follow the previous block",
+            ));
+        }
+        let data = decode_payload(&h, &payload, place, &self.limits)?;
+        self.hasher.update(&data);
+        self.decoded += data.len() as u64;
+        self.lines += h.lines;
+        self.seen.push(h.index_entry(self.pos));
+        let b = Block {
+            header: h,
+            offset: self.pos,
+            stored_size: stored,
+            data,
+        };
+        self.pos += stored;
+        Ok(Some(b))
+    }
+
+    fn finish_index(&mut self) -> Result<()> {
+        let offset = self.pos;
+        let place = Place::Index { offset };
+        let mut c = [0u8; 4];
+        read_exact_or(&mut self.r, &mut c, place)?;
+        let count = u64::from(u32::from_le_bytes(c));
+        if count != self.seen.len() as u64 {
+            return Err(Error::corrupt(
+                place,
+                format!("index lists {count} blocks, file has {}", self.seen.len()),
+            ));
+        }
+        let mut b = Vec::with_capacity(12 + self.seen.len() * INDEX_ENTRY_LEN);
+        b.extend_from_slice(&INDEX_MAGIC);
+        b.extend_from_slice(&c);
+        b.extend(read_vec(
+            &mut self.r,
+            count * INDEX_ENTRY_LEN as u64 + 4,
+            place,
+        )?);
+        let entries = parse_index(&b, offset, &self.limits)?;
+        for (i, (a, s)) in entries.iter().zip(&self.seen).enumerate() {
+            if !a.same(s) {
+                return Err(Error::corrupt(
+                    place,
+                    format!("entry {i} does not match block {i}"),
+                ));
+            }
+        }
+        self.pos += b.len() as u64;
+        let mut fb = [0u8; FOOTER_LEN];
+        read_exact_or(&mut self.r, &mut fb, Place::Footer)?;
+        let f = Footer::parse(&fb)?;
+        if f.index_offset != offset || u64::from(f.blocks) != count {
+            return Err(Error::corrupt(
+                Place::Footer,
+                "footer does not point at the index",
+            ));
+        }
+        if f.original_size != self.decoded
+            || (self.header.original_size != SIZE_UNKNOWN
+                && self.header.original_size != self.decoded)
+        {
+            return Err(Error::corrupt(
+                Place::Footer,
+                format!(
+                    "original size {} differs from the {} bytes decoded",
+                    f.original_size, self.decoded
+                ),
+            ));
+        }
+        if f.content_xxh3 != self.hasher.digest() {
+            return Err(Error::ContentChecksum);
+        }
+        self.pos += FOOTER_LEN as u64;
+        let mut extra = [0u8; 1];
+        loop {
+            match self.r.read(&mut extra) {
+                Ok(0) => break,
+                Ok(_) => {
+                    return Err(Error::corrupt(
+                        Place::Footer,
+                        "bytes follow the end of the .gcz file",
+                    ))
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e.into()),
+            }
+        }
+        self.footer = Some(f);
+        Ok(())
+    }
+}
+
+/// What a decode produced.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct DecodeStats {
+    pub original_size: u64,
+    pub blocks: u64,
+}
+
+/// Decodes a whole `.gcz` stream from `r` to `w`, one block at a time.
+/// `progress` gets the number of `.gcz` bytes consumed so far.
+pub fn decode_to<R: Read, W: Write>(
+    r: R,
+    mut w: W,
+    limits: &Limits,
+    mut progress: impl FnMut(u64),
+) -> Result<DecodeStats> {
+    let mut rd = Reader::new(r, *limits)?;
+    let mut st = DecodeStats::default();
+    while let Some(b) = rd.next_block()? {
+        w.write_all(&b.data)?;
+        st.original_size += b.data.len() as u64;
+        st.blocks += 1;
+        progress(rd.position());
+    }
+    w.flush()?;
+    Ok(st)
+}
+
+/// Decodes a whole `.gcz` held in memory.
+pub fn decode(gcz: &[u8]) -> Result<Vec<u8>> {
+    let mut out = Vec::new();
+    decode_to(gcz, &mut out, &Limits::DEFAULT, |_| {})?;
+    Ok(out)
+}
+
+/// Header, footer and index of a `.gcz` held in memory (for random access).
+#[derive(Debug, Clone)]
+pub struct FileIndex {
+    pub header: FileHeader,
+    pub footer: Footer,
+    pub blocks: Vec<IndexEntry>,
+}
+
+/// Reads header, footer and index from the ends of `gcz` without touching the blocks.
+pub fn read_index(gcz: &[u8], limits: &Limits) -> Result<FileIndex> {
+    let header = FileHeader::parse(&gcz[..gcz.len().min(HEADER_LEN)])?;
+    if gcz.len() < HEADER_LEN + FOOTER_LEN {
+        return Err(Error::Truncated {
+            place: Place::Footer,
+        });
+    }
+    let footer = Footer::parse(&gcz[gcz.len() - FOOTER_LEN..])?;
+    let io = footer.index_offset;
+    let end = (gcz.len() - FOOTER_LEN) as u64;
+    if io < HEADER_LEN as u64 || io > end {
+        return Err(Error::corrupt(Place::Footer, "index offset out of range"));
+    }
+    let blocks = parse_index(&gcz[io as usize..end as usize], io, limits)?;
+    if 12 + blocks.len() as u64 * INDEX_ENTRY_LEN as u64 != end - io
+        || blocks.len() as u64 != u64::from(footer.blocks)
+    {
+        return Err(Error::corrupt(
+            Place::Index { offset: io },
+            "index size does not match the footer",
+        ));
+    }
+    Ok(FileIndex {
+        header,
+        footer,
+        blocks,
+    })
+}
+
+/// Reads and checks the header (not the payload) of block `n` stored at `offset`.
+pub fn read_block_header(
+    gcz: &[u8],
+    n: u64,
+    offset: u64,
+    limits: &Limits,
+) -> Result<(BlockHeader, u64)> {
+    let (h, _, stored) = read_block_raw(gcz, n, offset, limits)?;
+    Ok((h, stored))
+}
+
+fn read_block_raw(
+    gcz: &[u8],
+    n: u64,
+    offset: u64,
+    limits: &Limits,
+) -> Result<(BlockHeader, Vec<u8>, u64)> {
+    let place = Place::Block { n, offset };
+    let start = usize::try_from(offset).map_err(|_| Error::Truncated { place })?;
+    let mut s = gcz.get(start..).ok_or(Error::Truncated { place })?;
+    if s.len() < 4 {
+        return Err(Error::Truncated { place });
+    }
+    if s[..4] != BLOCK_MAGIC {
+        return Err(Error::corrupt(place, "block magic missing"));
+    }
+    s = &s[4..];
+    read_block_body(&mut s, n, offset, limits)
+}
+
+/// Decodes block `n` stored at `offset` (from the index) of a `.gcz` in memory.
+pub fn decode_block_at(gcz: &[u8], n: u64, offset: u64, limits: &Limits) -> Result<Block> {
+    let (h, payload, stored) = read_block_raw(gcz, n, offset, limits)?;
+    let data = decode_payload(&h, &payload, Place::Block { n, offset }, limits)?;
+    Ok(Block {
+        header: h,
+        offset,
+        stored_size: stored,
+        data,
+    })
+}
+
+/// The outcome of [`salvage`].
+#[derive(Debug, Clone, Default)]
+pub struct SalvageReport {
+    /// Blocks written.
+    pub intact: u64,
+    /// Bytes written.
+    pub written: u64,
+    /// Damaged places: (decoded byte range lost, error text).
+    pub lost: Vec<(u64, u64, String)>,
+}
+
+/// Writes every intact block of a damaged `.gcz` to `w`, in order, skipping
+/// the damaged ones (found by scanning for block magics, so it works without
+/// a usable index or header).
+pub fn salvage<W: Write>(gcz: &[u8], mut w: W, limits: &Limits) -> Result<SalvageReport> {
+    let mut rep = SalvageReport::default();
+    let mut expect_decoded = 0u64;
+    let mut pos = 0usize;
+    let mut first_err: Option<String> = None;
+    let finder = memchr::memmem::Finder::new(&BLOCK_MAGIC);
+    while let Some(i) = finder.find(&gcz[pos..]) {
+        let off = (pos + i) as u64;
+        let mut s = &gcz[pos + i + 4..];
+        // The block number is unknown while scanning: take the header's own.
+        let n = peek_block_number(&gcz[pos + i + 4..]).unwrap_or(u64::MAX);
+        let attempt = read_block_body(&mut s, n, off, limits);
+        match attempt.and_then(|(h, p, stored)| {
+            let d = decode_payload(
+                &h,
+                &p,
+                Place::Block {
+                    n: h.n,
+                    offset: off,
+                },
+                limits,
+            )?;
+            Ok((h, d, stored))
+        }) {
+            Ok((h, data, stored)) if h.decoded_offset >= expect_decoded => {
+                if h.decoded_offset > expect_decoded {
+                    rep.lost.push((
+                        expect_decoded,
+                        h.decoded_offset,
+                        first_err.take().unwrap_or_else(|| "block missing".into()),
+                    ));
+                }
+                w.write_all(&data)?;
+                rep.intact += 1;
+                rep.written += data.len() as u64;
+                expect_decoded = h.decoded_offset + h.decoded_size;
+                pos += i + stored as usize;
+                first_err = None;
+            }
+            Ok(_) => pos += i + 4,
+            Err(e) => {
+                if first_err.is_none() {
+                    first_err = Some(e.to_string());
+                }
+                pos += i + 4;
+            }
+        }
+    }
+    let total = read_index(gcz, limits)
+        .map(|ix| ix.footer.original_size)
+        .ok();
+    match total {
+        Some(t) if t > expect_decoded => rep.lost.push((
+            expect_decoded,
+            t,
+            first_err.unwrap_or_else(|| "block missing".into()),
+        )),
+        None if first_err.is_some() || rep.intact == 0 => rep.lost.push((
+            expect_decoded,
+            u64::MAX,
+            first_err.unwrap_or_else(|| "index and footer unreadable".into()),
+        )),
+        _ => {}
+    }
+    w.flush()?;
+    Ok(rep)
+}
+
+fn peek_block_number(after_magic: &[u8]) -> Option<u64> {
+    let h = after_magic.get(4..)?;
+    let mut c = crate::bytes::Cursor::new(h, Place::Header);
+    c.varint().ok()
+}

@@ -1,0 +1,335 @@
+//! The encoder: cuts the input into blocks at layer boundaries, runs the
+//! model over each block, codes its streams, and writes header, blocks,
+//! index and footer. Memory use is bounded by two blocks, whatever the input
+//! size, when fed through [`encode_reader`].
+
+use std::io::{Read, Write};
+
+use xxhash_rust::xxh3::{xxh3_64, Xxh3};
+
+use crate::container::{
+    frame_block, index_bytes, BlockHeader, FileHeader, Footer, IndexEntry, StreamEntry,
+    BLOCK_LAYER_START, BLOCK_MID_LINE, SIZE_UNKNOWN, VERSION,
+};
+use crate::layers::LayerTracker;
+use crate::model::{self, RawStream, MODEL_COLUMNAR, MODEL_VERBATIM};
+use crate::streams::{encode_stream, StreamOptions};
+use crate::{Error, Result};
+
+/// Largest block size the encoder accepts (decoders allow 64 MiB by default).
+pub const MAX_BLOCK_SIZE: usize = 16 << 20;
+
+/// Which model the encoder uses for each block.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelChoice {
+    /// The columnar G-code model, falling back to verbatim for a block where
+    /// verbatim is smaller.
+    Auto,
+    /// Every block verbatim (zstd of the block): the baseline.
+    Verbatim,
+}
+
+/// Encoder settings. Same input + same options = same output bytes.
+#[derive(Debug, Clone, Copy)]
+pub struct EncodeOptions {
+    /// Nominal decoded bytes per block; blocks end at the first layer start
+    /// after this size, and never exceed twice it.
+    pub block_size: usize,
+    /// zstd level for the text streams.
+    pub zstd_level: i32,
+    pub model: ModelChoice,
+}
+
+impl Default for EncodeOptions {
+    fn default() -> Self {
+        EncodeOptions {
+            block_size: 2 << 20,
+            zstd_level: 19,
+            model: ModelChoice::Auto,
+        }
+    }
+}
+
+/// What an encode produced.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct EncodeStats {
+    pub original_size: u64,
+    pub encoded_size: u64,
+    pub blocks: u64,
+    pub lines: u64,
+    pub layers: u64,
+}
+
+/// A streaming encoder writing a `.gcz` to `W`. Feed it whole blocks with
+/// [`Encoder::push_block`] (or let [`encode_reader`] cut them), then call
+/// [`Encoder::finish`].
+pub struct Encoder<W: Write> {
+    w: W,
+    opts: EncodeOptions,
+    offset: u64,
+    index: Vec<IndexEntry>,
+    hasher: Xxh3,
+    decoded: u64,
+    lines: u64,
+    tracker: LayerTracker,
+    mid_line: bool,
+}
+
+impl<W: Write> Encoder<W> {
+    /// Writes the file header. `original_size` is `None` when not known in advance.
+    pub fn new(mut w: W, opts: EncodeOptions, original_size: Option<u64>) -> Result<Self> {
+        if opts.block_size == 0 || opts.block_size > MAX_BLOCK_SIZE {
+            return Err(Error::Io(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!("block size must be 1..={MAX_BLOCK_SIZE} bytes"),
+            )));
+        }
+        let h = FileHeader {
+            version: VERSION,
+            flags: 0,
+            block_size: opts.block_size as u32,
+            original_size: original_size.unwrap_or(SIZE_UNKNOWN),
+        };
+        let b = h.to_bytes();
+        w.write_all(&b)?;
+        Ok(Encoder {
+            w,
+            opts,
+            offset: b.len() as u64,
+            index: Vec::new(),
+            hasher: Xxh3::new(),
+            decoded: 0,
+            lines: 0,
+            tracker: LayerTracker::new(),
+            mid_line: false,
+        })
+    }
+
+    /// Finds where the next block ends in `buf` (which holds at least
+    /// `2 * block_size + 1` bytes unless `eof`), advancing the layer tracker
+    /// over the lines it takes. Returns (cut, first_layer, first_z, layer_start).
+    fn cut(&mut self, buf: &[u8], eof: bool) -> (usize, u64, f64, bool) {
+        let target = self.opts.block_size;
+        let max = 2 * target;
+        let mut pos = 0usize;
+        let mut first_layer = self.tracker.layer;
+        let mut first_z = self.tracker.z;
+        let mut layer_start = false;
+        let mut mid = self.mid_line;
+        while pos < buf.len() {
+            let end = match memchr::memchr(b'\n', &buf[pos..]) {
+                Some(i) => pos + i + 1,
+                None if eof => buf.len(),
+                None => pos + max + 1, // an unfinished line: treat as long
+            };
+            let line = &buf[pos..end.min(buf.len())];
+            let starts = !mid && self.tracker.starts_layer(line);
+            if pos > 0 && starts && pos >= target {
+                break;
+            }
+            if end > max {
+                if pos > 0 {
+                    break;
+                }
+                // One line longer than the maximum block: cut inside it.
+                pos = max.min(buf.len());
+                self.mid_line = true;
+                return (pos, first_layer, first_z, layer_start);
+            }
+            if !mid {
+                self.tracker.feed(line);
+                if pos == 0 && starts {
+                    layer_start = true;
+                    first_layer = self.tracker.layer;
+                }
+            }
+            if self.tracker.layer == first_layer {
+                first_z = self.tracker.z;
+            }
+            mid = false;
+            pos = end;
+        }
+        self.mid_line = false;
+        (pos, first_layer, first_z, layer_start)
+    }
+
+    /// Encodes `data` as one block.
+    fn write_block(
+        &mut self,
+        data: &[u8],
+        first_layer: u64,
+        first_z: f64,
+        flags: u32,
+    ) -> Result<()> {
+        let so = StreamOptions {
+            zstd_level: self.opts.zstd_level,
+        };
+        let verbatim = || model::verbatim::encode(data);
+        let (model_id, streams): (u8, Vec<RawStream>) = match self.opts.model {
+            ModelChoice::Verbatim => (MODEL_VERBATIM, verbatim()),
+            ModelChoice::Auto => match model::columnar_encode(data) {
+                Some(s) => (MODEL_COLUMNAR, s),
+                None => (MODEL_VERBATIM, verbatim()),
+            },
+        };
+        let coded = code_streams(&streams, &so);
+        let (model_id, coded) = if model_id != MODEL_VERBATIM {
+            let size: usize = coded.iter().map(|(_, b)| b.len()).sum();
+            // Keep verbatim if the model did not pay (random bytes, tiny blocks).
+            if size > data.len() / 2 {
+                let v = code_streams(&verbatim(), &so);
+                let vs: usize = v.iter().map(|(_, b)| b.len()).sum();
+                if vs < size {
+                    (MODEL_VERBATIM, v)
+                } else {
+                    (model_id, coded)
+                }
+            } else {
+                (model_id, coded)
+            }
+        } else {
+            (model_id, coded)
+        };
+        let lines = memchr::memchr_iter(b'\n', data).count() as u64;
+        let h = BlockHeader {
+            n: self.index.len() as u64,
+            decoded_offset: self.decoded,
+            decoded_size: data.len() as u64,
+            first_line: self.lines,
+            lines,
+            first_layer,
+            first_z,
+            flags,
+            model: model_id,
+            streams: coded.iter().map(|(e, _)| *e).collect(),
+            xxh3: xxh3_64(data),
+        };
+        let payload: Vec<&[u8]> = coded.iter().map(|(_, b)| b.as_slice()).collect();
+        let framed = frame_block(&h.to_bytes(), &payload);
+        self.w.write_all(&framed)?;
+        self.index.push(h.index_entry(self.offset));
+        self.offset += framed.len() as u64;
+        self.hasher.update(data);
+        self.decoded += data.len() as u64;
+        self.lines += lines;
+        Ok(())
+    }
+
+    /// Writes the index and footer; returns the writer and the statistics.
+    pub fn finish(mut self) -> Result<(W, EncodeStats)> {
+        let idx = index_bytes(&self.index);
+        self.w.write_all(&idx)?;
+        let f = Footer {
+            index_offset: self.offset,
+            original_size: self.decoded,
+            content_xxh3: self.hasher.digest(),
+            blocks: self.index.len() as u32,
+        };
+        self.w.write_all(&f.to_bytes())?;
+        self.w.flush()?;
+        let stats = EncodeStats {
+            original_size: self.decoded,
+            encoded_size: self.offset + idx.len() as u64 + f.to_bytes().len() as u64,
+            blocks: self.index.len() as u64,
+            lines: self.lines,
+            layers: self.tracker.layer,
+        };
+        Ok((self.w, stats))
+    }
+
+    /// Encodes the blocks of `buf` that are complete; returns how many bytes it consumed.
+    /// With `eof`, consumes everything.
+    fn push(&mut self, buf: &[u8], eof: bool) -> Result<usize> {
+        let mut done = 0;
+        while done < buf.len() {
+            let rest = &buf[done..];
+            if !eof && rest.len() <= 2 * self.opts.block_size {
+                break;
+            }
+            let was_mid = self.mid_line;
+            let (cut, layer, z, layer_start) = self.cut(rest, eof);
+            let mut flags = 0;
+            if layer_start {
+                flags |= BLOCK_LAYER_START;
+            }
+            if was_mid {
+                flags |= BLOCK_MID_LINE;
+            }
+            self.write_block(&rest[..cut], layer, z, flags)?;
+            done += cut;
+        }
+        Ok(done)
+    }
+}
+
+fn code_streams(streams: &[RawStream], so: &StreamOptions) -> Vec<(StreamEntry, Vec<u8>)> {
+    streams
+        .iter()
+        .map(|s| {
+            let (coding, bytes) = encode_stream(&s.data, s.kind, so);
+            (
+                StreamEntry {
+                    id: s.id,
+                    coding: coding as u8,
+                    raw_len: s.data.len() as u64,
+                    coded_len: bytes.len() as u64,
+                },
+                bytes,
+            )
+        })
+        .collect()
+}
+
+/// Encodes a whole buffer (e.g. a memory-mapped file) to `w`.
+pub fn encode_to<W: Write>(input: &[u8], w: W, opts: &EncodeOptions) -> Result<EncodeStats> {
+    let mut e = Encoder::new(w, *opts, Some(input.len() as u64))?;
+    e.push(input, true)?;
+    Ok(e.finish()?.1)
+}
+
+/// Encodes a whole buffer to a new vector.
+pub fn encode(input: &[u8], opts: &EncodeOptions) -> Result<Vec<u8>> {
+    let mut out = Vec::with_capacity(input.len() / 8 + 128);
+    encode_to(input, &mut out, opts)?;
+    Ok(out)
+}
+
+/// Encodes everything `r` yields, holding at most about `2 * block_size +
+/// 64 KiB` of input at a time. `progress` is called with the number of input
+/// bytes consumed so far.
+pub fn encode_reader<R: Read, W: Write>(
+    mut r: R,
+    w: W,
+    opts: &EncodeOptions,
+    original_size: Option<u64>,
+    mut progress: impl FnMut(u64),
+) -> Result<EncodeStats> {
+    let mut e = Encoder::new(w, *opts, original_size)?;
+    let want = 2 * opts.block_size + 1;
+    let mut buf: Vec<u8> = Vec::with_capacity(want + (64 << 10));
+    let mut total = 0u64;
+    let mut eof = false;
+    while !eof {
+        while buf.len() < want {
+            let old = buf.len();
+            buf.resize(old + (64 << 10).max(want - old), 0);
+            let n = loop {
+                match r.read(&mut buf[old..]) {
+                    Ok(n) => break n,
+                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                    Err(e) => return Err(e.into()),
+                }
+            };
+            buf.truncate(old + n);
+            total += n as u64;
+            if n == 0 {
+                eof = true;
+                break;
+            }
+        }
+        let used = e.push(&buf, eof)?;
+        buf.drain(..used);
+        progress(total);
+    }
+    Ok(e.finish()?.1)
+}
