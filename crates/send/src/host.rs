@@ -242,6 +242,8 @@ pub struct Host<'a, P: Read + Write> {
     last_activity: Instant,
     timeouts_in_row: u32,
     swallow_until: Option<Instant>,
+    /// The previous reply was a Resend.
+    after_resend: bool,
     /// Learned: does this firmware send `ok` after `Resend:`?
     resend_ok: Option<bool>,
     last_resend: Option<u64>,
@@ -298,6 +300,7 @@ impl<'a, P: Read + Write> Host<'a, P> {
             last_activity: Instant::now(),
             timeouts_in_row: 0,
             swallow_until: None,
+            after_resend: false,
             resend_ok: None,
             last_resend: None,
             resends_in_row: 0,
@@ -439,7 +442,8 @@ impl<'a, P: Read + Write> Host<'a, P> {
         let mut last = Instant::now();
         while Instant::now() < end && last.elapsed() < quiet {
             let rs = self.poll()?;
-            if !rs.is_empty() {
+            // Temperature auto-reports do not count as talk.
+            if rs.iter().any(|r| !matches!(r, Reply::Temperature { .. })) {
                 last = Instant::now();
             }
             for r in rs {
@@ -671,6 +675,12 @@ impl<'a, P: Read + Write> Host<'a, P> {
     }
 
     fn handle(&mut self, r: Reply) -> Result<(), SendError> {
+        let after_resend = std::mem::take(&mut self.after_resend);
+        if after_resend && !matches!(r, Reply::Ok { .. }) && self.swallow_until.is_some() {
+            // Not an ok right after the Resend: this firmware sends none.
+            self.swallow_until = None;
+            self.resend_ok.get_or_insert(false);
+        }
         match r {
             Reply::Ok {
                 line,
@@ -683,13 +693,18 @@ impl<'a, P: Read + Write> Host<'a, P> {
                 if let Some(b) = buffer {
                     self.note_buffer(b);
                 }
-                if let Some(until) = self.swallow_until {
-                    if Instant::now() < until || self.resend_ok == Some(true) {
-                        self.swallow_until = None;
-                        self.resend_ok = Some(true);
-                        self.report.swallowed_oks += 1;
-                        return Ok(());
-                    }
+                // Marlin 1.x prints "ok" right after "Resend:" (in the same
+                // function, so nothing comes between). Known style: swallow
+                // it; unknown: it is the companion if we held back (grace).
+                if after_resend
+                    && line.is_none()
+                    && (self.resend_ok == Some(true)
+                        || (self.resend_ok.is_none() && self.swallow_until.is_some()))
+                {
+                    self.swallow_until = None;
+                    self.resend_ok = Some(true);
+                    self.report.swallowed_oks += 1;
+                    return Ok(());
                 }
                 let advanced = planner.is_some() || buffer.is_some();
                 match line {
@@ -729,6 +744,7 @@ impl<'a, P: Read + Write> Host<'a, P> {
                 self.last_activity = Instant::now();
                 self.timeouts_in_row = 0;
                 self.resend(n)?;
+                self.after_resend = true;
             }
             Reply::Busy => {
                 self.report.busy += 1;
@@ -790,10 +806,6 @@ impl<'a, P: Read + Write> Host<'a, P> {
     fn resend(&mut self, n: u64) -> Result<(), SendError> {
         self.report.resend_requests += 1;
         self.uncertain = false;
-        // The extra ok of Marlin 1.x may follow any Resend.
-        if self.resend_ok != Some(false) {
-            self.swallow_until = Some(Instant::now() + self.cfg.resend_ok_grace);
-        }
         if self.ignore_dups > 0 && self.last_resend == Some(n) {
             self.ignore_dups -= 1;
             self.report.resend_duplicates += 1;
@@ -802,7 +814,6 @@ impl<'a, P: Read + Write> Host<'a, P> {
         }
         if n == self.next_n {
             // Everything we sent arrived; nothing to re-send.
-            self.ack_all();
             return Ok(());
         }
         let oldest = self.history.front().map_or(self.next_n, |s| s.n);
@@ -834,9 +845,16 @@ impl<'a, P: Read + Write> Host<'a, P> {
             later.saturating_sub(1)
         };
         self.last_resend = Some(n);
-        self.inflight.clear();
-        self.inflight_bytes = 0;
+        // Lines before n were accepted (their oks come when they are
+        // executed); n and later ones were rejected or flushed.
+        self.inflight.retain(|f| f.n < n);
+        self.inflight_bytes = self.inflight.iter().map(|f| f.bytes).sum();
         self.cursor = Some(n);
+        // Not knowing yet whether an ok follows Resend, hold the re-sent
+        // line back a moment so that ok cannot be mistaken for its ack.
+        if self.resend_ok.is_none() && self.inflight.is_empty() {
+            self.swallow_until = Some(Instant::now() + self.cfg.resend_ok_grace);
+        }
         Ok(())
     }
 

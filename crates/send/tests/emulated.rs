@@ -349,3 +349,132 @@ fn stop_flag_finishes_cleanly() {
     assert_eq!(all, expected(&text));
     assert!(r2.lines > 0);
 }
+
+#[test]
+fn meatpack_on_the_wire() {
+    let text = gcode(300);
+    let emu = EmuConfig {
+        meatpack: true,
+        faults: vec![Fault::Corrupt { n: 50, times: 1 }, Fault::DropOk { n: 70 }],
+        ..EmuConfig::default()
+    };
+    let cfg = Config {
+        meatpack: true,
+        ..Config::fast()
+    };
+    let (r, log) = run(&text, cfg, emu);
+    let r = r.unwrap();
+    assert_exact(&text, &r, &log);
+    assert!(r.meatpack && log.meatpack_on);
+    // Packed G-code of these lines is ~60% of the plain bytes.
+    assert!(r.wire_bytes * 10 < r.plain_bytes * 7, "{r:?}");
+    assert_eq!(log.wire_bytes as u64, r.wire_bytes);
+}
+
+#[test]
+fn meatpack_refused_sends_plain() {
+    let text = gcode(40);
+    let cfg = Config {
+        meatpack: true,
+        ..Config::fast()
+    };
+    let (r, log) = run(&text, cfg, EmuConfig::default());
+    let r = r.unwrap();
+    assert_exact(&text, &r, &log);
+    assert!(!r.meatpack);
+    // The firmware without MeatPack saw one garbage line (the request) and nothing else.
+    let unnumbered: Vec<_> = log.executed.iter().filter(|e| e.n.is_none()).collect();
+    assert_eq!(unnumbered.len(), 1, "{unnumbered:?}");
+}
+
+#[test]
+fn pipelined_with_advanced_ok_respects_the_receive_buffer() {
+    let text = gcode(400);
+    let emu = EmuConfig {
+        advanced_ok: true,
+        exec_time: Duration::from_micros(300),
+        bufsize: 8,
+        ..EmuConfig::default()
+    };
+    let cfg = Config {
+        pipeline: true,
+        ..Config::fast()
+    };
+    let (r, log) = run(&text, cfg, emu);
+    let r = r.unwrap();
+    assert_exact(&text, &r, &log);
+    assert!(r.advanced_ok);
+    assert_eq!(log.rx_overflow, 0);
+    assert!(log.rx_peak <= 127, "peak {}", log.rx_peak);
+    // More than one line was in the buffer at once.
+    assert!(log.rx_peak > 60, "peak {}", log.rx_peak);
+}
+
+#[test]
+fn pipelined_with_faults() {
+    let text = gcode(220);
+    for (advanced_ok, ok_after_resend) in
+        [(true, false), (false, false), (true, true), (false, true)]
+    {
+        let emu = EmuConfig {
+            advanced_ok,
+            ok_after_resend,
+            exec_time: Duration::from_micros(200),
+            faults: vec![
+                Fault::Corrupt { n: 20, times: 1 },
+                Fault::Corrupt { n: 21, times: 1 },
+                Fault::Lose { n: 90, times: 1 },
+                Fault::DropOk { n: 150 },
+                Fault::Corrupt { n: 200, times: 3 },
+            ],
+            ..EmuConfig::default()
+        };
+        let cfg = Config {
+            pipeline: true,
+            ..Config::fast()
+        };
+        let (r, log) = run(&text, cfg, emu);
+        let r = r.unwrap_or_else(|e| {
+            panic!("advanced_ok={advanced_ok} ok_after_resend={ok_after_resend}: {e}")
+        });
+        assert_exact(&text, &r, &log);
+        assert_eq!(log.rx_overflow, 0, "{r:?}");
+        eprintln!("advanced_ok={advanced_ok} ok_after_resend={ok_after_resend}: {r:?}");
+    }
+}
+
+#[test]
+fn too_big_a_budget_overflows_the_emulated_buffer() {
+    // The check above can fail: a host that ignores the 128-byte buffer
+    // loses bytes in the emulator. (Recovery is not asserted: with bytes
+    // lost mid-line, the 8-bit XOR checksum lets about one damaged line in
+    // 256 through, which is why the budget matters.) Stopped after 1 s.
+    let text = gcode(100);
+    let emu = EmuConfig {
+        exec_time: Duration::from_millis(2),
+        ..EmuConfig::default()
+    };
+    let cfg = Config {
+        pipeline: true,
+        rx_budget: 4000,
+        pipeline_lines: 64,
+        drain_timeout: Duration::from_millis(200),
+        ..Config::fast()
+    };
+    let (printer, port) = Emulator::spawn(emu).unwrap();
+    let program = Program::new(
+        lines_from_reader(Cursor::new(text.as_bytes().to_vec())),
+        StartAt::Beginning,
+    );
+    let stop = Arc::new(AtomicBool::new(false));
+    let s2 = stop.clone();
+    std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_secs(1));
+        s2.store(true, std::sync::atomic::Ordering::SeqCst);
+    });
+    let t = Instant::now();
+    let _ = send(cfg, port, program, stop, &mut Quiet);
+    assert!(t.elapsed() < Duration::from_secs(3));
+    let log = printer.finish();
+    assert!(log.rx_overflow > 0);
+}
