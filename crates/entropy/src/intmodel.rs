@@ -193,18 +193,18 @@ impl IntModel {
     }
 }
 
-/// Number of contexts used by [`encode_ints_adaptive`].
-pub const ADAPTIVE_CONTEXTS: usize = 20;
+/// Number of contexts used by [`encode_ints_order0`].
+const ADAPTIVE_CONTEXTS: usize = 20;
 
-/// Context that [`encode_ints_adaptive`] uses after value `prev`.
 #[inline]
-pub fn adaptive_context(prev: i64) -> usize {
+fn adaptive_context(prev: i64) -> usize {
     bucket(prev).min(ADAPTIVE_CONTEXTS - 1)
 }
 
 /// Codes a whole stream of signed integers with one [`IntModel`], each value
-/// conditioned on the bucket of the previous one ([`adaptive_context`]).
-pub fn encode_ints_adaptive(values: &[i64]) -> Vec<u8> {
+/// conditioned on the bucket of the previous one; no repeat prediction
+/// (compare [`encode_ints_adaptive`](crate::encode_ints_adaptive)).
+pub fn encode_ints_order0(values: &[i64]) -> Vec<u8> {
     let mut enc = RangeEncoder::with_capacity(values.len() + 16);
     let mut model = IntModel::with_contexts(ADAPTIVE_CONTEXTS);
     let mut prev = 0i64;
@@ -215,11 +215,11 @@ pub fn encode_ints_adaptive(values: &[i64]) -> Vec<u8> {
     enc.finish()
 }
 
-/// Decodes `n` values written by [`encode_ints_adaptive`], appending them to
+/// Decodes `n` values written by [`encode_ints_order0`], appending them to
 /// `out`. `n` must be bounded by the caller (at most `n` values are
 /// allocated). Any input gives `Ok` or `Err`, never a panic; a stream that
 /// is truncated, inconsistent or longer than its values is an `Err`.
-pub fn decode_ints_adaptive(buf: &[u8], n: usize, out: &mut Vec<i64>) -> Result<(), crate::Error> {
+pub fn decode_ints_order0(buf: &[u8], n: usize, out: &mut Vec<i64>) -> Result<(), crate::Error> {
     let mut dec = RangeDecoder::new(buf)?;
     let mut model = IntModel::with_contexts(ADAPTIVE_CONTEXTS);
     out.reserve(n);
@@ -277,7 +277,7 @@ mod tests {
         round_trip_signed(&vals, 1);
         round_trip_signed(&vals, 7);
         let mut out = Vec::new();
-        decode_ints_adaptive(&encode_ints_adaptive(&vals), vals.len(), &mut out).unwrap();
+        decode_ints_order0(&encode_ints_order0(&vals), vals.len(), &mut out).unwrap();
         assert_eq!(out, vals);
     }
 
@@ -300,9 +300,9 @@ mod tests {
 
     #[test]
     fn empty_stream() {
-        let bytes = encode_ints_adaptive(&[]);
+        let bytes = encode_ints_order0(&[]);
         let mut out = vec![5];
-        decode_ints_adaptive(&bytes, 0, &mut out).unwrap();
+        decode_ints_order0(&bytes, 0, &mut out).unwrap();
         assert_eq!(out, vec![5]);
     }
 
@@ -312,10 +312,10 @@ mod tests {
         let vals: Vec<i64> = (0..10_000)
             .map(|i| if i % 10 == 0 { (i % 7) - 3 } else { 0 })
             .collect();
-        let bytes = encode_ints_adaptive(&vals);
+        let bytes = encode_ints_order0(&vals);
         assert!(bytes.len() < 1500, "{} bytes", bytes.len());
         let mut out = Vec::new();
-        decode_ints_adaptive(&bytes, vals.len(), &mut out).unwrap();
+        decode_ints_order0(&bytes, vals.len(), &mut out).unwrap();
         assert_eq!(out, vals);
     }
 
@@ -346,9 +346,9 @@ mod tests {
     proptest! {
         #[test]
         fn prop_round_trip_any_i64(vals in proptest::collection::vec(any::<i64>(), 0..300)) {
-            let bytes = encode_ints_adaptive(&vals);
+            let bytes = encode_ints_order0(&vals);
             let mut out = Vec::new();
-            decode_ints_adaptive(&bytes, vals.len(), &mut out).unwrap();
+            decode_ints_order0(&bytes, vals.len(), &mut out).unwrap();
             prop_assert_eq!(out, vals);
         }
 
@@ -377,16 +377,16 @@ mod tests {
         #[test]
         fn prop_random_bytes_never_panic(buf in proptest::collection::vec(any::<u8>(), 0..200), n in 0usize..500) {
             let mut out = Vec::new();
-            let _ = decode_ints_adaptive(&buf, n, &mut out);
+            let _ = decode_ints_order0(&buf, n, &mut out);
             prop_assert!(out.len() <= n);
         }
 
         #[test]
         fn prop_truncated_stream_is_error(vals in proptest::collection::vec(-100_000i64..100_000, 1..500), cut in 1usize..8) {
-            let bytes = encode_ints_adaptive(&vals);
+            let bytes = encode_ints_order0(&vals);
             let cut = cut.min(bytes.len());
             let mut out = Vec::new();
-            let r = decode_ints_adaptive(&bytes[..bytes.len() - cut], vals.len(), &mut out);
+            let r = decode_ints_order0(&bytes[..bytes.len() - cut], vals.len(), &mut out);
             prop_assert!(r.is_err());
         }
     }

@@ -56,15 +56,17 @@ mod bits;
 mod intmodel;
 mod range;
 mod rans;
+mod stream;
 
-pub use intmodel::{
-    adaptive_context, bucket, bucket_unsigned, decode_ints_adaptive, encode_ints_adaptive,
-    IntModel, ADAPTIVE_CONTEXTS,
-};
+pub use intmodel::{bucket, bucket_unsigned, decode_ints_order0, encode_ints_order0, IntModel};
 pub use range::{BitModel, BitTree, RangeDecoder, RangeEncoder};
 pub use rans::{
     decode_bytes_static, decode_ints_static, decode_uints_static, encode_bytes_static,
     encode_ints_static, encode_uints_static, RANS_PROB_BITS,
+};
+pub use stream::{
+    decode_ints_adaptive, encode_ints_adaptive, encode_ints_adaptive_with, IntStreamModel,
+    MatchModel, RepeatPredictor, StreamConfig,
 };
 
 /// Errors from decoding an entropy-coded stream. Offsets are byte offsets

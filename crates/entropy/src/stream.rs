@@ -1,0 +1,458 @@
+//! Adaptive integer *stream* model: an [`IntModel`] behind two predictors
+//! of repeats.
+//!
+//! G-code number streams repeat: perimeters come back layer after layer,
+//! infill zig-zags alternate the same few deltas, feedrates cycle through a
+//! handful of values. An order-0 integer model cannot see that, LZ coders
+//! (zstd, xz) can. [`IntStreamModel`] codes each value as
+//! 1. "equals the [`MatchModel`]'s prediction" (an LZ-style pointer into the
+//!    stream's own history, found by hashing the last two values and kept
+//!    going across single misses), an adaptive flag whose context is the
+//!    match length and the last two outcomes; else
+//! 2. "equals the [`RepeatPredictor`]'s guess" (the value that followed the
+//!    previous value last time), if that guess differs; else
+//! 3. the value itself with an [`IntModel`] whose context is the bucket and
+//!    sign of the previous value.
+
+use crate::intmodel::{bucket, IntModel};
+use crate::range::{BitModel, RangeDecoder, RangeEncoder};
+
+/// Remembers which value followed each recent context (hash of the last
+/// `order` values) and predicts it.
+#[derive(Clone, Debug)]
+pub struct RepeatPredictor {
+    /// (value, tag); tag 0 = empty.
+    table: Vec<(i64, u32)>,
+    mask: usize,
+    order: usize,
+    hist: [i64; 4],
+    slot: usize,
+    tag: u32,
+}
+
+#[inline(always)]
+fn mix(h: u64, v: i64) -> u64 {
+    (h ^ v as u64)
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .rotate_left(29)
+}
+
+impl RepeatPredictor {
+    /// A predictor with `1 << log2_size` slots (16 bytes each;
+    /// `log2_size` is clamped to 4..=24) over the last `order` values
+    /// (clamped to 1..=4).
+    pub fn new(log2_size: u32, order: usize) -> Self {
+        let size = 1usize << log2_size.clamp(4, 24);
+        let mut p = RepeatPredictor {
+            table: vec![(0, 0); size],
+            mask: size - 1,
+            order: order.clamp(1, 4),
+            hist: [0; 4],
+            slot: 0,
+            tag: 1,
+        };
+        p.rehash();
+        p
+    }
+
+    #[inline(always)]
+    fn rehash(&mut self) {
+        let mut h = self.order as u64;
+        for &v in &self.hist[..self.order] {
+            h = mix(h, v);
+        }
+        self.slot = (h as usize) & self.mask;
+        self.tag = ((h >> 40) as u32) | 1;
+    }
+
+    /// The value that followed the current context last time, if any.
+    #[inline(always)]
+    pub fn predict(&self) -> Option<i64> {
+        let (v, tag) = self.table[self.slot & self.mask];
+        (tag == self.tag).then_some(v)
+    }
+
+    /// Records that `v` followed the current context and moves on.
+    #[inline(always)]
+    pub fn update(&mut self, v: i64) {
+        self.table[self.slot & self.mask] = (v, self.tag);
+        self.hist = [v, self.hist[0], self.hist[1], self.hist[2]];
+        self.rehash();
+    }
+}
+
+/// LZ-style match model over the stream's own history: after the last
+/// `min_len` values hash to a context seen before, it follows the earlier
+/// occurrence and predicts the value that came next there, for as long as
+/// the predictions keep hitting (then it re-synchronises by hash).
+#[derive(Clone, Debug)]
+pub struct MatchModel {
+    hist: Vec<i64>,
+    /// Hash of the last `min_len` values -> history position after them (+1; 0 = empty).
+    table: Vec<u32>,
+    mask: usize,
+    min_len: usize,
+    ptr: usize,
+    len: usize,
+}
+
+impl MatchModel {
+    /// `1 << log2_size` hash slots (4 bytes each; clamped to 4..=24), hash
+    /// over the last `min_len` values (clamped to 1..=8). The history grows
+    /// by 8 bytes per coded value, so the caller's bound on the value count
+    /// bounds it.
+    pub fn new(log2_size: u32, min_len: usize) -> Self {
+        let size = 1usize << log2_size.clamp(4, 24);
+        MatchModel {
+            hist: Vec::new(),
+            table: vec![0; size],
+            mask: size - 1,
+            min_len: min_len.clamp(1, 8),
+            ptr: 0,
+            len: 0,
+        }
+    }
+
+    #[inline(always)]
+    fn ctx_hash(&self) -> Option<usize> {
+        let n = self.hist.len();
+        if n < self.min_len {
+            return None;
+        }
+        let mut h = self.min_len as u64;
+        for &v in &self.hist[n - self.min_len..] {
+            h = mix(h, v);
+        }
+        Some((h >> 20) as usize & self.mask)
+    }
+
+    /// Predicted next value and the current match length (0 = no match).
+    #[inline(always)]
+    pub fn predict(&self) -> Option<(i64, usize)> {
+        if self.ptr > 0 {
+            self.hist.get(self.ptr).map(|&v| (v, self.len))
+        } else {
+            None
+        }
+    }
+
+    /// Appends `v` to the history and moves the match on. After a miss the
+    /// match keeps going (like LZMA's "rep0" after a literal) unless the
+    /// hash finds a longer verified match.
+    #[inline(always)]
+    pub fn update(&mut self, v: i64) {
+        if self.ptr > 0 {
+            if self.hist.get(self.ptr) == Some(&v) {
+                self.len += 1;
+            } else {
+                self.len = 0;
+            }
+            self.ptr += 1;
+        }
+        self.hist.push(v);
+        let pos = self.hist.len();
+        if let Some(h) = self.ctx_hash() {
+            if self.len < self.min_len {
+                let cand = self.table[h] as usize;
+                if cand > 0 && cand < pos && cand != self.ptr {
+                    // Verify and measure the match backwards (bounded).
+                    let mut l = 0;
+                    while l < 32 && l < cand && self.hist[cand - 1 - l] == self.hist[pos - 1 - l] {
+                        l += 1;
+                    }
+                    if l >= self.min_len && l > self.len {
+                        self.ptr = cand;
+                        self.len = l;
+                    }
+                }
+            }
+            if pos <= u32::MAX as usize {
+                self.table[h] = pos as u32;
+            }
+        }
+        if self.ptr >= pos {
+            self.ptr = 0;
+            self.len = 0;
+        }
+    }
+}
+
+/// Configuration of an [`IntStreamModel`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StreamConfig {
+    /// Match model hash length in values (0 = no match model).
+    pub match_min_len: usize,
+    /// log2 of the match model's hash slots.
+    pub match_log2: u32,
+    /// Order of the second-guess repeat predictor (0 = none).
+    pub rep_order: usize,
+    /// log2 of the repeat predictor's slots.
+    pub rep_log2: u32,
+}
+
+impl Default for StreamConfig {
+    fn default() -> Self {
+        StreamConfig {
+            match_min_len: 2,
+            match_log2: 16,
+            rep_order: 1,
+            rep_log2: 12,
+        }
+    }
+}
+
+/// Contexts of the fallback [`IntModel`]: bucket of the previous value
+/// (capped at 19) times its sign.
+const STREAM_CONTEXTS: usize = 40;
+
+/// Adaptive model for one stream of signed integers: a match model's
+/// prediction, a second guess from a short-context repeat predictor, and
+/// [`IntModel`] fallback conditioned on the previous value's bucket. Use
+/// one per stream, on a shared or its own [`RangeEncoder`]; the decoder
+/// must make the same calls in the same order.
+#[derive(Clone, Debug)]
+pub struct IntStreamModel {
+    ints: IntModel,
+    mm: Option<MatchModel>,
+    rep: Option<RepeatPredictor>,
+    hit1: [BitModel; 64],
+    hit2: [BitModel; 4],
+    hits: usize,
+    prev: i64,
+}
+
+impl Default for IntStreamModel {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+#[inline(always)]
+fn len_bucket(len: usize) -> usize {
+    match len {
+        0..=7 => len,
+        8..=11 => 8,
+        12..=15 => 9,
+        16..=23 => 10,
+        24..=31 => 11,
+        _ => 12,
+    }
+}
+
+impl IntStreamModel {
+    /// Default configuration ([`StreamConfig::default`]).
+    pub fn new() -> Self {
+        Self::with_config(StreamConfig::default())
+    }
+
+    /// A model with the given predictors.
+    pub fn with_config(c: StreamConfig) -> Self {
+        IntStreamModel {
+            ints: IntModel::with_contexts(STREAM_CONTEXTS),
+            mm: (c.match_min_len > 0).then(|| MatchModel::new(c.match_log2, c.match_min_len)),
+            rep: (c.rep_order > 0).then(|| RepeatPredictor::new(c.rep_log2, c.rep_order)),
+            hit1: [BitModel::new(); 64],
+            hit2: [BitModel::new(); 4],
+            hits: 0,
+            prev: 0,
+        }
+    }
+
+    #[inline(always)]
+    fn ctx(&self) -> usize {
+        (bucket(self.prev).min(STREAM_CONTEXTS / 2 - 1) << 1) | (self.prev < 0) as usize
+    }
+
+    #[inline(always)]
+    fn guesses(&self) -> (Option<(i64, usize)>, Option<i64>) {
+        let g1 = self.mm.as_ref().and_then(|m| m.predict());
+        let g2 = self
+            .rep
+            .as_ref()
+            .and_then(|r| r.predict())
+            .filter(|&p| !matches!(g1, Some((q, _)) if q == p));
+        (g1, g2)
+    }
+
+    #[inline(always)]
+    fn update(&mut self, v: i64) {
+        if let Some(m) = self.mm.as_mut() {
+            m.update(v);
+        }
+        if let Some(r) = self.rep.as_mut() {
+            r.update(v);
+        }
+        self.prev = v;
+    }
+
+    /// Codes `v`.
+    #[inline]
+    pub fn encode(&mut self, enc: &mut RangeEncoder, v: i64) {
+        let (g1, g2) = self.guesses();
+        let mut done = false;
+        if let Some((p, len)) = g1 {
+            let hit = p == v;
+            enc.encode_bit(
+                &mut self.hit1[(len_bucket(len) << 2 | (self.hits & 3)) & 63],
+                hit,
+            );
+            self.hits = (self.hits << 1) | hit as usize;
+            done = hit;
+        }
+        if !done {
+            if let Some(p) = g2 {
+                let hit = p == v;
+                enc.encode_bit(
+                    &mut self.hit2[(g1.is_some() as usize) << 1 | (self.hits & 1)],
+                    hit,
+                );
+                done = hit;
+            }
+        }
+        if !done {
+            let ctx = self.ctx();
+            self.ints.encode(enc, ctx, v);
+        }
+        self.update(v);
+    }
+
+    /// Decodes a value.
+    #[inline]
+    pub fn decode(&mut self, dec: &mut RangeDecoder<'_>) -> i64 {
+        let (g1, g2) = self.guesses();
+        let mut v = None;
+        if let Some((p, len)) = g1 {
+            let hit = dec.decode_bit(&mut self.hit1[(len_bucket(len) << 2 | (self.hits & 3)) & 63]);
+            self.hits = (self.hits << 1) | hit as usize;
+            if hit {
+                v = Some(p);
+            }
+        }
+        if v.is_none() {
+            if let Some(p) = g2 {
+                if dec.decode_bit(&mut self.hit2[(g1.is_some() as usize) << 1 | (self.hits & 1)]) {
+                    v = Some(p);
+                }
+            }
+        }
+        let v = match v {
+            Some(v) => v,
+            None => {
+                let ctx = self.ctx();
+                self.ints.decode(dec, ctx)
+            }
+        };
+        self.update(v);
+        v
+    }
+}
+
+/// Codes `values` with an [`IntStreamModel`] of configuration `c` on its
+/// own range coder.
+pub fn encode_ints_adaptive_with(values: &[i64], c: StreamConfig) -> Vec<u8> {
+    let mut enc = RangeEncoder::with_capacity(values.len() + 16);
+    let mut model = IntStreamModel::with_config(c);
+    for &v in values {
+        model.encode(&mut enc, v);
+    }
+    enc.finish()
+}
+
+/// Codes a whole stream of signed integers (full `i64` range) with one
+/// [`IntStreamModel`] on its own range coder.
+pub fn encode_ints_adaptive(values: &[i64]) -> Vec<u8> {
+    encode_ints_adaptive_with(values, StreamConfig::default())
+}
+
+/// Decodes `n` values written by [`encode_ints_adaptive`], appending them to
+/// `out`. `n` must be bounded by the caller (at most `n` values are
+/// allocated). Any input gives `Ok` or `Err`, never a panic; a stream that
+/// is truncated, inconsistent or longer than its values is an `Err`, and
+/// then `out` is restored to its previous length.
+pub fn decode_ints_adaptive(buf: &[u8], n: usize, out: &mut Vec<i64>) -> Result<(), crate::Error> {
+    let mut dec = RangeDecoder::new(buf)?;
+    let mut model = IntStreamModel::new();
+    let start = out.len();
+    out.reserve(n);
+    for _ in 0..n {
+        out.push(model.decode(&mut dec));
+    }
+    let r = dec.finish();
+    if r.is_err() {
+        out.truncate(start);
+    }
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn predictor_learns_repeats() {
+        let mut p = RepeatPredictor::new(10, 2);
+        assert_eq!(p.predict(), None);
+        for &v in &[1, 2, 3, 1, 2] {
+            p.update(v);
+        }
+        assert_eq!(p.predict(), Some(3));
+    }
+
+    #[test]
+    fn repeated_pattern_is_nearly_free() {
+        let pattern: Vec<i64> = (0..500).map(|i| (i * 7919 % 20011) - 10000).collect();
+        let vals: Vec<i64> = pattern.iter().cycle().take(500 * 20).copied().collect();
+        let once = encode_ints_adaptive(&pattern).len();
+        let all = encode_ints_adaptive(&vals).len();
+        assert!(all < once * 2, "once {once} all {all}");
+        let mut out = Vec::new();
+        decode_ints_adaptive(&encode_ints_adaptive(&vals), vals.len(), &mut out).unwrap();
+        assert_eq!(out, vals);
+    }
+
+    #[test]
+    fn edge_values_and_empty() {
+        let vals = [0, i64::MIN, i64::MAX, -1, 1, i64::MIN, i64::MAX, 0, 0];
+        let mut out = Vec::new();
+        decode_ints_adaptive(&encode_ints_adaptive(&vals), vals.len(), &mut out).unwrap();
+        assert_eq!(out, vals);
+        out.clear();
+        decode_ints_adaptive(&encode_ints_adaptive(&[]), 0, &mut out).unwrap();
+        assert!(out.is_empty());
+    }
+
+    proptest! {
+        #[test]
+        fn prop_round_trip(vals in proptest::collection::vec(
+            prop_oneof![4 => Just(0i64), 4 => -3i64..4, 2 => -3000i64..3000, 1 => any::<i64>()],
+            0..2000), order in 1usize..5, log2 in 4u32..12) {
+            let mut enc = RangeEncoder::new();
+            let c = StreamConfig { match_min_len: order, match_log2: log2, rep_order: 5 - order, rep_log2: log2 };
+            let mut m = IntStreamModel::with_config(c);
+            for &v in &vals { m.encode(&mut enc, v); }
+            let bytes = enc.finish();
+            let mut dec = RangeDecoder::new(&bytes).unwrap();
+            let mut m = IntStreamModel::with_config(c);
+            for &v in &vals { prop_assert_eq!(m.decode(&mut dec), v); }
+            prop_assert!(dec.finish().is_ok());
+        }
+
+        #[test]
+        fn prop_random_bytes_never_panic(buf in proptest::collection::vec(any::<u8>(), 0..200), n in 0usize..500) {
+            let mut out = Vec::new();
+            match decode_ints_adaptive(&buf, n, &mut out) {
+                Ok(()) => prop_assert_eq!(out.len(), n),
+                Err(_) => prop_assert!(out.is_empty()),
+            }
+        }
+
+        #[test]
+        fn prop_truncated_stream_is_error(vals in proptest::collection::vec(-100_000i64..100_000, 1..500), cut in 1usize..8) {
+            let bytes = encode_ints_adaptive(&vals);
+            let cut = cut.min(bytes.len());
+            let mut out = Vec::new();
+            prop_assert!(decode_ints_adaptive(&bytes[..bytes.len() - cut], vals.len(), &mut out).is_err());
+        }
+    }
+}
