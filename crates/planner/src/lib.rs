@@ -22,7 +22,10 @@
 pub mod cells;
 pub mod geom;
 pub mod layer;
+pub mod plan;
+pub mod report;
 pub mod solid;
+pub mod svg;
 
 pub use cells::{CellSpec, Cells};
 pub use layer::{LayerGraph, NodeKey, Numbering};

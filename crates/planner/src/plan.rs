@@ -1,0 +1,334 @@
+//! Orchestration: solid + cells -> per-layer graphs -> per-layer walks ->
+//! paths.txt/corners.txt model and metrics.
+
+use crate::cells::{CellSpec, Cells};
+use crate::layer::{self, LayerGraph, Numbering};
+use crate::solid::Solid;
+use crate::PlanError;
+use gcz_traverse::{by_name, metrics, Graph, Point, Step, Walk};
+use std::time::{Duration, Instant};
+
+/// One layer's geometry, numbered.
+#[derive(Clone, Debug)]
+pub struct LayerGeom {
+    /// Height of the cutting plane (middle of the layer).
+    pub z_cut: f64,
+    /// Height the nozzle prints at (top of the layer).
+    pub z: f64,
+    pub graph: LayerGraph,
+    /// Print-wide node number of each `graph.nodes[i]`.
+    pub numbers: Vec<u32>,
+}
+
+impl LayerGeom {
+    /// The layer as a plain traversal graph (node ids = node numbers).
+    pub fn to_graph(&self) -> Result<Graph, PlanError> {
+        let nodes = self
+            .graph
+            .nodes
+            .iter()
+            .zip(&self.numbers)
+            .map(|((_, p), &n)| (n, Point::new(p[0], p[1])));
+        let mut seen = std::collections::HashSet::new();
+        let edges: Vec<(u32, u32)> = self
+            .graph
+            .edges
+            .iter()
+            .map(|e| (self.numbers[e.a as usize], self.numbers[e.b as usize]))
+            .filter(|&(a, b)| a != b && seen.insert((a.min(b), a.max(b))))
+            .collect();
+        Graph::new(nodes, edges).map_err(|e| PlanError::Invalid(format!("layer z={}: {e}", self.z)))
+    }
+}
+
+/// The layer heights of a solid: planes at `(k + 1/2) lh`, printed at
+/// `(k + 1) lh`, for every layer whose top is within the solid.
+pub fn layer_heights(solid: &Solid, layer_height: f64) -> Vec<(f64, f64)> {
+    let b = solid.bbox();
+    let h = b.max[2] - b.min[2];
+    let n = ((h / layer_height) + 1e-9).floor().max(0.0) as usize;
+    (0..n)
+        .map(|k| {
+            (
+                b.min[2] + (k as f64 + 0.5) * layer_height,
+                b.min[2] + (k as f64 + 1.0) * layer_height,
+            )
+        })
+        .collect()
+}
+
+/// All layers' geometry (sections, cell diagrams, overlay, numbering).
+/// Empty sections are left out. A prism (cube, holed block) with grid cells
+/// has the same graph on every layer, so it is built once and copied.
+pub fn build_geometry(
+    solid: &Solid,
+    spec: &CellSpec,
+    layer_height: f64,
+) -> Result<Vec<LayerGeom>, PlanError> {
+    if !(layer_height.is_finite() && layer_height > 0.0) {
+        return Err(PlanError::Invalid(format!(
+            "layer height {layer_height} must be > 0"
+        )));
+    }
+    let heights = layer_heights(solid, layer_height);
+    if heights.len() > 100_000 {
+        return Err(PlanError::Invalid(format!(
+            "{} layers is too many (at most 100000)",
+            heights.len()
+        )));
+    }
+    let b = solid.bbox();
+    let cells = Cells::new(spec, b.min, b.max);
+    let cuts: Vec<f64> = heights.iter().map(|h| h.0).collect();
+    let sections = solid.sections(&cuts);
+    let same_every_layer = solid.is_prism() && matches!(spec, CellSpec::Grid { .. });
+    let mut numbering = Numbering::new();
+    let mut out = Vec::with_capacity(heights.len());
+    let mut first: Option<LayerGraph> = None;
+    for (sec, &(z_cut, z)) in sections.iter().zip(&heights) {
+        if sec.rings.is_empty() {
+            continue;
+        }
+        let graph = match (&first, same_every_layer) {
+            (Some(g), true) => {
+                let mut g = g.clone();
+                g.z = z_cut;
+                g
+            }
+            _ => {
+                let g = layer::build(sec, &cells.diagram(z_cut), &cells);
+                if same_every_layer {
+                    first = Some(g.clone());
+                }
+                g
+            }
+        };
+        let keys: Vec<_> = graph.nodes.iter().map(|n| n.0).collect();
+        let numbers = numbering.assign(&keys);
+        out.push(LayerGeom {
+            z_cut,
+            z,
+            graph,
+            numbers,
+        });
+    }
+    Ok(out)
+}
+
+/// Per-layer numbers of a planned layer.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct LayerMetrics {
+    pub nodes: usize,
+    pub edges: usize,
+    pub fast_travels: usize,
+    pub u_turns: usize,
+    pub length: f64,
+    pub travel_length: f64,
+    pub islands: usize,
+}
+
+/// A planned layer: its graph and walk.
+#[derive(Clone, Debug)]
+pub struct PlannedLayer {
+    pub z: f64,
+    pub graph: Graph,
+    pub walk: Walk,
+    pub metrics: LayerMetrics,
+}
+
+/// Totals over a print. `fast_travels` counts travels inside layers plus one
+/// per layer change (the thesis's convention: its minimum is the number of
+/// layers for one island per layer).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Totals {
+    pub layers: usize,
+    pub nodes: usize,
+    pub edges: usize,
+    pub fast_travels: usize,
+    pub fast_travels_in_layers: usize,
+    pub min_fast_travels: usize,
+    pub u_turns: usize,
+    pub length: f64,
+    pub travel_length: f64,
+}
+
+/// A planned print.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    pub algorithm: String,
+    pub layers: Vec<PlannedLayer>,
+    pub totals: Totals,
+    /// Time spent in the traversal algorithm (all layers).
+    pub plan_time: Duration,
+}
+
+/// Names accepted by [`plan_layers`]: those of gcz-traverse that its
+/// `by_name` provides, in the thesis's table order.
+pub fn algorithms() -> Vec<&'static str> {
+    gcz_traverse::ALGORITHMS
+        .iter()
+        .copied()
+        .filter(|n| by_name(n).is_some())
+        .collect()
+}
+
+fn islands(g: &Graph) -> usize {
+    g.component_count()
+}
+
+/// Plans every layer with `algorithm`. Each layer starts at the node
+/// nearest to where the previous one ended; islands are visited
+/// nearest-first (by gcz-traverse). `proposed` plans the first layer from
+/// scratch and updates the walk of layer n for layer n+1.
+pub fn plan_layers(geoms: &[LayerGeom], algorithm: &str) -> Result<Plan, PlanError> {
+    let alg = by_name(algorithm).ok_or_else(|| {
+        PlanError::Invalid(format!(
+            "unknown algorithm {algorithm:?} (known: {})",
+            algorithms().join(", ")
+        ))
+    })?;
+    let updater = updater_for(algorithm);
+    let mut layers: Vec<PlannedLayer> = Vec::with_capacity(geoms.len());
+    let mut t = Duration::ZERO;
+    let mut end: Option<Point> = None;
+    for geom in geoms {
+        let graph = geom.to_graph()?;
+        let t0 = Instant::now();
+        let walk = match (&updater, layers.last()) {
+            (Some(u), Some(prev)) => u.update(&prev.graph, &prev.walk, &graph, end),
+            _ => alg.plan(&graph, end),
+        }
+        .map_err(|e| PlanError::Invalid(format!("{algorithm} at z={}: {e}", geom.z)))?;
+        t += t0.elapsed();
+        let m = metrics(&graph, &walk);
+        if let Some(last) = walk.last() {
+            end = graph.position(last);
+        }
+        let metrics = LayerMetrics {
+            nodes: graph.node_count(),
+            edges: graph.edge_count(),
+            fast_travels: m.fast_travels,
+            u_turns: m.u_turns,
+            length: m.length,
+            travel_length: m.travel_length,
+            islands: islands(&graph),
+        };
+        layers.push(PlannedLayer {
+            z: geom.z,
+            graph,
+            walk,
+            metrics,
+        });
+    }
+    let mut totals = Totals {
+        layers: layers.len(),
+        ..Default::default()
+    };
+    for l in &layers {
+        let m = &l.metrics;
+        totals.nodes += m.nodes;
+        totals.edges += m.edges;
+        totals.fast_travels_in_layers += m.fast_travels;
+        totals.min_fast_travels += m.islands;
+        totals.u_turns += m.u_turns;
+        totals.length += m.length;
+        totals.travel_length += m.travel_length;
+    }
+    totals.fast_travels = totals.fast_travels_in_layers + layers.len();
+    Ok(Plan {
+        algorithm: algorithm.to_string(),
+        layers,
+        totals,
+        plan_time: t,
+    })
+}
+
+fn updater_for(algorithm: &str) -> Option<Box<dyn gcz_traverse::LayerUpdater>> {
+    match algorithm {
+        "proposed" => Some(Box::new(gcz_traverse::proposed::Proposed)),
+        _ => None,
+    }
+}
+
+/// The plan as a paths.txt/corners.txt model, coordinates with `decimals`
+/// digits.
+pub fn to_path_file(plan: &Plan, decimals: usize) -> Result<gcz_paths::PathFile, PlanError> {
+    use gcz_paths::{Coord, Layer, PathFile, Point as PPoint, Step as PStep};
+    let coord = |v: f64| {
+        Coord::from_f64(v, decimals)
+            .ok_or_else(|| PlanError::Invalid(format!("coordinate {v} is not finite")))
+    };
+    let mut pf = PathFile::default();
+    for l in &plan.layers {
+        let path: Vec<PStep> = l
+            .walk
+            .steps
+            .iter()
+            .map(|s| match *s {
+                Step::Node(n) => PStep::Node(n),
+                Step::Travel => PStep::Travel,
+            })
+            .collect();
+        let max = l
+            .graph
+            .nodes()
+            .map(|(id, _)| id)
+            .max()
+            .map_or(0, |m| m as usize + 1);
+        let mut nodes: Vec<Option<PPoint>> = vec![None; max];
+        for (id, p) in l.graph.nodes() {
+            nodes[id as usize] = Some(PPoint {
+                x: coord(p.x)?,
+                y: coord(p.y)?,
+            });
+        }
+        // the table ends at the largest number the path uses
+        let used = path
+            .iter()
+            .filter_map(|s| match s {
+                PStep::Node(n) => Some(*n as usize + 1),
+                PStep::Travel => None,
+            })
+            .max()
+            .unwrap_or(0);
+        nodes.truncate(used);
+        pf.layers.push(Layer::new(path, nodes, coord(l.z)?));
+    }
+    Ok(pf)
+}
+
+/// Sizes of paths.txt and corners.txt, with 2.5D lines and without (every
+/// layer written in full).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct FileSizes {
+    pub paths: usize,
+    pub corners: usize,
+    pub paths_no_25d: usize,
+    pub corners_no_25d: usize,
+    pub repeated_layers: usize,
+}
+
+pub fn file_sizes(pf: &gcz_paths::PathFile) -> Result<(FileSizes, Vec<u8>, Vec<u8>), PlanError> {
+    let (p, c) = pf
+        .write()
+        .map_err(|e| PlanError::Invalid(format!("paths model: {e}")))?;
+    let mut s = FileSizes {
+        paths: p.len(),
+        corners: c.len(),
+        ..Default::default()
+    };
+    for (i, layer) in pf.layers.iter().enumerate() {
+        if pf.is_repeat(i) {
+            s.repeated_layers += 1;
+        }
+        let one = gcz_paths::PathFile {
+            layers: vec![layer.clone()],
+        };
+        let (p1, c1) = one
+            .write()
+            .map_err(|e| PlanError::Invalid(format!("paths model: {e}")))?;
+        s.paths_no_25d += p1.len();
+        s.corners_no_25d += c1.len();
+    }
+    Ok((s, p, c))
+}

@@ -1,0 +1,155 @@
+//! Runs and tables: one case (solid + cells) planned with one or several
+//! algorithms, measured in the thesis's columns (Tables 4.4-4.19), and the
+//! 16 thesis cases.
+
+use crate::cells::CellSpec;
+use crate::plan::{build_geometry, file_sizes, plan_layers, to_path_file, FileSizes, Plan, Totals};
+use crate::solid::Solid;
+use crate::PlanError;
+use std::time::Instant;
+
+/// What one algorithm did on one case.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RunReport {
+    pub case: String,
+    pub algorithm: String,
+    /// Slicing + cell diagrams + overlay + numbering, seconds (shared by
+    /// every algorithm of a case; measured once).
+    pub geometry_s: f64,
+    /// The traversal itself, all layers, seconds.
+    pub plan_s: f64,
+    /// Bytes of the G-code, when a G-code writer was given.
+    pub gcode_bytes: Option<usize>,
+    pub sizes: FileSizes,
+    pub totals: Totals,
+}
+
+/// A G-code generator for a finished plan (returns the G-code bytes).
+pub type GcodeFn<'a> = &'a (dyn Fn(&gcz_paths::PathFile) -> Result<Vec<u8>, String> + Sync);
+
+/// A plan and its paths.txt/corners.txt model.
+pub type PlanOutput = (Plan, gcz_paths::PathFile);
+
+/// Plans `solid`/`cells` with each algorithm and measures it. The geometry
+/// is built once.
+pub fn run_case(
+    case: &str,
+    solid: &Solid,
+    cells: &CellSpec,
+    layer_height: f64,
+    algorithms: &[&str],
+    gcode: Option<GcodeFn<'_>>,
+) -> Result<(Vec<RunReport>, Vec<PlanOutput>), PlanError> {
+    let t0 = Instant::now();
+    let geoms = build_geometry(solid, cells, layer_height)?;
+    let geometry_s = t0.elapsed().as_secs_f64();
+    let mut reports = Vec::new();
+    let mut plans = Vec::new();
+    for &alg in algorithms {
+        let plan = plan_layers(&geoms, alg)?;
+        let pf = to_path_file(&plan, 3)?;
+        let (sizes, _, _) = file_sizes(&pf)?;
+        let gcode_bytes = match gcode {
+            Some(f) => Some(f(&pf).map_err(PlanError::Invalid)?.len()),
+            None => None,
+        };
+        reports.push(RunReport {
+            case: case.to_string(),
+            algorithm: alg.to_string(),
+            geometry_s,
+            plan_s: plan.plan_time.as_secs_f64(),
+            gcode_bytes,
+            sizes,
+            totals: plan.totals,
+        });
+        plans.push((plan, pf));
+    }
+    Ok((reports, plans))
+}
+
+fn kb(n: usize) -> String {
+    format!("{:.0}", n as f64 / 1024.0)
+}
+
+/// The thesis-style table of a case.
+pub fn table(reports: &[RunReport]) -> String {
+    let mut s = String::new();
+    if let Some(r) = reports.first() {
+        s.push_str(&format!(
+            "{}  ({} layers, geometry {:.3} s)\n",
+            r.case, r.totals.layers, r.geometry_s
+        ));
+    }
+    s.push_str(&format!(
+        "{:<20} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>10}\n",
+        "algorithm",
+        "plan[s]",
+        "gcode KB",
+        "corn KB",
+        "path KB",
+        "c KB25D",
+        "p KB25D",
+        "travels",
+        "U-turns",
+        "length mm"
+    ));
+    for r in reports {
+        s.push_str(&format!(
+            "{:<20} {:>9.3} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>10.0}\n",
+            r.algorithm,
+            r.plan_s,
+            r.gcode_bytes.map(kb).unwrap_or_else(|| "-".into()),
+            kb(r.sizes.corners_no_25d),
+            kb(r.sizes.paths_no_25d),
+            kb(r.sizes.corners),
+            kb(r.sizes.paths),
+            r.totals.fast_travels,
+            r.totals.u_turns,
+            r.totals.length
+        ));
+    }
+    s
+}
+
+/// The thesis's 16 cases: (name, solid, cells). Grid counts are cells over
+/// the whole box: cube 8x8 and 21x21, sphere 9x9 and 21x21, holed block
+/// 13x8 = 104 and 26x16 = 416 (65 x 40 mm block), bunny 10x8 = 80 and
+/// 23x18 = 414 (86.4 x 66.9 mm box: square cells of 8.6 and 3.75 mm).
+/// `bunny` is the STL mesh (None leaves the bunny cases out).
+pub fn thesis_cases(bunny: Option<&Solid>, seed: u64) -> Vec<(String, Solid, CellSpec)> {
+    let r = |n| CellSpec::Random { count: n, seed };
+    let g = |nx, ny| CellSpec::Grid { nx, ny };
+    let mut v = vec![
+        ("cube random:100".to_string(), Solid::cube(30.0), r(100)),
+        ("cube random:400".into(), Solid::cube(30.0), r(400)),
+        ("cube grid:8 (64)".into(), Solid::cube(30.0), g(8, 8)),
+        ("cube grid:21 (441)".into(), Solid::cube(30.0), g(21, 21)),
+        ("sphere random:100".into(), Solid::sphere(20.0), r(100)),
+        ("sphere random:400".into(), Solid::sphere(20.0), r(400)),
+        ("sphere grid:9 (81)".into(), Solid::sphere(20.0), g(9, 9)),
+        (
+            "sphere grid:21 (441)".into(),
+            Solid::sphere(20.0),
+            g(21, 21),
+        ),
+        ("block random:100".into(), Solid::holed_block(), r(100)),
+        ("block random:400".into(), Solid::holed_block(), r(400)),
+        (
+            "block grid:13x8 (104)".into(),
+            Solid::holed_block(),
+            g(13, 8),
+        ),
+        (
+            "block grid:26x16 (416)".into(),
+            Solid::holed_block(),
+            g(26, 16),
+        ),
+    ];
+    if let Some(b) = bunny {
+        v.push(("bunny random:100".into(), b.clone(), r(100)));
+        v.push(("bunny random:400".into(), b.clone(), r(400)));
+        v.push(("bunny grid:10x8 (80)".into(), b.clone(), g(10, 8)));
+        v.push(("bunny grid:23x18 (414)".into(), b.clone(), g(23, 18)));
+    }
+    v
+}
