@@ -22,10 +22,12 @@ pub const NODES_COMMENT: &str = ";GCZ_NODES:";
 #[derive(Clone, Debug, PartialEq)]
 pub struct ConvertOptions {
     /// Put extrusion moves that change Z (spiral vase, non-planar) into flat
-    /// layers instead of refusing the file. A move stays in the current
-    /// layer until its start Z is `flatten_step` or more above the layer's
-    /// Z; then it starts a new layer at its start Z. The move's own Z change
-    /// is dropped (it is printed at its layer's Z).
+    /// layers instead of refusing the file. From the first such move on,
+    /// every extrusion move stays in the current layer until its start Z is
+    /// `flatten_step` or more above the layer's Z (or below it); then it
+    /// starts a new layer at its start Z. The moves' own Z changes are
+    /// dropped (each is printed at its layer's Z). Before that first move,
+    /// layers are found as usual.
     pub flatten: bool,
     /// Height step of `flatten`, mm; `None` = the height of the last flat
     /// layer (difference of the last two layer Zs, or the first layer's Z),
@@ -281,6 +283,7 @@ pub fn gcode_to_paths(
     // Flat layer heights seen, for the flatten step.
     let mut last_flat_step: Option<f64> = None;
     let mut prev_layer_z: Option<f64> = None;
+    let mut spiral_step: Option<f64> = None;
     let mut lineno = 0u64;
     for line in lines(input) {
         lineno += 1;
@@ -398,32 +401,41 @@ pub fn gcode_to_paths(
         if is_arc {
             b.report.arc_chords += pts.len() as u64;
         }
-        // Which layer.
-        let (z, zval) = if nonplanar {
-            b.report.flattened_moves += 1;
-            (from_z, m.from[2])
-        } else {
-            (texts.c[2].clone(), m.to[2])
-        };
-        let new_layer = match &b.cur {
-            None => true,
-            Some(c) if nonplanar => {
-                let step = opts.flatten_step.or(last_flat_step).unwrap_or(0.2);
-                zval - c.zval >= step - 1e-9
+        // Which layer. With --flatten, from the first Z-changing extrusion
+        // on ("spiral mode") every extrusion move is placed by its start Z
+        // with a fixed step (spirals also have moves whose Z does not change
+        // at the file's precision; they must not start thin layers).
+        if nonplanar && spiral_step.is_none() {
+            spiral_step = Some(opts.flatten_step.or(last_flat_step).unwrap_or(0.2));
+        }
+        let (z, zval, new_layer) = match (spiral_step, b.cur.as_ref()) {
+            (Some(step), cur) => {
+                let new = cur.is_none_or(|c| {
+                    let d = m.from[2] - c.zval;
+                    d >= step - 1e-9 || d < -1e-6
+                });
+                let off_layer =
+                    nonplanar || cur.is_some_and(|c| !new && (m.from[2] - c.zval).abs() > 1e-6);
+                if off_layer {
+                    b.report.flattened_moves += 1;
+                }
+                (from_z, m.from[2], new)
             }
-            Some(c) => (zval - c.zval).abs() > 1e-6,
+            (None, cur) => {
+                let zval = m.to[2];
+                let new = cur.is_none_or(|c| (zval - c.zval).abs() > 1e-6);
+                if new {
+                    match prev_layer_z {
+                        Some(p) if zval > p => last_flat_step = Some(zval - p),
+                        None if zval > 0.0 => last_flat_step = Some(zval),
+                        _ => {}
+                    }
+                    prev_layer_z = Some(zval);
+                }
+                (texts.c[2].clone(), zval, new)
+            }
         };
         if new_layer {
-            if !nonplanar {
-                if let Some(p) = prev_layer_z {
-                    if zval > p {
-                        last_flat_step = Some(zval - p);
-                    }
-                } else if zval > 0.0 {
-                    last_flat_step = Some(zval);
-                }
-            }
-            prev_layer_z = Some(zval);
             b.start_layer(z, zval, pending_hint.take());
         }
         b.report.extrusion_moves += 1;
@@ -694,6 +706,17 @@ mod tests {
         assert_eq!(p, "0 1\n1 0 1 0\n0 1 0\n");
         assert_eq!(c, "0,0 1,0 0.2\n0,0 1,0 0.4\n0,0 1,0 0.6\n");
         assert_eq!(r.flattened_moves, 4);
+        // A move inside the spiral whose Z does not change (rounding) does
+        // not start a thin layer; the step is the last flat layer's 0.2.
+        let src = "G1 Z0.2\nG1 X0 Y0\nG1 X1 E1\nG1 Z0.4\nG1 X0 E2\n\
+                   G1 X1 Z0.45 E3\nG1 X0 E4\nG1 X1 Z0.5 E5\nG1 X0 Z0.6 E6\nG1 X1 Z0.65 E7\n";
+        let (p, c, r) = conv_with(src, &o);
+        assert_eq!(p, "0 1\n1 0 1 0 1 0\n0 1\n");
+        assert_eq!(c, "0,0 1,0 0.2\n0,0 1,0 0.4\n0,0 1,0 0.6\n");
+        assert_eq!(r.flattened_moves, 5);
+        // Without --flatten: refused at the first Z-changing extrusion.
+        let e = gcode_to_paths(src.as_bytes(), &ConvertOptions::default()).unwrap_err();
+        assert!(matches!(e, ConvertError::NonPlanar { line: 6, .. }));
     }
 
     #[test]
