@@ -146,3 +146,21 @@ fn missing_port_is_a_clear_error() {
         String::from_utf8_lossy(&out.stderr).contains("cannot open serial port /nonexistent/tty")
     );
 }
+
+#[test]
+fn sends_a_gcz_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("part.gcz");
+    let text = program(50);
+    let packed = gcz_codec::encode(text.as_bytes(), &gcz_codec::EncodeOptions::default()).unwrap();
+    std::fs::write(&path, packed).unwrap();
+    let (emu, _k) = Emulator::spawn(EmuConfig::default()).unwrap();
+    let out = gcz(&[path.to_str().unwrap()], &emu);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let got: Vec<String> = emu.finish().program().into_iter().map(|x| x.1).collect();
+    assert_eq!(got, cleaned(&text));
+}

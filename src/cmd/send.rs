@@ -33,6 +33,10 @@ pub struct Args {
     /// command buffer, learned from ADVANCED_OK); default is one at a time.
     #[arg(long)]
     pub pipeline: bool,
+    /// Size of the firmware's serial receive buffer in bytes (Marlin: 128;
+    /// OctoPrint's VirtualPrinter: 64); bounds --pipeline.
+    #[arg(long, value_name = "BYTES", default_value_t = 128)]
+    pub rx_buffer: usize,
     /// Ask the firmware for MeatPack packing (used only if it reports ON).
     #[arg(long)]
     pub meatpack: bool,
@@ -171,6 +175,7 @@ pub fn run(a: Args) -> CliResult {
         startup_wait: secs(a.startup_wait, "startup-wait")?,
         max_resends: a.max_resends,
         pipeline: a.pipeline,
+        rx_budget: a.rx_buffer.saturating_sub(1).max(1),
         meatpack: a.meatpack,
         ..Config::default()
     };

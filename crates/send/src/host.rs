@@ -401,6 +401,9 @@ impl<'a, P: Read + Write> Host<'a, P> {
             self.negotiate_meatpack()?;
         }
         self.hello()?;
+        if self.cfg.pipeline {
+            self.learn_resend_style()?;
+        }
         self.main_loop()?;
         self.report.meatpack = self.meatpack_on;
         Ok(self.report.clone())
@@ -550,6 +553,54 @@ impl<'a, P: Read + Write> Host<'a, P> {
             tries: self.cfg.hello_tries.max(1),
             last: self.last_text.clone(),
         })
+    }
+
+    /// Pipelined, the `ok` Marlin 1.x adds after `Resend:` cannot be told
+    /// from the acks of earlier lines, so ask once: a line with a wrong
+    /// number is rejected (never executed) with a resend request, after
+    /// which an `ok` follows or not.
+    fn learn_resend_style(&mut self) -> Result<(), SendError> {
+        let probe = frame(2, b"M105");
+        self.write_line(&probe[..probe.len() - 1], 0)?;
+        let until = Instant::now() + self.cfg.timeout;
+        let mut resend_at = None;
+        while Instant::now() < until {
+            if let Some(t) = resend_at {
+                if Instant::now() >= t {
+                    self.resend_ok = Some(false);
+                    break;
+                }
+            }
+            for r in self.poll()? {
+                match r {
+                    Reply::Resend(_) if resend_at.is_none() => {
+                        resend_at = Some(Instant::now() + self.cfg.resend_ok_grace);
+                    }
+                    Reply::Ok { .. } if resend_at.is_some() => {
+                        self.resend_ok = Some(true);
+                        break;
+                    }
+                    Reply::Ok { .. } => {
+                        // It executed the line: no line-number checking.
+                        return Ok(());
+                    }
+                    Reply::FatalError(message) => {
+                        return Err(SendError::Printer {
+                            file_line: 0,
+                            n: 0,
+                            message,
+                        })
+                    }
+                    _ => {}
+                }
+            }
+            if self.resend_ok.is_some() {
+                break;
+            }
+        }
+        self.quiet_for(Duration::from_millis(20), Duration::from_millis(200))?;
+        self.last_activity = Instant::now();
+        Ok(())
     }
 
     fn note_buffer(&mut self, b: u32) {
@@ -755,12 +806,20 @@ impl<'a, P: Read + Write> Host<'a, P> {
                 self.last_activity = Instant::now();
                 self.timeouts_in_row = 0;
                 if !self.inflight.is_empty() && self.swallow_until.is_none() {
-                    // The firmware's queue is empty: what we have in flight
-                    // was executed (its ok lost) or lost (a resend will
-                    // follow the next line).
                     self.report.waits += 1;
                     self.uncertain = true;
-                    self.ack_all();
+                    if self.cfg.pipeline {
+                        // Several lines in flight: some firmware (and
+                        // OctoPrint's VirtualPrinter) says `wait` while oks
+                        // are still due, so ask with M105 instead of
+                        // guessing how many were executed.
+                        self.probe()?;
+                    } else {
+                        // Marlin says `wait` when its queue is empty: the
+                        // line in flight was executed (its ok lost) or lost
+                        // (the next line brings a resend request).
+                        self.ack_all();
+                    }
                 }
             }
             Reply::Start => {
@@ -874,6 +933,11 @@ impl<'a, P: Read + Write> Host<'a, P> {
         }
         self.timeouts_in_row += 1;
         self.report.timeouts += 1;
+        self.probe()
+    }
+
+    /// Sends an unnumbered M105 to provoke an answer.
+    fn probe(&mut self) -> Result<(), SendError> {
         self.probes += 1;
         self.probe_epoch += 1;
         self.uncertain = true;
