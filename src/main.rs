@@ -46,6 +46,8 @@ enum Command {
     PlanGraph(cmd::plan_graph::Args),
     /// Draw one layer of a plan or a paths/corners pair as SVG.
     Render(cmd::render::Args),
+    /// Stream the G-code of a .gcz to standard output, optionally from a layer.
+    Cat(cmd::cat::Args),
     /// Stream G-code or .gcz to a printer over the Marlin serial protocol.
     Send(cmd::send::Args),
 }
@@ -63,6 +65,7 @@ fn main() -> ExitCode {
         Command::Plan(a) => cmd::plan::run(a),
         Command::PlanGraph(a) => cmd::plan_graph::run(a),
         Command::Render(a) => cmd::render::run(a),
+        Command::Cat(a) => cmd::cat::run(a),
         Command::Send(a) => cmd::send::run(a),
     };
     match result {

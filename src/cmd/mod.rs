@@ -1,6 +1,7 @@
 //! One module per subcommand. Each has an `Args` (clap) and a `run`.
 
 pub mod bench;
+pub mod cat;
 pub mod decode;
 pub mod encode;
 pub mod from_paths;

@@ -1,0 +1,1 @@
+//! gcz-capi (placeholder; being written).

@@ -1,0 +1,1 @@
+//! gcz-stream (placeholder; being written).
