@@ -67,14 +67,12 @@ for raw in open(sys.argv[1]):
 got = [l.strip() for l in open(sys.argv[2]) if l.strip()]
 # Drop the sender's M105 probes (the test program has no M105 of its own).
 got = [l for l in got if l != "M105"]
-missing = [w for w in want if w not in got]
 if got == want:
     print(f"OK: VirtualPrinter executed all {len(want)} lines in order, none twice")
     sys.exit(0)
 # VirtualPrinter's "resend_with_timeout" fault (N105) marks the line as
 # received but swallows the re-sent copy without executing it: no host can
 # see that loss. Accept exactly that one line missing.
-lost = [i for i, w in enumerate(want) if i >= len(got) or True]
 expect_lost = want[:104] + want[105:]
 if got == expect_lost:
     print(f"OK (with VirtualPrinter's own loss): executed {len(got)} of {len(want)} lines in order, "
