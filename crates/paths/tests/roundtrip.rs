@@ -93,6 +93,10 @@ fn printed(g: &[u8]) -> Printed {
             continue;
         };
         if m.retract {
+            // A wipe (retracting while moving) is a travel too.
+            if m.from[..3] != m.to[..3] {
+                travel = true;
+            }
             continue;
         }
         if !m.extrudes {
@@ -127,7 +131,20 @@ fn gcode_roundtrip(src: &[u8]) {
     assert_eq!(a.len(), b.len(), "layer count");
     for (i, (la, lb)) in a.iter().zip(&b).enumerate() {
         assert_eq!(la.0, lb.0, "layer {i} z");
-        assert_eq!(la.1, lb.1, "layer {i} edges");
+        if la.1 != lb.1 {
+            let k = la.1.iter().zip(&lb.1).take_while(|(x, y)| x == y).count();
+            let w = |v: &[Option<([f64; 2], [f64; 2])>]| {
+                v[k.saturating_sub(2)..(k + 3).min(v.len())].to_vec()
+            };
+            panic!(
+                "layer {i} (z {}): edges differ at {k} (of {} / {}):\n  original  {:?}\n  converted {:?}",
+                la.0,
+                la.1.len(),
+                lb.1.len(),
+                w(&la.1),
+                w(&lb.1)
+            );
+        }
     }
     // And the second conversion gives the same files as the first.
     let (pf2, _) = gcode_to_paths(&g, &ConvertOptions::default()).unwrap();
@@ -165,6 +182,47 @@ fn testdata_gcode_keeps_its_geometry() {
         }
     }
     eprintln!("{n} testdata files round-tripped");
+}
+
+/// The G-code files of ../shared/corpus that convert with the default
+/// options, up to 3 MB in a debug build (all in release): their geometry
+/// survives G-code -> paths -> G-code. Skips when the corpus is absent.
+#[test]
+fn corpus_gcode_keeps_its_geometry() {
+    let corpus = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/corpus");
+    if !corpus.is_dir() {
+        eprintln!("skipping: {} not found", corpus.display());
+        return;
+    }
+    let limit = if cfg!(debug_assertions) {
+        3 << 20
+    } else {
+        u64::MAX
+    };
+    let mut stack = vec![corpus];
+    let mut n = 0;
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+                continue;
+            }
+            let ext = p.extension().and_then(|x| x.to_str());
+            if !matches!(ext, Some("gcode" | "gco" | "nc")) || e.metadata().unwrap().len() >= limit
+            {
+                continue;
+            }
+            let src = std::fs::read(&p).unwrap();
+            if gcode_to_paths(&src, &ConvertOptions::default()).is_ok() {
+                eprintln!("{}", p.display());
+                gcode_roundtrip(&src);
+                n += 1;
+            }
+        }
+    }
+    eprintln!("{n} corpus files round-tripped");
+    assert!(n > 0);
 }
 
 fn coord() -> impl Strategy<Value = String> {
