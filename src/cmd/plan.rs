@@ -105,9 +105,15 @@ fn default_bunny() -> Option<PathBuf> {
 }
 
 /// G-code of a plan (gcz-paths' generator, as `gcz from-paths`).
+/// Each edge is printed twice, so by default each pass deposits half the
+/// target volume (`flow` = 0.5 on the extrusion multiplier).
 fn gcode_of(pf: &gcz_paths::PathFile, flow: f64) -> Result<Vec<u8>, String> {
-    let _ = (pf, flow);
-    Err("G-code generation is not available in this build".into())
+    let settings = gcz_paths::PrintSettings {
+        extrusion_multiplier: flow,
+        ..Default::default()
+    };
+    let w = gcz_paths::GcodeWriter::new(settings).map_err(|e| e.to_string())?;
+    w.write(pf).map_err(|e| e.to_string())
 }
 
 fn print_reports(reports: &[RunReport], json: bool) -> CliResult {
@@ -204,6 +210,9 @@ pub fn run(a: Args) -> CliResult {
         if has_gcode {
             let g = gcode_of(pf, flow).map_err(CliError::other)?;
             write_output(&dir.join("plan.gcode"), a.force, &g)?;
+            let z = gcz_codec::encode(&g, &gcz_codec::EncodeOptions::default())
+                .map_err(|e| CliError::other(format!("encoding plan.gcode: {e}")))?;
+            write_output(&dir.join("plan.gcode.gcz"), a.force, &z)?;
         }
         let per_layer: Vec<_> = plan
             .layers

@@ -1,0 +1,225 @@
+//! End-to-end tests of `gcz plan` and `gcz render`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn gcz() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_gcz"))
+}
+
+fn bunny() -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/corpus/stl/stanford_bunny_JerryAZR.stl");
+    p.is_file().then_some(p)
+}
+
+/// Reads corners.txt into per-layer coordinate sets (text-exact x,y).
+fn corner_sets(corners: &str) -> Vec<std::collections::HashSet<(String, String)>> {
+    let mut out: Vec<std::collections::HashSet<(String, String)>> = Vec::new();
+    for line in corners.lines() {
+        let toks: Vec<&str> = line.split(' ').collect();
+        let pts: std::collections::HashSet<_> = toks[..toks.len() - 1]
+            .iter()
+            .filter(|t| **t != "x")
+            .map(|t| {
+                let (x, y) = t.split_once(',').unwrap();
+                (x.to_string(), y.to_string())
+            })
+            .collect();
+        if pts.is_empty() {
+            // 2.5D line: same corners as the layer before
+            let prev = out.last().cloned().unwrap_or_default();
+            out.push(prev);
+        } else {
+            out.push(pts);
+        }
+    }
+    out
+}
+
+#[test]
+fn bunny_plan_gives_valid_gcode_and_gcz() {
+    let Some(stl) = bunny() else {
+        eprintln!("corpus absent: skipped");
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("plan");
+    let st = gcz()
+        .args([
+            "plan",
+            "--cells",
+            "grid:10x8",
+            "--layer-height",
+            "2",
+            "--json",
+            "-o",
+        ])
+        .arg(&out)
+        .arg("--stl")
+        .arg(&stl)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert_eq!(report[0]["totals"]["u_turns"], 0);
+    let layers = report[0]["totals"]["layers"].as_u64().unwrap() as usize;
+    assert_eq!(layers, 42); // 85.6 mm / 2 mm
+    for f in [
+        "paths.txt",
+        "corners.txt",
+        "plan.gcode",
+        "plan.gcode.gcz",
+        "metrics.json",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let gcode = std::fs::read(out.join("plan.gcode")).unwrap();
+    // the .gcz decodes to the same bytes
+    let gz = std::fs::read(out.join("plan.gcode.gcz")).unwrap();
+    assert_eq!(gcz_codec::decode(&gz).unwrap(), gcode);
+    // parse the G-code back: every extruding move goes between corners of
+    // its layer, and the layers are the planned ones
+    let corners = std::fs::read_to_string(out.join("corners.txt")).unwrap();
+    let sets = corner_sets(&corners);
+    assert_eq!(sets.len(), layers);
+    let mut parser = gcz_gcode::Parser::new();
+    let mut state = gcz_gcode::MachineState::new();
+    let mut tracker = gcz_gcode::LayerTracker::new();
+    let mut layer: Option<usize> = None;
+    let mut extruding = 0usize;
+    for line in gcz_gcode::lines(&gcode) {
+        let toks = parser.parse(line.text);
+        assert!(
+            toks.iter().all(|t| t.kind != gcz_gcode::TokenKind::Other),
+            "unparsed bytes in {:?}",
+            String::from_utf8_lossy(line.text)
+        );
+        if let Some(m) = state.apply(line.text, toks) {
+            if let Some(l) = tracker.feed(&m) {
+                layer = Some(l.index);
+            }
+            if m.extrudes && m.moves_xy() {
+                extruding += 1;
+                let li = layer.expect("extrusion before the first layer");
+                let text = String::from_utf8_lossy(line.text).to_string();
+                let word = |c: char| {
+                    text.split_whitespace()
+                        .find(|w| w.starts_with(c))
+                        .map(|w| w[1..].to_string())
+                };
+                if let (Some(x), Some(y)) = (word('X'), word('Y')) {
+                    assert!(
+                        sets[li].contains(&(x.clone(), y.clone())),
+                        "layer {li}: {x},{y} is not a corner"
+                    );
+                }
+            }
+        }
+    }
+    assert_eq!(layer, Some(layers - 1));
+    assert!(extruding > 1000);
+    // render a layer
+    let svg = dir.path().join("l.svg");
+    let st = gcz()
+        .arg("render")
+        .arg(&out)
+        .args(["--layer", "40", "-o"])
+        .arg(&svg)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let s = std::fs::read_to_string(&svg).unwrap();
+    assert!(s.starts_with("<svg") && s.contains("<!-- u-turns: 0 -->"));
+    // two islands at the ears (z = 81 mm): one travel, drawn dashed
+    assert!(s.contains("stroke-dasharray"));
+}
+
+#[test]
+fn compare_json_lists_every_algorithm() {
+    let st = gcz()
+        .args([
+            "plan",
+            "--solid",
+            "holed-block",
+            "--cells",
+            "grid:13x8",
+            "--layer-height",
+            "5",
+            "--compare",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    let names: Vec<&str> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["algorithm"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "naive",
+            "improved-naive",
+            "yaman",
+            "hierholzer",
+            "modified-hierholzer",
+            "converter",
+            "proposed"
+        ]
+    );
+    for r in v.as_array().unwrap() {
+        assert!(r["gcode_bytes"].as_u64().unwrap() > 1000);
+        // 7 layers, all the same: 6 of them are 2.5D lines for the continuous ones
+        if r["algorithm"] == "proposed" {
+            assert_eq!(r["sizes"]["repeated_layers"], 6);
+            assert_eq!(r["totals"]["fast_travels"], 7);
+        }
+    }
+}
+
+#[test]
+fn bad_input_is_reported() {
+    for args in [
+        vec!["plan", "--solid", "torus"],
+        vec!["plan", "--cells", "grid:0"],
+        vec!["plan", "--layer-height", "-1"],
+        vec!["plan", "--algorithm", "dijkstra"],
+        vec!["plan", "--stl", "/nonexistent/file.stl"],
+    ] {
+        let st = gcz().args(&args).output().unwrap();
+        assert_eq!(
+            st.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&st.stderr)
+        );
+        assert!(!st.stderr.is_empty());
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let stl = dir.path().join("bad.stl");
+    std::fs::write(
+        &stl,
+        b"solid x\nfacet normal 0 0 1\n outer loop\n vertex 1 2\n",
+    )
+    .unwrap();
+    let st = gcz().arg("plan").arg("--stl").arg(&stl).output().unwrap();
+    assert_eq!(st.status.code(), Some(2));
+    let st = gcz().arg("render").arg(dir.path()).output().unwrap();
+    assert_ne!(st.status.code(), Some(0));
+}
