@@ -15,6 +15,11 @@
 //! This stage sits between G-code and the planners: [`PathFile`] is the
 //! model, [`PathFile::read`] the strict reader (errors name file, line and
 //! token) and [`PathFile::write`] the writer; numbers keep their exact text.
+//! [`gcode_to_paths`] converts G-code (extrusion moves become edges, travels
+//! `G`; see [`ConvertOptions`] for spiral vases and arcs), and
+//! [`GcodeWriter`] with [`PrintSettings`] writes printable Marlin G-code back
+//! (used by `gcz from-paths` and the planner). The crate README has the
+//! format's exact rules, the node-numbering rule and every setting.
 //!
 //! ```
 //! use gcz_paths::{PathFile, Step};
@@ -43,3 +48,8 @@ pub use format::{
 };
 pub use from_gcode::{gcode_to_paths, ConvertError, ConvertOptions, ConvertReport, NODES_COMMENT};
 pub use gcode_writer::{GcodeWriter, PrintSettings, SettingsError, WriteError};
+
+/// The README's Rust examples, compiled and run as doc tests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
