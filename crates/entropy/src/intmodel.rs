@@ -140,7 +140,6 @@ impl IntModel {
     #[inline(always)]
     fn ctx_mut(&mut self, ctx: usize) -> &mut Ctx {
         let last = self.ctx.len() - 1;
-        debug_assert!(ctx <= last, "context {ctx} out of range 0..={last}");
         &mut self.ctx[ctx.min(last)]
     }
 
@@ -218,10 +217,12 @@ pub fn encode_ints_order0(values: &[i64]) -> Vec<u8> {
 /// Decodes `n` values written by [`encode_ints_order0`], appending them to
 /// `out`. `n` must be bounded by the caller (at most `n` values are
 /// allocated). Any input gives `Ok` or `Err`, never a panic; a stream that
-/// is truncated, inconsistent or longer than its values is an `Err`.
+/// is truncated, inconsistent or longer than its values is an `Err`, and
+/// then `out` is restored to its previous length.
 pub fn decode_ints_order0(buf: &[u8], n: usize, out: &mut Vec<i64>) -> Result<(), crate::Error> {
     let mut dec = RangeDecoder::new(buf)?;
     let mut model = IntModel::with_contexts(ADAPTIVE_CONTEXTS);
+    let start = out.len();
     out.reserve(n);
     let mut prev = 0i64;
     for _ in 0..n {
@@ -229,7 +230,11 @@ pub fn decode_ints_order0(buf: &[u8], n: usize, out: &mut Vec<i64>) -> Result<()
         out.push(v);
         prev = v;
     }
-    dec.finish()
+    let r = dec.finish();
+    if r.is_err() {
+        out.truncate(start);
+    }
+    r
 }
 
 #[cfg(test)]
