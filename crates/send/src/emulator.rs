@@ -297,8 +297,31 @@ impl Firmware {
                     self.log.rx_peak = self.log.rx_peak.max(self.rx.len());
                 }
             }
-            self.drain_rx();
-            self.step();
+            // Run every command that can run now, then wait for bytes at
+            // most until the running command is due.
+            loop {
+                self.drain_rx();
+                let before = (
+                    self.log.executed.len(),
+                    self.queue.len(),
+                    self.running.is_some(),
+                );
+                self.step();
+                let after = (
+                    self.log.executed.len(),
+                    self.queue.len(),
+                    self.running.is_some(),
+                );
+                if before == after || self.halted {
+                    break;
+                }
+            }
+            let wait = self.running.as_ref().map_or(Duration::from_millis(1), |r| {
+                r.done_at
+                    .saturating_duration_since(Instant::now())
+                    .min(Duration::from_millis(1))
+            });
+            let _ = self.port.set_timeout(wait);
         }
         self.log.meatpack_on = self.unpacker.active();
         self.log

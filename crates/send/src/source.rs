@@ -63,22 +63,34 @@ impl<R: BufRead> Iterator for LineReader<R> {
     }
 }
 
-/// Counts layers in plain G-code with a simple rule (until the shared
-/// `gcz-gcode` layer tracker is available): if the file has slicer layer
-/// comments (`;LAYER:`, `;LAYER_CHANGE`), each one starts a layer; otherwise
-/// an extruding move (`G0`/`G1`/`G2`/`G3` with E increasing) at a Z above the
-/// current layer's starts one, and the layer begins at the move that set that
-/// Z. Layers are numbered from 0; lines before the first layer are in layer 0
-/// too (the start G-code), so `--from-layer 0` sends everything.
+/// Counts layers in G-code: if the file has slicer layer markers
+/// (`;LAYER:`, `;LAYER_CHANGE`, `;LAYER_START`, `; layer 3`), each one
+/// starts a layer; before the first marker (or in a file without any) the
+/// `gcz-gcode` [`gcz_gcode::LayerTracker`] rule applies: a layer starts at an
+/// extruding XY move at a Z other than the current layer's (z-hops do not
+/// count). Such a layer is sent from the move that set its Z. Layers are
+/// numbered from 0; lines before the first layer are in layer 0 too (the
+/// start G-code), so `--from-layer 0` sends everything.
 #[derive(Debug, Clone, Default)]
 pub struct LayerCounter {
     comment_mode: bool,
     started: bool,
     layer: u32,
-    z: f64,
-    layer_z: f64,
-    e: f64,
-    relative_e: bool,
+    parser: gcz_gcode::Parser,
+    state: gcz_gcode::MachineState,
+    tracker: gcz_gcode::LayerTracker,
+}
+
+fn is_marker(raw: &[u8]) -> bool {
+    let t = raw.trim_ascii_start();
+    let Some(rest) = t.strip_prefix(b";") else {
+        return false;
+    };
+    let rest = rest.trim_ascii_start();
+    rest.starts_with(b"LAYER_CHANGE")
+        || rest.starts_with(b"LAYER:")
+        || rest.starts_with(b"LAYER_START")
+        || (rest.len() > 6 && rest[..6].eq_ignore_ascii_case(b"layer ") && rest[6].is_ascii_digit())
 }
 
 /// What one line does to the layer count.
@@ -95,29 +107,6 @@ pub enum LayerEvent {
     StartedAtZMove,
 }
 
-fn word(line: &[u8], letter: u8) -> Option<f64> {
-    let mut i = 0;
-    while i < line.len() {
-        if line[i].eq_ignore_ascii_case(&letter) {
-            let rest = &line[i + 1..];
-            let n = rest
-                .iter()
-                .take_while(|c| c.is_ascii_digit() || matches!(c, b'.' | b'-' | b'+'))
-                .count();
-            if n > 0 {
-                if let Some(v) = std::str::from_utf8(&rest[..n])
-                    .ok()
-                    .and_then(|s| s.parse::<f64>().ok())
-                {
-                    return Some(v);
-                }
-            }
-        }
-        i += 1;
-    }
-    None
-}
-
 impl LayerCounter {
     /// The current layer.
     pub fn layer(&self) -> u32 {
@@ -126,11 +115,10 @@ impl LayerCounter {
 
     /// Feeds one raw line (with comments); returns what it did.
     pub fn feed(&mut self, raw: &[u8]) -> LayerEvent {
-        let t = raw.trim_ascii_start();
-        if t.starts_with(b";LAYER:") || t.starts_with(b";LAYER_CHANGE") {
+        if is_marker(raw) {
             if !self.comment_mode {
-                // The first layer comment is layer 0, whatever the Z rule
-                // made of a purge line before it.
+                // The first marker is layer 0, whatever the move rule made
+                // of a purge line before it.
                 self.comment_mode = true;
                 self.started = true;
                 self.layer = 0;
@@ -138,50 +126,23 @@ impl LayerCounter {
             }
             return self.bump(LayerEvent::StartsHere);
         }
-        let Some(code) = clean_line(raw) else {
+        let tokens = self.parser.parse(raw);
+        let Some(m) = self.state.apply(raw, tokens) else {
             return LayerEvent::None;
         };
-        let upper: Vec<u8> = code.to_ascii_uppercase();
-        let cmd_len = upper
-            .iter()
-            .take_while(|c| !c.is_ascii_whitespace())
-            .count();
-        let cmd = &upper[..cmd_len];
-        let args = &upper[cmd_len..];
-        match cmd {
-            b"M82" => self.relative_e = false,
-            b"M83" => self.relative_e = true,
-            b"G92" => {
-                if let Some(e) = word(args, b'E') {
-                    self.e = e;
-                }
+        let new_layer = self.tracker.feed(&m);
+        if !self.comment_mode {
+            if let Some(l) = new_layer {
+                self.started = true;
+                self.layer = u32::try_from(l.index).unwrap_or(u32::MAX);
+                return LayerEvent::StartedAtZMove;
             }
-            b"G0" | b"G1" | b"G00" | b"G01" | b"G2" | b"G3" | b"G02" | b"G03" => {
-                let mut ev = LayerEvent::None;
-                if let Some(z) = word(args, b'Z') {
-                    if z != self.z {
-                        ev = LayerEvent::ZMove;
-                    }
-                    self.z = z;
-                }
-                if let Some(e) = word(args, b'E') {
-                    let extrudes = if self.relative_e { e > 0.0 } else { e > self.e };
-                    if !self.relative_e {
-                        self.e = e;
-                    }
-                    if extrudes
-                        && !self.comment_mode
-                        && (!self.started || self.z > self.layer_z + 1e-9)
-                    {
-                        self.layer_z = self.z;
-                        return self.bump(LayerEvent::StartedAtZMove);
-                    }
-                }
-                return ev;
-            }
-            _ => {}
         }
-        LayerEvent::None
+        if m.to[2] != m.from[2] {
+            LayerEvent::ZMove
+        } else {
+            LayerEvent::None
+        }
     }
 
     fn bump(&mut self, ev: LayerEvent) -> LayerEvent {
