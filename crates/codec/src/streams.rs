@@ -2,6 +2,7 @@
 //! encoder tries the codings allowed for the stream's kind and keeps the
 //! smallest (ties go to the lower coding id, so encoding is deterministic).
 
+use crate::bytes::{put_svarint, put_varint, Cursor};
 use crate::model::Kind;
 use crate::{Error, Limits, Place, Result};
 
@@ -13,6 +14,11 @@ pub enum Coding {
     Stored = 0,
     /// One zstd frame.
     Zstd = 1,
+    /// Varint stream: count, then gcz-entropy's adaptive range coder
+    /// (`encode_ints_adaptive`) over the zigzag-decoded values.
+    Adaptive = 2,
+    /// Varint stream: count, then gcz-entropy's static rANS (`encode_ints_static`).
+    Rans = 3,
 }
 
 impl Coding {
@@ -20,6 +26,8 @@ impl Coding {
         match v {
             0 => Some(Coding::Stored),
             1 => Some(Coding::Zstd),
+            2 => Some(Coding::Adaptive),
+            3 => Some(Coding::Rans),
             _ => None,
         }
     }
@@ -28,6 +36,8 @@ impl Coding {
         match v {
             0 => "stored",
             1 => "zstd",
+            2 => "adaptive",
+            3 => "rans",
             _ => "unknown",
         }
     }
@@ -38,19 +48,55 @@ impl Coding {
 pub struct StreamOptions {
     /// zstd level (1..=22).
     pub zstd_level: i32,
+    /// zstd level tried on integer streams (0 = do not try zstd on them).
+    pub zstd_level_ints: i32,
 }
 
 /// Codes one stream; returns the coding chosen and the stored bytes.
 pub fn encode_stream(raw: &[u8], kind: Kind, opt: &StreamOptions) -> (Coding, Vec<u8>) {
-    let _ = kind;
-    if raw.len() < 16 {
+    if raw.len() < 8 {
         return (Coding::Stored, raw.to_vec());
     }
-    let z = zstd_compress(raw, opt.zstd_level);
-    if z.len() < raw.len() {
-        (Coding::Zstd, z)
-    } else {
-        (Coding::Stored, raw.to_vec())
+    let mut best = (Coding::Stored, raw.to_vec());
+    let mut consider = |c: Coding, b: Vec<u8>| {
+        if b.len() < best.1.len() {
+            best = (c, b);
+        }
+    };
+    match kind {
+        Kind::Bytes => consider(Coding::Zstd, zstd_compress(raw, opt.zstd_level)),
+        Kind::Ints => {
+            if let Some(vals) = parse_ints(raw) {
+                let mut head = Vec::new();
+                put_varint(&mut head, vals.len() as u64);
+                let mut a = head.clone();
+                a.extend_from_slice(&gcz_entropy::encode_ints_adaptive(&vals));
+                consider(Coding::Adaptive, a);
+                let mut r = head;
+                r.extend_from_slice(&gcz_entropy::encode_ints_static(&vals));
+                consider(Coding::Rans, r);
+            }
+            if opt.zstd_level_ints > 0 {
+                consider(Coding::Zstd, zstd_compress(raw, opt.zstd_level_ints));
+            }
+        }
+    }
+    best
+}
+
+/// The values of a zigzag varint stream.
+fn parse_ints(raw: &[u8]) -> Option<Vec<i64>> {
+    let mut c = Cursor::new(raw, Place::Header);
+    let mut v = Vec::with_capacity(raw.len());
+    while !c.is_empty() {
+        v.push(c.svarint().ok()?);
+    }
+    Some(v)
+}
+
+fn ints_to_varints(vals: &[i64], out: &mut Vec<u8>) {
+    for &v in vals {
+        put_svarint(out, v);
     }
 }
 
@@ -102,6 +148,27 @@ pub fn decode_stream(
             }
             Ok(out)
         }
+        Some(c @ (Coding::Adaptive | Coding::Rans)) => {
+            let mut cur = Cursor::new(coded, place);
+            // Every value takes at least one varint byte: the count is bounded by raw_len.
+            let count = cur
+                .len(raw_len, "value count")
+                .map_err(|_| bad("value count larger than the stream"))?;
+            let body = &coded[cur.pos..];
+            let mut vals = Vec::new();
+            let r = if c == Coding::Adaptive {
+                gcz_entropy::decode_ints_adaptive(body, count, &mut vals)
+            } else {
+                gcz_entropy::decode_ints_static(body, count, &mut vals)
+            };
+            r.map_err(|e| bad(&e.to_string()))?;
+            let mut out = Vec::with_capacity(n);
+            ints_to_varints(&vals, &mut out);
+            if out.len() != n {
+                return Err(bad("decoded length differs from its table entry"));
+            }
+            Ok(out)
+        }
         None => Err(bad(&format!("unknown coding {coding}"))),
     }
 }
@@ -112,7 +179,10 @@ mod tests {
 
     #[test]
     fn roundtrip_and_bounds() {
-        let opt = StreamOptions { zstd_level: 3 };
+        let opt = StreamOptions {
+            zstd_level: 3,
+            zstd_level_ints: 3,
+        };
         let raw: Vec<u8> = b"G1 X10 Y20\n".repeat(100);
         let (c, b) = encode_stream(&raw, Kind::Bytes, &opt);
         assert_eq!(c, Coding::Zstd);
@@ -123,5 +193,37 @@ mod tests {
         // A table entry that claims fewer bytes than the frame holds is an error, not an overflow.
         assert!(decode_stream(c as u8, &b, 10, p, 0, &Limits::DEFAULT).is_err());
         assert!(decode_stream(9, &b, 10, p, 0, &Limits::DEFAULT).is_err());
+    }
+
+    #[test]
+    fn int_codings_roundtrip() {
+        let p = Place::Block { n: 0, offset: 0 };
+        let mut raw = Vec::new();
+        for i in 0..3000i64 {
+            put_svarint(&mut raw, (i * 7919) % 301 - 150);
+        }
+        let opt = StreamOptions {
+            zstd_level: 3,
+            zstd_level_ints: 0,
+        };
+        let (c, b) = encode_stream(&raw, Kind::Ints, &opt);
+        assert!(matches!(c, Coding::Adaptive | Coding::Rans), "{c:?}");
+        let back = decode_stream(c as u8, &b, raw.len() as u64, p, 0, &Limits::DEFAULT).unwrap();
+        assert_eq!(back, raw);
+        for cc in [Coding::Adaptive, Coding::Rans] {
+            // A wrong raw_len, or a cut stream, is an error.
+            assert!(
+                decode_stream(cc as u8, &b, raw.len() as u64 - 1, p, 0, &Limits::DEFAULT).is_err()
+            );
+            assert!(decode_stream(
+                cc as u8,
+                &b[..b.len() / 2],
+                raw.len() as u64,
+                p,
+                0,
+                &Limits::DEFAULT
+            )
+            .is_err());
+        }
     }
 }

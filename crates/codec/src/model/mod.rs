@@ -3,6 +3,7 @@
 //! * [`MODEL_VERBATIM`] (0): one stream holding the block's bytes.
 //! * [`MODEL_COLUMNAR`] (1): the G-code model (lines -> tokens -> columnar streams).
 
+pub mod columnar;
 pub mod verbatim;
 
 use crate::{Limits, Place, Result};
@@ -17,6 +18,8 @@ pub const MODEL_COLUMNAR: u8 = 1;
 pub enum Kind {
     /// Text or bytes: stored or zstd.
     Bytes,
+    /// LEB128 varints (zigzag for signed values): stored, zstd or an entropy coder.
+    Ints,
 }
 
 /// A stream produced by a model, before stream coding.
@@ -29,14 +32,14 @@ pub struct RawStream {
 
 /// Runs the columnar model over a block; `None` if it does not apply.
 pub fn columnar_encode(data: &[u8]) -> Option<Vec<RawStream>> {
-    let _ = data;
-    None
+    columnar::encode(data)
 }
 
 /// Human name of a stream id of a model (for `gcz info`).
-pub fn stream_name(model: u8, _id: u8) -> &'static str {
+pub fn stream_name(model: u8, id: u8) -> &'static str {
     match model {
         MODEL_VERBATIM => "bytes",
+        MODEL_COLUMNAR => columnar::stream_name(id),
         _ => "unknown",
     }
 }
@@ -50,9 +53,9 @@ pub fn decode(
     limits: &Limits,
     out: &mut Vec<u8>,
 ) -> Result<()> {
-    let _ = limits;
     match model {
         MODEL_VERBATIM => verbatim::decode(streams, decoded_size, place, out),
+        MODEL_COLUMNAR => columnar::decode(streams, decoded_size, place, limits, out),
         _ => Err(crate::Error::corrupt(
             place,
             format!("unknown model {model}"),

@@ -1,0 +1,802 @@
+//! The columnar G-code model (model 1).
+//!
+//! Each line is tokenized (gcz-gcode's lossless tokenizer) and split into
+//! a *shape* and its values:
+//!
+//! * the shape is the line with every number and text replaced by a slot:
+//!   `G1 X{X} Y{Y} E{E}\n`. Shapes are listed once per block (stream
+//!   [`S_SHAPES`]); each line costs one shape id (stream [`S_LINES`]).
+//! * numbers in a slot are integers at a per-letter fixed point (the block's
+//!   number format for that letter, stream [`S_FORMATS`]), coded as the
+//!   difference to a prediction (the previous value of the same letter; 0
+//!   for an axis in relative mode), one stream per letter ([`S_LETTER0`]+i).
+//!   A number whose text the format cannot reproduce exactly (`X+1`, `X01`,
+//!   `E-0`) becomes text.
+//! * comments go to [`S_COMMENTS`], other text (string arguments, Klipper
+//!   commands, odd bytes, exceptional numbers) to [`S_TEXT`], each item
+//!   ended by `\n` (line text never contains `\n`).
+//! * a `*` checksum that matches the line is recomputed, not stored.
+//!
+//! Decoding replays the shapes. The encoder checks every number by writing
+//! it back, so the model is exact by construction; FORMAT.md section 7.1 has
+//! the byte layout.
+
+use std::collections::HashMap;
+
+use gcz_gcode::{lines, Ending, Number, Parser, TokenKind};
+
+use super::{Kind, RawStream};
+use crate::bytes::{put_varint, zigzag, Cursor};
+use crate::{Error, Limits, Place, Result};
+
+/// Shape table.
+pub const S_SHAPES: u8 = 0;
+/// One shape id per line.
+pub const S_LINES: u8 = 1;
+/// Comment texts.
+pub const S_COMMENTS: u8 = 2;
+/// Other texts.
+pub const S_TEXT: u8 = 3;
+/// Number formats per letter.
+pub const S_FORMATS: u8 = 4;
+/// Residuals of letter `A` (`A + i` for the i-th letter).
+pub const S_LETTER0: u8 = 16;
+
+const OP_END_NONE: u8 = 0;
+const OP_END_LF: u8 = 1;
+const OP_END_CRLF: u8 = 2;
+const OP_LIT: u8 = 3;
+const OP_NUM: u8 = 4;
+const OP_COMMENT: u8 = 5;
+const OP_TEXT: u8 = 6;
+const OP_CHK: u8 = 7;
+const OP_MODE: u8 = 8;
+
+const MODE_G90: u8 = 0;
+const MODE_G91: u8 = 1;
+const MODE_M82: u8 = 2;
+const MODE_M83: u8 = 3;
+
+/// Most fraction digits a format may have.
+pub const MAX_DECIMALS: u8 = 12;
+const MAX_SHAPES: usize = 1 << 16;
+
+/// How the numbers of one letter are written in a block.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct NumFmt {
+    /// Fixed-point decimals: values are integers in units of 10^-decimals.
+    pub decimals: u8,
+    /// Always exactly `decimals` fraction digits (`%.3f`); otherwise
+    /// trailing zeros and a bare `.` are dropped.
+    pub fixed: bool,
+    /// `|v| < 1` is written without the integer `0` (`.5`, `-.25`).
+    pub omit_zero: bool,
+}
+
+const POW10: [u64; 19] = [
+    1,
+    10,
+    100,
+    1_000,
+    10_000,
+    100_000,
+    1_000_000,
+    10_000_000,
+    100_000_000,
+    1_000_000_000,
+    10_000_000_000,
+    100_000_000_000,
+    1_000_000_000_000,
+    10_000_000_000_000,
+    100_000_000_000_000,
+    1_000_000_000_000_000,
+    10_000_000_000_000_000,
+    100_000_000_000_000_000,
+    1_000_000_000_000_000_000,
+];
+
+#[inline]
+fn write_u64(out: &mut Vec<u8>, mut v: u64) {
+    let mut buf = [0u8; 20];
+    let mut i = 20;
+    loop {
+        i -= 1;
+        buf[i] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    out.extend_from_slice(&buf[i..]);
+}
+
+/// Writes `v / 10^decimals` in format `f`.
+#[inline]
+pub fn write_num(out: &mut Vec<u8>, v: i64, f: NumFmt) {
+    if v < 0 {
+        out.push(b'-');
+    }
+    let a = v.unsigned_abs();
+    let p = POW10[f.decimals as usize];
+    let ip = a / p;
+    let mut fp = a % p;
+    let mut nd = f.decimals as usize;
+    if !f.fixed {
+        while nd > 0 && fp.is_multiple_of(10) {
+            fp /= 10;
+            nd -= 1;
+        }
+    }
+    if ip != 0 || nd == 0 || !f.omit_zero {
+        write_u64(out, ip);
+    }
+    if nd > 0 {
+        out.push(b'.');
+        let mut buf = [b'0'; 20];
+        let mut x = fp;
+        for k in (0..nd).rev() {
+            buf[k] = b'0' + (x % 10) as u8;
+            x /= 10;
+        }
+        out.extend_from_slice(&buf[..nd]);
+    }
+}
+
+/// The fixed-point value of `n` at `decimals`, if representable.
+#[inline]
+fn scaled(n: &Number, decimals: u8) -> Option<i64> {
+    if n.decimals > decimals {
+        return None;
+    }
+    let m = n
+        .mantissa
+        .checked_mul(POW10[(decimals - n.decimals) as usize])?;
+    let m = i64::try_from(m).ok()?;
+    Some(if n.negative { -m } else { m })
+}
+
+#[inline]
+fn letter_index(l: u8) -> Option<usize> {
+    let u = l.to_ascii_uppercase();
+    u.is_ascii_uppercase().then(|| (u - b'A') as usize)
+}
+
+/// Per-letter statistics for choosing the block's number formats.
+#[derive(Clone, Default)]
+struct FmtStats {
+    /// [decimals][trailing zero][int-zero class: 0 = int part non-zero or no fraction, 1 = `.5`, 2 = `0.5`]
+    bins: [[[u32; 3]; 2]; 13],
+    any: bool,
+}
+
+impl FmtStats {
+    fn add(&mut self, n: &Number) {
+        if n.plus || n.leading_zeros > 0 || n.trailing_dot || n.decimals > MAX_DECIMALS {
+            return;
+        }
+        let d = n.decimals as usize;
+        let tz = usize::from(d > 0 && n.mantissa.is_multiple_of(10));
+        let iz = if d > 0 && n.mantissa < POW10[d] {
+            if n.no_int_digit {
+                1
+            } else {
+                2
+            }
+        } else {
+            0
+        };
+        self.bins[d][tz][iz] += 1;
+        self.any = true;
+    }
+
+    fn count(&self, f: NumFmt) -> u64 {
+        let mut c = 0u64;
+        for d in 0..=MAX_DECIMALS as usize {
+            for tz in 0..2 {
+                for iz in 0..3 {
+                    let n = u64::from(self.bins[d][tz][iz]);
+                    if n == 0 {
+                        continue;
+                    }
+                    let dec_ok = if f.fixed {
+                        d == f.decimals as usize
+                    } else {
+                        d <= f.decimals as usize && tz == 0
+                    };
+                    let iz_ok = match iz {
+                        1 => f.omit_zero,
+                        2 => !f.omit_zero,
+                        _ => true,
+                    };
+                    if dec_ok && iz_ok {
+                        c += n;
+                    }
+                }
+            }
+        }
+        c
+    }
+
+    fn best(&self) -> NumFmt {
+        let mut best = NumFmt::default();
+        let mut best_c = 0;
+        for d in 0..=MAX_DECIMALS {
+            for fixed in [false, true] {
+                for omit_zero in [false, true] {
+                    let f = NumFmt {
+                        decimals: d,
+                        fixed,
+                        omit_zero,
+                    };
+                    let c = self.count(f);
+                    if c > best_c {
+                        best_c = c;
+                        best = f;
+                    }
+                }
+            }
+        }
+        best
+    }
+}
+
+/// Prediction state shared by encoder and decoder.
+#[derive(Clone)]
+struct Predictor {
+    prev: [i64; 26],
+    rel_xyz: bool,
+    rel_e: bool,
+}
+
+impl Predictor {
+    fn new() -> Self {
+        Predictor {
+            prev: [0; 26],
+            rel_xyz: false,
+            rel_e: false,
+        }
+    }
+
+    #[inline]
+    fn predict(&self, li: usize) -> i64 {
+        match li {
+            23..=25 if self.rel_xyz => 0, // X Y Z
+            4 if self.rel_e => 0,         // E
+            _ => self.prev[li],
+        }
+    }
+
+    #[inline]
+    fn mode(&mut self, m: u8) {
+        match m {
+            MODE_G90 => {
+                self.rel_xyz = false;
+                self.rel_e = false;
+            }
+            MODE_G91 => {
+                self.rel_xyz = true;
+                self.rel_e = true;
+            }
+            MODE_M82 => self.rel_e = false,
+            MODE_M83 => self.rel_e = true,
+            _ => {}
+        }
+    }
+}
+
+/// Encodes a block with the columnar model; `None` if it does not fit the
+/// model's limits (too many distinct shapes).
+pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
+    let mut parser = Parser::new();
+    // Pass 1: number formats.
+    let mut stats: Vec<FmtStats> = vec![FmtStats::default(); 26];
+    for line in lines(data) {
+        let toks = parser.parse(line.text);
+        for t in toks {
+            if matches!(t.kind, TokenKind::Word | TokenKind::LineNumber) {
+                if let (Some(li), Some(n)) = (letter_index(t.letter), t.number.as_ref()) {
+                    stats[li].add(n);
+                }
+            }
+        }
+    }
+    let mut fmts = [NumFmt::default(); 26];
+    let mut fmt_bytes = Vec::new();
+    for (i, s) in stats.iter().enumerate() {
+        if s.any {
+            fmts[i] = s.best();
+            fmt_bytes.push(b'A' + i as u8);
+            fmt_bytes.push(fmts[i].decimals);
+            fmt_bytes.push(u8::from(fmts[i].fixed) | (u8::from(fmts[i].omit_zero) << 1));
+        }
+    }
+    // Pass 2: shapes and values.
+    let mut shapes: HashMap<Vec<u8>, u32> = HashMap::new();
+    let mut shape_list: Vec<Vec<u8>> = Vec::new();
+    let mut line_ids: Vec<u8> = Vec::new();
+    let mut comments: Vec<u8> = Vec::new();
+    let mut text: Vec<u8> = Vec::new();
+    let mut nums: Vec<Vec<u8>> = vec![Vec::new(); 26];
+    let mut pred = Predictor::new();
+    let mut tpl: Vec<u8> = Vec::with_capacity(64);
+    let mut lit: Vec<u8> = Vec::with_capacity(64);
+    let mut scratch: Vec<u8> = Vec::with_capacity(32);
+    fn flush(tpl: &mut Vec<u8>, lit: &mut Vec<u8>) {
+        if !lit.is_empty() {
+            tpl.push(OP_LIT);
+            put_varint(tpl, lit.len() as u64);
+            tpl.extend_from_slice(lit);
+            lit.clear();
+        }
+    }
+    for line in lines(data) {
+        tpl.clear();
+        lit.clear();
+        let toks = parser.parse(line.text);
+        let lt = line.text;
+        let mut seen_cmd = false;
+        for t in toks {
+            let bytes = t.bytes(lt);
+            match t.kind {
+                TokenKind::Space | TokenKind::Letter | TokenKind::Percent => {
+                    lit.extend_from_slice(bytes)
+                }
+                TokenKind::Word | TokenKind::LineNumber => {
+                    let Some(n) = t.number else {
+                        flush(&mut tpl, &mut lit);
+                        tpl.push(OP_TEXT);
+                        text.extend_from_slice(bytes);
+                        text.push(b'\n');
+                        continue;
+                    };
+                    let up = t.upper();
+                    if t.kind == TokenKind::Word
+                        && !seen_cmd
+                        && matches!(up, b'G' | b'M' | b'T')
+                        && n.decimals <= 1
+                        && n.mantissa < 100_000
+                    {
+                        seen_cmd = true;
+                        lit.extend_from_slice(bytes);
+                        let mode = match (up, n.as_int()) {
+                            (b'G', Some(90)) => Some(MODE_G90),
+                            (b'G', Some(91)) => Some(MODE_G91),
+                            (b'M', Some(82)) => Some(MODE_M82),
+                            (b'M', Some(83)) => Some(MODE_M83),
+                            _ => None,
+                        };
+                        if let Some(m) = mode {
+                            flush(&mut tpl, &mut lit);
+                            tpl.push(OP_MODE);
+                            tpl.push(m);
+                            pred.mode(m);
+                        }
+                        continue;
+                    }
+                    if t.kind == TokenKind::Word {
+                        seen_cmd = true;
+                    }
+                    let li = letter_index(t.letter);
+                    let exact = li.and_then(|li| {
+                        let f = fmts[li];
+                        let v = scaled(&n, f.decimals)?;
+                        scratch.clear();
+                        write_num(&mut scratch, v, f);
+                        (scratch[..] == bytes[1..]).then_some((li, v))
+                    });
+                    match exact {
+                        Some((li, v)) => {
+                            lit.push(bytes[0]);
+                            flush(&mut tpl, &mut lit);
+                            tpl.push(OP_NUM);
+                            tpl.push(li as u8);
+                            let r = v.wrapping_sub(pred.predict(li));
+                            put_varint(&mut nums[li], zigzag(r));
+                            pred.prev[li] = v;
+                        }
+                        None => {
+                            flush(&mut tpl, &mut lit);
+                            tpl.push(OP_TEXT);
+                            text.extend_from_slice(bytes);
+                            text.push(b'\n');
+                        }
+                    }
+                }
+                TokenKind::Checksum => {
+                    scratch.clear();
+                    scratch.push(b'*');
+                    write_u64(
+                        &mut scratch,
+                        u64::from(gcz_gcode::checksum(&lt[..t.start as usize])),
+                    );
+                    flush(&mut tpl, &mut lit);
+                    if scratch[..] == *bytes {
+                        tpl.push(OP_CHK);
+                    } else {
+                        tpl.push(OP_TEXT);
+                        text.extend_from_slice(bytes);
+                        text.push(b'\n');
+                    }
+                }
+                TokenKind::Comment | TokenKind::ParenComment => {
+                    flush(&mut tpl, &mut lit);
+                    tpl.push(OP_COMMENT);
+                    comments.extend_from_slice(bytes);
+                    comments.push(b'\n');
+                }
+                _ => {
+                    flush(&mut tpl, &mut lit);
+                    tpl.push(OP_TEXT);
+                    text.extend_from_slice(bytes);
+                    text.push(b'\n');
+                }
+            }
+        }
+        flush(&mut tpl, &mut lit);
+        tpl.push(match line.ending {
+            Ending::Lf => OP_END_LF,
+            Ending::CrLf => OP_END_CRLF,
+            Ending::None => OP_END_NONE,
+        });
+        let id = match shapes.get(&tpl) {
+            Some(&id) => id,
+            None => {
+                if shape_list.len() >= MAX_SHAPES {
+                    return None;
+                }
+                let id = shape_list.len() as u32;
+                shapes.insert(tpl.clone(), id);
+                shape_list.push(tpl.clone());
+                id
+            }
+        };
+        put_varint(&mut line_ids, u64::from(id));
+    }
+    let mut table = Vec::new();
+    put_varint(&mut table, shape_list.len() as u64);
+    for s in &shape_list {
+        put_varint(&mut table, s.len() as u64);
+        table.extend_from_slice(s);
+    }
+    let mut out = vec![
+        RawStream {
+            id: S_SHAPES,
+            kind: Kind::Bytes,
+            data: table,
+        },
+        RawStream {
+            id: S_LINES,
+            kind: Kind::Ints,
+            data: line_ids,
+        },
+        RawStream {
+            id: S_COMMENTS,
+            kind: Kind::Bytes,
+            data: comments,
+        },
+        RawStream {
+            id: S_TEXT,
+            kind: Kind::Bytes,
+            data: text,
+        },
+        RawStream {
+            id: S_FORMATS,
+            kind: Kind::Bytes,
+            data: fmt_bytes,
+        },
+    ];
+    for (i, n) in nums.into_iter().enumerate() {
+        out.push(RawStream {
+            id: S_LETTER0 + i as u8,
+            kind: Kind::Ints,
+            data: n,
+        });
+    }
+    out.retain(|s| !s.data.is_empty());
+    Some(out)
+}
+
+/// One element of a parsed shape.
+#[derive(Debug, Clone, Copy)]
+enum Elem {
+    Lit(u32, u32),
+    Num(u8),
+    Comment,
+    Text,
+    Chk,
+    Mode(u8),
+    End(u8),
+}
+
+/// Human name of a stream of this model.
+pub fn stream_name(id: u8) -> &'static str {
+    const LETTERS: [&str; 26] = [
+        "num A", "num B", "num C", "num D", "num E", "num F", "num G", "num H", "num I", "num J",
+        "num K", "num L", "num M", "num N", "num O", "num P", "num Q", "num R", "num S", "num T",
+        "num U", "num V", "num W", "num X", "num Y", "num Z",
+    ];
+    match id {
+        S_SHAPES => "shape table",
+        S_LINES => "shape per line",
+        S_COMMENTS => "comments",
+        S_TEXT => "other text",
+        S_FORMATS => "number formats",
+        i if (S_LETTER0..S_LETTER0 + 26).contains(&i) => LETTERS[(i - S_LETTER0) as usize],
+        _ => "unknown",
+    }
+}
+
+fn take_text<'a>(s: &'a [u8], pos: &mut usize, place: Place, what: &str) -> Result<&'a [u8]> {
+    let rest = s.get(*pos..).unwrap_or(&[]);
+    match memchr::memchr(b'\n', rest) {
+        Some(i) => {
+            *pos += i + 1;
+            Ok(&rest[..i])
+        }
+        None => Err(Error::corrupt(place, format!("{what} stream ends early"))),
+    }
+}
+
+/// Rebuilds a block from its streams.
+pub fn decode(
+    streams: &[(u8, Vec<u8>)],
+    decoded_size: usize,
+    place: Place,
+    limits: &Limits,
+    out: &mut Vec<u8>,
+) -> Result<()> {
+    let empty: &[u8] = &[];
+    let get = |id: u8| -> &[u8] {
+        streams
+            .iter()
+            .find(|(i, _)| *i == id)
+            .map_or(empty, |(_, b)| b.as_slice())
+    };
+    for (i, (id, _)) in streams.iter().enumerate() {
+        if stream_name(*id) == "unknown" || streams[..i].iter().any(|(j, _)| j == id) {
+            return Err(Error::corrupt(
+                place,
+                format!("unexpected or repeated stream {id}"),
+            ));
+        }
+    }
+    // Formats.
+    let mut fmts: [Option<NumFmt>; 26] = [None; 26];
+    let fb = get(S_FORMATS);
+    if fb.len() % 3 != 0 {
+        return Err(Error::corrupt(place, "number format table size"));
+    }
+    for c in fb.chunks_exact(3) {
+        let li = letter_index(c[0])
+            .filter(|_| c[0].is_ascii_uppercase())
+            .ok_or_else(|| Error::corrupt(place, "bad letter in number formats"))?;
+        if c[1] > MAX_DECIMALS || c[2] > 3 {
+            return Err(Error::corrupt(place, "bad number format"));
+        }
+        fmts[li] = Some(NumFmt {
+            decimals: c[1],
+            fixed: c[2] & 1 != 0,
+            omit_zero: c[2] & 2 != 0,
+        });
+    }
+    // Shapes.
+    let tb = get(S_SHAPES);
+    let mut c = Cursor::new(tb, place);
+    let nshapes = if tb.is_empty() {
+        0
+    } else {
+        c.len(
+            limits.max_table_entries.min(MAX_SHAPES as u64),
+            "shape count",
+        )?
+    };
+    let mut elems: Vec<Elem> = Vec::new();
+    let mut shape_at: Vec<(u32, u32)> = Vec::with_capacity(nshapes);
+    for _ in 0..nshapes {
+        let len = c.len(tb.len() as u64, "shape size")?;
+        let start_elems = elems.len() as u32;
+        let body_start = c.pos;
+        let body_end = body_start + len;
+        if body_end > tb.len() {
+            return Err(Error::corrupt(place, "shape runs past the table"));
+        }
+        let mut ended = false;
+        while c.pos < body_end {
+            if ended {
+                return Err(Error::corrupt(place, "shape continues after its end"));
+            }
+            let op = c.u8()?;
+            let e = match op {
+                OP_END_NONE | OP_END_LF | OP_END_CRLF => {
+                    ended = true;
+                    Elem::End(op)
+                }
+                OP_LIT => {
+                    let n = c.len(tb.len() as u64, "literal size")?;
+                    let at = c.pos;
+                    c.bytes(n)?;
+                    if c.pos > body_end {
+                        return Err(Error::corrupt(place, "literal runs past its shape"));
+                    }
+                    Elem::Lit(at as u32, n as u32)
+                }
+                OP_NUM => {
+                    let li = c.u8()?;
+                    if li >= 26 || fmts[li as usize].is_none() {
+                        return Err(Error::corrupt(place, "number slot without a format"));
+                    }
+                    Elem::Num(li)
+                }
+                OP_COMMENT => Elem::Comment,
+                OP_TEXT => Elem::Text,
+                OP_CHK => Elem::Chk,
+                OP_MODE => {
+                    let m = c.u8()?;
+                    if m > MODE_M83 {
+                        return Err(Error::corrupt(place, "bad mode in shape"));
+                    }
+                    Elem::Mode(m)
+                }
+                _ => return Err(Error::corrupt(place, format!("bad shape opcode {op}"))),
+            };
+            elems.push(e);
+        }
+        if !ended || c.pos != body_end {
+            return Err(Error::corrupt(place, "shape without an end"));
+        }
+        shape_at.push((start_elems, elems.len() as u32));
+    }
+    if !c.is_empty() {
+        return Err(Error::corrupt(place, "shape table has trailing bytes"));
+    }
+    // Replay.
+    let ids = get(S_LINES);
+    let comments = get(S_COMMENTS);
+    let text = get(S_TEXT);
+    let mut cpos = 0usize;
+    let mut tpos = 0usize;
+    let mut ic = Cursor::new(ids, place);
+    let mut ncur: Vec<Cursor<'_>> = (0..26u8)
+        .map(|i| Cursor::new(get(S_LETTER0 + i), place))
+        .collect();
+    let mut pred = Predictor::new();
+    let fmts: [NumFmt; 26] = fmts.map(|f| f.unwrap_or_default());
+    while !ic.is_empty() {
+        let id = ic.varint()? as usize;
+        let &(a, b) = shape_at
+            .get(id)
+            .ok_or_else(|| Error::corrupt(place, "shape id out of range"))?;
+        let line_start = out.len();
+        for e in &elems[a as usize..b as usize] {
+            match *e {
+                Elem::Lit(at, n) => {
+                    out.extend_from_slice(&tb[at as usize..(at + n) as usize]);
+                }
+                Elem::Num(li) => {
+                    let li = li as usize;
+                    let r = ncur[li].svarint()?;
+                    let v = pred.predict(li).wrapping_add(r);
+                    pred.prev[li] = v;
+                    write_num(out, v, fmts[li]);
+                }
+                Elem::Comment => {
+                    out.extend_from_slice(take_text(comments, &mut cpos, place, "comment")?)
+                }
+                Elem::Text => out.extend_from_slice(take_text(text, &mut tpos, place, "text")?),
+                Elem::Chk => {
+                    let x = gcz_gcode::checksum(&out[line_start..]);
+                    out.push(b'*');
+                    write_u64(out, u64::from(x));
+                }
+                Elem::Mode(m) => pred.mode(m),
+                Elem::End(op) => match op {
+                    OP_END_LF => out.push(b'\n'),
+                    OP_END_CRLF => out.extend_from_slice(b"\r\n"),
+                    _ => {}
+                },
+            }
+        }
+        if out.len() > decoded_size {
+            return Err(Error::corrupt(place, "decoded lines exceed the block size"));
+        }
+    }
+    if cpos != comments.len() || tpos != text.len() || ncur.iter().any(|c| !c.is_empty()) {
+        return Err(Error::corrupt(
+            place,
+            "streams hold more values than the lines use",
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn rt(data: &[u8]) {
+        let s = encode(data).expect("encodes");
+        let streams: Vec<(u8, Vec<u8>)> = s.into_iter().map(|s| (s.id, s.data)).collect();
+        let mut out = Vec::new();
+        decode(
+            &streams,
+            data.len(),
+            Place::Block { n: 0, offset: 0 },
+            &Limits::DEFAULT,
+            &mut out,
+        )
+        .unwrap();
+        assert_eq!(String::from_utf8_lossy(&out), String::from_utf8_lossy(data));
+        assert!(out == data);
+    }
+
+    #[test]
+    fn formats() {
+        let f = |d, fixed, omit_zero, v| {
+            let mut o = Vec::new();
+            write_num(
+                &mut o,
+                v,
+                NumFmt {
+                    decimals: d,
+                    fixed,
+                    omit_zero,
+                },
+            );
+            String::from_utf8(o).unwrap()
+        };
+        assert_eq!(f(3, false, false, 10500), "10.5");
+        assert_eq!(f(3, true, false, 10500), "10.500");
+        assert_eq!(f(5, false, true, 3124), ".03124");
+        assert_eq!(f(5, false, true, -3124), "-.03124");
+        assert_eq!(f(3, false, true, 0), "0");
+        assert_eq!(f(0, false, false, -7), "-7");
+        assert_eq!(f(2, true, true, 5), ".05");
+        assert_eq!(f(3, false, false, 2000), "2");
+    }
+
+    #[test]
+    fn lines_roundtrip() {
+        rt(b"");
+        rt(b"G1 X10.5 Y20 E.0312\nG1 X10 Y20.25 E.0624 ; c\r\nG92 E0\nG1 E-.8 F2100\n");
+        rt(b"N1 G1 X1*33\nN2 G1 X2*99\nM117 Hello world\n;LAYER:3\n(paren) G0 X+1 X01 X-0\n");
+        rt(b"G91\nG1 X1 Y-1\nG90\nM83\nG1 E1\nM82\nG1 X0.500 Y.5 E1.20000\nT1\nSET_VELOCITY_LIMIT VELOCITY=20\n");
+        rt(b"\0\xff\r\rX\n\n  \t\nG1 X99999999999999999999999.5\ng1 x1 y2\nG1 X1 ");
+    }
+
+    #[test]
+    fn damaged_streams_are_errors() {
+        let data = b"G1 X10.5 Y20 E.0312\nG1 X10 Y20.25 E.0624 ; c\n";
+        let s = encode(data).unwrap();
+        let p = Place::Block { n: 0, offset: 0 };
+        for i in 0..s.len() {
+            for cut in [0usize, 1] {
+                let mut streams: Vec<(u8, Vec<u8>)> =
+                    s.iter().map(|s| (s.id, s.data.clone())).collect();
+                let l = streams[i].1.len();
+                streams[i].1.truncate(l.saturating_sub(1 + cut));
+                let mut out = Vec::new();
+                let _ = decode(&streams, data.len(), p, &Limits::DEFAULT, &mut out);
+            }
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn any_bytes(data in prop::collection::vec(any::<u8>(), 0..2000)) {
+            rt(&data);
+        }
+
+        #[test]
+        fn numbers(vals in prop::collection::vec((any::<bool>(), 0u64..10_000_000, 0u8..7, "[ XYZEFxyz]"), 0..200)) {
+            let mut s = String::new();
+            for (neg, m, d, l) in vals {
+                let n = Number { mantissa: m, decimals: d, negative: neg, ..Number::default() };
+                let mut b = Vec::new();
+                n.write(&mut b);
+                s.push_str(&format!("G1 {l}{}\n", String::from_utf8(b).unwrap()));
+            }
+            rt(s.as_bytes());
+        }
+    }
+}
