@@ -50,6 +50,12 @@ pub struct Args {
     /// Print the report as JSON.
     #[arg(long)]
     json: bool,
+    /// Do not generate G-code (no plan.gcode, no G-code size column).
+    #[arg(long)]
+    no_gcode: bool,
+    /// Worker threads for --bench (cases run in parallel).
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
     /// Fraction of the target line volume each pass deposits (every edge is
     /// printed twice).
     #[arg(long, default_value_t = 0.5)]
@@ -116,6 +122,49 @@ fn gcode_of(pf: &gcz_paths::PathFile, flow: f64) -> Result<Vec<u8>, String> {
     w.write(pf).map_err(|e| e.to_string())
 }
 
+type Case = (String, Solid, CellSpec);
+
+/// Runs the cases on `threads` workers; results in case order.
+fn run_parallel(
+    cases: &[Case],
+    threads: usize,
+    layer_height: f64,
+    algs: &[&str],
+    gfn: Option<gcz_planner::report::GcodeFn<'_>>,
+) -> CliResult<Vec<Vec<RunReport>>> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Mutex;
+    let next = AtomicUsize::new(0);
+    type Slot = Option<Result<Vec<RunReport>, String>>;
+    let out: Mutex<Vec<Slot>> = Mutex::new(vec![None; cases.len()]);
+    std::thread::scope(|s| {
+        for _ in 0..threads.clamp(1, 64) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                let Some((name, solid, cells)) = cases.get(i) else {
+                    break;
+                };
+                let r = run_case(name, solid, cells, layer_height, algs, gfn, false)
+                    .map(|(reports, _)| reports)
+                    .map_err(|e| format!("{name}: {e}"));
+                if let Ok(mut o) = out.lock() {
+                    o[i] = Some(r);
+                }
+            });
+        }
+    });
+    let out = out
+        .into_inner()
+        .map_err(|_| CliError::other("a benchmark worker panicked"))?;
+    out.into_iter()
+        .map(|r| match r {
+            Some(Ok(v)) => Ok(v),
+            Some(Err(e)) => Err(CliError::other(e)),
+            None => Err(CliError::other("a benchmark case did not run")),
+        })
+        .collect()
+}
+
 fn print_reports(reports: &[RunReport], json: bool) -> CliResult {
     if json {
         let s = serde_json::to_string_pretty(reports)
@@ -142,7 +191,7 @@ pub fn run(a: Args) -> CliResult {
     }
     let flow = a.flow;
     let gcode = move |pf: &gcz_paths::PathFile| gcode_of(pf, flow);
-    let has_gcode = gcode_of(&gcz_paths::PathFile::default(), flow).is_ok();
+    let has_gcode = !a.no_gcode;
     let gfn: Option<gcz_planner::report::GcodeFn<'_>> = if has_gcode { Some(&gcode) } else { None };
     let algs = gcz_planner::plan::algorithms();
     if a.bench {
@@ -156,10 +205,11 @@ pub fn run(a: Args) -> CliResult {
             }
         };
         let t0 = Instant::now();
+        let cases = thesis_cases(bunny.as_ref(), a.seed);
+        let results = run_parallel(&cases, a.threads, a.layer_height, &algs, gfn)?;
+        let wall = t0.elapsed().as_secs_f64();
         let mut all = Vec::new();
-        for (name, solid, cells) in thesis_cases(bunny.as_ref(), a.seed) {
-            let (reports, _) = run_case(&name, &solid, &cells, a.layer_height, &algs, gfn)
-                .map_err(|e| CliError::other(format!("{name}: {e}")))?;
+        for reports in results {
             if !a.json {
                 println!("{}", table(&reports));
             }
@@ -168,7 +218,18 @@ pub fn run(a: Args) -> CliResult {
         if a.json {
             print_reports(&all, true)?;
         } else {
-            println!("total wall time {:.2} s", t0.elapsed().as_secs_f64());
+            let geo: f64 = all
+                .iter()
+                .filter(|r| r.algorithm == algs[0])
+                .map(|r| r.geometry_s)
+                .sum();
+            let plan: f64 = all.iter().map(|r| r.plan_s).sum();
+            println!(
+                "{} cases x {} algorithms: wall {wall:.2} s on {} threads (geometry {geo:.2} s, traversal {plan:.2} s, the rest is G-code and file writing)",
+                all.len() / algs.len().max(1),
+                algs.len(),
+                a.threads
+            );
         }
         return Ok(());
     }
@@ -194,8 +255,16 @@ pub fn run(a: Args) -> CliResult {
         }
         vec![a.algorithm.as_str()]
     };
-    let (reports, plans) = run_case(&case, &solid, &cells, a.layer_height, &chosen, gfn)
-        .map_err(|e| CliError::other(e.to_string()))?;
+    let (reports, plans) = run_case(
+        &case,
+        &solid,
+        &cells,
+        a.layer_height,
+        &chosen,
+        gfn,
+        a.output.is_some(),
+    )
+    .map_err(|e| CliError::other(e.to_string()))?;
     if let Some(dir) = &a.output {
         if a.compare {
             return Err(CliError::input("-o writes one plan; drop --compare or -o"));

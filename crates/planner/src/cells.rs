@@ -56,12 +56,37 @@ pub enum CellSpec {
     Random { count: usize, seed: u64 },
     /// `nx x ny` vertical square prisms over the solid's box.
     Grid { nx: usize, ny: usize },
+    /// Two patterns side by side (thesis Figure 2.3): `left` over the half
+    /// of the box with `x` below the middle, `right` over the other half,
+    /// each laid out over its half as if it were the whole box.
+    Composite {
+        left: Box<CellSpec>,
+        right: Box<CellSpec>,
+    },
 }
 
 impl CellSpec {
-    /// Parses `random:N`, `grid:N` or `grid:NXxNY`. `seed` is used by random.
+    /// Parses `random:N`, `grid:N`, `grid:NXxNY` or `composite:A,B` (A in
+    /// the left half, B in the right; A and B are random or grid). `seed` is
+    /// used by random (the right half of a composite uses `seed + 1`).
     pub fn parse(s: &str, seed: u64) -> Result<CellSpec, PlanError> {
         let bad = |m: &str| PlanError::Cells(format!("`{s}`: {m}"));
+        if let Some(rest) = s.strip_prefix("composite:") {
+            let (a, b) = rest.split_once(',').ok_or_else(|| {
+                bad("expected composite:A,B (for instance composite:grid:4,random:50)")
+            })?;
+            let left = CellSpec::parse(a, seed)?;
+            let right = CellSpec::parse(b, seed.wrapping_add(1))?;
+            if matches!(left, CellSpec::Composite { .. })
+                || matches!(right, CellSpec::Composite { .. })
+            {
+                return Err(bad("composites do not nest"));
+            }
+            return Ok(CellSpec::Composite {
+                left: Box::new(left),
+                right: Box::new(right),
+            });
+        }
         let (kind, arg) = s
             .split_once(':')
             .ok_or_else(|| bad("expected random:N, grid:N or grid:NXxNY"))?;
@@ -100,6 +125,9 @@ impl CellSpec {
             CellSpec::Random { count, .. } => format!("random:{count}"),
             CellSpec::Grid { nx, ny } if nx == ny => format!("grid:{nx}"),
             CellSpec::Grid { nx, ny } => format!("grid:{nx}x{ny}"),
+            CellSpec::Composite { left, right } => {
+                format!("composite:{},{}", left.describe(), right.describe())
+            }
         }
     }
 
@@ -108,6 +136,7 @@ impl CellSpec {
         match self {
             CellSpec::Random { count, .. } => *count,
             CellSpec::Grid { nx, ny } => nx * ny,
+            CellSpec::Composite { left, right } => left.count() + right.count(),
         }
     }
 }
@@ -174,17 +203,53 @@ pub enum Kind {
         xs: Vec<f64>,
         ys: Vec<f64>,
     },
+    Composite {
+        /// x of the dividing line.
+        split: f64,
+        left: Box<Cells>,
+        right: Box<Cells>,
+        /// Cell ids of `right` are shifted by this.
+        offset: u32,
+    },
 }
+
+/// Label of the dividing line of a composite in diagram keys (not a box side).
+pub const SPLIT: u32 = u32::MAX - 4;
 
 impl Cells {
     /// Lays out `spec` over the box `bbox` (`min`/`max` in 3D).
     pub fn new(spec: &CellSpec, min: [f64; 3], max: [f64; 3]) -> Cells {
-        let xy = [[min[0], min[1]], [max[0], max[1]]];
         let size = (max[0] - min[0]).max(max[1] - min[1]).max(1e-9);
         let m = 1.0 + 0.05 * size;
         let outer = [[min[0] - m, min[1] - m], [max[0] + m, max[1] + m]];
-        let kind = match *spec {
-            CellSpec::Random { count, seed } => {
+        Cells::with_outer(spec, min, max, outer)
+    }
+
+    fn with_outer(spec: &CellSpec, min: [f64; 3], max: [f64; 3], outer: [Pt; 2]) -> Cells {
+        let xy = [[min[0], min[1]], [max[0], max[1]]];
+        let kind = match spec {
+            CellSpec::Composite { left, right } => {
+                let split = 0.5 * (min[0] + max[0]);
+                let l = Cells::with_outer(
+                    left,
+                    min,
+                    [split, max[1], max[2]],
+                    [outer[0], [split, outer[1][1]]],
+                );
+                let r = Cells::with_outer(
+                    right,
+                    [split, min[1], min[2]],
+                    max,
+                    [[split, outer[0][1]], outer[1]],
+                );
+                Kind::Composite {
+                    split,
+                    left: Box::new(l),
+                    right: Box::new(r),
+                    offset: left.count() as u32,
+                }
+            }
+            &CellSpec::Random { count, seed } => {
                 let mut rng = SplitMix64(seed);
                 let sites: Vec<[f64; 3]> = (0..count)
                     .map(|_| {
@@ -207,7 +272,7 @@ impl Cells {
                     .collect();
                 Kind::Power { sites, near }
             }
-            CellSpec::Grid { nx, ny } => {
+            &CellSpec::Grid { nx, ny } => {
                 let line = |a: f64, b: f64, n: usize| -> Vec<f64> {
                     (0..=n).map(|k| a + (b - a) * k as f64 / n as f64).collect()
                 };
@@ -230,7 +295,84 @@ impl Cells {
         match &self.kind {
             Kind::Power { sites, near } => power_diagram(sites, near, self.outer, h),
             Kind::Grid { xs, ys } => grid_diagram(xs, ys, self.outer),
+            Kind::Composite {
+                split,
+                left,
+                right,
+                offset,
+            } => self.composite_diagram(*split, left, right, *offset, h),
         }
+    }
+
+    /// Joins the two halves: their box sides on the dividing line become
+    /// [`SPLIT`] (inside the solid), and the dividing line is cut at every
+    /// vertex either half has on it, each piece between the cells of the
+    /// two halves there (T-junctions are split, so a corner on the line is
+    /// one node).
+    fn composite_diagram(
+        &self,
+        split: f64,
+        left: &Cells,
+        right: &Cells,
+        offset: u32,
+        h: f64,
+    ) -> Diagram {
+        let mut d = Diagram::default();
+        let relabel = |key: VKey, side_on_split: u32, off: u32| -> VKey {
+            let mut k = key.map(|l| {
+                if l == side_on_split {
+                    SPLIT
+                } else if l == PAD || is_side(l) {
+                    l
+                } else {
+                    l + off
+                }
+            });
+            k.sort_unstable();
+            k
+        };
+        for (part, side, off) in [(left, SIDE0 + 1, 0), (right, SIDE0 + 3, offset)] {
+            let sub = part.diagram(h);
+            let base = d.verts.len() as u32;
+            d.verts
+                .extend(sub.verts.iter().map(|&(k, p)| (relabel(k, side, off), p)));
+            d.edges.extend(sub.edges.iter().map(|e| DEdge {
+                a: e.a + base,
+                b: e.b + base,
+                left: e.left + off,
+                right: e.right + off,
+            }));
+        }
+        // the dividing line, bottom to top
+        let lo = self.outer[0][1];
+        let hi = self.outer[1][1];
+        d.verts.push(([SPLIT, SIDE0, PAD, PAD], [split, lo]));
+        d.verts.push(([SPLIT, SIDE0 + 2, PAD, PAD], [split, hi]));
+        let mut on: Vec<(f64, u32)> = d
+            .verts
+            .iter()
+            .enumerate()
+            .filter(|(_, (k, _))| k.contains(&SPLIT))
+            .map(|(i, (_, p))| (p[1], i as u32))
+            .collect();
+        on.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let eps = 1e-9 * (1.0 + split.abs());
+        for w in on.windows(2) {
+            let (y0, a) = w[0];
+            let (y1, b) = w[1];
+            if y1 <= y0 {
+                continue; // coincident vertices (box corners): nothing between
+            }
+            let ym = 0.5 * (y0 + y1);
+            // going up along x = split: the left half is on the left
+            d.edges.push(DEdge {
+                a,
+                b,
+                left: left.owner([split - eps, ym], h),
+                right: right.owner([split + eps, ym], h) + offset,
+            });
+        }
+        d
     }
 
     /// The cell owning point `p` on plane `h` (nearest site in the power
@@ -252,6 +394,18 @@ impl Cells {
                 let ix = xs[1..nx].partition_point(|&x| x <= p[0]);
                 let iy = ys[1..ys.len() - 1].partition_point(|&y| y <= p[1]);
                 (iy * nx + ix) as u32
+            }
+            Kind::Composite {
+                split,
+                left,
+                right,
+                offset,
+            } => {
+                if p[0] < *split {
+                    left.owner(p, h)
+                } else {
+                    right.owner(p, h) + offset
+                }
             }
         }
     }

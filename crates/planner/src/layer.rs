@@ -544,6 +544,97 @@ mod tests {
     }
 
     #[test]
+    fn composite_cells_join_at_the_dividing_line() {
+        for spec in [
+            "composite:grid:4,random:30",
+            "composite:random:20,grid:3x5",
+            "composite:grid:2,grid:3",
+        ] {
+            let spec = CellSpec::parse(spec, 5).unwrap();
+            for (solid, z) in [
+                (Solid::cube(30.0), 11.0),
+                (Solid::holed_block(), 2.0),
+                (Solid::sphere(20.0), 25.0),
+            ] {
+                let g = layer(&solid, &spec, z);
+                let area: f64 = g
+                    .cells
+                    .iter()
+                    .map(|c| {
+                        let pts: Vec<Pt> = c.nodes.iter().map(|&n| g.nodes[n as usize].1).collect();
+                        crate::geom::ring_area(&pts)
+                    })
+                    .sum();
+                let sec = &solid.sections(&[z])[0];
+                let want: f64 = sec.rings.iter().map(|r| r.area()).sum();
+                assert!(
+                    (area - want).abs() < 1e-6 * want,
+                    "{spec:?} {area} vs {want}"
+                );
+                assert!(degrees(&g).iter().all(|&d| d >= 2), "{spec:?}");
+                let mut keys: Vec<NodeKey> = g.nodes.iter().map(|n| n.0).collect();
+                keys.sort();
+                keys.dedup();
+                assert_eq!(keys.len(), g.nodes.len());
+                // no two nodes at the same place (T-junctions were merged)
+                let mut pts: Vec<(u64, u64)> = g
+                    .nodes
+                    .iter()
+                    .map(|n| (n.1[0].to_bits(), n.1[1].to_bits()))
+                    .collect();
+                pts.sort();
+                pts.dedup();
+                assert_eq!(pts.len(), g.nodes.len(), "{spec:?}");
+            }
+        }
+        // grid:2 left of grid:3 on the cube: left cells 7.5 wide, right 5
+        let g = layer(
+            &Solid::cube(30.0),
+            &CellSpec::parse("composite:grid:2,grid:3", 0).unwrap(),
+            1.0,
+        );
+        assert_eq!(g.cells.len(), 4 + 9);
+        assert!(g.nodes.iter().any(|n| n.1 == [15.0, 10.0])); // a T-junction
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+        /// Random cell sets on every built-in solid: the cell cycles tile
+        /// the section exactly, no node is dangling, keys are unique, and a
+        /// layer planned by the U-turn-free algorithm validates.
+        #[test]
+        fn random_cells_give_sound_graphs(count in 1usize..80, seed in 0u64..1000, zf in 0.01f64..0.99, which in 0usize..3) {
+            let solid = [Solid::cube(30.0), Solid::sphere(20.0), Solid::holed_block()][which].clone();
+            let b = solid.bbox();
+            let z = b.min[2] + zf * (b.max[2] - b.min[2]);
+            let g = layer(&solid, &CellSpec::Random { count, seed }, z);
+            let area: f64 = g.cells.iter().map(|c| {
+                let pts: Vec<Pt> = c.nodes.iter().map(|&n| g.nodes[n as usize].1).collect();
+                crate::geom::ring_area(&pts)
+            }).sum();
+            let sec = &solid.sections(&[z])[0];
+            let want: f64 = sec.rings.iter().map(|r| r.area()).sum();
+            proptest::prop_assert!((area - want).abs() < 1e-6 * want.max(1.0), "{} vs {}", area, want);
+            proptest::prop_assert!(degrees(&g).iter().all(|&d| d >= 2));
+            let mut keys: Vec<NodeKey> = g.nodes.iter().map(|n| n.0).collect();
+            keys.sort();
+            keys.dedup();
+            proptest::prop_assert_eq!(keys.len(), g.nodes.len());
+            let geom = crate::plan::LayerGeom {
+                z_cut: z,
+                z,
+                numbers: (0..g.nodes.len() as u32).collect(),
+                graph: g,
+            };
+            let tg = geom.to_graph().unwrap();
+            let alg = gcz_traverse::by_name("modified-hierholzer").unwrap();
+            let w = alg.plan(&tg, None).unwrap();
+            gcz_traverse::validate(&tg, &w).unwrap();
+            proptest::prop_assert_eq!(gcz_traverse::metrics(&tg, &w).u_turns, 0);
+        }
+    }
+
+    #[test]
     fn numbering_keeps_and_reuses() {
         let k = |i: u64| NodeKey::Ring(i);
         let mut n = Numbering::new();

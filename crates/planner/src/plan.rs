@@ -146,6 +146,8 @@ pub struct Totals {
     pub edges: usize,
     pub fast_travels: usize,
     pub fast_travels_in_layers: usize,
+    /// The least any walk can do in the same convention: the sum over
+    /// layers of the islands (islands - 1 travels, plus the layer change).
     pub min_fast_travels: usize,
     pub u_turns: usize,
     pub length: f64,
@@ -317,18 +319,61 @@ pub fn file_sizes(pf: &gcz_paths::PathFile) -> Result<(FileSizes, Vec<u8>, Vec<u
         corners: c.len(),
         ..Default::default()
     };
+    // Without 2.5D lines a repeated layer is written in full: the paths
+    // line and the corners line (without z) of the layer it repeats, plus
+    // its own z.
+    let plines: Vec<&[u8]> = p.split(|&b| b == b'\n').collect();
+    let clines: Vec<&[u8]> = c.split(|&b| b == b'\n').collect();
+    let mut last = (0usize, 0usize); // (paths line, corners line without z)
     for (i, layer) in pf.layers.iter().enumerate() {
+        let z = layer.z.text().len();
+        let (pl, cl) = (plines[i].len(), clines[i].len());
         if pf.is_repeat(i) {
             s.repeated_layers += 1;
+        } else {
+            last = (pl, cl - z);
         }
-        let one = gcz_paths::PathFile {
-            layers: vec![layer.clone()],
-        };
-        let (p1, c1) = one
-            .write()
-            .map_err(|e| PlanError::Invalid(format!("paths model: {e}")))?;
-        s.paths_no_25d += p1.len();
-        s.corners_no_25d += c1.len();
+        s.paths_no_25d += last.0 + 1;
+        s.corners_no_25d += last.1 + z + 1;
     }
     Ok((s, p, c))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_without_25d_equal_full_writes() {
+        // thesis 3.4.1: a path valid for three layers, then another for two
+        let paths = b"1 2 0 2 1 G 3 2 3\n\n\n3 2 3\n\n";
+        let corners = b"1.25,2.75 2.25,3.50 1.75,2.00 3.00,1.50 5.00\n5.10\n5.20\nx x 1.85,2.20 2.95,1.60 5.30\n5.40\n";
+        let pf = gcz_paths::PathFile::read(paths, corners).unwrap();
+        let (s, p, c) = file_sizes(&pf).unwrap();
+        assert_eq!((p.as_slice(), c.as_slice()), (&paths[..], &corners[..]));
+        assert_eq!(s.repeated_layers, 3);
+        let (mut pn, mut cn) = (0, 0);
+        for l in &pf.layers {
+            let one = gcz_paths::PathFile {
+                layers: vec![l.clone()],
+            };
+            let (p1, c1) = one.write().unwrap();
+            pn += p1.len();
+            cn += c1.len();
+        }
+        assert_eq!((s.paths_no_25d, s.corners_no_25d), (pn, cn));
+        assert_eq!(s.paths_no_25d, 3 * 18 + 2 * 6);
+    }
+
+    #[test]
+    fn layer_heights_count() {
+        assert_eq!(layer_heights(&Solid::cube(30.0), 0.1).len(), 300);
+        assert_eq!(layer_heights(&Solid::holed_block(), 0.1).len(), 350);
+        assert_eq!(layer_heights(&Solid::sphere(20.0), 0.1).len(), 400);
+        let h = layer_heights(&Solid::cube(1.0), 0.25);
+        assert_eq!(
+            h,
+            vec![(0.125, 0.25), (0.375, 0.5), (0.625, 0.75), (0.875, 1.0)]
+        );
+    }
 }

@@ -31,7 +31,8 @@ pub type GcodeFn<'a> = &'a (dyn Fn(&gcz_paths::PathFile) -> Result<Vec<u8>, Stri
 pub type PlanOutput = (Plan, gcz_paths::PathFile);
 
 /// Plans `solid`/`cells` with each algorithm and measures it. The geometry
-/// is built once.
+/// is built once. The plans themselves are returned only with `keep_plans`
+/// (a 16-case benchmark would otherwise hold gigabytes).
 pub fn run_case(
     case: &str,
     solid: &Solid,
@@ -39,6 +40,7 @@ pub fn run_case(
     layer_height: f64,
     algorithms: &[&str],
     gcode: Option<GcodeFn<'_>>,
+    keep_plans: bool,
 ) -> Result<(Vec<RunReport>, Vec<PlanOutput>), PlanError> {
     let t0 = Instant::now();
     let geoms = build_geometry(solid, cells, layer_height)?;
@@ -62,7 +64,9 @@ pub fn run_case(
             sizes,
             totals: plan.totals,
         });
-        plans.push((plan, pf));
+        if keep_plans {
+            plans.push((plan, pf));
+        }
     }
     Ok((reports, plans))
 }
@@ -81,7 +85,7 @@ pub fn table(reports: &[RunReport]) -> String {
         ));
     }
     s.push_str(&format!(
-        "{:<20} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>10}\n",
+        "{:<20} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6} {:>8} {:>10}\n",
         "algorithm",
         "plan[s]",
         "gcode KB",
@@ -90,12 +94,13 @@ pub fn table(reports: &[RunReport]) -> String {
         "c KB25D",
         "p KB25D",
         "travels",
+        "min",
         "U-turns",
         "length mm"
     ));
     for r in reports {
         s.push_str(&format!(
-            "{:<20} {:>9.3} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>10.0}\n",
+            "{:<20} {:>9.3} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6} {:>8} {:>10.0}\n",
             r.algorithm,
             r.plan_s,
             r.gcode_bytes.map(kb).unwrap_or_else(|| "-".into()),
@@ -104,6 +109,7 @@ pub fn table(reports: &[RunReport]) -> String {
             kb(r.sizes.corners),
             kb(r.sizes.paths),
             r.totals.fast_travels,
+            r.totals.min_fast_travels,
             r.totals.u_turns,
             r.totals.length
         ));
