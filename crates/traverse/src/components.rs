@@ -45,12 +45,40 @@ pub(crate) fn plan_by_component(
 /// per degree-1 node, less those where a segment starts (a closed walk
 /// starting at a leaf turns there at its ends, which is not a motion).
 pub(crate) fn forced_u_turns(g: &Graph, walk: &Walk) -> usize {
-    let leaves = g.leaves().len();
-    let starts = walk
-        .segments()
-        .iter()
-        .filter(|s| s.len() > 1 && s.first() == s.last())
-        .filter(|s| g.degree(s[0]) == Some(1))
+    let leaves = (0..g.node_count() as u32)
+        .filter(|&v| g.deg(v) == 1)
         .count();
+    if leaves == 0 {
+        return 0;
+    }
+    let mut starts = 0;
+    let mut first: Option<crate::NodeId> = None;
+    let mut last: Option<crate::NodeId> = None;
+    let mut len = 0usize;
+    let mut close = |first: Option<crate::NodeId>, last: Option<crate::NodeId>, len: usize| {
+        if let (Some(f), Some(l)) = (first, last) {
+            if len > 1 && f == l && g.degree(f) == Some(1) {
+                starts += 1;
+            }
+        }
+    };
+    for s in &walk.steps {
+        match *s {
+            Step::Node(id) => {
+                if first.is_none() {
+                    first = Some(id);
+                }
+                last = Some(id);
+                len += 1;
+            }
+            Step::Travel => {
+                close(first, last, len);
+                first = None;
+                last = None;
+                len = 0;
+            }
+        }
+    }
+    close(first, last, len);
     leaves.saturating_sub(starts)
 }

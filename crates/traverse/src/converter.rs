@@ -92,32 +92,67 @@ struct Main {
     prev: Vec<u32>,
     head: u32,
     tail: u32,
-    /// occurrences (entries) of each node, in creation order
-    occ: Vec<Vec<u32>>,
+    /// occurrences (entries) of each node, in creation order, as intrusive
+    /// lists: first and last entry per node, next occurrence per entry
+    occ_first: Vec<u32>,
+    occ_last: Vec<u32>,
+    occ_next: Vec<u32>,
 }
 
 impl Main {
-    fn new(seq: &[u32], nodes: usize) -> Main {
-        let mut m = Main {
-            node: Vec::with_capacity(seq.len() * 2),
-            next: Vec::new(),
-            prev: Vec::new(),
-            head: NIL,
-            tail: NIL,
-            occ: vec![Vec::new(); nodes],
-        };
-        for &v in seq {
-            m.push_back(v);
+    fn new(seq: &[u32], nodes: usize, capacity: usize) -> Main {
+        let n = seq.len();
+        let cap = capacity.max(n);
+        let mut node = Vec::with_capacity(cap);
+        node.extend_from_slice(seq);
+        let mut next = Vec::with_capacity(cap);
+        next.extend((1..=n as u32).map(|i| if i as usize == n { NIL } else { i }));
+        let mut prev = Vec::with_capacity(cap);
+        prev.extend((0..n as u32).map(|i| if i == 0 { NIL } else { i - 1 }));
+        let mut occ_first = vec![NIL; nodes];
+        let mut occ_last = vec![NIL; nodes];
+        let mut occ_next = Vec::with_capacity(cap);
+        occ_next.resize(n, NIL);
+        for (i, &v) in seq.iter().enumerate() {
+            let l = occ_last[v as usize];
+            if l == NIL {
+                occ_first[v as usize] = i as u32;
+            } else {
+                occ_next[l as usize] = i as u32;
+            }
+            occ_last[v as usize] = i as u32;
         }
-        m
+        Main {
+            node,
+            next,
+            prev,
+            head: if n == 0 { NIL } else { 0 },
+            tail: if n == 0 { NIL } else { n as u32 - 1 },
+            occ_first,
+            occ_last,
+            occ_next,
+        }
     }
     fn alloc(&mut self, v: u32) -> u32 {
         let i = self.node.len() as u32;
         self.node.push(v);
         self.next.push(NIL);
         self.prev.push(NIL);
-        self.occ[v as usize].push(i);
+        self.occ_next.push(NIL);
+        let l = self.occ_last[v as usize];
+        if l == NIL {
+            self.occ_first[v as usize] = i;
+        } else {
+            self.occ_next[l as usize] = i;
+        }
+        self.occ_last[v as usize] = i;
         i
+    }
+    fn occurrences(&self, v: u32) -> OccIter<'_> {
+        OccIter {
+            m: self,
+            e: self.occ_first[v as usize],
+        }
     }
     fn push_back(&mut self, v: u32) -> u32 {
         let i = self.alloc(v);
@@ -181,35 +216,31 @@ impl Main {
     fn closed(&self) -> bool {
         self.head != self.tail && self.head_node() == self.tail_node()
     }
-    /// Reverses the entries from `a` to `b` (a before or equal b).
+    /// Reverses the entries from `a` to `b` (a before or equal b), in
+    /// place: every entry's links are swapped, then the ends relinked.
     fn reverse(&mut self, a: u32, b: u32) {
-        let mut seg = Vec::new();
-        let mut e = a;
-        loop {
-            seg.push(e);
-            if e == b || e == NIL {
-                break;
-            }
-            e = self.next[e as usize];
-        }
         let before = self.prev[a as usize];
         let after = self.next[b as usize];
-        seg.reverse();
-        let mut last = before;
-        for &x in &seg {
-            self.prev[x as usize] = last;
-            if last == NIL {
-                self.head = x;
-            } else {
-                self.next[last as usize] = x;
+        let mut e = a;
+        loop {
+            let nx = self.next[e as usize];
+            std::mem::swap(&mut self.next[e as usize], &mut self.prev[e as usize]);
+            if e == b || nx == NIL {
+                break;
             }
-            last = x;
+            e = nx;
         }
-        self.next[last as usize] = after;
-        if after == NIL {
-            self.tail = last;
+        self.next[a as usize] = after;
+        self.prev[b as usize] = before;
+        if before == NIL {
+            self.head = b;
         } else {
-            self.prev[after as usize] = last;
+            self.next[before as usize] = b;
+        }
+        if after == NIL {
+            self.tail = a;
+        } else {
+            self.prev[after as usize] = a;
         }
     }
     fn to_vec(&self) -> Vec<u32> {
@@ -223,13 +254,56 @@ impl Main {
     }
 }
 
+struct OccIter<'a> {
+    m: &'a Main,
+    e: u32,
+}
+impl Iterator for OccIter<'_> {
+    type Item = u32;
+    fn next(&mut self) -> Option<u32> {
+        if self.e == NIL {
+            return None;
+        }
+        let e = self.e;
+        self.e = self.m.occ_next[e as usize];
+        Some(e)
+    }
+}
+
+/// Compressed per-node lists (CSR).
+struct Csr {
+    start: Vec<u32>,
+    items: Vec<u32>,
+}
+impl Csr {
+    fn build(nodes: usize, pairs: impl Iterator<Item = (u32, u32)> + Clone) -> Csr {
+        let mut start = vec![0u32; nodes + 1];
+        for (v, _) in pairs.clone() {
+            start[v as usize + 1] += 1;
+        }
+        for v in 0..nodes {
+            start[v + 1] += start[v];
+        }
+        let mut fill = start.clone();
+        let mut items = vec![0u32; start[nodes] as usize];
+        for (v, x) in pairs {
+            items[fill[v as usize] as usize] = x;
+            fill[v as usize] += 1;
+        }
+        Csr { start, items }
+    }
+    fn get(&self, v: u32) -> &[u32] {
+        &self.items[self.start[v as usize] as usize..self.start[v as usize + 1] as usize]
+    }
+}
+
 /// Algorithm 4 (and Algorithm 7, which is the same generator) on U-turn
 /// free pieces of one component. `nodes` bounds the node indices.
 pub(crate) fn generate(pieces: Vec<Vec<u32>>, nodes: usize) -> Generated {
-    let pieces: Vec<Vec<u32>> = pieces.into_iter().filter(|p| p.len() >= 2).collect();
-    if pieces.is_empty() {
+    let mut pieces: Vec<Vec<u32>> = pieces.into_iter().filter(|p| p.len() >= 2).collect();
+    if pieces.len() <= 1 {
         return Generated {
-            main: Vec::new(),
+            main: pieces.pop().unwrap_or_default(),
             left: Vec::new(),
         };
     }
@@ -253,26 +327,34 @@ pub(crate) fn generate(pieces: Vec<Vec<u32>>, nodes: usize) -> Generated {
     };
     let mut chain_alive = vec![true; chains.len()];
     let mut loop_alive = vec![true; loops.len()];
-    let mut chain_at: Vec<Vec<u32>> = vec![Vec::new(); nodes];
-    for (i, c) in chains.iter().enumerate() {
-        chain_at[c[0] as usize].push(i as u32);
-        chain_at[c[c.len() - 1] as usize].push(i as u32);
-    }
-    let mut loop_at: Vec<Vec<u32>> = vec![Vec::new(); nodes];
-    for (i, l) in loops.iter().enumerate() {
-        for &v in &l[..l.len() - 1] {
-            if loop_at[v as usize].last() != Some(&(i as u32)) {
-                loop_at[v as usize].push(i as u32);
-            }
-        }
-    }
-    let mut m = Main::new(&main_seq, nodes);
+    let chain_at = Csr::build(
+        nodes,
+        chains
+            .iter()
+            .enumerate()
+            .flat_map(|(i, c)| [(c[0], i as u32), (c[c.len() - 1], i as u32)]),
+    );
+    // (a loop through a node twice is listed twice; harmless)
+    let loop_at = Csr::build(
+        nodes,
+        loops
+            .iter()
+            .enumerate()
+            .flat_map(|(i, l)| l[..l.len() - 1].iter().map(move |&v| (v, i as u32))),
+    );
+    let total: usize = main_seq.len()
+        + chains
+            .iter()
+            .chain(loops.iter())
+            .map(|p| p.len())
+            .sum::<usize>();
+    let mut m = Main::new(&main_seq, nodes, total);
     let mut touching: BTreeSet<u32> = BTreeSet::new();
     let mut seen = vec![false; nodes];
     let mut mark = |v: u32, touching: &mut BTreeSet<u32>| {
         if !seen[v as usize] {
             seen[v as usize] = true;
-            for &l in &loop_at[v as usize] {
+            for &l in loop_at.get(v) {
                 touching.insert(l);
             }
         }
@@ -287,9 +369,10 @@ pub(crate) fn generate(pieces: Vec<Vec<u32>>, nodes: usize) -> Generated {
         // chains
         cands.clear();
         cands.extend(
-            chain_at[m.head_node() as usize]
+            chain_at
+                .get(m.head_node())
                 .iter()
-                .chain(chain_at[m.tail_node() as usize].iter())
+                .chain(chain_at.get(m.tail_node()).iter())
                 .copied()
                 .filter(|&c| chain_alive[c as usize]),
         );
@@ -418,53 +501,65 @@ fn place_chain(m: &mut Main, c: &[u32]) -> Option<Vec<u32>> {
 }
 
 /// Reverses a closed part of the main path at its end (`at_end`) or start
-/// so that the end's neighbour differs from `x`, without a new U-turn.
+/// so that the end's neighbour differs from `x`, without a new U-turn. The
+/// shortest such part is taken: the path is walked inwards from that end to
+/// the nearest fitting occurrence of the end node, so the search costs no
+/// more than the reversal.
 fn partial_loop_change(m: &mut Main, at_end: bool, x: u32) -> bool {
-    if at_end {
-        let e = m.tail_node();
-        let occ = m.occ[e as usize].clone();
-        for j in occ {
-            if j == m.tail {
-                continue;
-            }
-            let before = m.nd(m.prev[j as usize]);
-            let after = m.nd(m.next[j as usize]);
-            let pen = m.penult();
-            // new join at j: before -> e -> pen; new end: after -> e -> x
-            if after != x && (before == NIL || before != pen) {
-                let tail = m.tail;
-                m.reverse(j, tail);
-                return true;
-            }
-        }
+    let (e, end, near) = if at_end {
+        (m.tail_node(), m.tail, m.penult())
     } else {
-        let e = m.head_node();
-        let occ = m.occ[e as usize].clone();
-        for j in occ {
-            if j == m.head {
-                continue;
-            }
-            let before = m.nd(m.prev[j as usize]);
-            let after = m.nd(m.next[j as usize]);
-            let sec = m.second();
-            // new join at j: sec -> e -> after; new start: e -> before
-            if before != x && (after == NIL || after != sec) {
-                let head = m.head;
-                m.reverse(head, j);
-                return true;
-            }
+        (m.head_node(), m.head, m.second())
+    };
+    // the fitting occurrences (few: one per visit of e)
+    let fits = |m: &Main, j: u32| {
+        let before = m.nd(m.prev[j as usize]);
+        let after = m.nd(m.next[j as usize]);
+        if at_end {
+            // new join at j: before -> e -> near; new end: after -> e -> x
+            after != x && (before == NIL || before != near)
+        } else {
+            // new join at j: near -> e -> after; new start: e -> before
+            before != x && (after == NIL || after != near)
         }
+    };
+    let ok: Vec<u32> = m
+        .occurrences(e)
+        .filter(|&j| j != end && fits(m, j))
+        .collect();
+    if ok.is_empty() {
+        return false;
     }
-    false
+    let mut j = if at_end {
+        m.prev[end as usize]
+    } else {
+        m.next[end as usize]
+    };
+    while j != NIL && !ok.contains(&j) {
+        j = if at_end {
+            m.prev[j as usize]
+        } else {
+            m.next[j as usize]
+        };
+    }
+    if j == NIL {
+        return false;
+    }
+    if at_end {
+        m.reverse(j, end);
+    } else {
+        m.reverse(end, j);
+    }
+    true
 }
 
 /// Tries to insert loop `l` (l[0] == l[last]) into the main path.
 fn insert_loop(m: &mut Main, l: &[u32]) -> bool {
     let k = l.len() - 1; // number of steps
     let closure_u = k >= 2 && l[1] == l[k - 1];
-    let rev: Vec<u32> = l.iter().rev().copied().collect();
     // (i) the closed main path inserted into the loop at a shared node
-    if m.closed() {
+    if m.closed() && l.contains(&m.head_node()) {
+        let rev: Vec<u32> = l.iter().rev().copied().collect();
         let mn = m.head_node();
         let (sec, pen) = (m.second(), m.penult());
         for lp in [l, &rev[..]] {
@@ -503,31 +598,35 @@ fn insert_loop(m: &mut Main, l: &[u32]) -> bool {
             }
         }
     }
-    // (ii) the loop inserted into the main path at a shared node
+    // (ii) the loop inserted into the main path at a shared node, the loop
+    // rotated to start there: r = l_i .. l_k(=l_0) .. l_i, so r[1] = l_{i+1}
+    // and r[k-1] = l_{i-1} (l_{k-1} for i = 0)
     for i in 0..k {
         if closure_u && i != 0 {
             break;
         }
         let v = l[i];
-        if m.occ[v as usize].is_empty() {
-            continue;
-        }
-        // rotated loop r = l_i .. l_k(=l_0) .. l_i
-        let r: Vec<u32> = l[i..].iter().chain(l[1..=i].iter()).copied().collect();
-        for ent_i in 0..m.occ[v as usize].len() {
-            let ent = m.occ[v as usize][ent_i];
+        let r1 = l[i + 1];
+        let rk1 = if i == 0 { l[k - 1] } else { l[i - 1] };
+        let mut found: Option<(u32, bool)> = None;
+        for ent in m.occurrences(v) {
             let a = m.nd(m.prev[ent as usize]);
             let b = m.nd(m.next[ent as usize]);
-            let fwd_ok = (a == NIL || a != r[1]) && (b == NIL || r[k - 1] != b);
-            let rev_ok = (a == NIL || a != r[k - 1]) && (b == NIL || r[1] != b);
-            if fwd_ok {
+            let fwd_ok = (a == NIL || a != r1) && (b == NIL || rk1 != b);
+            let rev_ok = (a == NIL || a != rk1) && (b == NIL || r1 != b);
+            if fwd_ok || rev_ok {
+                found = Some((ent, fwd_ok));
+                break;
+            }
+        }
+        if let Some((ent, fwd)) = found {
+            let r: Vec<u32> = l[i..].iter().chain(l[1..=i].iter()).copied().collect();
+            if fwd {
                 m.insert_after(ent, r[1..].iter().copied());
-                return true;
-            }
-            if rev_ok {
+            } else {
                 m.insert_after(ent, r[..k].iter().rev().copied());
-                return true;
             }
+            return true;
         }
     }
     false
@@ -655,12 +754,12 @@ mod tests {
     #[test]
     fn partial_loop_change_fixes_a_join() {
         // main 1-2-3-1-4 ... constructed directly on a Main
-        let mut m = Main::new(&[0, 1, 2, 0, 3], 5);
+        let mut m = Main::new(&[0, 1, 2, 0, 3], 5, 0);
         // append chain 3-? not needed; test reversal at the start:
         // head 0, occurrence at index 3; the chain wants to join with its node 1
         assert!(partial_loop_change(&mut m, false, 1));
         assert_eq!(m.to_vec(), vec![0, 2, 1, 0, 3]);
-        let mut m = Main::new(&[3, 0, 1, 2, 0], 5);
+        let mut m = Main::new(&[3, 0, 1, 2, 0], 5, 0);
         assert!(partial_loop_change(&mut m, true, 2));
         assert_eq!(m.to_vec(), vec![3, 0, 2, 1, 0]);
     }

@@ -10,6 +10,7 @@
 //! the same property holds.
 
 use crate::graph::Graph;
+use std::sync::OnceLock;
 
 /// The faces, as cyclic sequences of darts. A dart is an adjacency entry
 /// index of [`Graph`] (entry `k` of node `u` pointing to `w` is the dart
@@ -23,6 +24,10 @@ pub(crate) struct Faces {
     /// Face `f` is `seq[start[f]..start[f + 1]]` (darts in traversal order).
     pub start: Vec<u32>,
     pub seq: Vec<u32>,
+    /// Key of each face (see [`face_keys`]), computed when first asked for.
+    keys: OnceLock<Vec<u64>>,
+    /// The keys, sorted.
+    sorted: OnceLock<Vec<u64>>,
 }
 
 impl Faces {
@@ -54,7 +59,11 @@ pub(crate) fn next_dart(g: &Graph, k: u32) -> u32 {
     let s = g.adj_start[w];
     let d = g.adj_start[w + 1] - s;
     let i = t - s;
-    s + (i + d - 1) % d
+    if i == 0 {
+        s + d - 1
+    } else {
+        s + i - 1
+    }
 }
 
 pub(crate) fn faces(g: &Graph) -> &Faces {
@@ -93,7 +102,75 @@ fn compute(g: &Graph) -> Faces {
         dart_src,
         start,
         seq,
+        keys: OnceLock::new(),
+        sorted: OnceLock::new(),
     }
+}
+
+/// A key per face of `g`: a hash of its cyclic sequence of node ids
+/// (counter-clockwise), rotated to the lexicographically least rotation, so
+/// the same cell has the same key in another layer's graph whatever the
+/// internal numbering. (Equal keys of different cells would need a 64-bit
+/// hash collision; even then the updater stays correct, as it re-checks
+/// every reused step against the next graph.)
+pub(crate) fn face_keys(g: &Graph) -> &[u64] {
+    let fs = faces(g);
+    fs.keys.get_or_init(|| {
+        let mut buf: Vec<u32> = Vec::new();
+        (0..fs.len() as u32)
+            .map(|f| {
+                buf.clear();
+                buf.extend(
+                    fs.darts(f)
+                        .iter()
+                        .map(|&k| g.ids[fs.dart_src[k as usize] as usize]),
+                );
+                cyclic_key(&buf)
+            })
+            .collect()
+    })
+}
+
+/// [`face_keys`], sorted (for membership tests by binary search).
+pub(crate) fn sorted_face_keys(g: &Graph) -> &[u64] {
+    let fs = faces(g);
+    fs.sorted.get_or_init(|| {
+        let mut k = face_keys(g).to_vec();
+        k.sort_unstable();
+        k
+    })
+}
+
+fn cyclic_key(ids: &[u32]) -> u64 {
+    let n = ids.len();
+    let min = ids.iter().copied().min().unwrap_or(0);
+    let mut best = usize::MAX;
+    for i in 0..n {
+        if ids[i] != min {
+            continue;
+        }
+        if best == usize::MAX {
+            best = i;
+            continue;
+        }
+        for j in 1..n {
+            let (a, b) = (ids[(i + j) % n], ids[(best + j) % n]);
+            if a != b {
+                if a < b {
+                    best = i;
+                }
+                break;
+            }
+        }
+    }
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325 ^ n as u64;
+    let (tail, head) = ids.split_at(best.min(n));
+    for &x in head.iter().chain(tail) {
+        h = (h ^ x as u64)
+            .wrapping_mul(0x0000_0100_0000_01b3)
+            .rotate_left(23);
+    }
+    h ^ (h >> 29)
 }
 
 #[cfg(test)]
@@ -101,6 +178,17 @@ mod tests {
     use super::*;
     use crate::graph::Point;
     use crate::test_graphs::grid;
+
+    #[test]
+    fn cyclic_keys_ignore_rotation_only() {
+        assert_eq!(cyclic_key(&[3, 1, 2]), cyclic_key(&[1, 2, 3]));
+        assert_eq!(cyclic_key(&[2, 3, 1]), cyclic_key(&[1, 2, 3]));
+        assert_ne!(cyclic_key(&[1, 3, 2]), cyclic_key(&[1, 2, 3]));
+        assert_ne!(cyclic_key(&[1, 2, 3, 4]), cyclic_key(&[1, 2, 3]));
+        // repeated least id: 1,5,1,4 vs its rotation 1,4,1,5
+        assert_eq!(cyclic_key(&[1, 5, 1, 4]), cyclic_key(&[1, 4, 1, 5]));
+        assert_ne!(cyclic_key(&[1, 5, 1, 4]), cyclic_key(&[1, 5, 4, 1]));
+    }
 
     #[test]
     fn square_with_diagonal_has_three_faces() {

@@ -43,6 +43,34 @@ pub fn grid(n: usize) -> Graph {
     Graph::new(nodes, edges).expect("a grid is a simple graph")
 }
 
+/// The n x n grid with the k x k block of cells at the origin corner merged
+/// into one cell (its inner edges removed, the now degree-2 corner kept) —
+/// a local change like the one a moving boundary makes between layers.
+pub fn grid_merged(n: usize, k: usize) -> Graph {
+    let (nodes, mut edges) = grid_parts(n, 0.0, 0);
+    let k = k.min(n);
+    let inner = |id: NodeId| {
+        let (r, c) = (id as usize / (n + 1), id as usize % (n + 1));
+        (r, c)
+    };
+    edges.retain(|&(a, b)| {
+        let ((ra, ca), (rb, cb)) = (inner(a), inner(b));
+        // an edge strictly inside the block: both ends in the block, not on its rim
+        let in_block = |r: usize, c: usize| r <= k && c <= k;
+        let on_rim = |r1: usize, c1: usize, r2: usize, c2: usize| {
+            (r1 == 0 && r2 == 0)
+                || (c1 == 0 && c2 == 0)
+                || (r1 == k && r2 == k)
+                || (c1 == k && c2 == k)
+        };
+        !(in_block(ra, ca) && in_block(rb, cb) && !on_rim(ra, ca, rb, cb))
+    });
+    let used: std::collections::BTreeSet<NodeId> =
+        edges.iter().flat_map(|&(a, b)| [a, b]).collect();
+    let nodes: Vec<(NodeId, Point)> = nodes.into_iter().filter(|n| used.contains(&n.0)).collect();
+    Graph::new(nodes, edges).expect("a subgraph of a grid is simple")
+}
+
 type Parts = (Vec<(NodeId, Point)>, Vec<(NodeId, NodeId)>);
 
 fn grid_parts(n: usize, jitter: f64, seed: u64) -> Parts {
@@ -206,6 +234,15 @@ pub fn random_connected(n: usize, extra: usize, seed: u64) -> Graph {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn merged_corner() {
+        let g = grid_merged(4, 2);
+        // 4 inner edges of the 2 x 2 block and its centre node are gone
+        assert_eq!(g.edge_count(), grid(4).edge_count() - 4);
+        assert_eq!(g.node_count(), 25 - 1);
+        assert!(g.nodes().all(|(id, _)| g.degree(id).unwrap() >= 2));
+    }
 
     #[test]
     fn grid_counts() {

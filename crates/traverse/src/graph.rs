@@ -59,6 +59,7 @@ pub struct Graph {
     pub(crate) twin: Vec<u32>,
     index: IdIndex,
     pub(crate) faces: OnceLock<crate::faces::Faces>,
+    comps: OnceLock<(Vec<u32>, usize)>,
 }
 
 impl Clone for Graph {
@@ -72,6 +73,7 @@ impl Clone for Graph {
             twin: self.twin.clone(),
             index: self.index.clone(),
             faces: OnceLock::new(),
+            comps: OnceLock::new(),
         }
     }
 }
@@ -222,6 +224,7 @@ impl Graph {
             twin,
             index,
             faces: OnceLock::new(),
+            comps: OnceLock::new(),
         })
     }
 
@@ -295,7 +298,18 @@ impl Graph {
 
     /// Component label of every node (`NIL` for isolated nodes) and the
     /// number of components with edges.
-    pub(crate) fn components(&self) -> (Vec<u32>, usize) {
+    pub(crate) fn components(&self) -> (&[u32], usize) {
+        let c = self.comps.get_or_init(|| self.compute_components());
+        (&c.0, c.1)
+    }
+
+    /// Whether `other` is the same drawing: same ids, positions and edges in
+    /// the same order (then it has the same cells).
+    pub(crate) fn same_drawing(&self, other: &Graph) -> bool {
+        self.ids == other.ids && self.pos == other.pos && self.edges == other.edges
+    }
+
+    fn compute_components(&self) -> (Vec<u32>, usize) {
         let n = self.node_count();
         let mut comp = vec![NIL; n];
         let mut count = 0u32;

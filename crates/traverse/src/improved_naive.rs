@@ -45,7 +45,7 @@ impl Traversal for ImprovedNaive {
             .map(|v| g.deg(v) as u32)
             .collect();
         let walk = plan_by_component(g, start, |s| {
-            let nodes = &comp_nodes[comp[s as usize] as usize];
+            let mut index = Buckets::new(g, &comp_nodes[comp[s as usize] as usize]);
             let mut segs: Vec<Vec<u32>> = Vec::new();
             let mut seg = vec![s];
             let mut cur = s;
@@ -58,19 +58,9 @@ impl Traversal for ImprovedNaive {
                     Some(k) => k,
                     None => {
                         // nearest node with an untraversed cell
-                        let p = g.pos[cur as usize];
-                        let mut best: Option<(f64, u32)> = None;
-                        for &v in nodes {
-                            if open[v as usize] == 0 {
-                                continue;
-                            }
-                            let q = g.pos[v as usize];
-                            let d = (q.x - p.x).powi(2) + (q.y - p.y).powi(2);
-                            if !matches!(best, Some((bd, _)) if d >= bd) {
-                                best = Some((d, v));
-                            }
-                        }
-                        let Some((_, v)) = best else { break };
+                        let Some(v) = index.nearest(g.pos[cur as usize], &open) else {
+                            break;
+                        };
                         if seg.len() >= 2 {
                             segs.push(std::mem::replace(&mut seg, vec![v]));
                         } else {
@@ -105,5 +95,147 @@ impl Traversal for ImprovedNaive {
             u_turns_before_fallback: 0,
             forced_u_turns: forced,
         })
+    }
+}
+
+/// A uniform bucket grid over a component's nodes for nearest-node queries
+/// among the nodes that still have an untraversed cell (`open > 0`); nodes
+/// found closed are dropped from their bucket as the search meets them.
+struct Buckets {
+    x0: f64,
+    y0: f64,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    /// per bucket: its nodes (live ones first) and the live count
+    items: Vec<Vec<(u32, f64, f64)>>,
+}
+
+impl Buckets {
+    fn new(g: &Graph, nodes: &[u32]) -> Buckets {
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+        for &v in nodes {
+            let p = g.pos[v as usize];
+            x0 = x0.min(p.x);
+            y0 = y0.min(p.y);
+            x1 = x1.max(p.x);
+            y1 = y1.max(p.y);
+        }
+        let n = nodes.len().max(1);
+        let side = ((x1 - x0).max(y1 - y0)).max(1e-12);
+        let per = (n as f64).sqrt().ceil().clamp(1.0, 1024.0) as usize;
+        let cell = side / per as f64;
+        let nx = (((x1 - x0) / cell) as usize + 1).min(1024);
+        let ny = (((y1 - y0) / cell) as usize + 1).min(1024);
+        let mut items = vec![Vec::new(); nx * ny];
+        let mut b = Buckets {
+            x0,
+            y0,
+            cell,
+            nx,
+            ny,
+            items: Vec::new(),
+        };
+        for &v in nodes {
+            let p = g.pos[v as usize];
+            let (i, j) = b.at(p.x, p.y);
+            items[j * nx + i].push((v, p.x, p.y));
+        }
+        b.items = items;
+        b
+    }
+    fn at(&self, x: f64, y: f64) -> (usize, usize) {
+        let i = ((x - self.x0) / self.cell).floor();
+        let j = ((y - self.y0) / self.cell).floor();
+        let c = |t: f64, n: usize| {
+            if t.is_nan() || t < 0.0 {
+                0
+            } else {
+                (t as usize).min(n - 1)
+            }
+        };
+        (c(i, self.nx), c(j, self.ny))
+    }
+    /// Nearest live node to `p` (ties: lowest index).
+    fn nearest(&mut self, p: Point, open: &[u32]) -> Option<u32> {
+        let (ci, cj) = self.at(p.x, p.y);
+        let mut best: Option<(f64, u32)> = None;
+        let rmax = self.nx.max(self.ny);
+        for r in 0..=rmax {
+            let (i0, i1) = (ci.saturating_sub(r), (ci + r).min(self.nx - 1));
+            let (j0, j1) = (cj.saturating_sub(r), (cj + r).min(self.ny - 1));
+            for j in j0..=j1 {
+                for i in i0..=i1 {
+                    // only the ring's border
+                    if r > 0 && i != i0 && i != i1 && j != j0 && j != j1 {
+                        continue;
+                    }
+                    let bucket = &mut self.items[j * self.nx + i];
+                    let mut k = 0;
+                    while k < bucket.len() {
+                        let (v, x, y) = bucket[k];
+                        if open[v as usize] == 0 {
+                            bucket.swap_remove(k);
+                            continue;
+                        }
+                        let d = (x - p.x).powi(2) + (y - p.y).powi(2);
+                        if !matches!(best, Some((bd, bv)) if (d, v) >= (bd, bv)) {
+                            best = Some((d, v));
+                        }
+                        k += 1;
+                    }
+                }
+            }
+            if let Some((bd, _)) = best {
+                // every bucket beyond ring r is at least r cells away
+                let reach = r as f64 * self.cell;
+                if bd < reach * reach {
+                    break;
+                }
+            }
+            if i0 == 0 && j0 == 0 && i1 == self.nx - 1 && j1 == self.ny - 1 {
+                break;
+            }
+        }
+        best.map(|(_, v)| v)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::{random_connected, Rng};
+
+    #[test]
+    fn bucket_search_matches_brute_force() {
+        let g = random_connected(300, 100, 5);
+        let nodes: Vec<u32> = (0..300).collect();
+        let mut rng = Rng::new(1);
+        let mut open: Vec<u32> = (0..300).map(|_| rng.below(3) as u32).collect();
+        let mut b = Buckets::new(&g, &nodes);
+        for _ in 0..200 {
+            let p = Point::new(rng.f64() * 1.2 - 0.1, rng.f64() * 1.2 - 0.1);
+            let brute = nodes
+                .iter()
+                .copied()
+                .filter(|&v| open[v as usize] > 0)
+                .min_by(|&a, &c| {
+                    let da = g.pos[a as usize].dist(p);
+                    let dc = g.pos[c as usize].dist(p);
+                    da.total_cmp(&dc).then(a.cmp(&c))
+                });
+            assert_eq!(b.nearest(p, &open), brute);
+            // close a few nodes as the traversal does
+            let k = rng.below(300);
+            open[k] = 0;
+        }
+    }
+
+    #[test]
+    fn fewer_travels_than_naive_on_a_grid() {
+        let g = crate::generate::grid(6);
+        let a = crate::metrics(&g, &ImprovedNaive.plan(&g, None).unwrap()).fast_travels;
+        let b = crate::metrics(&g, &crate::naive::Naive.plan(&g, None).unwrap()).fast_travels;
+        assert!(a < b, "{a} vs {b}");
     }
 }

@@ -54,12 +54,10 @@
 
 use crate::components::{forced_u_turns, plan_by_component};
 use crate::converter::finish_pieces;
-use crate::faces::faces;
+use crate::faces::{face_keys, faces, sorted_face_keys};
 use crate::graph::{Graph, NIL};
 use crate::hierholzer::Pick;
 use crate::{Error, LayerUpdater, Planned, Point, Step, Traversal, Walk};
-use std::collections::HashSet;
-use std::hash::{BuildHasherDefault, Hasher};
 
 /// Algorithms 5-7 (and modified Hierholzer for a first layer). Stateless.
 #[derive(Clone, Copy, Debug, Default)]
@@ -80,78 +78,22 @@ pub struct UpdateStats {
     pub new_subpaths: usize,
 }
 
-/// Hasher for keys that are already hashes.
-#[derive(Default)]
-struct Id(u64);
-impl Hasher for Id {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, b: &[u8]) {
-        for &x in b {
-            self.0 = (self.0 << 8) | x as u64;
-        }
-    }
-    fn write_u64(&mut self, x: u64) {
-        self.0 = x;
-    }
-}
-type KeySet = HashSet<u64, BuildHasherDefault<Id>>;
-
-/// Key of a face: a hash of its cyclic sequence of node ids, rotated to
-/// start at the lexicographically least rotation among those starting at
-/// the least id.
-fn face_key(g: &Graph, darts: &[u32], src: &[u32]) -> u64 {
-    let id = |i: usize| g.ids[src[darts[i % darts.len()] as usize] as usize];
-    let n = darts.len();
-    let mut min = u32::MAX;
-    for i in 0..n {
-        min = min.min(id(i));
-    }
-    let mut best = NIL as usize;
-    for i in 0..n {
-        if id(i) != min {
-            continue;
-        }
-        if best == NIL as usize {
-            best = i;
-            continue;
-        }
-        // compare rotations i and best
-        for j in 1..n {
-            let (a, b) = (id(i + j), id(best + j));
-            if a != b {
-                if a < b {
-                    best = i;
-                }
-                break;
-            }
-        }
-    }
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325 ^ n as u64;
-    for j in 0..n {
-        h ^= id(best + j) as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3).rotate_left(17);
-    }
-    h ^ (h >> 29)
-}
-
-fn face_keys(g: &Graph) -> Vec<u64> {
-    let fs = faces(g);
-    (0..fs.len() as u32)
-        .map(|f| face_key(g, fs.darts(f), &fs.dart_src))
-        .collect()
-}
-
 /// Algorithm 5: changed nodes of `next` (by internal index).
 fn changed_nodes(prev: &Graph, next: &Graph, stats: &mut UpdateStats) -> Vec<bool> {
-    let pk: KeySet = face_keys(prev).into_iter().collect();
+    if prev.same_drawing(next) {
+        // the same drawing has the same cells: nothing changed
+        let f = faces(prev).len();
+        stats.unchanged_cells = f;
+        stats.cells = f;
+        return vec![false; next.node_count()];
+    }
+    let pk = sorted_face_keys(prev);
     let nk = face_keys(next);
     let fs = faces(next);
     let mut unchanged = vec![false; next.node_count()];
     let mut face_unchanged = vec![false; fs.len()];
     for (f, k) in nk.iter().enumerate() {
-        if pk.contains(k) {
+        if pk.binary_search(k).is_ok() {
             face_unchanged[f] = true;
             stats.unchanged_cells += 1;
             for &d in fs.darts(f as u32) {
@@ -282,9 +224,14 @@ fn enlarge(
     let grow = |p: &mut Vec<u32>, rem: &mut [u8], pick: Option<&mut Pick>| {
         let mut pick = pick;
         if extend_end(g, p, rem, pick.as_deref_mut()) == 0 {
-            p.reverse();
-            if extend_end(g, p, rem, pick) == 0 {
-                p.reverse(); // neither end grows: keep the subpath as it was
+            // the other end, if it can grow at all
+            let (s0, s1) = (p[0], p[1]);
+            if g.nbrs(s0)
+                .iter()
+                .any(|&(w, e)| rem[e as usize] > 0 && w != s1)
+            {
+                p.reverse();
+                extend_end(g, p, rem, pick);
             }
         }
     };
@@ -324,6 +271,7 @@ impl Proposed {
         stats.new_subpaths = enlarge(next, &mut subpaths, &mut rem, None);
         let (comp, ncomp) = next.components();
         let mut by_comp: Vec<Vec<Vec<u32>>> = vec![Vec::new(); ncomp];
+        let comp = comp.to_vec();
         for p in subpaths {
             let c = comp[p[0] as usize];
             by_comp[c as usize].push(p);

@@ -284,7 +284,7 @@ impl Ts {
 /// as possible: none at nodes of degree >= 2. A walk that is already
 /// U-turn-free is only rotated (when its end-to-start join is not a U-turn
 /// or it already starts at `s`).
-pub(crate) fn finish(seq: Vec<u32>, s: u32, nodes: usize) -> Vec<u32> {
+pub(crate) fn finish(mut seq: Vec<u32>, s: u32, nodes: usize) -> Vec<u32> {
     if seq.len() < 3 || seq[0] != seq[seq.len() - 1] {
         return repaired(&[(&seq, false)], s, nodes, &seq);
     }
@@ -292,7 +292,18 @@ pub(crate) fn finish(seq: Vec<u32>, s: u32, nodes: usize) -> Vec<u32> {
         if seq[0] == s {
             return seq;
         }
-        let closure_u = seq[1] == seq[seq.len() - 2];
+        let n = seq.len();
+        if seq[1] == seq[n - 2] {
+            // The end-to-start join v <- x, v -> x is a U-turn. With v also
+            // inside, v x P a v b Q x v, reversing the part after that inner
+            // v gives v x P a v x Q' b v: the join is now b, x and the inner
+            // v joins a, x; neither a nor b is x (x's two copies are the
+            // join's), so no U-turn anywhere, and the walk can be rotated.
+            if let Some(i) = (1..n - 1).find(|&i| seq[i] == seq[0]) {
+                seq[i..].reverse();
+            }
+        }
+        let closure_u = seq[1] == seq[n - 2];
         if !closure_u {
             if let Some(i) = seq.iter().position(|&v| v == s) {
                 let mut out = Vec::with_capacity(seq.len());
@@ -340,6 +351,19 @@ mod tests {
         }
         assert!(c.values().all(|&n| n == 2), "{c:?}");
         assert_eq!(c.len(), 4);
+    }
+
+    #[test]
+    fn a_u_turn_join_is_fixed_before_rotating() {
+        // square 0-1-2-3 plus triangle 0-4-5 sharing node 0: the walk
+        // 0-1-2-3-0-4-5-0-3-2-1-0 is U-turn-free inside, its join 1-0-1 is
+        // not; starting it at 2 needs the join fixed first
+        let seq = vec![0, 1, 2, 3, 0, 4, 5, 0, 3, 2, 1, 0];
+        assert_eq!(u_turns_in(&seq), 0);
+        let out = finish(seq, 2, 6);
+        assert_eq!(out[0], 2);
+        assert_eq!(u_turns_in(&out), 0, "{out:?}");
+        assert_eq!(out.len(), 12);
     }
 
     #[test]

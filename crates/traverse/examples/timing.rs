@@ -1,0 +1,74 @@
+//! Per-algorithm timing (release build, best of 7 batches, so load from
+//! other processes inflates it less):
+//! `cargo run --release -p gcz-traverse --example timing [iterations]`.
+use gcz_traverse::proposed::Proposed;
+use gcz_traverse::{by_name, generate, metrics, Graph, LayerUpdater, Traversal, ALGORITHMS};
+use std::time::Instant;
+
+/// Best per-call time (s) of `f` on fresh clones of `g` (clone cost removed).
+fn best(n: usize, g: &Graph, mut f: impl FnMut(&Graph)) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..7 {
+        let clones: Vec<Graph> = (0..n).map(|_| g.clone()).collect();
+        let t = Instant::now();
+        for c in &clones {
+            f(c);
+        }
+        best = best.min(t.elapsed().as_secs_f64() / n as f64);
+    }
+    best
+}
+
+fn main() {
+    let n: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(200);
+    let grid = generate::grid(21);
+    let planar = generate::random_planar(23, 7);
+    for (gname, g) in [("grid21", &grid), ("planar400", &planar)] {
+        println!(
+            "{gname}: {} nodes, {} edges",
+            g.node_count(),
+            g.edge_count()
+        );
+        for name in ALGORITHMS {
+            let alg = by_name(name).unwrap();
+            let dt = best(n, g, |c| {
+                std::hint::black_box(alg.plan(c, None).unwrap());
+            });
+            let p = alg.plan_report(g, None).unwrap();
+            let m = metrics(g, &p.walk);
+            println!(
+                "  plan {name:20} {:8.1} us  travels {:4} u-turns {:4} (before fallback {})",
+                dt * 1e6,
+                m.fast_travels,
+                m.u_turns,
+                p.u_turns_before_fallback
+            );
+        }
+        let w = Proposed.plan(g, None).unwrap();
+        let s = g.position(w.last().unwrap());
+        let _ = Proposed.update(g, &w, g, s);
+        let nexts = [
+            ("same", g.clone()),
+            ("corner-merged", generate::grid_merged(21, 3)),
+            ("other-cells", generate::random_planar(23, 8)),
+        ];
+        let mh = by_name("modified-hierholzer").unwrap();
+        for (nname, next) in &nexts {
+            let up = best(n, next, |c| {
+                std::hint::black_box(Proposed.update(g, &w, c, s).unwrap());
+            });
+            let mt = best(n, next, |c| {
+                std::hint::black_box(mh.plan(c, s).unwrap());
+            });
+            let (p, st) = Proposed.update_report(g, &w, next, s).unwrap();
+            let m = metrics(next, &p.walk);
+            println!(
+                "  update -> {nname:14} proposed {:7.1} us  modified-hierholzer {:7.1} us  ratio {:.2}  (u-turns {}, travels {}, reused {} of {} steps, {} of {} cells unchanged)",
+                up * 1e6, mt * 1e6, up / mt, m.u_turns, m.fast_travels, st.reused_steps, 2 * next.edge_count(), st.unchanged_cells, st.cells
+            );
+        }
+    }
+}
