@@ -349,6 +349,23 @@ pub mod thesis {
         )
     }
 
+    /// Two unit squares side by side: 0 (0,0), 1 (1,0), 2 (2,0) below,
+    /// 3 (0,1), 4 (1,1), 5 (2,1) above; cells A = 0-1-4-3, B = 1-2-5-4 and
+    /// the boundary. Used for hand-traced checks.
+    pub fn two_squares() -> Graph {
+        build(
+            &[
+                (0, 0.0, 0.0),
+                (1, 1.0, 0.0),
+                (2, 2.0, 0.0),
+                (3, 0.0, 1.0),
+                (4, 1.0, 1.0),
+                (5, 2.0, 1.0),
+            ],
+            &[(0, 1), (1, 2), (3, 4), (4, 5), (0, 3), (1, 4), (2, 5)],
+        )
+    }
+
     /// Section 3.3, Figure 3.3a / Table 3.1, layer 0: cells a = 0,1,2,
     /// b = 0,1,3, c = 1,2,3 in a circle; node 1 inside, 0, 2, 3 on the rim.
     pub fn layer0() -> Graph {

@@ -231,6 +231,20 @@ mod tests {
         }
     }
 
+    /// By hand: A from 0 (0-1-4-3-0), then the boundary, also at 0; then
+    /// no cell is left at 0 and the nearest node with one is 1 (distance 1;
+    /// 4 is at 1.41): travel, then B from 1.
+    #[test]
+    fn two_squares_by_hand() {
+        let g = crate::test_graphs::two_squares();
+        let w = ImprovedNaive.plan(&g, Some(Point::new(0.0, 0.0))).unwrap();
+        let want = crate::Walk::from_segments([
+            vec![0, 1, 4, 3, 0, 3, 4, 5, 2, 1, 0],
+            vec![1, 2, 5, 4, 1],
+        ]);
+        assert_eq!(w, want);
+    }
+
     #[test]
     fn fewer_travels_than_naive_on_a_grid() {
         let g = crate::generate::grid(6);

@@ -46,6 +46,7 @@ pub mod generate;
 mod graph;
 pub mod hierholzer;
 pub mod improved_naive;
+pub mod json;
 pub mod modified_hierholzer;
 pub mod naive;
 pub mod proposed;

@@ -75,3 +75,25 @@ impl Traversal for Naive {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_graphs::two_squares;
+    use crate::{metrics, validate, Walk};
+
+    /// By hand: the cells are found as A (from dart 0-1), the boundary (from
+    /// 0-3) and B (from 1-2); A and the boundary both start at 0, B at 1.
+    #[test]
+    fn cells_one_after_the_other() {
+        let g = two_squares();
+        let w = Naive.plan(&g, None).unwrap();
+        let want =
+            Walk::from_segments([vec![0, 1, 4, 3, 0, 3, 4, 5, 2, 1, 0], vec![1, 2, 5, 4, 1]]);
+        assert_eq!(w, want);
+        validate(&g, &w).unwrap();
+        let m = metrics(&g, &w);
+        assert_eq!((m.fast_travels, m.u_turns), (1, 1));
+        assert!((m.travel_length - 1.0).abs() < 1e-12);
+    }
+}

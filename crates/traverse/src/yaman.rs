@@ -101,3 +101,28 @@ impl Traversal for Yaman {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_graphs::two_squares;
+    use crate::{metrics, validate, Walk};
+
+    /// Traced by hand (cells: A = 0-1-4-3, B = 1-2-5-4, boundary O =
+    /// 0-3-4-5-2-1 clockwise): 0-1 in A; N = O unmarked, so rule 1 turns
+    /// back 1-0 into O; O is kept (rule 2) along 0-3-4-5; at 5, N = B is
+    /// unmarked: 5-4 (rule 1); B is kept: 4-1-2-5; B has no edge left at 5
+    /// and N = O is the only cell there: 5-2 (rule 3); O kept: 2-1; O has
+    /// none left at 1: A, not the neighbour B (rule 3): 1-4-3-0.
+    #[test]
+    fn rules_on_two_squares() {
+        let g = two_squares();
+        let w = Yaman.plan(&g, None).unwrap();
+        assert_eq!(
+            w,
+            Walk::from_segments([vec![0, 1, 0, 3, 4, 5, 4, 1, 2, 5, 2, 1, 4, 3, 0]])
+        );
+        validate(&g, &w).unwrap();
+        assert_eq!(metrics(&g, &w).u_turns, 3);
+    }
+}

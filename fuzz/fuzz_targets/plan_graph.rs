@@ -1,0 +1,22 @@
+//! Fuzz `gcz plan-graph`'s path: arbitrary bytes as graph JSON, then every
+//! algorithm, and the proposed updater from each walk to the same graph.
+//! Nothing may panic, and every walk must validate.
+#![no_main]
+
+use gcz_traverse::json::parse_graph;
+use gcz_traverse::proposed::Proposed;
+use gcz_traverse::{by_name, validate, LayerUpdater, ALGORITHMS};
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    if data.len() > 1 << 16 {
+        return;
+    }
+    let Ok(g) = parse_graph(data) else { return };
+    for name in ALGORITHMS {
+        let w = by_name(name).unwrap().plan(&g, None).unwrap();
+        validate(&g, &w).unwrap();
+        let w2 = Proposed.update(&g, &w, &g, None).unwrap();
+        validate(&g, &w2).unwrap();
+    }
+});
