@@ -110,6 +110,16 @@ def main():
         Settings(values, data_folder), None, data_folder, seriallog_handler=seriallog, read_timeout=0.1
     )
 
+    def write_all(data):
+        while data:
+            try:
+                n = vp.write(data)
+            except SerialTimeoutException:
+                # VirtualPrinter's receive buffer stayed full (it holds the
+                # writer back instead of dropping bytes): keep trying.
+                continue
+            data = data[n:] if n else data
+
     def host_to_printer():
         while True:
             try:
@@ -118,14 +128,16 @@ def main():
                 # EIO while no one has the slave open: wait for the sender.
                 threading.Event().wait(0.01)
                 continue
-            while data:
-                try:
-                    n = vp.write(data)
-                except SerialTimeoutException:
-                    # VirtualPrinter's receive buffer stayed full (it holds
-                    # the writer back instead of dropping bytes): keep trying.
-                    continue
-                data = data[n:] if n else data
+            # One line per write: VirtualPrinter takes one line out of its
+            # buffer per chunk it receives, so a chunk of several lines would
+            # leave the later ones waiting for more input (OctoPrint itself
+            # writes line by line).
+            pieces = data.split(b"\n")
+            for i, piece in enumerate(pieces):
+                if i < len(pieces) - 1:
+                    piece += b"\n"
+                if piece:
+                    write_all(piece)
 
     def printer_to_host():
         while True:

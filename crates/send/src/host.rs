@@ -737,7 +737,7 @@ impl<'a, P: Read + Write> Host<'a, P> {
                 line,
                 planner,
                 buffer,
-                ..
+                temperature,
             } => {
                 self.last_activity = Instant::now();
                 self.timeouts_in_row = 0;
@@ -766,10 +766,16 @@ impl<'a, P: Read + Write> Host<'a, P> {
                             }
                         }
                     }
-                    None if advanced => {
-                        // An unnumbered command's ok (our M105): everything
-                        // sent before the oldest open probe is done.
+                    None if advanced
+                        || self.report.advanced_ok
+                        || (temperature && self.probes > 0) =>
+                    {
+                        // An unnumbered command's ok, or M105's `ok T:...`
+                        // while a probe is open: our probe's. The firmware
+                        // answers in order, so everything sent before the
+                        // oldest open probe is done.
                         if self.probes > 0 {
+                            self.uncertain = true;
                             let epoch = self.probe_epoch - self.probes + 1;
                             self.probes -= 1;
                             while self.inflight.front().is_some_and(|f| f.probe_epoch < epoch) {
