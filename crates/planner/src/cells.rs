@@ -563,10 +563,10 @@ pub fn power_diagram(
     outer: [Pt; 2],
     h: f64,
 ) -> Diagram {
-    use std::collections::{HashMap, HashSet};
+    use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
     let mut d = Diagram::default();
-    let mut vid: HashMap<VKey, u32> = HashMap::new();
-    let mut seen: HashSet<(VKey, VKey)> = HashSet::new();
+    let mut vid: HashMap<VKey, u32> = HashMap::default();
+    let mut seen: HashSet<(VKey, VKey)> = HashSet::default();
     let mut poly = Vec::new();
     let mut tmp = Vec::new();
     for (i, si) in sites.iter().enumerate() {

@@ -13,7 +13,7 @@
 use crate::cells::{is_side, Cells, Diagram, VKey};
 use crate::geom::{crosses, intersect, left_or_on, winding, Pt};
 use crate::solid::Section;
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// The topological name of a node, stable from layer to layer while the
 /// configuration that makes it lives.

@@ -252,16 +252,76 @@ fn updater_for(algorithm: &str) -> Option<Box<dyn gcz_traverse::LayerUpdater>> {
     }
 }
 
+/// One layer's corners.txt content: the node table (index = node number)
+/// and the height, formatted with a fixed number of decimals.
+pub type NodeTable = (Vec<Option<gcz_paths::Point>>, gcz_paths::Coord);
+
+/// Formats every layer's node table once; the tables do not depend on the
+/// algorithm, so a comparison formats them once for all.
+pub fn node_tables(geoms: &[LayerGeom], decimals: usize) -> Result<Vec<NodeTable>, PlanError> {
+    let coord = |v: f64| {
+        gcz_paths::Coord::from_f64(v, decimals)
+            .ok_or_else(|| PlanError::Invalid(format!("coordinate {v} is not finite")))
+    };
+    geoms
+        .iter()
+        .map(|g| {
+            let max = g.numbers.iter().max().map_or(0, |&m| m as usize + 1);
+            let mut nodes = vec![None; max];
+            for ((_, p), &n) in g.graph.nodes.iter().zip(&g.numbers) {
+                nodes[n as usize] = Some(gcz_paths::Point {
+                    x: coord(p[0])?,
+                    y: coord(p[1])?,
+                });
+            }
+            Ok((nodes, coord(g.z)?))
+        })
+        .collect()
+}
+
 /// The plan as a paths.txt/corners.txt model, coordinates with `decimals`
 /// digits.
 pub fn to_path_file(plan: &Plan, decimals: usize) -> Result<gcz_paths::PathFile, PlanError> {
-    use gcz_paths::{Coord, Layer, PathFile, Point as PPoint, Step as PStep};
     let coord = |v: f64| {
-        Coord::from_f64(v, decimals)
+        gcz_paths::Coord::from_f64(v, decimals)
             .ok_or_else(|| PlanError::Invalid(format!("coordinate {v} is not finite")))
     };
-    let mut pf = PathFile::default();
+    let mut tables = Vec::with_capacity(plan.layers.len());
     for l in &plan.layers {
+        let max = l
+            .graph
+            .nodes()
+            .map(|(id, _)| id)
+            .max()
+            .map_or(0, |m| m as usize + 1);
+        let mut nodes = vec![None; max];
+        for (id, p) in l.graph.nodes() {
+            nodes[id as usize] = Some(gcz_paths::Point {
+                x: coord(p.x)?,
+                y: coord(p.y)?,
+            });
+        }
+        tables.push((nodes, coord(l.z)?));
+    }
+    to_path_file_with(plan, &tables)
+}
+
+/// The plan as a paths model, with node tables made by [`node_tables`] for
+/// the same layers.
+pub fn to_path_file_with(
+    plan: &Plan,
+    tables: &[NodeTable],
+) -> Result<gcz_paths::PathFile, PlanError> {
+    use gcz_paths::{Layer, PathFile, Step as PStep};
+    if tables.len() != plan.layers.len() {
+        return Err(PlanError::Invalid(format!(
+            "{} node tables for {} layers",
+            tables.len(),
+            plan.layers.len()
+        )));
+    }
+    let mut pf = PathFile::default();
+    for (l, (nodes, z)) in plan.layers.iter().zip(tables) {
         let path: Vec<PStep> = l
             .walk
             .steps
@@ -271,19 +331,6 @@ pub fn to_path_file(plan: &Plan, decimals: usize) -> Result<gcz_paths::PathFile,
                 Step::Travel => PStep::Travel,
             })
             .collect();
-        let max = l
-            .graph
-            .nodes()
-            .map(|(id, _)| id)
-            .max()
-            .map_or(0, |m| m as usize + 1);
-        let mut nodes: Vec<Option<PPoint>> = vec![None; max];
-        for (id, p) in l.graph.nodes() {
-            nodes[id as usize] = Some(PPoint {
-                x: coord(p.x)?,
-                y: coord(p.y)?,
-            });
-        }
         // the table ends at the largest number the path uses
         let used = path
             .iter()
@@ -293,8 +340,8 @@ pub fn to_path_file(plan: &Plan, decimals: usize) -> Result<gcz_paths::PathFile,
             })
             .max()
             .unwrap_or(0);
-        nodes.truncate(used);
-        pf.layers.push(Layer::new(path, nodes, coord(l.z)?));
+        let nodes = nodes[..used.min(nodes.len())].to_vec();
+        pf.layers.push(Layer::new(path, nodes, z.clone()));
     }
     Ok(pf)
 }

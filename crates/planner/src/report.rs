@@ -3,7 +3,10 @@
 //! 16 thesis cases.
 
 use crate::cells::CellSpec;
-use crate::plan::{build_geometry, file_sizes, plan_layers, to_path_file, FileSizes, Plan, Totals};
+use crate::plan::{
+    build_geometry, file_sizes, node_tables, plan_layers, to_path_file_with, FileSizes, Plan,
+    Totals,
+};
 use crate::solid::Solid;
 use crate::PlanError;
 use std::time::Instant;
@@ -45,11 +48,12 @@ pub fn run_case(
     let t0 = Instant::now();
     let geoms = build_geometry(solid, cells, layer_height)?;
     let geometry_s = t0.elapsed().as_secs_f64();
+    let tables = node_tables(&geoms, 3)?;
     let mut reports = Vec::new();
     let mut plans = Vec::new();
     for &alg in algorithms {
         let plan = plan_layers(&geoms, alg)?;
-        let pf = to_path_file(&plan, 3)?;
+        let pf = to_path_file_with(&plan, &tables)?;
         let (sizes, _, _) = file_sizes(&pf)?;
         let gcode_bytes = match gcode {
             Some(f) => Some(f(&pf).map_err(PlanError::Invalid)?.len()),

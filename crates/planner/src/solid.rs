@@ -14,7 +14,7 @@
 
 use crate::geom::{ring_area, Pt};
 use crate::PlanError;
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// One closed contour of a section. Outer rings are counter-clockwise,
 /// holes clockwise. Edge `k` goes from `pts[k]` to `pts[(k + 1) % n]`.
@@ -353,7 +353,8 @@ impl Mesh {
     /// segment degenerates to a point.
     fn section_of(&self, h: f64, faces: &[u32]) -> Section {
         // start edge key -> (end edge key, face, start point)
-        let mut next: HashMap<u64, (u64, u32, Pt)> = HashMap::with_capacity(faces.len());
+        let mut next: HashMap<u64, (u64, u32, Pt)> =
+            HashMap::with_capacity_and_hasher(faces.len(), Default::default());
         for &fi in faces {
             let f = self.faces[fi as usize];
             let v = f.map(|i| self.verts[i as usize]);
@@ -391,7 +392,8 @@ impl Mesh {
         let mut open = 0;
         let mut keys: Vec<u64> = next.keys().copied().collect();
         keys.sort_unstable();
-        let mut used: HashMap<u64, bool> = HashMap::with_capacity(keys.len());
+        let mut used: HashMap<u64, bool> =
+            HashMap::with_capacity_and_hasher(keys.len(), Default::default());
         for &start in &keys {
             if used.contains_key(&start) {
                 continue;
