@@ -102,8 +102,13 @@ fn stdin_and_stdout() {
     assert!(o.status.success(), "{}", stderr(&o));
     let o = run(&["from-paths", s(&tmp.path().join("d")), "-o", "-"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let g = String::from_utf8(o.stdout).unwrap();
+    let g = String::from_utf8(o.stdout.clone()).unwrap();
     assert!(g.contains(";LAYER:0\n") && g.contains("M109 S210") && g.contains("\nM84"));
+    let e = stderr(&o);
+    assert!(
+        e.contains("from-paths") && e.contains("edges") && e.contains("mm of filament"),
+        "{e}"
+    );
 }
 
 #[test]

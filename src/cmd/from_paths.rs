@@ -31,6 +31,9 @@ pub struct Args {
     /// Overwrite an existing output file.
     #[arg(short, long)]
     pub force: bool,
+    /// Print nothing on success.
+    #[arg(short, long)]
+    pub quiet: bool,
     /// Print settings from a TOML file.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
@@ -180,11 +183,25 @@ pub fn run(a: Args) -> CliResult {
     let pf = PathFile::read(&paths, &corners)
         .map_err(|e| CliError::input(format!("{}: {e}", dir.display())))?;
     let writer = GcodeWriter::new(s).map_err(|e| CliError::input(e.to_string()))?;
-    let gcode = writer
-        .write(&pf)
+    let (gcode, st) = writer
+        .write_with_stats(&pf)
         .map_err(|e| CliError::input(format!("{}: {e}", dir.display())))?;
     let mut out = AtomicOutput::create(output, a.force)?;
     out.write_all(&gcode)
         .map_err(|e| CliError::other(format!("cannot write {}: {e}", show(output))))?;
-    out.commit()
+    out.commit()?;
+    if !a.quiet {
+        eprintln!(
+            "gcz from-paths: {} -> {}: {} layers, {} edges ({:.0} mm printed, {:.0} mm of filament), {} travels, {} retractions",
+            dir.display(),
+            show(output),
+            st.layers,
+            st.edges,
+            st.print_mm,
+            st.filament_mm,
+            st.travels,
+            st.retractions
+        );
+    }
+    Ok(())
 }

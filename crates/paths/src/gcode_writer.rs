@@ -197,7 +197,24 @@ pub struct GcodeWriter {
 /// 1 unit = 1e-5 mm of filament.
 const E_SCALE: f64 = 1e5;
 
+/// What [`GcodeWriter::write_with_stats`] wrote.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct WriteStats {
+    pub layers: usize,
+    /// `G1 X Y E` moves (path edges).
+    pub edges: u64,
+    /// `G0` travels.
+    pub travels: u64,
+    /// Retractions (each with its unretraction).
+    pub retractions: u64,
+    /// Filament pushed by the edges, mm (without the prime line).
+    pub filament_mm: f64,
+    /// Printed length of the edges, mm.
+    pub print_mm: f64,
+}
+
 struct Cursor {
+    stats: WriteStats,
     out: String,
     xy: Option<(f64, f64)>,
     z: Option<f64>,
@@ -247,6 +264,9 @@ impl GcodeWriter {
     }
 
     fn retract(&self, c: &mut Cursor, sign: i64) {
+        if sign < 0 {
+            c.stats.retractions += 1;
+        }
         let units = (self.s.retract_length * E_SCALE).round() as i64;
         c.out.push_str("G1");
         self.e_word(c, sign * units);
@@ -287,6 +307,7 @@ impl GcodeWriter {
                 }
             }
         }
+        c.stats.travels += 1;
         let _ = write!(c.out, "G0 X{} Y{}", p.x.text(), p.y.text());
         Self::feed(c, self.s.travel_speed);
         c.out.push('\n');
@@ -345,6 +366,11 @@ impl GcodeWriter {
     /// The G-code for `pf`. Fails for a model the format rejects
     /// ([`PathFile::validate`]) and for layers at z <= 0.
     pub fn write(&self, pf: &PathFile) -> Result<Vec<u8>, WriteError> {
+        self.write_with_stats(pf).map(|(g, _)| g)
+    }
+
+    /// [`GcodeWriter::write`], with counts of what was written.
+    pub fn write_with_stats(&self, pf: &PathFile) -> Result<(Vec<u8>, WriteStats), WriteError> {
         pf.validate()?;
         for (i, l) in pf.layers.iter().enumerate() {
             if l.z.value() <= 0.0 && !l.geometry.path.is_empty() {
@@ -357,6 +383,10 @@ impl GcodeWriter {
         let s = &self.s;
         let area = std::f64::consts::PI * (s.filament_diameter / 2.0).powi(2);
         let mut c = Cursor {
+            stats: WriteStats {
+                layers: pf.layers.len(),
+                ..WriteStats::default()
+            },
             out: String::new(),
             xy: None,
             z: None,
@@ -456,6 +486,9 @@ impl GcodeWriter {
                 let (cx, cy) = c.xy.unwrap_or((x, y));
                 let len = (x - cx).hypot(y - cy);
                 let units = ((len * per_mm * E_SCALE).round() as i64).max(1);
+                c.stats.edges += 1;
+                c.stats.print_mm += len;
+                c.stats.filament_mm += units as f64 / E_SCALE;
                 let _ = write!(c.out, "G1 X{} Y{}", p.x.text(), p.y.text());
                 self.e_word(&mut c, units);
                 Self::feed(&mut c, speed);
@@ -465,7 +498,7 @@ impl GcodeWriter {
             }
         }
         c.out.push_str(&self.end_gcode());
-        Ok(c.out.into_bytes())
+        Ok((c.out.into_bytes(), c.stats))
     }
 }
 
@@ -529,6 +562,22 @@ mod tests {
         assert_eq!(b[j + 1], ";GCZ_NODES:3 2 3");
         assert_eq!(b[j + 2], "M106 S255");
         assert!(g.contains("M109 S210") && g.contains("M190 S60") && g.contains("G28"));
+    }
+
+    #[test]
+    fn stats() {
+        let w = GcodeWriter::new(PrintSettings::default()).unwrap();
+        let (_, st) = w.write_with_stats(&thesis()).unwrap();
+        // Layer 1: 6 edges, 2 travels (start, to node 3) and 1 retraction;
+        // layer 2: 2 edges, 1 travel, retracted (layer change).
+        assert_eq!(
+            (st.layers, st.edges, st.travels, st.retractions),
+            (2, 8, 3, 2)
+        );
+        assert!(
+            (st.filament_mm - (7.16328 + (7.21016 - 7.16328))).abs() < 1e-9,
+            "{st:?}"
+        );
     }
 
     #[test]

@@ -47,7 +47,7 @@ pub use format::{
     ReadErrorKind, Step,
 };
 pub use from_gcode::{gcode_to_paths, ConvertError, ConvertOptions, ConvertReport, NODES_COMMENT};
-pub use gcode_writer::{GcodeWriter, PrintSettings, SettingsError, WriteError};
+pub use gcode_writer::{GcodeWriter, PrintSettings, SettingsError, WriteError, WriteStats};
 
 /// The README's Rust examples, compiled and run as doc tests.
 #[cfg(doctest)]
