@@ -164,3 +164,42 @@ fn sends_a_gcz_file() {
     let got: Vec<String> = emu.finish().program().into_iter().map(|x| x.1).collect();
     assert_eq!(got, cleaned(&text));
 }
+
+#[test]
+fn ctrl_c_stops_cleanly_and_tells_where_to_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("part.gcode");
+    let text = program(3000);
+    std::fs::write(&path, &text).unwrap();
+    let (emu, _k) = Emulator::spawn(EmuConfig {
+        exec_time: Duration::from_millis(1),
+        ..EmuConfig::default()
+    })
+    .unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_gcz"))
+        .args(["send", path.to_str().unwrap(), "--port", emu.port_name()])
+        .args(["--timeout", "0.3", "--startup-wait", "0.5"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1200));
+    let st = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let out = child.wait_with_output().unwrap();
+    let log = emu.finish();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    let from = err
+        .split("resume with --from-line ")
+        .nth(1)
+        .and_then(|r| r.trim().parse::<usize>().ok())
+        .unwrap_or_else(|| panic!("no resume hint in {err}"));
+    // Everything up to that input line was executed, nothing after it.
+    let lines: Vec<&str> = text.lines().collect();
+    let got: Vec<String> = log.program().into_iter().map(|x| x.1).collect();
+    assert_eq!(got, cleaned(&lines[..from].join("\n")));
+    assert!(got.len() > 10 && from < lines.len(), "{err}");
+}
