@@ -2,7 +2,8 @@
 //! limit, commands take `exec_us` each): ping-pong versus pipelined, plain
 //! versus MeatPack.
 //!
-//! `cargo run --release -p gcz-send --example emu_throughput -- [lines] [exec_us]`
+//! `cargo run --release -p gcz-send --example emu_throughput -- [lines] [exec_us] [baud]`
+//! (baud 0: no pacing)
 
 use gcz_send::emulator::{EmuConfig, Emulator};
 use gcz_send::{lines_from_reader, send, Config, Program, Quiet, StartAt};
@@ -12,6 +13,7 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let lines: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(5000);
     let exec_us: u64 = args.next().and_then(|a| a.parse().ok()).unwrap_or(0);
+    let baud: u32 = args.next().and_then(|a| a.parse().ok()).unwrap_or(115_200);
     let mut text = String::new();
     for i in 0..lines {
         text.push_str(&format!(
@@ -33,6 +35,7 @@ fn main() {
             advanced_ok,
             meatpack,
             exec_time: Duration::from_micros(exec_us),
+            baud: (baud > 0).then_some(baud),
             ..EmuConfig::default()
         };
         let (printer, port) = Emulator::spawn(emu).expect("pty");
@@ -51,7 +54,7 @@ fn main() {
         let log = printer.finish();
         assert_eq!(log.program().len(), lines);
         println!(
-            "pipeline={pipeline:<5} meatpack={meatpack:<5} exec={exec_us}us: {lines} lines in {secs:.2} s = {:.0} lines/s, {} wire bytes",
+            "pipeline={pipeline:<5} meatpack={meatpack:<5} exec={exec_us}us baud={baud}: {lines} lines in {secs:.2} s = {:.0} lines/s, {} wire bytes",
             lines as f64 / secs,
             r.wire_bytes
         );

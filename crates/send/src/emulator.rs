@@ -76,6 +76,10 @@ pub struct EmuConfig {
     pub idle_wait: Option<Duration>,
     /// Injected faults.
     pub faults: Vec<Fault>,
+    /// Pace received bytes as on a serial line at this baud rate (10 bits
+    /// a byte); `None`: as fast as the pty delivers them. Replies are not
+    /// paced.
+    pub baud: Option<u32>,
 }
 
 impl Default for EmuConfig {
@@ -91,6 +95,7 @@ impl Default for EmuConfig {
             autoreport: None,
             idle_wait: None,
             faults: Vec::new(),
+            baud: None,
         }
     }
 }
@@ -220,6 +225,9 @@ struct Firmware {
     halted: bool,
     last_command: Instant,
     next_report: Instant,
+    /// Bytes on the wire (paced mode): when each finishes arriving.
+    on_wire: VecDeque<(Instant, u8)>,
+    wire_clock: Instant,
 }
 
 impl Firmware {
@@ -244,6 +252,8 @@ impl Firmware {
             executions: HashMap::new(),
             halted: false,
             last_command: now,
+            on_wire: VecDeque::new(),
+            wire_clock: now,
         }
     }
 
@@ -286,15 +296,25 @@ impl Firmware {
             if self.halted || !self.booted {
                 continue;
             }
-            for &b in &buf[..n] {
-                if self.rx.len() >= self.cfg.rx_buffer {
-                    self.drain_rx();
+            match self.cfg.baud {
+                None => {
+                    for &b in &buf[..n] {
+                        self.receive(b);
+                    }
                 }
-                if self.rx.len() >= self.cfg.rx_buffer {
-                    self.log.rx_overflow += 1;
-                } else {
-                    self.rx.push_back(b);
-                    self.log.rx_peak = self.log.rx_peak.max(self.rx.len());
+                Some(baud) => {
+                    let byte_time = Duration::from_secs_f64(10.0 / f64::from(baud.max(1)));
+                    let now = Instant::now();
+                    for &b in &buf[..n] {
+                        self.wire_clock = self.wire_clock.max(now) + byte_time;
+                        self.on_wire.push_back((self.wire_clock, b));
+                    }
+                    let now = Instant::now();
+                    while self.on_wire.front().is_some_and(|(t, _)| *t <= now) {
+                        if let Some((_, b)) = self.on_wire.pop_front() {
+                            self.receive(b);
+                        }
+                    }
                 }
             }
             // Run every command that can run now, then wait for bytes at
@@ -316,15 +336,33 @@ impl Firmware {
                     break;
                 }
             }
-            let wait = self.running.as_ref().map_or(Duration::from_millis(1), |r| {
+            let now = Instant::now();
+            let mut wait = self.running.as_ref().map_or(Duration::from_millis(1), |r| {
                 r.done_at
-                    .saturating_duration_since(Instant::now())
+                    .saturating_duration_since(now)
                     .min(Duration::from_millis(1))
             });
+            if let Some((t, _)) = self.on_wire.front() {
+                wait = wait.min(t.saturating_duration_since(now));
+            }
             let _ = self.port.set_timeout(wait);
         }
         self.log.meatpack_on = self.unpacker.active();
         self.log
+    }
+
+    /// One byte arrives from the wire: into the receive buffer, or lost
+    /// when the buffer stays full.
+    fn receive(&mut self, b: u8) {
+        if self.rx.len() >= self.cfg.rx_buffer {
+            self.drain_rx();
+        }
+        if self.rx.len() >= self.cfg.rx_buffer {
+            self.log.rx_overflow += 1;
+        } else {
+            self.rx.push_back(b);
+            self.log.rx_peak = self.log.rx_peak.max(self.rx.len());
+        }
     }
 
     /// Moves bytes from the receive buffer into the command queue while

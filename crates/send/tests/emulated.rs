@@ -478,3 +478,38 @@ fn too_big_a_budget_overflows_the_emulated_buffer() {
     let log = printer.finish();
     assert!(log.rx_overflow > 0);
 }
+
+#[test]
+fn paced_serial_line_pipelined_with_faults() {
+    // 115200 baud on the emulated wire, 2 ms per command, a 4-line queue:
+    // the pipeline must never overflow the 128-byte buffer.
+    let text = gcode(150);
+    for meatpack in [false, true] {
+        let emu = EmuConfig {
+            baud: Some(115_200),
+            exec_time: Duration::from_millis(2),
+            advanced_ok: true,
+            meatpack,
+            faults: vec![
+                Fault::Corrupt { n: 30, times: 1 },
+                Fault::Lose { n: 77, times: 1 },
+            ],
+            ..EmuConfig::default()
+        };
+        let cfg = Config {
+            pipeline: true,
+            meatpack,
+            ..Config::fast()
+        };
+        let t = Instant::now();
+        let (r, log) = run(&text, cfg, emu);
+        let elapsed = t.elapsed();
+        let r = r.unwrap();
+        assert_exact(&text, &r, &log);
+        assert_eq!(log.rx_overflow, 0);
+        // No faster than the wire allows.
+        let wire = Duration::from_secs_f64(r.wire_bytes as f64 * 10.0 / 115_200.0);
+        assert!(elapsed >= wire, "{elapsed:?} < {wire:?}");
+        assert_eq!(r.meatpack, meatpack);
+    }
+}
