@@ -163,7 +163,7 @@ impl<W: Write> Encoder<W> {
     ) -> Result<()> {
         let so = StreamOptions {
             zstd_level: self.opts.zstd_level,
-            zstd_level_ints: 0,
+            zstd_level_ints: self.opts.zstd_level,
         };
         let verbatim = || model::verbatim::encode(data);
         let (model_id, streams): (u8, Vec<RawStream>) = match self.opts.model {

@@ -240,29 +240,117 @@ impl FmtStats {
     }
 }
 
-/// Prediction state shared by encoder and decoder.
+const LX: usize = 23;
+const LY: usize = 24;
+const LZ: usize = 25;
+const LE: usize = 4;
+/// Extrusion-rate slots (one per feature type, selected by a hash of the
+/// `;TYPE:`/`;FEATURE:` comment).
+const FEATURES: usize = 16;
+
+/// Prediction state shared by encoder and decoder (FORMAT.md 7.1).
 #[derive(Clone)]
 struct Predictor {
     prev: [i64; 26],
     rel_xyz: bool,
     rel_e: bool,
+    /// Absolute X, Y (in their fixed-point units).
+    pos: [i64; 2],
+    /// `pos` at the start of the current line.
+    start: [i64; 2],
+    /// mm per unit of X and Y; units of E per mm.
+    mm_x: f64,
+    mm_y: f64,
+    e_per_mm_unit: f64,
+    /// Extrusion per mm of XY travel (mm of E / mm), per feature.
+    rate: [f64; FEATURES],
+    feature: usize,
 }
 
 impl Predictor {
-    fn new() -> Self {
+    fn new(fmts: &[NumFmt; 26]) -> Self {
+        let unit = |li: usize| 1.0 / POW10[fmts[li].decimals as usize] as f64;
         Predictor {
             prev: [0; 26],
             rel_xyz: false,
             rel_e: false,
+            pos: [0; 2],
+            start: [0; 2],
+            mm_x: unit(LX),
+            mm_y: unit(LY),
+            e_per_mm_unit: POW10[fmts[LE].decimals as usize] as f64,
+            rate: [0.0; FEATURES],
+            feature: 0,
         }
+    }
+
+    #[inline]
+    fn line_start(&mut self) {
+        self.start = self.pos;
+    }
+
+    /// XY length moved so far on this line, in mm.
+    #[inline]
+    fn seg_len(&self) -> f64 {
+        let dx = self.pos[0].wrapping_sub(self.start[0]) as f64 * self.mm_x;
+        let dy = self.pos[1].wrapping_sub(self.start[1]) as f64 * self.mm_y;
+        (dx * dx + dy * dy).sqrt()
     }
 
     #[inline]
     fn predict(&self, li: usize) -> i64 {
         match li {
-            23..=25 if self.rel_xyz => 0, // X Y Z
-            4 if self.rel_e => 0,         // E
+            LE => {
+                let base = if self.rel_e { 0 } else { self.prev[LE] };
+                let len = self.seg_len();
+                if len > 0.0 {
+                    let d = (len * self.rate[self.feature] * self.e_per_mm_unit).round();
+                    base.wrapping_add(d as i64)
+                } else {
+                    base
+                }
+            }
+            LX..=LZ if self.rel_xyz => 0,
             _ => self.prev[li],
+        }
+    }
+
+    #[inline]
+    fn update(&mut self, li: usize, v: i64) {
+        let p = self.prev[li];
+        self.prev[li] = v;
+        match li {
+            LX | LY => {
+                let k = li - LX;
+                self.pos[k] = if self.rel_xyz {
+                    self.pos[k].wrapping_add(v)
+                } else {
+                    v
+                };
+            }
+            LE => {
+                let de = if self.rel_e { v } else { v.wrapping_sub(p) };
+                let len = self.seg_len();
+                if len > 1e-3 && de > 0 {
+                    let r = de as f64 / self.e_per_mm_unit / len;
+                    if r.is_finite() {
+                        self.rate[self.feature] = r;
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+
+    #[inline]
+    fn comment(&mut self, c: &[u8]) {
+        let body = c.strip_prefix(b";").unwrap_or(c);
+        let body = body.strip_prefix(b" ").unwrap_or(body);
+        if body.starts_with(b"TYPE:") || body.starts_with(b"FEATURE:") {
+            let h = body
+                .iter()
+                .fold(0u32, |h, &b| h.wrapping_mul(31).wrapping_add(u32::from(b)));
+            self.feature = (h as usize) % FEATURES;
         }
     }
 
@@ -317,7 +405,7 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
     let mut comments: Vec<u8> = Vec::new();
     let mut text: Vec<u8> = Vec::new();
     let mut nums: Vec<Vec<u8>> = vec![Vec::new(); 26];
-    let mut pred = Predictor::new();
+    let mut pred = Predictor::new(&fmts);
     let mut tpl: Vec<u8> = Vec::with_capacity(64);
     let mut lit: Vec<u8> = Vec::with_capacity(64);
     let mut scratch: Vec<u8> = Vec::with_capacity(32);
@@ -335,6 +423,7 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
         let toks = parser.parse(line.text);
         let lt = line.text;
         let mut seen_cmd = false;
+        pred.line_start();
         for t in toks {
             let bytes = t.bytes(lt);
             match t.kind {
@@ -392,7 +481,7 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
                             tpl.push(li as u8);
                             let r = v.wrapping_sub(pred.predict(li));
                             put_varint(&mut nums[li], zigzag(r));
-                            pred.prev[li] = v;
+                            pred.update(li, v);
                         }
                         None => {
                             flush(&mut tpl, &mut lit);
@@ -421,6 +510,7 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
                 TokenKind::Comment | TokenKind::ParenComment => {
                     flush(&mut tpl, &mut lit);
                     tpl.push(OP_COMMENT);
+                    pred.comment(bytes);
                     comments.extend_from_slice(bytes);
                     comments.push(b'\n');
                 }
@@ -659,14 +749,15 @@ pub fn decode(
     let mut ncur: Vec<Cursor<'_>> = (0..26u8)
         .map(|i| Cursor::new(get(S_LETTER0 + i), place))
         .collect();
-    let mut pred = Predictor::new();
     let fmts: [NumFmt; 26] = fmts.map(|f| f.unwrap_or_default());
+    let mut pred = Predictor::new(&fmts);
     while !ic.is_empty() {
         let id = ic.varint()? as usize;
         let &(a, b) = shape_at
             .get(id)
             .ok_or_else(|| Error::corrupt(place, "shape id out of range"))?;
         let line_start = out.len();
+        pred.line_start();
         for e in &elems[a as usize..b as usize] {
             match *e {
                 Elem::Lit(at, n) => {
@@ -676,11 +767,13 @@ pub fn decode(
                     let li = li as usize;
                     let r = ncur[li].svarint()?;
                     let v = pred.predict(li).wrapping_add(r);
-                    pred.prev[li] = v;
+                    pred.update(li, v);
                     write_num(out, v, fmts[li]);
                 }
                 Elem::Comment => {
-                    out.extend_from_slice(take_text(comments, &mut cpos, place, "comment")?)
+                    let c = take_text(comments, &mut cpos, place, "comment")?;
+                    pred.comment(c);
+                    out.extend_from_slice(c);
                 }
                 Elem::Text => out.extend_from_slice(take_text(text, &mut tpos, place, "text")?),
                 Elem::Chk => {
@@ -761,6 +854,7 @@ mod tests {
         rt(b"G1 X10.5 Y20 E.0312\nG1 X10 Y20.25 E.0624 ; c\r\nG92 E0\nG1 E-.8 F2100\n");
         rt(b"N1 G1 X1*33\nN2 G1 X2*99\nM117 Hello world\n;LAYER:3\n(paren) G0 X+1 X01 X-0\n");
         rt(b"G91\nG1 X1 Y-1\nG90\nM83\nG1 E1\nM82\nG1 X0.500 Y.5 E1.20000\nT1\nSET_VELOCITY_LIMIT VELOCITY=20\n");
+        rt(b"G92 E0\n;TYPE:Perimeter\nG1 X1 Y1 E.5\nG1 X2 Y2 E.6\n; FEATURE: Infill\nG1 X3 E1\nG1 Y3 E1.5\n;TYPE:Perimeter\nG1 X1 Y1 E2\n");
         rt(b"\0\xff\r\rX\n\n  \t\nG1 X99999999999999999999999.5\ng1 x1 y2\nG1 X1 ");
     }
 
