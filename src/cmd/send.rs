@@ -29,8 +29,9 @@ pub struct Args {
     /// or Z changes of extruding moves). Skips the start G-code too.
     #[arg(long, value_name = "N")]
     pub from_layer: Option<u32>,
-    /// Keep several lines in flight (up to 127 bytes and the firmware's
-    /// command buffer, learned from ADVANCED_OK); default is one at a time.
+    /// Keep several lines in flight (as many bytes as --rx-buffer minus one,
+    /// and no more lines than the firmware's command buffer, learned from
+    /// ADVANCED_OK); default is one at a time.
     #[arg(long)]
     pub pipeline: bool,
     /// Size of the firmware's serial receive buffer in bytes (Marlin: 128;
