@@ -110,6 +110,7 @@ pub enum ConvertError {
 struct Texts {
     c: [Coord; 3],
     dec: [usize; 3],
+    buf: Vec<u8>,
 }
 
 impl Texts {
@@ -118,6 +119,7 @@ impl Texts {
         Texts {
             c: [zero(), zero(), zero()],
             dec: [3; 3],
+            buf: Vec::with_capacity(32),
         }
     }
 
@@ -151,8 +153,12 @@ impl Texts {
             if let Some(n) = word {
                 self.dec[k] = n.decimals as usize;
                 if !st.relative_xyz() && !st.inches() && n.value() == pos[k] {
-                    let text = n.to_vec();
-                    if let Some(c) = std::str::from_utf8(&text)
+                    self.buf.clear();
+                    n.write(&mut self.buf);
+                    if self.buf == self.c[k].text().as_bytes() {
+                        continue;
+                    }
+                    if let Some(c) = std::str::from_utf8(&self.buf)
                         .ok()
                         .and_then(|t| Coord::parse(t).ok())
                     {
@@ -310,9 +316,16 @@ pub fn gcode_to_paths(
                 b.report.tool_changes += 1;
             }
         }
-        let from_pt = texts.point();
-        let from_z = texts.c[2].clone();
         let motion = st.apply(line.text, toks);
+        // The texts of the start point, before `update` moves them on (only
+        // extruding X/Y moves need them).
+        let from = motion
+            .as_ref()
+            .filter(|m| {
+                m.extrudes
+                    && (m.moves_xy() || matches!(m.kind, MotionKind::ArcCw | MotionKind::ArcCcw))
+            })
+            .map(|_| (texts.point(), texts.c[2].clone()));
         let is_g92 =
             matches!(command(toks, line.text), Some((b'G', n)) if n.scaled(1) == Some(920));
         texts.update(toks, &st, motion.is_some() || is_g92, lineno)?;
@@ -341,6 +354,9 @@ pub fn gcode_to_paths(
             b.report.extrude_only_moves += 1;
             continue;
         }
+        let Some((from_pt, from_z)) = from else {
+            continue; // unreachable: `from` is set for every such move
+        };
         if is_arc && !opts.linearize_arcs {
             return Err(ConvertError::Arc { line: lineno });
         }

@@ -13,7 +13,29 @@
 //! node keeps the text of its first appearance in the layer.
 
 use crate::format::{Geometry, Point, Step};
-use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// A fast hasher for [`Key`]s (the std SipHash was a tenth of the
+/// conversion time). Multiplicative mixing as in rustc's FxHash; the keys
+/// come from the user's own files, so hash flooding is not a concern.
+#[derive(Default)]
+pub(crate) struct KeyHasher(u64);
+
+impl Hasher for KeyHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+pub(crate) type HashMap<K, V> = std::collections::HashMap<K, V, BuildHasherDefault<KeyHasher>>;
 
 /// A coordinate's identity: the bits of its x and y values (with -0 = +0).
 pub(crate) type Key = (u64, u64);
@@ -26,14 +48,15 @@ pub(crate) fn key(p: &Point) -> Key {
 /// Numbers a layer given as segments of points (each segment at least two
 /// points; consecutive points distinct), with the previous layer's table.
 pub(crate) fn number_layer(segments: &[Vec<Point>], prev: &[Option<Point>]) -> Geometry {
-    let mut prev_map: HashMap<Key, u32> = HashMap::with_capacity(prev.len());
+    let mut prev_map: HashMap<Key, u32> =
+        HashMap::with_capacity_and_hasher(prev.len(), Default::default());
     for (i, p) in prev.iter().enumerate() {
         if let Some(p) = p {
             prev_map.entry(key(p)).or_insert(i as u32);
         }
     }
     // Distinct points in order of first appearance.
-    let mut index: HashMap<Key, usize> = HashMap::new();
+    let mut index: HashMap<Key, usize> = HashMap::default();
     let mut distinct: Vec<&Point> = Vec::new();
     for p in segments.iter().flatten() {
         index.entry(key(p)).or_insert_with(|| {
