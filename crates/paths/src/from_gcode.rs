@@ -4,9 +4,11 @@
 //!
 //! Layers: a new layer starts with an extruding X/Y move at a Z other than
 //! the current layer's (the rule of `gcz_gcode::LayerTracker`; z-hops during
-//! travel are not layers). Node numbers follow the rule of
-//! [`crate::numbering`](self#numbering) (see the crate README). Coordinates
-//! keep the text of the G-code's X/Y/Z words; see [`gcode_to_paths`].
+//! travel are not layers). Node numbers: a coordinate recurring in a layer
+//! keeps one number, one from the previous layer keeps its number from
+//! there, new ones take the lowest free numbers (the crate README has the
+//! details). Coordinates keep the text of the G-code's X/Y/Z words; see
+//! [`gcode_to_paths`].
 
 use crate::format::{parse_path_tokens, Coord, Layer, PathFile, Point, Step};
 use crate::numbering::{apply_hint, key, number_layer};
