@@ -3,7 +3,7 @@
 //! crates/planner/README.md).
 
 use crate::util::{write_output, CliError, CliResult};
-use gcz_planner::report::{run_case, table, thesis_cases, RunReport};
+use gcz_planner::report::{run_case, table, thesis_cases, RunOptions, RunReport};
 use gcz_planner::{CellSpec, Mesh, Solid};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -53,6 +53,10 @@ pub struct Args {
     /// Do not generate G-code (no plan.gcode, no G-code size column).
     #[arg(long)]
     no_gcode: bool,
+    /// Time each traversal this many times and report the fastest
+    /// (default: 3 with --bench, 1 otherwise).
+    #[arg(long)]
+    repeat: Option<usize>,
     /// Worker threads for --bench (cases run in parallel).
     #[arg(long, default_value_t = 2)]
     threads: usize,
@@ -131,6 +135,7 @@ fn run_parallel(
     layer_height: f64,
     algs: &[&str],
     gfn: Option<gcz_planner::report::GcodeFn<'_>>,
+    repeats: usize,
 ) -> CliResult<Vec<Vec<RunReport>>> {
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
@@ -144,7 +149,13 @@ fn run_parallel(
                 let Some((name, solid, cells)) = cases.get(i) else {
                     break;
                 };
-                let r = run_case(name, solid, cells, layer_height, algs, gfn, false)
+                let opts = RunOptions {
+                    layer_height,
+                    gcode: gfn,
+                    keep_plans: false,
+                    repeats,
+                };
+                let r = run_case(name, solid, cells, algs, &opts)
                     .map(|(reports, _)| reports)
                     .map_err(|e| format!("{name}: {e}"));
                 if let Ok(mut o) = out.lock() {
@@ -206,7 +217,8 @@ pub fn run(a: Args) -> CliResult {
         };
         let t0 = Instant::now();
         let cases = thesis_cases(bunny.as_ref(), a.seed);
-        let results = run_parallel(&cases, a.threads, a.layer_height, &algs, gfn)?;
+        let repeats = a.repeat.unwrap_or(3).clamp(1, 100);
+        let results = run_parallel(&cases, a.threads, a.layer_height, &algs, gfn, repeats)?;
         let wall = t0.elapsed().as_secs_f64();
         let mut all = Vec::new();
         for reports in results {
@@ -255,16 +267,14 @@ pub fn run(a: Args) -> CliResult {
         }
         vec![a.algorithm.as_str()]
     };
-    let (reports, plans) = run_case(
-        &case,
-        &solid,
-        &cells,
-        a.layer_height,
-        &chosen,
-        gfn,
-        a.output.is_some(),
-    )
-    .map_err(|e| CliError::other(e.to_string()))?;
+    let opts = RunOptions {
+        layer_height: a.layer_height,
+        gcode: gfn,
+        keep_plans: a.output.is_some(),
+        repeats: a.repeat.unwrap_or(1).clamp(1, 100),
+    };
+    let (reports, plans) = run_case(&case, &solid, &cells, &chosen, &opts)
+        .map_err(|e| CliError::other(e.to_string()))?;
     if let Some(dir) = &a.output {
         if a.compare {
             return Err(CliError::input("-o writes one plan; drop --compare or -o"));

@@ -30,21 +30,38 @@ pub struct RunReport {
 /// A G-code generator for a finished plan (returns the G-code bytes).
 pub type GcodeFn<'a> = &'a (dyn Fn(&gcz_paths::PathFile) -> Result<Vec<u8>, String> + Sync);
 
+/// How [`run_case`] runs.
+#[derive(Clone, Copy)]
+pub struct RunOptions<'a> {
+    pub layer_height: f64,
+    /// G-code generator; `None` leaves the G-code size out.
+    pub gcode: Option<GcodeFn<'a>>,
+    /// Return the plans (not only their reports).
+    pub keep_plans: bool,
+    /// Time each traversal this many times, keep the fastest.
+    pub repeats: usize,
+}
+
 /// A plan and its paths.txt/corners.txt model.
 pub type PlanOutput = (Plan, gcz_paths::PathFile);
 
 /// Plans `solid`/`cells` with each algorithm and measures it. The geometry
-/// is built once. The plans themselves are returned only with `keep_plans`
+/// is built once; each traversal is timed `repeats` times (fastest kept).
+/// The plans themselves are returned only with `keep_plans`
 /// (a 16-case benchmark would otherwise hold gigabytes).
 pub fn run_case(
     case: &str,
     solid: &Solid,
     cells: &CellSpec,
-    layer_height: f64,
     algorithms: &[&str],
-    gcode: Option<GcodeFn<'_>>,
-    keep_plans: bool,
+    opts: &RunOptions<'_>,
 ) -> Result<(Vec<RunReport>, Vec<PlanOutput>), PlanError> {
+    let RunOptions {
+        layer_height,
+        gcode,
+        keep_plans,
+        repeats,
+    } = *opts;
     let t0 = Instant::now();
     let geoms = build_geometry(solid, cells, layer_height)?;
     let geometry_s = t0.elapsed().as_secs_f64();
@@ -52,7 +69,15 @@ pub fn run_case(
     let mut reports = Vec::new();
     let mut plans = Vec::new();
     for &alg in algorithms {
-        let plan = plan_layers(&geoms, alg)?;
+        // the traversal is timed `repeats` times and the fastest kept (the
+        // walks are deterministic, so every run gives the same plan)
+        let mut plan = plan_layers(&geoms, alg)?;
+        for _ in 1..repeats.max(1) {
+            let again = plan_layers(&geoms, alg)?;
+            if again.plan_time < plan.plan_time {
+                plan = again;
+            }
+        }
         let pf = to_path_file_with(&plan, &tables)?;
         let (sizes, _, _) = file_sizes(&pf)?;
         let gcode_bytes = match gcode {
