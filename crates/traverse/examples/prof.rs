@@ -3,8 +3,57 @@
 use gcz_traverse::proposed::Proposed;
 use gcz_traverse::{by_name, generate, LayerUpdater, Traversal};
 
+fn sphere(n: usize) {
+    let rr: f64 = 10.0;
+    let graphs: Vec<gcz_traverse::Graph> = (1..200)
+        .filter_map(|k| {
+            let z = -rr + k as f64 * 0.1;
+            let r = (rr * rr - z * z).max(0.0).sqrt();
+            (r >= 1.5).then(|| generate::disc_grid(22, r))
+        })
+        .collect();
+    let mut walks = vec![Proposed.plan(&graphs[0], None).unwrap()];
+    for k in 1..graphs.len() {
+        let s = graphs[k - 1].position(walks[k - 1].last().unwrap());
+        let w = Proposed
+            .update(&graphs[k - 1], &walks[k - 1], &graphs[k], s)
+            .unwrap();
+        walks.push(w);
+    }
+    for _ in 0..n {
+        let fresh: Vec<_> = graphs.to_vec();
+        for k in 1..graphs.len() {
+            let s = graphs[k - 1].position(walks[k - 1].last().unwrap());
+            std::hint::black_box(
+                Proposed
+                    .update(&graphs[k - 1], &walks[k - 1], &fresh[k], s)
+                    .unwrap(),
+            );
+        }
+    }
+}
+
 fn main() {
     let what = std::env::args().nth(1).unwrap_or_default();
+    if what == "planar-other" {
+        let g = generate::random_planar(23, 7);
+        let nx = generate::random_planar(23, 8);
+        let w = Proposed.plan(&g, None).unwrap();
+        for _ in 0..2000 {
+            let n2 = nx.clone();
+            std::hint::black_box(Proposed.update(&g, &w, &n2, None).unwrap());
+        }
+        return;
+    }
+    if what == "sphere" {
+        sphere(
+            std::env::args()
+                .nth(2)
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(20),
+        );
+        return;
+    }
     let n: usize = std::env::args()
         .nth(2)
         .and_then(|s| s.parse().ok())

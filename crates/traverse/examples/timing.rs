@@ -19,7 +19,62 @@ fn best(n: usize, g: &Graph, mut f: impl FnMut(&Graph)) -> f64 {
     best
 }
 
+/// A sphere of radius 10 sliced every 0.1 with square cells of 1 (a
+/// 22 x 22 grid): total time over all layers of proposed (updating) and of
+/// modified Hierholzer (from scratch), best of 5 runs.
+fn sphere() {
+    let rr: f64 = 10.0;
+    let graphs: Vec<Graph> = (1..200)
+        .filter_map(|k| {
+            let z = -rr + k as f64 * 0.1;
+            let r = (rr * rr - z * z).max(0.0).sqrt();
+            (r >= 1.5).then(|| generate::disc_grid(22, r))
+        })
+        .collect();
+    let mh = by_name("modified-hierholzer").unwrap();
+    // the walks, as a run produces them
+    let mut walks = vec![Proposed.plan(&graphs[0], None).unwrap()];
+    for k in 1..graphs.len() {
+        let s = graphs[k - 1].position(walks[k - 1].last().unwrap());
+        let w = Proposed
+            .update(&graphs[k - 1], &walks[k - 1], &graphs[k], s)
+            .unwrap();
+        walks.push(w);
+    }
+    let (mut tp, mut tm) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..5 {
+        let fresh: Vec<Graph> = graphs.to_vec();
+        let t = Instant::now();
+        for k in 1..graphs.len() {
+            let s = graphs[k - 1].position(walks[k - 1].last().unwrap());
+            std::hint::black_box(
+                Proposed
+                    .update(&graphs[k - 1], &walks[k - 1], &fresh[k], s)
+                    .unwrap(),
+            );
+        }
+        tp = tp.min(t.elapsed().as_secs_f64());
+        let fresh: Vec<Graph> = graphs.to_vec();
+        let t = Instant::now();
+        for k in 1..graphs.len() {
+            let s = graphs[k - 1].position(walks[k - 1].last().unwrap());
+            std::hint::black_box(mh.plan(&fresh[k], s).unwrap());
+        }
+        tm = tm.min(t.elapsed().as_secs_f64());
+    }
+    let edges: usize = graphs.iter().map(|g| g.edge_count()).sum();
+    println!(
+        "sphere r=10, 22x22 grid cells, {} layers ({} edges): proposed {:.2} ms, modified-hierholzer {:.2} ms, ratio {:.2}",
+        graphs.len() - 1,
+        edges,
+        tp * 1e3,
+        tm * 1e3,
+        tp / tm
+    );
+}
+
 fn main() {
+    sphere();
     let n: usize = std::env::args()
         .nth(1)
         .and_then(|s| s.parse().ok())

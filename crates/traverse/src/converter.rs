@@ -433,10 +433,83 @@ pub(crate) fn generate(pieces: Vec<Vec<u32>>, nodes: usize) -> Generated {
             left.push(l);
         }
     }
-    Generated {
-        main: m.to_vec(),
-        left,
+    let main = m.to_vec();
+    if left.is_empty() {
+        return Generated { main, left };
     }
+    // Stuck. The text also adds chains to other subpaths ("the first chain,
+    // 8-9, can be reversed ... and added to the last chain"): join the chains
+    // left with each other where they meet without a U-turn (chains that
+    // close up become loops), and run the generator again.
+    let before = left.len();
+    let joined = join_chains(left);
+    if joined.len() == before {
+        return Generated { main, left: joined };
+    }
+    let mut again = Vec::with_capacity(joined.len() + 1);
+    again.push(main);
+    again.extend(joined);
+    generate(again, nodes)
+}
+
+/// Joins chains end to end where they share an end node and the join is
+/// no U-turn; loops are passed through. Fewer pieces come out if any join
+/// was made.
+fn join_chains(pieces: Vec<Vec<u32>>) -> Vec<Vec<u32>> {
+    let (mut chains, loops): (Vec<Vec<u32>>, Vec<Vec<u32>>) =
+        pieces.into_iter().partition(|p| p[0] != p[p.len() - 1]);
+    let mut alive = vec![true; chains.len()];
+    for i in 0..chains.len() {
+        if !alive[i] {
+            continue;
+        }
+        let mut grew = true;
+        while grew && chains[i][0] != chains[i][chains[i].len() - 1] {
+            grew = false;
+            for j in 0..chains.len() {
+                if j == i || !alive[j] {
+                    continue;
+                }
+                let (a, b) = (&chains[i], &chains[j]);
+                let (an, bn) = (a.len(), b.len());
+                // i's end to j's start / j's end reversed
+                let fwd = a[an - 1] == b[0] && a[an - 2] != b[1];
+                let rev = a[an - 1] == b[bn - 1] && a[an - 2] != b[bn - 2];
+                // j before i's start
+                let pre = b[bn - 1] == a[0] && b[bn - 2] != a[1];
+                let pre_rev = b[0] == a[0] && b[1] != a[1];
+                if !(fwd || rev || pre || pre_rev) {
+                    continue;
+                }
+                let b = std::mem::take(&mut chains[j]);
+                alive[j] = false;
+                let a = &mut chains[i];
+                if fwd {
+                    a.extend_from_slice(&b[1..]);
+                } else if rev {
+                    a.extend(b[..bn - 1].iter().rev());
+                } else {
+                    let mut nb: Vec<u32> = if pre {
+                        b
+                    } else {
+                        b.into_iter().rev().collect()
+                    };
+                    nb.extend_from_slice(&a[1..]);
+                    *a = nb;
+                }
+                grew = true;
+                break;
+            }
+        }
+    }
+    let mut out: Vec<Vec<u32>> = chains
+        .into_iter()
+        .zip(alive)
+        .filter(|(_, a)| *a)
+        .map(|(c, _)| c)
+        .collect();
+    out.extend(loops);
+    out
 }
 
 fn longest(v: &[Vec<u32>]) -> usize {
@@ -749,6 +822,16 @@ mod tests {
         let w = Walk::from_segments([out]);
         validate(&g, &w).unwrap();
         assert_eq!(metrics(&g, &w).u_turns, 0);
+    }
+
+    #[test]
+    fn chains_left_are_joined_with_each_other() {
+        // 4-1-2 and 2-3-4 close up into a loop; 5-6 stays
+        let out = join_chains(vec![vec![4, 1, 2], vec![2, 3, 4], vec![5, 6]]);
+        assert_eq!(out, vec![vec![4, 1, 2, 3, 4], vec![5, 6]]);
+        // no join across a U-turn: 1-2 then 2-1
+        let out = join_chains(vec![vec![1, 2], vec![2, 1]]);
+        assert_eq!(out.len(), 2);
     }
 
     #[test]

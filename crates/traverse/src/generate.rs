@@ -71,6 +71,62 @@ pub fn grid_merged(n: usize, k: usize) -> Graph {
     Graph::new(nodes, edges).expect("a subgraph of a grid is simple")
 }
 
+/// Id base of the boundary nodes of [`disc_grid`].
+pub const DISC_BOUNDARY_ID: NodeId = 1 << 24;
+
+/// A layer of a grid-celled disc, like a sphere sliced with square cells:
+/// the n x n grid centred on the origin, clipped to the disc of radius
+/// `radius`. Grid corners inside keep their grid ids; where a grid edge
+/// leaves the disc a boundary node is put on the circle with id
+/// [`DISC_BOUNDARY_ID`] + that grid edge's index, a topological identity
+/// that persists (while it moves) from layer to layer as long as the circle
+/// crosses the same grid edge; boundary nodes are joined around the circle.
+pub fn disc_grid(n: usize, radius: f64) -> Graph {
+    let (gnodes, gedges) = grid_parts(n, 0.0, 0);
+    let h = n as f64 / 2.0;
+    let pos = |id: NodeId| {
+        let p = gnodes[id as usize].1;
+        Point::new(p.x - h, p.y - h)
+    };
+    let inside = |p: Point| p.x * p.x + p.y * p.y < radius * radius;
+    let mut nodes: Vec<(NodeId, Point)> = Vec::new();
+    for &(id, _) in &gnodes {
+        if inside(pos(id)) {
+            nodes.push((id, pos(id)));
+        }
+    }
+    let mut edges = Vec::new();
+    let mut ring: Vec<(f64, NodeId)> = Vec::new();
+    for (i, &(a, b)) in gedges.iter().enumerate() {
+        let (pa, pb) = (pos(a), pos(b));
+        match (inside(pa), inside(pb)) {
+            (true, true) => edges.push((a, b)),
+            (true, false) | (false, true) => {
+                let (pi, po, ai) = if inside(pa) { (pa, pb, a) } else { (pb, pa, b) };
+                // the circle's crossing of segment pi -> po
+                let (dx, dy) = (po.x - pi.x, po.y - pi.y);
+                let qa = dx * dx + dy * dy;
+                let qb = 2.0 * (pi.x * dx + pi.y * dy);
+                let qc = pi.x * pi.x + pi.y * pi.y - radius * radius;
+                let t = (-qb + (qb * qb - 4.0 * qa * qc).max(0.0).sqrt()) / (2.0 * qa);
+                let q = Point::new(pi.x + t * dx, pi.y + t * dy);
+                let id = DISC_BOUNDARY_ID + i as NodeId;
+                nodes.push((id, q));
+                edges.push((ai, id));
+                ring.push((q.y.atan2(q.x), id));
+            }
+            (false, false) => {}
+        }
+    }
+    ring.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if ring.len() >= 3 {
+        for k in 0..ring.len() {
+            edges.push((ring[k].1, ring[(k + 1) % ring.len()].1));
+        }
+    }
+    Graph::new(nodes, edges).expect("a clipped grid is simple")
+}
+
 type Parts = (Vec<(NodeId, Point)>, Vec<(NodeId, NodeId)>);
 
 fn grid_parts(n: usize, jitter: f64, seed: u64) -> Parts {
@@ -234,6 +290,23 @@ pub fn random_connected(n: usize, extra: usize, seed: u64) -> Graph {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn disc_layers_keep_boundary_ids() {
+        let a = disc_grid(20, 8.0);
+        let b = disc_grid(20, 7.98);
+        assert_eq!(a.component_count(), 1);
+        let shared = a
+            .nodes()
+            .filter(|&(id, _)| b.position(id).is_some())
+            .count();
+        assert!(
+            shared > a.node_count() * 9 / 10,
+            "{shared} of {}",
+            a.node_count()
+        );
+        assert!(a.nodes().all(|(id, _)| a.degree(id).unwrap() >= 2));
+    }
 
     #[test]
     fn merged_corner() {

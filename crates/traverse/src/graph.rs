@@ -2,7 +2,6 @@
 //! identities and 2D positions, undirected simple edges.
 
 use crate::Error;
-use std::collections::HashMap;
 use std::sync::OnceLock;
 
 /// A node's identity, chosen by the caller. The planner uses topological ids
@@ -37,7 +36,61 @@ pub(crate) const NIL: u32 = u32::MAX;
 #[derive(Clone, Debug)]
 enum IdIndex {
     Dense(Vec<u32>),
-    Sparse(HashMap<NodeId, u32>),
+    Sparse(IdTable),
+}
+
+/// Open-addressing hash table from id to index (multiplicative hashing,
+/// linear probing, at most half full): far cheaper than a `HashMap` with
+/// SipHash for the lookups every walk step needs.
+#[derive(Clone, Debug)]
+struct IdTable {
+    shift: u32,
+    slots: Vec<(NodeId, u32)>,
+}
+
+impl IdTable {
+    fn with_capacity(n: usize) -> IdTable {
+        let cap = (2 * n).next_power_of_two().max(16);
+        IdTable {
+            shift: 64 - cap.trailing_zeros(),
+            slots: vec![(0, NIL); cap],
+        }
+    }
+    #[inline]
+    fn slot(&self, id: NodeId) -> usize {
+        ((id as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> self.shift) as usize
+    }
+    /// Inserts; returns false if the id is already there.
+    fn insert(&mut self, id: NodeId, v: u32) -> bool {
+        let mask = self.slots.len() - 1;
+        let mut i = self.slot(id);
+        loop {
+            let (k, x) = self.slots[i];
+            if x == NIL {
+                self.slots[i] = (id, v);
+                return true;
+            }
+            if k == id {
+                return false;
+            }
+            i = (i + 1) & mask;
+        }
+    }
+    #[inline]
+    fn get(&self, id: NodeId) -> Option<u32> {
+        let mask = self.slots.len() - 1;
+        let mut i = self.slot(id);
+        loop {
+            let (k, x) = self.slots[i];
+            if x == NIL {
+                return None;
+            }
+            if k == id {
+                return Some(x);
+            }
+            i = (i + 1) & mask;
+        }
+    }
 }
 
 /// An undirected simple graph with positioned nodes.
@@ -130,9 +183,9 @@ impl Graph {
             }
             IdIndex::Dense(t)
         } else {
-            let mut m = HashMap::with_capacity(n);
+            let mut m = IdTable::with_capacity(n);
             for (i, &id) in ids.iter().enumerate() {
-                if m.insert(id, i as u32).is_some() {
+                if !m.insert(id, i as u32) {
                     return Err(Error::DuplicateNode { node: i, id });
                 }
             }
@@ -141,7 +194,7 @@ impl Graph {
         let lookup = |id: NodeId| -> Option<u32> {
             match &index {
                 IdIndex::Dense(t) => t.get(id as usize).copied().filter(|&v| v != NIL),
-                IdIndex::Sparse(m) => m.get(&id).copied(),
+                IdIndex::Sparse(m) => m.get(id),
             }
         };
         let mut es: Vec<[u32; 2]> = Vec::new();
@@ -276,7 +329,7 @@ impl Graph {
     pub(crate) fn index_of(&self, id: NodeId) -> Option<u32> {
         match &self.index {
             IdIndex::Dense(t) => t.get(id as usize).copied().filter(|&v| v != NIL),
-            IdIndex::Sparse(m) => m.get(&id).copied(),
+            IdIndex::Sparse(m) => m.get(id),
         }
     }
     #[inline]

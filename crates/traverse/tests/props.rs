@@ -264,3 +264,39 @@ fn leaves_are_reported_not_failed() {
     assert_eq!(p.walk.first(), Some(4));
     assert_eq!(metrics(&g, &p.walk).u_turns, 1);
 }
+
+/// A sliced sphere with square cells: 200 layers of a disc-clipped grid
+/// whose radius follows a sphere; proposed updates layer by layer.
+#[test]
+fn proposed_through_a_sliced_sphere() {
+    let rr: f64 = 10.0;
+    let mut prev: Option<(Graph, gcz_traverse::Walk)> = None;
+    let mut reused = 0;
+    let mut total = 0;
+    for k in 1..200 {
+        let z = -rr + k as f64 * 0.1;
+        let r = (rr * rr - z * z).max(0.0).sqrt();
+        if r < 1.5 {
+            continue;
+        }
+        let g = generate::disc_grid(22, r);
+        let (w, stats) = match &prev {
+            None => (Proposed.plan(&g, None).unwrap(), None),
+            Some((pg, pw)) => {
+                let start = pw.last().and_then(|id| pg.position(id));
+                let (p, st) = Proposed.update_report(pg, pw, &g, start).unwrap();
+                (p.walk, Some(st))
+            }
+        };
+        validate(&g, &w).unwrap();
+        let m = metrics(&g, &w);
+        assert_eq!((m.fast_travels, m.u_turns), (0, 0), "layer {k}");
+        if let Some(st) = stats {
+            reused += st.reused_steps;
+            total += 2 * g.edge_count();
+        }
+        prev = Some((g, w));
+    }
+    // most of each walk is taken over from the layer below
+    assert!(reused * 10 > total * 6, "reused {reused} of {total}");
+}
