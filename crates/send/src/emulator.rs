@@ -50,6 +50,8 @@ pub enum Fault {
     /// When line N is executed the firmware prints `Error:<message>` and
     /// stops answering (kill()).
     Halt { n: u64, message: String },
+    /// The first `Resend: N` loses its last byte on the way back.
+    GarbleResend { n: u64 },
 }
 
 /// How the emulated firmware behaves.
@@ -220,6 +222,7 @@ struct Firmware {
     running: Option<Running>,
     arrivals: HashMap<u64, u32>,
     executions: HashMap<u64, u32>,
+    garbled_resends: std::collections::HashSet<u64>,
     booted_at: Instant,
     booted: bool,
     halted: bool,
@@ -250,6 +253,7 @@ impl Firmware {
             running: None,
             arrivals: HashMap::new(),
             executions: HashMap::new(),
+            garbled_resends: std::collections::HashSet::new(),
             halted: false,
             last_command: now,
             on_wire: VecDeque::new(),
@@ -489,7 +493,14 @@ impl Firmware {
         }
         self.line.clear();
         self.in_comment = false;
-        self.say(&format!("Resend: {}", self.last_n + 1));
+        let want = u64::try_from(self.last_n + 1).unwrap_or(0);
+        let mut resend = format!("Resend: {want}");
+        if self.cfg.faults.contains(&Fault::GarbleResend { n: want })
+            && self.garbled_resends.insert(want)
+        {
+            resend.pop();
+        }
+        self.say(&resend);
         if self.cfg.ok_after_resend {
             self.say("ok");
         }

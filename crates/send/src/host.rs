@@ -75,7 +75,7 @@ impl Config {
             max_timeouts: 5,
             startup_wait: Duration::from_millis(500),
             hello_tries: 5,
-            resend_ok_grace: Duration::from_millis(30),
+            resend_ok_grace: Duration::from_millis(100),
             max_resends: 10,
             history: 1024,
             pipeline: false,
@@ -184,6 +184,8 @@ pub struct Report {
     pub meatpack: bool,
     /// The firmware sent ADVANCED_OK counts.
     pub advanced_ok: bool,
+    /// Most numbered lines in flight at once.
+    pub max_in_flight: usize,
     /// Some ok was ambiguous (after a timeout or `wait`), so a numbered
     /// `M105` was sent after the last line to make the firmware confirm it.
     pub confirmed: bool,
@@ -699,6 +701,7 @@ impl<'a, P: Read + Write> Host<'a, P> {
                 probe_epoch: self.probe_epoch,
             });
             self.inflight_bytes += cost;
+            self.report.max_in_flight = self.report.max_in_flight.max(self.inflight.len());
         }
     }
 

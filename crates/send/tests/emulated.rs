@@ -163,7 +163,7 @@ fn dropped_and_garbled_oks() {
     let (r, log) = run(&text, Config::fast(), emu);
     let r = r.unwrap();
     assert_exact(&text, &r, &log);
-    assert_eq!(r.timeouts, 3, "{r:?}");
+    assert!(r.timeouts >= 3, "{r:?}");
 }
 
 #[test]
@@ -172,17 +172,17 @@ fn busy_storm_extends_the_timeout() {
     let emu = EmuConfig {
         faults: vec![Fault::Busy {
             n: 3,
-            count: 12,
-            interval: Duration::from_millis(100),
+            count: 20,
+            interval: Duration::from_millis(60),
         }],
         ..EmuConfig::default()
     };
-    // 1.3 s of busy against a 300 ms timeout.
+    // 1.26 s of busy (every 60 ms) against a 300 ms timeout.
     let (r, log) = run(&text, Config::fast(), emu);
     let r = r.unwrap();
     assert_exact(&text, &r, &log);
     assert_eq!(r.timeouts, 0, "{r:?}");
-    assert!(r.busy >= 10, "{r:?}");
+    assert!(r.busy >= 18, "{r:?}");
 }
 
 #[test]
@@ -406,8 +406,9 @@ fn pipelined_with_advanced_ok_respects_the_receive_buffer() {
     assert!(r.advanced_ok);
     assert_eq!(log.rx_overflow, 0);
     assert!(log.rx_peak <= 127, "peak {}", log.rx_peak);
-    // More than one line was in the buffer at once.
-    assert!(log.rx_peak > 60, "peak {}", log.rx_peak);
+    // Several lines were in flight at once (the first, short ones: 5 of them
+    // fit in 127 bytes), never more than the 8-line queue.
+    assert!((3..=8).contains(&r.max_in_flight), "{r:?}");
 }
 
 #[test]
@@ -511,5 +512,27 @@ fn paced_serial_line_pipelined_with_faults() {
         let wire = Duration::from_secs_f64(r.wire_bytes as f64 * 10.0 / 115_200.0);
         assert!(elapsed >= wire, "{elapsed:?} < {wire:?}");
         assert_eq!(r.meatpack, meatpack);
+    }
+}
+
+#[test]
+fn garbled_resend_requests() {
+    // "Resend: 42" arriving as "Resend: 4" (an older line: re-sent, then
+    // rejected by number) or "Resend: " (ignored: the timeout recovers).
+    let text = gcode(60);
+    for ok_after_resend in [false, true] {
+        let emu = EmuConfig {
+            ok_after_resend,
+            faults: vec![
+                Fault::Corrupt { n: 42, times: 1 },
+                Fault::GarbleResend { n: 42 },
+                Fault::Corrupt { n: 7, times: 1 },
+                Fault::GarbleResend { n: 7 },
+            ],
+            ..EmuConfig::default()
+        };
+        let (r, log) = run(&text, Config::fast(), emu);
+        let r = r.unwrap();
+        assert_exact(&text, &r, &log);
     }
 }

@@ -13,6 +13,7 @@ fn fault() -> impl Strategy<Value = Fault> {
         (1u64..45, 1u32..3).prop_map(|(n, times)| Fault::Lose { n, times }),
         (1u64..45).prop_map(|n| Fault::DropOk { n }),
         (1u64..45).prop_map(|n| Fault::GarbleOk { n }),
+        (1u64..45).prop_map(|n| Fault::GarbleResend { n }),
         (1u64..45, 1u32..6).prop_map(|(n, count)| Fault::Busy {
             n,
             count,
