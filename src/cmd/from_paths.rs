@@ -1,10 +1,9 @@
 //! `gcz from-paths DIR -o OUT`: DIR/paths.txt + DIR/corners.txt -> G-code.
 
 use std::fs;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use gcz_paths::{GcodeWriter, PathFile, PrintSettings};
+use gcz_paths::{GcodeWriter, PathFile, PrintSettings, WriteError};
 
 use crate::util::{show, AtomicOutput, CliError, CliResult};
 
@@ -183,12 +182,11 @@ pub fn run(a: Args) -> CliResult {
     let pf = PathFile::read(&paths, &corners)
         .map_err(|e| CliError::input(format!("{}: {e}", dir.display())))?;
     let writer = GcodeWriter::new(s).map_err(|e| CliError::input(e.to_string()))?;
-    let (gcode, st) = writer
-        .write_with_stats(&pf)
-        .map_err(|e| CliError::input(format!("{}: {e}", dir.display())))?;
     let mut out = AtomicOutput::create(output, a.force)?;
-    out.write_all(&gcode)
-        .map_err(|e| CliError::other(format!("cannot write {}: {e}", show(output))))?;
+    let st = writer.write_to(&pf, &mut out).map_err(|e| match e {
+        WriteError::Io(m) => CliError::other(format!("{}: {m}", show(output))),
+        e => CliError::input(format!("{}: {e}", dir.display())),
+    })?;
     out.commit()?;
     if !a.quiet {
         eprintln!(

@@ -37,7 +37,8 @@ pub struct ConvertOptions {
     pub flatten_step: Option<f64>,
     /// Cut extruding G2/G3 arcs into chords instead of refusing the file.
     pub linearize_arcs: bool,
-    /// Largest distance (mm) between an arc and its chords.
+    /// Largest distance (mm) between an arc and its chords (at most
+    /// [`MAX_CHORDS`] per arc, and 8 per input byte + 1 000 000 in all).
     pub arc_tolerance: f64,
     /// Use `;GCZ_NODES:` comments (see [`NODES_COMMENT`]) for node numbers
     /// when they match the moves.
@@ -104,6 +105,8 @@ pub enum ConvertError {
     BadArc { line: u64, why: &'static str },
     #[error("line {line}: coordinate {value} is not a finite number")]
     BadCoord { line: u64, value: f64 },
+    #[error("line {line}: the arcs cut into more than {limit} chords so far (8 per input byte + 1 000 000); use a larger --arc-tolerance")]
+    TooManyChords { line: u64, limit: u64 },
     #[error("no extrusion move in {lines} lines ({travels} moves without E increase): nothing to convert (CNC and laser G-code has no extrusion)")]
     NoExtrusion { lines: u64, travels: u64 },
 }
@@ -292,6 +295,8 @@ pub fn gcode_to_paths(
     let mut last_flat_step: Option<f64> = None;
     let mut prev_layer_z: Option<f64> = None;
     let mut spiral_step: Option<f64> = None;
+    // Bounded memory: chords cost memory the input did not.
+    let chord_budget = 8 * input.len() as u64 + 1_000_000;
     let mut lineno = 0u64;
     for line in lines(input) {
         lineno += 1;
@@ -418,6 +423,12 @@ pub fn gcode_to_paths(
         }
         if is_arc {
             b.report.arc_chords += pts.len() as u64;
+            if b.report.arc_chords > chord_budget {
+                return Err(ConvertError::TooManyChords {
+                    line: lineno,
+                    limit: chord_budget,
+                });
+            }
         }
         // Which layer. With --flatten, from the first Z-changing extrusion
         // on ("spiral mode") every extrusion move is placed by its start Z
@@ -472,7 +483,11 @@ pub fn gcode_to_paths(
 }
 
 /// The intermediate points (not the start, not the end) of an arc cut into
-/// chords no farther than `tol` from it. At most 10 000 chords.
+/// chords no farther than `tol` from it. At most [`MAX_CHORDS`] chords (at
+/// the default 0.01 mm that is every full circle up to 2 m of radius).
+/// Most chords per arc.
+pub const MAX_CHORDS: usize = 1000;
+
 pub(crate) fn linearize(
     from: [f64; 2],
     to: [f64; 2],
@@ -521,7 +536,7 @@ pub(crate) fn linearize(
     } else {
         (2.0 * (1.0 - tol / r).acos()).max(1e-9)
     };
-    let n = ((sweep / theta).ceil() as usize).clamp(1, 10_000);
+    let n = ((sweep / theta).ceil() as usize).clamp(1, MAX_CHORDS);
     let dir = if cw { -1.0 } else { 1.0 };
     Ok((1..n)
         .map(|i| {
@@ -708,6 +723,20 @@ mod tests {
         )
         .unwrap();
         assert_eq!(l.len(), 22); // ceil(2 pi / 0.28308) = 23 chords
+                                 // A huge radius is capped.
+        let l = linearize(
+            [0.0, 0.0],
+            [0.0, 0.0],
+            false,
+            gcz_gcode::ArcParams {
+                i: 1e7,
+                j: 0.0,
+                r: None,
+            },
+            0.01,
+        )
+        .unwrap();
+        assert_eq!(l.len(), MAX_CHORDS - 1);
     }
 
     #[test]

@@ -176,6 +176,8 @@ pub enum WriteError {
     NonPositiveZ { layer: usize, z: String },
     #[error(transparent)]
     Settings(#[from] SettingsError),
+    #[error("cannot write the G-code: {0}")]
+    Io(String),
 }
 
 /// Writes G-code from a [`PathFile`] with [`PrintSettings`].
@@ -371,6 +373,19 @@ impl GcodeWriter {
 
     /// [`GcodeWriter::write`], with counts of what was written.
     pub fn write_with_stats(&self, pf: &PathFile) -> Result<(Vec<u8>, WriteStats), WriteError> {
+        let mut v = Vec::new();
+        let st = self.write_to(pf, &mut v)?;
+        Ok((v, st))
+    }
+
+    /// Streams the G-code to `out` (memory stays small however many 2.5D
+    /// layers expand). The model is checked before the first byte is
+    /// written, so a [`WriteError`] other than `Io` means nothing was.
+    pub fn write_to<W: std::io::Write>(
+        &self,
+        pf: &PathFile,
+        mut out: W,
+    ) -> Result<WriteStats, WriteError> {
         pf.validate()?;
         for (i, l) in pf.layers.iter().enumerate() {
             if l.z.value() <= 0.0 && !l.geometry.path.is_empty() {
@@ -429,7 +444,10 @@ impl GcodeWriter {
         let _ = writeln!(c.out, ";LAYER_COUNT:{}", pf.layers.len());
         // Heights below each layer, for its thickness.
         let mut below: std::collections::BTreeSet<u64> = Default::default();
+        let io = |e: std::io::Error| WriteError::Io(e.to_string());
         for (i, layer) in pf.layers.iter().enumerate() {
+            out.write_all(c.out.as_bytes()).map_err(io)?;
+            c.out.clear();
             let zv = layer.z.value();
             let under = below
                 .range(..zv.to_bits())
@@ -487,6 +505,10 @@ impl GcodeWriter {
                 let len = (x - cx).hypot(y - cy);
                 let units = ((len * per_mm * E_SCALE).round() as i64).max(1);
                 c.stats.edges += 1;
+                if c.out.len() >= 1 << 16 {
+                    out.write_all(c.out.as_bytes()).map_err(io)?;
+                    c.out.clear();
+                }
                 c.stats.print_mm += len;
                 c.stats.filament_mm += units as f64 / E_SCALE;
                 let _ = write!(c.out, "G1 X{} Y{}", p.x.text(), p.y.text());
@@ -498,7 +520,9 @@ impl GcodeWriter {
             }
         }
         c.out.push_str(&self.end_gcode());
-        Ok((c.out.into_bytes(), c.stats))
+        out.write_all(c.out.as_bytes()).map_err(io)?;
+        out.flush().map_err(io)?;
+        Ok(c.stats)
     }
 }
 

@@ -46,7 +46,9 @@ pub use format::{
     Coord, CoordError, FileKind, Geometry, Layer, ModelError, PathFile, Point, ReadError,
     ReadErrorKind, Step,
 };
-pub use from_gcode::{gcode_to_paths, ConvertError, ConvertOptions, ConvertReport, NODES_COMMENT};
+pub use from_gcode::{
+    gcode_to_paths, ConvertError, ConvertOptions, ConvertReport, MAX_CHORDS, NODES_COMMENT,
+};
 pub use gcode_writer::{GcodeWriter, PrintSettings, SettingsError, WriteError, WriteStats};
 
 /// The README's Rust examples, compiled and run as doc tests.
