@@ -45,6 +45,14 @@ fn main() {
         }
         return;
     }
+    if what == "converter-planar" {
+        let g = generate::random_planar(23, 7);
+        for _ in 0..1000 {
+            let g2 = g.clone();
+            std::hint::black_box(by_name("converter").unwrap().plan(&g2, None).unwrap());
+        }
+        return;
+    }
     if what == "sphere" {
         sphere(
             std::env::args()

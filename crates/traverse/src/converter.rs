@@ -459,37 +459,52 @@ fn join_chains(pieces: Vec<Vec<u32>>) -> Vec<Vec<u32>> {
     let (mut chains, loops): (Vec<Vec<u32>>, Vec<Vec<u32>>) =
         pieces.into_iter().partition(|p| p[0] != p[p.len() - 1]);
     let mut alive = vec![true; chains.len()];
+    // end node -> chains that end (or ended) there; stale entries are
+    // skipped by checking the chain's current ends
+    let mut at: std::collections::HashMap<u32, Vec<u32>> = std::collections::HashMap::new();
+    for (i, c) in chains.iter().enumerate() {
+        at.entry(c[0]).or_default().push(i as u32);
+        at.entry(c[c.len() - 1]).or_default().push(i as u32);
+    }
     for i in 0..chains.len() {
         if !alive[i] {
             continue;
         }
-        let mut grew = true;
-        while grew && chains[i][0] != chains[i][chains[i].len() - 1] {
-            grew = false;
-            for j in 0..chains.len() {
-                if j == i || !alive[j] {
-                    continue;
+        while chains[i][0] != chains[i][chains[i].len() - 1] {
+            let ends = [chains[i][chains[i].len() - 1], chains[i][0]];
+            let mut pick: Option<(usize, u8)> = None;
+            'search: for e in ends {
+                for &j in at.get(&e).map(|v| v.as_slice()).unwrap_or(&[]) {
+                    let j = j as usize;
+                    if j == i || !alive[j] {
+                        continue;
+                    }
+                    let (a, b) = (&chains[i], &chains[j]);
+                    let (an, bn) = (a.len(), b.len());
+                    // i's end to j's start / to j's end (j reversed); j (or j
+                    // reversed) before i's start
+                    let opts = [
+                        a[an - 1] == b[0] && a[an - 2] != b[1],
+                        a[an - 1] == b[bn - 1] && a[an - 2] != b[bn - 2],
+                        b[bn - 1] == a[0] && b[bn - 2] != a[1],
+                        b[0] == a[0] && b[1] != a[1],
+                    ];
+                    if let Some(k) = opts.iter().position(|&o| o) {
+                        pick = Some((j, k as u8));
+                        break 'search;
+                    }
                 }
-                let (a, b) = (&chains[i], &chains[j]);
-                let (an, bn) = (a.len(), b.len());
-                // i's end to j's start / j's end reversed
-                let fwd = a[an - 1] == b[0] && a[an - 2] != b[1];
-                let rev = a[an - 1] == b[bn - 1] && a[an - 2] != b[bn - 2];
-                // j before i's start
-                let pre = b[bn - 1] == a[0] && b[bn - 2] != a[1];
-                let pre_rev = b[0] == a[0] && b[1] != a[1];
-                if !(fwd || rev || pre || pre_rev) {
-                    continue;
-                }
-                let b = std::mem::take(&mut chains[j]);
-                alive[j] = false;
-                let a = &mut chains[i];
-                if fwd {
-                    a.extend_from_slice(&b[1..]);
-                } else if rev {
-                    a.extend(b[..bn - 1].iter().rev());
-                } else {
-                    let mut nb: Vec<u32> = if pre {
+            }
+            let Some((j, k)) = pick else { break };
+            let b = std::mem::take(&mut chains[j]);
+            alive[j] = false;
+            let bn = b.len();
+            let a = &mut chains[i];
+            match k {
+                0 => a.extend_from_slice(&b[1..]),
+                1 => a.extend(b[..bn - 1].iter().rev()),
+                _ => {
+                    let mut nb: Vec<u32> = if k == 2 {
                         b
                     } else {
                         b.into_iter().rev().collect()
@@ -497,9 +512,10 @@ fn join_chains(pieces: Vec<Vec<u32>>) -> Vec<Vec<u32>> {
                     nb.extend_from_slice(&a[1..]);
                     *a = nb;
                 }
-                grew = true;
-                break;
             }
+            let (s0, s1) = (a[0], a[a.len() - 1]);
+            at.entry(s0).or_default().push(i as u32);
+            at.entry(s1).or_default().push(i as u32);
         }
     }
     let mut out: Vec<Vec<u32>> = chains
