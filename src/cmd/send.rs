@@ -41,6 +41,10 @@ pub struct Args {
     /// Ask the firmware for MeatPack packing (used only if it reports ON).
     #[arg(long)]
     pub meatpack: bool,
+    /// With --meatpack, use MeatPack's no-spaces mode: moves are sent
+    /// without spaces (G1X10Y5E0.3) and E packs in 4 bits.
+    #[arg(long)]
+    pub meatpack_no_spaces: bool,
     /// Seconds without an answer before M105 is sent to provoke one.
     #[arg(long, value_name = "SECS", default_value_t = 10.0)]
     pub timeout: f64,
@@ -177,7 +181,8 @@ pub fn run(a: Args) -> CliResult {
         max_resends: a.max_resends,
         pipeline: a.pipeline,
         rx_budget: a.rx_buffer.saturating_sub(1).max(1),
-        meatpack: a.meatpack,
+        meatpack: a.meatpack || a.meatpack_no_spaces,
+        meatpack_no_spaces: a.meatpack_no_spaces,
         ..Config::default()
     };
     let start = match (a.from_line, a.from_layer) {

@@ -41,6 +41,10 @@ pub struct Config {
     pub pipeline_lines: usize,
     /// Ask for MeatPack and pack lines once the firmware reports it on.
     pub meatpack: bool,
+    /// With MeatPack, also ask for its no-spaces mode (`E` packs in 4 bits)
+    /// and send G0-G3 lines without spaces (`G1X10Y5E0.3`, which Marlin
+    /// and Prusa firmware parse).
+    pub meatpack_no_spaces: bool,
     /// How long to wait for the `[MP] ... ON` report.
     pub meatpack_wait: Duration,
     /// After Ctrl-C, how long to wait for the lines in flight.
@@ -61,6 +65,7 @@ impl Default for Config {
             rx_budget: 127,
             pipeline_lines: 4,
             meatpack: false,
+            meatpack_no_spaces: false,
             meatpack_wait: Duration::from_secs(2),
             drain_timeout: Duration::from_secs(60),
         }
@@ -82,6 +87,7 @@ impl Config {
             rx_budget: 127,
             pipeline_lines: 4,
             meatpack: false,
+            meatpack_no_spaces: false,
             meatpack_wait: Duration::from_millis(500),
             drain_timeout: Duration::from_secs(3),
         }
@@ -260,6 +266,29 @@ pub struct Host<'a, P: Read + Write> {
     draining: bool,
     drain_started: Option<Instant>,
     report: Report,
+}
+
+/// A G0-G3 move: safe to send without spaces.
+fn is_motion(text: &[u8]) -> bool {
+    matches!(text.first(), Some(b'G' | b'g'))
+        && text.get(1).is_some_and(|c| (b'0'..=b'3').contains(c))
+        && !text.get(2).is_some_and(|c| c.is_ascii_digit())
+        && !text.contains(&b'"')
+}
+
+/// `N<n><line>*<checksum>\n` without the space after the number.
+fn frame_tight(n: u64, line: &[u8]) -> Vec<u8> {
+    let mut out = frame(n, line);
+    // frame() writes "N<n> "; drop that space and recompute the checksum.
+    let digits = n.to_string().len();
+    out.remove(1 + digits);
+    let star = out.iter().rposition(|&b| b == b'*').unwrap_or(out.len());
+    out.truncate(star);
+    let cs = crate::line::checksum(&out);
+    out.push(b'*');
+    out.extend_from_slice(cs.to_string().as_bytes());
+    out.push(b'\n');
+    out
 }
 
 fn is_timeout(e: &io::Error) -> bool {
@@ -473,7 +502,11 @@ impl<'a, P: Read + Write> Host<'a, P> {
 
     fn negotiate_meatpack(&mut self) -> Result<(), SendError> {
         let mut cmd = meatpack::command(meatpack::CMD_ENABLE).to_vec();
-        cmd.extend(meatpack::command(meatpack::CMD_NO_SPACES_OFF));
+        cmd.extend(meatpack::command(if self.cfg.meatpack_no_spaces {
+            meatpack::CMD_NO_SPACES_ON
+        } else {
+            meatpack::CMD_NO_SPACES_OFF
+        }));
         // A newline so that a firmware without MeatPack sees one bad line,
         // not a prefix of the hello.
         cmd.push(b'\n');
@@ -670,7 +703,12 @@ impl<'a, P: Read + Write> Host<'a, P> {
             let Some((n, line, resend)) = self.next_to_send()? else {
                 return Ok(());
             };
-            let framed = frame(n, &line.text);
+            let framed = if self.meatpack_on && self.no_spaces && is_motion(&line.text) {
+                let squeezed: Vec<u8> = line.text.iter().copied().filter(|&c| c != b' ').collect();
+                frame_tight(n, &squeezed)
+            } else {
+                frame(n, &line.text)
+            };
             let wire = self.encode(&framed[..framed.len() - 1], line.file_line)?;
             let cost = wire.len();
             if !self.inflight.is_empty() && self.inflight_bytes + cost > self.cfg.rx_budget {

@@ -55,13 +55,12 @@ pub enum PackError {
     /// A `0xFF` byte could form the command signal with its neighbour.
     #[error("the line holds a 0xFF byte, which MeatPack cannot carry")]
     FfByte,
-    /// In no-spaces mode the line must not contain spaces.
-    #[error("the line holds a space, which MeatPack's no-spaces mode cannot carry")]
-    Space,
 }
 
 /// Packs one line (without its newline; the newline is added) for a
-/// firmware with MeatPack on. `no_spaces` must match the firmware's mode.
+/// firmware with MeatPack on. `no_spaces` must match the firmware's mode;
+/// in that mode `E` takes the space's 4-bit code and a space (best removed
+/// by the host where the firmware does not need it) costs a full byte.
 ///
 /// ```
 /// use gcz_send::meatpack::{pack_line, Unpacker, command, CMD_ENABLE};
@@ -76,9 +75,6 @@ pub enum PackError {
 pub fn pack_line(line: &[u8], no_spaces: bool) -> Result<Vec<u8>, PackError> {
     if line.contains(&0xFF) {
         return Err(PackError::FfByte);
-    }
-    if no_spaces && line.contains(&b' ') {
-        return Err(PackError::Space);
     }
     let mut chars = Vec::with_capacity(line.len() + 2);
     chars.extend_from_slice(line);
@@ -281,7 +277,9 @@ mod tests {
         );
         let p = pack_line(b"G1X1E2.5", true).unwrap();
         assert_eq!(unpack(&p, &mut u), b"G1X1E2.5\n");
-        assert_eq!(pack_line(b"G1 X1", true), Err(PackError::Space));
+        // A space still gets through, as a full byte.
+        let p = pack_line(b"M117 a b", true).unwrap();
+        assert_eq!(unpack(&p, &mut u), b"M117 a b\n");
     }
 
     proptest! {
@@ -299,7 +297,7 @@ mod tests {
             if no_spaces { wire.extend(command(CMD_NO_SPACES_ON)); }
             let mut expect = Vec::new();
             for l in &lines {
-                let l: Vec<u8> = l.iter().copied().filter(|&c| c != b'\n' && !(no_spaces && c == b' ')).collect();
+                let l: Vec<u8> = l.iter().copied().filter(|&c| c != b'\n').collect();
                 wire.extend(pack_line(&l, no_spaces).unwrap());
                 expect.extend_from_slice(&l);
                 expect.push(b'\n');

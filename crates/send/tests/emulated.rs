@@ -536,3 +536,36 @@ fn garbled_resend_requests() {
         assert_exact(&text, &r, &log);
     }
 }
+
+#[test]
+fn meatpack_no_spaces_mode() {
+    let text = gcode(200);
+    let emu = EmuConfig {
+        meatpack: true,
+        faults: vec![Fault::Corrupt { n: 33, times: 1 }],
+        ..EmuConfig::default()
+    };
+    let cfg = Config {
+        meatpack: true,
+        meatpack_no_spaces: true,
+        ..Config::fast()
+    };
+    let (r, log) = run(&text, cfg, emu);
+    let r = r.unwrap();
+    assert!(r.meatpack);
+    // Moves arrive without spaces, everything else as it was.
+    let want: Vec<String> = expected(&text)
+        .into_iter()
+        .map(|l| {
+            if l.starts_with("G1 ") {
+                l.replace(' ', "")
+            } else {
+                l
+            }
+        })
+        .collect();
+    let got: Vec<String> = log.program().into_iter().map(|x| x.1).collect();
+    assert_eq!(got, want);
+    // plain_bytes counts the squeezed lines already.
+    assert!(r.wire_bytes * 100 < r.plain_bytes * 70, "{r:?}");
+}

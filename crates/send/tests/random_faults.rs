@@ -35,6 +35,7 @@ proptest! {
         advanced_ok in any::<bool>(),
         pipeline in any::<bool>(),
         meatpack in any::<bool>(),
+        no_spaces in any::<bool>(),
     ) {
         let mut text = String::from("G28 ; home\nM83\n");
         for i in 0..42 {
@@ -44,6 +45,8 @@ proptest! {
             .lines()
             .filter_map(|l| clean_line(l.as_bytes()))
             .map(|v| String::from_utf8(v).unwrap())
+            // MeatPack's no-spaces mode: moves go without spaces.
+            .map(|l| if meatpack && no_spaces && l.starts_with("G1 ") { l.replace(' ', "") } else { l })
             .collect();
         let emu = EmuConfig {
             ok_after_resend,
@@ -56,6 +59,7 @@ proptest! {
         let cfg = Config {
             pipeline,
             meatpack,
+            meatpack_no_spaces: no_spaces,
             timeout: Duration::from_millis(150),
             max_timeouts: 8,
             ..Config::fast()
