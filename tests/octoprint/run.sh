@@ -67,6 +67,9 @@ for raw in open(sys.argv[1]):
 got = [l.strip() for l in open(sys.argv[2]) if l.strip()]
 # Drop the sender's M105 probes (the test program has no M105 of its own).
 got = [l for l in got if l != "M105"]
+# With --meatpack, VirtualPrinter (no MeatPack) sees the request bytes
+# (0xFF 0xFF 0xFB 0xFF 0xFF 0xF6) as one line of garbage.
+got = [l for l in got if not all(c in "\ufffd\xff\xfb\xf6\xf7" for c in l)]
 if got == want:
     print(f"OK: VirtualPrinter executed all {len(want)} lines in order, none twice")
     sys.exit(0)
