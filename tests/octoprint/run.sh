@@ -11,6 +11,7 @@
 # Env: GCZ_OCTOPRINT_VENV (default /tmp/gcz-octoprint-venv), GCZ (the gcz
 # binary; default: built with cargo), LINES (default 300).
 set -euo pipefail
+export PYTHONDONTWRITEBYTECODE=1
 cd "$(dirname "$0")/../.."
 VENV=${GCZ_OCTOPRINT_VENV:-/tmp/gcz-octoprint-venv}
 LINES=${LINES:-300}
