@@ -1,10 +1,9 @@
 //! `gcz to-paths IN -o DIR`: G-code -> DIR/paths.txt + DIR/corners.txt.
 
 use std::fs;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use gcz_paths::{gcode_to_paths, ConvertOptions, ConvertReport};
+use gcz_paths::{gcode_to_paths_streaming, ConvertError, ConvertOptions, ConvertReport};
 
 use crate::util::{read_input, show, AtomicOutput, CliError, CliResult};
 
@@ -92,11 +91,18 @@ fn summary(r: &ConvertReport) -> String {
     s
 }
 
-fn write_file(dest: &Path, force: bool, bytes: &[u8]) -> CliResult<AtomicOutput> {
-    let mut out = AtomicOutput::create(dest, force)?;
-    out.write_all(bytes)
-        .map_err(|e| CliError::other(format!("cannot write {}: {e}", dest.display())))?;
-    Ok(out)
+/// Converts into two temporary files beside their destinations; both are
+/// renamed into place only when the whole conversion succeeded.
+fn convert(a: &Args, input: &[u8], opts: &ConvertOptions) -> CliResult<ConvertReport> {
+    let mut p = AtomicOutput::create(&a.output.join("paths.txt"), a.force)?;
+    let mut c = AtomicOutput::create(&a.output.join("corners.txt"), a.force)?;
+    let report = gcode_to_paths_streaming(input, opts, &mut p, &mut c).map_err(|e| match e {
+        ConvertError::Io(m) => CliError::other(format!("{}: {m}", a.output.display())),
+        e => CliError::input(format!("{}: {e}", show(&a.input))),
+    })?;
+    p.commit()?;
+    c.commit()?;
+    Ok(report)
 }
 
 pub fn run(a: Args) -> CliResult {
@@ -125,26 +131,22 @@ pub fn run(a: Args) -> CliResult {
         arc_tolerance: a.arc_tolerance,
         node_comments: !a.ignore_node_comments,
     };
-    let (pf, report) = gcode_to_paths(&input, &opts)
-        .map_err(|e| CliError::input(format!("{}: {e}", show(&a.input))))?;
-    let (paths, corners) = pf.write().map_err(|e| {
-        CliError::other(format!(
-            "internal error, the converted model is invalid: {e}"
-        ))
-    })?;
     if a.output.exists() && !a.output.is_dir() {
         return Err(CliError::other(format!(
             "{} exists and is not a directory",
             a.output.display()
         )));
     }
+    let created = !a.output.exists();
     fs::create_dir_all(&a.output)
         .map_err(|e| CliError::other(format!("cannot create {}: {e}", a.output.display())))?;
-    // Both files are complete under temporary names before either is renamed.
-    let p = write_file(&a.output.join("paths.txt"), a.force, &paths)?;
-    let c = write_file(&a.output.join("corners.txt"), a.force, &corners)?;
-    p.commit()?;
-    c.commit()?;
+    let result = convert(&a, &input, &opts);
+    if result.is_err() && created {
+        // Leave nothing behind: the directory is empty (the files were
+        // temporary and are gone).
+        let _ = fs::remove_dir(&a.output);
+    }
+    let report = result?;
     if !a.quiet {
         eprintln!(
             "gcz to-paths: {} -> {}/{{paths,corners}}.txt: {}",

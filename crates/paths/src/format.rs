@@ -605,26 +605,39 @@ impl PathFile {
         let mut p = Vec::new();
         let mut c = Vec::new();
         for (i, layer) in self.layers.iter().enumerate() {
-            if !self.is_repeat(i) {
-                write_path_line(&mut p, &layer.geometry.path);
-                for node in &layer.geometry.nodes {
-                    match node {
-                        None => c.extend_from_slice(b"x "),
-                        Some(pt) => {
-                            c.extend_from_slice(pt.x.text().as_bytes());
-                            c.push(b',');
-                            c.extend_from_slice(pt.y.text().as_bytes());
-                            c.push(b' ');
-                        }
-                    }
-                }
-            }
-            p.push(b'\n');
-            c.extend_from_slice(layer.z.text().as_bytes());
-            c.push(b'\n');
+            write_layer(&mut p, &mut c, layer, self.is_repeat(i));
         }
         Ok((p, c))
     }
+}
+
+/// Appends one layer's lines (a 2.5D line when `repeat`).
+pub(crate) fn write_layer(p: &mut Vec<u8>, c: &mut Vec<u8>, layer: &Layer, repeat: bool) {
+    if !repeat {
+        write_path_line(p, &layer.geometry.path);
+        for node in &layer.geometry.nodes {
+            match node {
+                None => c.extend_from_slice(b"x "),
+                Some(pt) => {
+                    c.extend_from_slice(pt.x.text().as_bytes());
+                    c.push(b',');
+                    c.extend_from_slice(pt.y.text().as_bytes());
+                    c.push(b' ');
+                }
+            }
+        }
+    }
+    p.push(b'\n');
+    c.extend_from_slice(layer.z.text().as_bytes());
+    c.push(b'\n');
+}
+
+/// Checks one non-empty layer against the format's rules.
+pub(crate) fn check_layer(g: &Geometry) -> Result<(), ReadErrorKind> {
+    if !g.path.is_empty() && g.nodes.is_empty() {
+        return Err(ReadErrorKind::NodesMissing { line: 0 });
+    }
+    check_path(&g.path, &g.nodes, 0).map_err(|(_, k)| k)
 }
 
 /// Appends a path as paths.txt tokens (no newline).

@@ -107,6 +107,10 @@ pub enum ConvertError {
     BadCoord { line: u64, value: f64 },
     #[error("line {line}: the arcs cut into more than {limit} chords so far (8 per input byte + 1 000 000); use a larger --arc-tolerance")]
     TooManyChords { line: u64, limit: u64 },
+    #[error("cannot write the paths files: {0}")]
+    Io(String),
+    #[error("internal error, a converted layer breaks the format ({0}); please report this file")]
+    Internal(String),
     #[error("no extrusion move in {lines} lines ({travels} moves without E increase): nothing to convert (CNC and laser G-code has no extrusion)")]
     NoExtrusion { lines: u64, travels: u64 },
 }
@@ -195,8 +199,62 @@ struct LayerBuild {
     hint: Option<Vec<Step>>,
 }
 
-struct Builder {
-    layers: Vec<Layer>,
+/// Where finished layers go: collected into a [`PathFile`], or written
+/// out at once (only the last layer is kept, for numbering and 2.5D).
+trait LayerSink {
+    fn last(&self) -> Option<&Layer>;
+    fn push(&mut self, layer: Layer, repeat: bool) -> Result<(), ConvertError>;
+}
+
+struct Collect(Vec<Layer>);
+
+impl LayerSink for Collect {
+    fn last(&self) -> Option<&Layer> {
+        self.0.last()
+    }
+    fn push(&mut self, layer: Layer, _repeat: bool) -> Result<(), ConvertError> {
+        self.0.push(layer);
+        Ok(())
+    }
+}
+
+struct Stream<P, C> {
+    paths: P,
+    corners: C,
+    prev: Option<Layer>,
+    p: Vec<u8>,
+    c: Vec<u8>,
+}
+
+impl<P: std::io::Write, C: std::io::Write> LayerSink for Stream<P, C> {
+    fn last(&self) -> Option<&Layer> {
+        self.prev.as_ref()
+    }
+    fn push(&mut self, layer: Layer, repeat: bool) -> Result<(), ConvertError> {
+        crate::format::check_layer(&layer.geometry)
+            .map_err(|k| ConvertError::Internal(k.to_string()))?;
+        crate::format::write_layer(&mut self.p, &mut self.c, &layer, repeat);
+        if self.p.len() + self.c.len() >= 1 << 16 {
+            self.flush()?;
+        }
+        self.prev = Some(layer);
+        Ok(())
+    }
+}
+
+impl<P: std::io::Write, C: std::io::Write> Stream<P, C> {
+    fn flush(&mut self) -> Result<(), ConvertError> {
+        let io = |e: std::io::Error| ConvertError::Io(e.to_string());
+        self.paths.write_all(&self.p).map_err(io)?;
+        self.corners.write_all(&self.c).map_err(io)?;
+        self.p.clear();
+        self.c.clear();
+        Ok(())
+    }
+}
+
+struct Builder<'s> {
+    sink: &'s mut dyn LayerSink,
     cur: Option<LayerBuild>,
     report: ConvertReport,
     node_comments: bool,
@@ -205,10 +263,12 @@ struct Builder {
     broken: bool,
 }
 
-impl Builder {
-    fn finish_layer(&mut self) {
-        let Some(b) = self.cur.take() else { return };
-        let prev = self.layers.last().map(|l| Arc::clone(&l.geometry));
+impl Builder<'_> {
+    fn finish_layer(&mut self) -> Result<(), ConvertError> {
+        let Some(b) = self.cur.take() else {
+            return Ok(());
+        };
+        let prev = self.sink.last().map(|l| Arc::clone(&l.geometry));
         let prev_nodes: &[Option<Point>] = prev.as_ref().map_or(&[], |g| &g.nodes);
         let mut geometry = None;
         if let Some(h) = &b.hint {
@@ -223,24 +283,31 @@ impl Builder {
             }
         }
         let g = geometry.unwrap_or_else(|| number_layer(&b.segments, prev_nodes));
-        let geometry = match prev {
+        let (geometry, repeat) = match prev {
             Some(p) if *p == g => {
                 self.report.repeat_layers += 1;
-                p
+                (p, true)
             }
-            _ => Arc::new(g),
+            _ => (Arc::new(g), false),
         };
-        self.layers.push(Layer { geometry, z: b.z });
+        self.report.layers += 1;
+        self.sink.push(Layer { geometry, z: b.z }, repeat)
     }
 
-    fn start_layer(&mut self, z: Coord, zval: f64, hint: Option<Vec<Step>>) {
-        self.finish_layer();
+    fn start_layer(
+        &mut self,
+        z: Coord,
+        zval: f64,
+        hint: Option<Vec<Step>>,
+    ) -> Result<(), ConvertError> {
+        self.finish_layer()?;
         self.cur = Some(LayerBuild {
             z,
             zval,
             segments: Vec::new(),
             hint: if self.node_comments { hint } else { None },
         });
+        Ok(())
     }
 
     /// Adds the edges from `from` through `pts` to the current layer.
@@ -277,6 +344,41 @@ pub fn gcode_to_paths(
     input: &[u8],
     opts: &ConvertOptions,
 ) -> Result<(PathFile, ConvertReport), ConvertError> {
+    let mut sink = Collect(Vec::new());
+    let report = convert(input, opts, &mut sink)?;
+    Ok((PathFile { layers: sink.0 }, report))
+}
+
+/// [`gcode_to_paths`], writing paths.txt and corners.txt to `paths` and
+/// `corners` as the layers are done: memory holds two layers, not the
+/// whole file. On an error part of the files may have been written (write
+/// to temporary files and keep them only on success).
+pub fn gcode_to_paths_streaming<P: std::io::Write, C: std::io::Write>(
+    input: &[u8],
+    opts: &ConvertOptions,
+    paths: P,
+    corners: C,
+) -> Result<ConvertReport, ConvertError> {
+    let mut sink = Stream {
+        paths,
+        corners,
+        prev: None,
+        p: Vec::with_capacity(1 << 17),
+        c: Vec::with_capacity(1 << 17),
+    };
+    let report = convert(input, opts, &mut sink)?;
+    sink.flush()?;
+    let io = |e: std::io::Error| ConvertError::Io(e.to_string());
+    sink.paths.flush().map_err(io)?;
+    sink.corners.flush().map_err(io)?;
+    Ok(report)
+}
+
+fn convert(
+    input: &[u8],
+    opts: &ConvertOptions,
+    sink: &mut dyn LayerSink,
+) -> Result<ConvertReport, ConvertError> {
     if input.starts_with(b"GCDE") {
         return Err(ConvertError::Binary);
     }
@@ -285,7 +387,7 @@ pub fn gcode_to_paths(
     let mut texts = Texts::new();
     let mut pending_hint: Option<Vec<Step>> = None;
     let mut b = Builder {
-        layers: Vec::new(),
+        sink,
         cur: None,
         report: ConvertReport::default(),
         node_comments: opts.node_comments,
@@ -465,21 +567,20 @@ pub fn gcode_to_paths(
             }
         };
         if new_layer {
-            b.start_layer(z, zval, pending_hint.take());
+            b.start_layer(z, zval, pending_hint.take())?;
         }
         b.report.extrusion_moves += 1;
         b.add(from_pt, pts);
     }
-    b.finish_layer();
+    b.finish_layer()?;
     b.report.lines = lineno;
-    b.report.layers = b.layers.len();
-    if b.layers.is_empty() {
+    if b.report.layers == 0 {
         return Err(ConvertError::NoExtrusion {
             lines: lineno,
             travels: b.report.travel_moves,
         });
     }
-    Ok((PathFile { layers: b.layers }, b.report))
+    Ok(b.report)
 }
 
 /// The intermediate points (not the start, not the end) of an arc cut into

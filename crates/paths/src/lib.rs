@@ -47,7 +47,8 @@ pub use format::{
     ReadErrorKind, Step,
 };
 pub use from_gcode::{
-    gcode_to_paths, ConvertError, ConvertOptions, ConvertReport, MAX_CHORDS, NODES_COMMENT,
+    gcode_to_paths, gcode_to_paths_streaming, ConvertError, ConvertOptions, ConvertReport,
+    MAX_CHORDS, NODES_COMMENT,
 };
 pub use gcode_writer::{GcodeWriter, PrintSettings, SettingsError, WriteError, WriteStats};
 

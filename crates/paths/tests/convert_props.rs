@@ -2,7 +2,10 @@
 //! panics, and whatever it converts goes through the writer and back to the
 //! same files.
 
-use gcz_paths::{gcode_to_paths, ConvertOptions, GcodeWriter, PathFile, PrintSettings, WriteError};
+use gcz_paths::{
+    gcode_to_paths, gcode_to_paths_streaming, ConvertOptions, GcodeWriter, PathFile, PrintSettings,
+    WriteError,
+};
 use proptest::prelude::*;
 
 fn num() -> impl Strategy<Value = String> {
@@ -45,8 +48,20 @@ proptest! {
     ) {
         let src = format!("G1 Z0.2\n{}\n", lines.join("\n"));
         let opts = ConvertOptions { flatten, linearize_arcs: arcs, ..ConvertOptions::default() };
-        let Ok((pf, _)) = gcode_to_paths(src.as_bytes(), &opts) else { return Ok(()) };
+        let (mut sp, mut sc) = (Vec::new(), Vec::new());
+        let streamed = gcode_to_paths_streaming(src.as_bytes(), &opts, &mut sp, &mut sc);
+        let (pf, report) = match gcode_to_paths(src.as_bytes(), &opts) {
+            Ok(r) => r,
+            Err(e) => {
+                prop_assert_eq!(streamed, Err(e));
+                return Ok(());
+            }
+        };
         let (p, c) = pf.write().expect("converted models are writable");
+        // Streaming gives the same files and report.
+        prop_assert_eq!(streamed, Ok(report));
+        prop_assert_eq!(&sp, &p);
+        prop_assert_eq!(&sc, &c);
         prop_assert_eq!(&PathFile::read(&p, &c).unwrap(), &pf);
         let g = match GcodeWriter::new(PrintSettings::default()).unwrap().write(&pf) {
             Ok(g) => g,
