@@ -1,0 +1,1014 @@
+//! The pull decoder: one decoded block in memory at a time, lines or bytes
+//! handed out from it, the next block read and checked when it runs out.
+//! With `R: Seek`, the index at the end of the file is checked once at open
+//! and then looked up entry by entry (binary search, 48 bytes per lookup), so
+//! seeking costs a few small reads plus one block decode.
+
+use std::io::{self, BufRead, Read, Seek, SeekFrom};
+
+use gcz_codec::container::{
+    BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_LAYER_START, BLOCK_MAGIC, BLOCK_MID_LINE,
+    FOOTER_LEN, HEADER_LEN, INDEX_ENTRY_LEN, INDEX_MAGIC, SIZE_UNKNOWN,
+};
+use gcz_codec::decoder::decode_payload;
+use gcz_codec::{Limits, Place};
+use xxhash_rust::xxh3::Xxh3;
+
+use crate::layers::{self, block_layers, expected_starts, BlockLayers};
+use crate::{Error, Result};
+
+/// Longest line [`Decoder::next_line`] hands out by default (1 MiB; G-code
+/// lines are short, the longest real ones are base64 thumbnail lines of ~80
+/// bytes). `io::Read` has no line limit.
+pub const DEFAULT_MAX_LINE: usize = 1 << 20;
+
+/// Where the decoder stands: the next byte it will hand out. A firmware can
+/// persist this (e.g. on power loss) and resume with
+/// [`Decoder::seek_to_position`]; `offset` alone is Marlin's `sdpos` (resume
+/// with [`Decoder::seek_to_offset`]), `block` + `offset_in_block` is Prusa
+/// Buddy's scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct Position {
+    /// Block number (0-based).
+    pub block: u64,
+    /// Offset of the next byte inside the block's decoded bytes.
+    pub offset_in_block: u64,
+    /// Offset of the next byte in the decoded G-code (= the original file).
+    pub offset: u64,
+    /// 0-based number of the line holding the next byte (= number of `\n`
+    /// before it).
+    pub line: u64,
+    /// Layer (FORMAT.md section 6) of the line holding the next byte.
+    pub layer: u64,
+}
+
+/// The decoded block being handed out.
+struct Cur {
+    h: BlockHeader,
+    /// File offset of the block's magic.
+    offset: u64,
+    data: Vec<u8>,
+    pos: usize,
+    // Lazy caches for `position()`.
+    nl_upto: usize,
+    nl_count: u64,
+    layers: Option<BlockLayers>,
+    /// Whether a marker line occurs before this block (known when the
+    /// decoder read every block before it), and whether one occurs in it.
+    markers_before: Option<bool>,
+    has_marker: Option<bool>,
+}
+
+impl Cur {
+    fn newlines_before(&mut self, p: usize) -> u64 {
+        if p < self.nl_upto {
+            self.nl_upto = 0;
+            self.nl_count = 0;
+        }
+        self.nl_count += memchr::memchr_iter(b'\n', &self.data[self.nl_upto..p]).count() as u64;
+        self.nl_upto = p;
+        self.nl_count
+    }
+}
+
+/// Whole-file checks while reading from the start without a seek.
+struct SeqCheck {
+    content: Xxh3,
+    entries: Xxh3,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct IndexInfo {
+    index_offset: u64,
+    count: u64,
+    original_size: u64,
+}
+
+type SeekFn<R> = fn(&mut R, u64) -> io::Result<()>;
+
+/// A pull-based `.gcz` decoder over any reader.
+///
+/// * [`Decoder::next_line`] hands out one G-code line at a time, **including
+///   its `\n`** (and a `\r` before it); the last line of a file may lack the
+///   `\n`. Concatenating the lines gives the original bytes exactly.
+/// * `io::Read` and `io::BufRead` hand out the same bytes; `fill_buf` gives
+///   the rest of the current block without a copy.
+/// * Opened with [`Decoder::open_seekable`] (`R: Read + Seek`), it can seek
+///   to a layer, a line, a byte offset or a saved [`Position`].
+///
+/// Every block is checked (CRC32 of the stored bytes, xxh3 of the decoded
+/// bytes) before any of its bytes are handed out. When the file is read
+/// from the start to the end without seeking, the index, the footer and the
+/// whole-content xxh3 are checked too; a mismatch there surfaces as an error
+/// from the call that reaches the end.
+///
+/// Memory: the current block and the next one while it is decoded (with
+/// the codec's stream buffers), bounded by the block sizes the encoder chose
+/// and by [`Limits`], whatever the file's size. Reading via a `BufReader` is
+/// recommended for files (the decoder reads the block header in small pieces).
+pub struct Decoder<R> {
+    r: R,
+    limits: Limits,
+    header: FileHeader,
+    max_line: usize,
+    seek: Option<SeekFn<R>>,
+    index: Option<IndexInfo>,
+    /// File offset of the next unread byte (where `r` stands unless `r_moved`).
+    file_pos: u64,
+    r_moved: bool,
+    next_n: u64,
+    expect_decoded: u64,
+    expect_line: u64,
+    cur: Option<Cur>,
+    seq: Option<SeqCheck>,
+    eof: bool,
+    stopped: Option<u64>,
+    payload: Vec<u8>,
+    line_buf: Vec<u8>,
+}
+
+fn read_exact_or<R: Read>(r: &mut R, buf: &mut [u8], place: Place) -> Result<()> {
+    r.read_exact(buf).map_err(|e| {
+        if e.kind() == io::ErrorKind::UnexpectedEof {
+            gcz_codec::Error::Truncated { place }.into()
+        } else {
+            e.into()
+        }
+    })
+}
+
+/// Reads exactly `n` bytes into `v` (cleared first), growing it as the bytes
+/// arrive, so a lying length on a short file allocates nothing up front.
+fn read_into<R: Read>(r: &mut R, v: &mut Vec<u8>, n: u64, place: Place) -> Result<()> {
+    v.clear();
+    let got = r.by_ref().take(n).read_to_end(v)?;
+    if (got as u64) < n {
+        return Err(gcz_codec::Error::Truncated { place }.into());
+    }
+    Ok(())
+}
+
+fn corrupt(place: Place, what: impl Into<String>) -> Error {
+    gcz_codec::Error::Corrupt {
+        place,
+        what: what.into(),
+    }
+    .into()
+}
+
+fn entry_bytes(e: &IndexEntry) -> Vec<u8> {
+    let mut v = Vec::with_capacity(INDEX_ENTRY_LEN);
+    e.write(&mut v);
+    v
+}
+
+fn parse_entry(b: &[u8; INDEX_ENTRY_LEN]) -> IndexEntry {
+    let u64_at = |i: usize| {
+        let mut a = [0u8; 8];
+        a.copy_from_slice(&b[i..i + 8]);
+        u64::from_le_bytes(a)
+    };
+    let u32_at = |i: usize| {
+        let mut a = [0u8; 4];
+        a.copy_from_slice(&b[i..i + 4]);
+        u32::from_le_bytes(a)
+    };
+    IndexEntry {
+        block_offset: u64_at(0),
+        decoded_offset: u64_at(8),
+        first_line: u64_at(16),
+        decoded_size: u32_at(24),
+        lines: u32_at(28),
+        first_layer: u32_at(32),
+        flags: u32_at(36),
+        first_z: f64::from_bits(u64_at(40)),
+    }
+}
+
+enum LineEnd {
+    None,
+    Block(usize, usize),
+    Buf,
+}
+
+impl<R: Read> Decoder<R> {
+    /// Opens a `.gcz` for sequential decoding; reads and checks the file header.
+    pub fn open(r: R) -> Result<Self> {
+        Self::with_limits(r, Limits::DEFAULT)
+    }
+
+    /// Like [`Decoder::open`] with explicit decoder limits.
+    pub fn with_limits(mut r: R, limits: Limits) -> Result<Self> {
+        let mut b = [0u8; HEADER_LEN];
+        let mut got = 0;
+        while got < HEADER_LEN {
+            match r.read(&mut b[got..]) {
+                Ok(0) => break,
+                Ok(n) => got += n,
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e.into()),
+            }
+        }
+        let header = FileHeader::parse(&b[..got])?;
+        Ok(Decoder {
+            r,
+            limits,
+            header,
+            max_line: DEFAULT_MAX_LINE,
+            seek: None,
+            index: None,
+            file_pos: HEADER_LEN as u64,
+            r_moved: false,
+            next_n: 0,
+            expect_decoded: 0,
+            expect_line: 0,
+            cur: None,
+            seq: Some(SeqCheck {
+                content: Xxh3::new(),
+                entries: Xxh3::new(),
+            }),
+            eof: false,
+            stopped: None,
+            payload: Vec::new(),
+            line_buf: Vec::new(),
+        })
+    }
+
+    /// Sets the longest line [`Decoder::next_line`] accepts (default [`DEFAULT_MAX_LINE`]).
+    pub fn set_max_line(&mut self, bytes: usize) {
+        self.max_line = bytes.max(1);
+    }
+
+    /// The file header.
+    pub fn header(&self) -> &FileHeader {
+        &self.header
+    }
+
+    /// True if opened with [`Decoder::open_seekable`].
+    pub fn is_seekable(&self) -> bool {
+        self.index.is_some()
+    }
+
+    /// Number of blocks (seekable decoders only; the index says).
+    pub fn block_count(&self) -> Option<u64> {
+        self.index.map(|i| i.count)
+    }
+
+    /// Size of the decoded G-code, if known (from the footer when seekable,
+    /// else from the file header unless the encoder streamed).
+    pub fn original_size(&self) -> Option<u64> {
+        match self.index {
+            Some(i) => Some(i.original_size),
+            None if self.header.original_size != SIZE_UNKNOWN => Some(self.header.original_size),
+            None => None,
+        }
+    }
+
+    /// Gives back the reader.
+    pub fn into_inner(self) -> R {
+        self.r
+    }
+
+    /// Moves the reader to file offset `to` (seekable decoders only); the
+    /// caller sets `r_moved` / `file_pos` as the move requires.
+    fn reseek(&mut self, to: u64) -> Result<()> {
+        match self.seek {
+            Some(f) => {
+                f(&mut self.r, to)?;
+                Ok(())
+            }
+            None => Err(io::Error::other("internal: seek on a sequential decoder").into()),
+        }
+    }
+
+    /// Reads the next block into `cur`. `Ok(false)` at the index (end of the
+    /// blocks), after the end-of-file checks; `cur` then keeps the last block.
+    fn read_block(&mut self) -> Result<bool> {
+        if self.r_moved {
+            self.reseek(self.file_pos)?;
+            self.r_moved = false;
+        }
+        let n = self.next_n;
+        let offset = self.file_pos;
+        let place = Place::Block { n, offset };
+        let mut tag = [0u8; 4];
+        read_exact_or(&mut self.r, &mut tag, place)?;
+        if tag == INDEX_MAGIC {
+            self.finish(offset)?;
+            self.eof = true;
+            return Ok(false);
+        }
+        if tag != BLOCK_MAGIC {
+            return Err(corrupt(place, "block magic missing"));
+        }
+        let mut crc = crc32fast::Hasher::new();
+        crc.update(&BLOCK_MAGIC);
+        let mut l = [0u8; 4];
+        read_exact_or(&mut self.r, &mut l, place)?;
+        crc.update(&l);
+        let hlen = u64::from(u32::from_le_bytes(l));
+        if hlen > self.limits.max_block_header {
+            return Err(gcz_codec::Error::Limit {
+                place,
+                what: "block header size",
+                value: hlen,
+                limit: self.limits.max_block_header,
+            }
+            .into());
+        }
+        let mut hb = Vec::new();
+        read_into(&mut self.r, &mut hb, hlen, place)?;
+        crc.update(&hb);
+        let h = BlockHeader::parse(&hb, place, &self.limits)?;
+        read_into(&mut self.r, &mut self.payload, h.payload_len(), place)?;
+        crc.update(&self.payload);
+        let mut c = [0u8; 4];
+        read_exact_or(&mut self.r, &mut c, place)?;
+        if crc.finalize() != u32::from_le_bytes(c) {
+            return Err(gcz_codec::Error::Checksum {
+                place,
+                what: "block CRC32",
+            }
+            .into());
+        }
+        if h.n != n {
+            return Err(corrupt(place, format!("block says it is number {}", h.n)));
+        }
+        if h.decoded_offset != self.expect_decoded || h.first_line != self.expect_line {
+            return Err(corrupt(
+                place,
+                "block position does not follow the previous block",
+            ));
+        }
+        let data = decode_payload(&h, &self.payload, place, &self.limits)?;
+        if self.payload.capacity() > (1 << 20) && self.payload.capacity() > 2 * self.payload.len() {
+            self.payload = Vec::new();
+        }
+        let stored = 12 + hlen + h.payload_len();
+        if let Some(s) = &mut self.seq {
+            s.content.update(&data);
+            s.entries.update(&entry_bytes(&h.index_entry(offset)));
+        }
+        self.file_pos += stored;
+        self.next_n += 1;
+        self.expect_decoded += h.decoded_size;
+        self.expect_line += h.lines;
+        let markers_before = if n == 0 {
+            Some(false)
+        } else {
+            match &self.cur {
+                Some(c) if c.h.n + 1 == n => {
+                    c.markers_before.map(|m| m || c.has_marker.unwrap_or(false))
+                }
+                _ => None,
+            }
+        };
+        // Only worth knowing while the chain from block 0 is unbroken.
+        let has_marker =
+            markers_before.map(|m| m || layers::has_marker(&data, h.flags & BLOCK_MID_LINE != 0));
+        self.cur = Some(Cur {
+            h,
+            offset,
+            data,
+            pos: 0,
+            nl_upto: 0,
+            nl_count: 0,
+            layers: None,
+            markers_before,
+            has_marker,
+        });
+        Ok(true)
+    }
+
+    /// At the index magic (at `offset`): checks index, footer and content
+    /// checksum if the whole file was read from the start.
+    fn finish(&mut self, offset: u64) -> Result<()> {
+        let place = Place::Index { offset };
+        if let Some(ix) = self.index {
+            if offset != ix.index_offset || self.next_n != ix.count {
+                return Err(corrupt(place, "the blocks end before the index says"));
+            }
+        }
+        let Some(seq) = self.seq.take() else {
+            return Ok(());
+        };
+        let mut crc = crc32fast::Hasher::new();
+        crc.update(&INDEX_MAGIC);
+        let mut c = [0u8; 4];
+        read_exact_or(&mut self.r, &mut c, place)?;
+        crc.update(&c);
+        let count = u64::from(u32::from_le_bytes(c));
+        if count != self.next_n {
+            return Err(corrupt(
+                place,
+                format!("index lists {count} blocks, file has {}", self.next_n),
+            ));
+        }
+        let mut eh = Xxh3::new();
+        let mut e = [0u8; INDEX_ENTRY_LEN];
+        for _ in 0..count {
+            read_exact_or(&mut self.r, &mut e, place)?;
+            crc.update(&e);
+            eh.update(&e);
+        }
+        read_exact_or(&mut self.r, &mut c, place)?;
+        if crc.finalize() != u32::from_le_bytes(c) {
+            return Err(gcz_codec::Error::Checksum {
+                place,
+                what: "index CRC32",
+            }
+            .into());
+        }
+        if eh.digest() != seq.entries.digest() {
+            return Err(corrupt(place, "index entries do not match the blocks"));
+        }
+        let mut fb = [0u8; FOOTER_LEN];
+        read_exact_or(&mut self.r, &mut fb, Place::Footer)?;
+        let f = Footer::parse(&fb)?;
+        if f.index_offset != offset || u64::from(f.blocks) != count {
+            return Err(corrupt(Place::Footer, "footer does not point at the index"));
+        }
+        if f.original_size != self.expect_decoded
+            || (self.header.original_size != SIZE_UNKNOWN
+                && self.header.original_size != self.expect_decoded)
+        {
+            return Err(corrupt(
+                Place::Footer,
+                format!(
+                    "original size {} differs from the {} bytes decoded",
+                    f.original_size, self.expect_decoded
+                ),
+            ));
+        }
+        if f.content_xxh3 != seq.content.digest() {
+            return Err(gcz_codec::Error::ContentChecksum.into());
+        }
+        let mut extra = [0u8; 1];
+        loop {
+            match self.r.read(&mut extra) {
+                Ok(0) => return Ok(()),
+                Ok(_) => {
+                    return Err(corrupt(
+                        Place::Footer,
+                        "bytes follow the end of the .gcz file",
+                    ))
+                }
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e.into()),
+            }
+        }
+    }
+
+    /// Makes sure unread bytes are at hand; `Ok(false)` at the end.
+    fn fill(&mut self) -> Result<bool> {
+        loop {
+            if let Some(c) = &self.cur {
+                if c.pos < c.data.len() {
+                    return Ok(true);
+                }
+            }
+            if self.eof {
+                return Ok(false);
+            }
+            if let Some(block) = self.stopped {
+                return Err(Error::Stopped { block });
+            }
+            match self.read_block() {
+                Ok(true) => {}
+                Ok(false) => return Ok(false),
+                Err(e) => {
+                    self.stopped = Some(self.next_n);
+                    return Err(e);
+                }
+            }
+        }
+    }
+
+    /// The unread rest of the current block (reading the next block when it
+    /// is used up); empty at the end of the file. Mark bytes as used with
+    /// `BufRead::consume`. This is `BufRead::fill_buf` with this crate's error.
+    pub fn fill_block(&mut self) -> Result<&[u8]> {
+        if !self.fill()? {
+            return Ok(&[]);
+        }
+        Ok(self.cur.as_ref().map_or(&[][..], |c| &c.data[c.pos..]))
+    }
+
+    /// The next line, including its `\n` (absent only on a last line without
+    /// one); `Ok(None)` at the end of the file. A line that continues into
+    /// the next block is joined in an internal buffer (at most the line limit).
+    pub fn next_line(&mut self) -> Result<Option<&[u8]>> {
+        self.line_buf.clear();
+        let max = self.max_line;
+        let end = loop {
+            if !self.fill()? {
+                break if self.line_buf.is_empty() {
+                    LineEnd::None
+                } else {
+                    LineEnd::Buf
+                };
+            }
+            let Some(c) = self.cur.as_mut() else {
+                break LineEnd::None;
+            };
+            let rest = &c.data[c.pos..];
+            let (s, e, done) = match memchr::memchr(b'\n', rest) {
+                Some(i) => (c.pos, c.pos + i + 1, true),
+                None => (c.pos, c.data.len(), false),
+            };
+            if self.line_buf.len() + (e - s) > max {
+                let start = c.h.decoded_offset + s as u64 - self.line_buf.len() as u64;
+                let line = c.newlines_before(s) + c.h.first_line;
+                return Err(Error::LineTooLong {
+                    line,
+                    offset: start,
+                    limit: max as u64,
+                });
+            }
+            c.pos = e;
+            if done && self.line_buf.is_empty() {
+                break LineEnd::Block(s, e);
+            }
+            self.line_buf.extend_from_slice(&c.data[s..e]);
+            if done {
+                break LineEnd::Buf;
+            }
+        };
+        Ok(match end {
+            LineEnd::None => None,
+            LineEnd::Buf => Some(&self.line_buf[..]),
+            LineEnd::Block(s, e) => self.cur.as_ref().map(|c| &c.data[s..e]),
+        })
+    }
+
+    /// Where the decoder stands (the next byte it will hand out). At the end
+    /// of a block this reads the next block, so that the position names it.
+    /// At the end of the file it is the end of the last block.
+    pub fn position(&mut self) -> Result<Position> {
+        self.fill()?;
+        let next_info = match (&self.cur, self.index) {
+            (Some(c), Some(ix))
+                if c.layers.is_none() && c.markers_before.is_none() && c.h.n + 1 < ix.count =>
+            {
+                let n = c.h.n + 1;
+                Some(self.entry(n)?)
+            }
+            _ => None,
+        };
+        let Some(c) = self.cur.as_mut() else {
+            return Ok(Position::default());
+        };
+        if c.layers.is_none() {
+            let exp = next_info
+                .and_then(|e| expected_starts(c.h.first_layer, e.first_layer.into(), e.flags));
+            c.layers = Some(block_layers(&c.h, &c.data, c.markers_before, exp));
+        }
+        let pos = c.pos;
+        let line = c.h.first_line + c.newlines_before(pos);
+        let layer = c
+            .layers
+            .as_ref()
+            .map_or(c.h.first_layer, |l| l.layer_at(c.h.first_layer, pos));
+        Ok(Position {
+            block: c.h.n,
+            offset_in_block: pos as u64,
+            offset: c.h.decoded_offset + pos as u64,
+            line,
+            layer,
+        })
+    }
+
+    /// Index entry `i` (seekable decoders), read from the file.
+    fn entry(&mut self, i: u64) -> Result<IndexEntry> {
+        let Some(ix) = self.index else {
+            return Err(io::Error::other("internal: index lookup on a sequential decoder").into());
+        };
+        if i >= ix.count {
+            return Err(corrupt(
+                Place::Index {
+                    offset: ix.index_offset,
+                },
+                format!("no entry {i}"),
+            ));
+        }
+        self.reseek(ix.index_offset + 8 + i * INDEX_ENTRY_LEN as u64)?;
+        self.r_moved = true;
+        let mut b = [0u8; INDEX_ENTRY_LEN];
+        read_exact_or(
+            &mut self.r,
+            &mut b,
+            Place::Index {
+                offset: ix.index_offset,
+            },
+        )?;
+        Ok(parse_entry(&b))
+    }
+}
+
+impl<R: Read + Seek> Decoder<R> {
+    /// Opens a `.gcz` for decoding with seeking: reads the header, then the
+    /// footer and index at the end of the file (checking the index CRC
+    /// without holding it in memory), then returns to the first block.
+    pub fn open_seekable(r: R) -> Result<Self> {
+        Self::open_seekable_with_limits(r, Limits::DEFAULT)
+    }
+
+    /// Like [`Decoder::open_seekable`] with explicit decoder limits.
+    pub fn open_seekable_with_limits(mut r: R, limits: Limits) -> Result<Self> {
+        r.seek(SeekFrom::Start(0))?;
+        let mut d = Self::with_limits(r, limits)?;
+        d.seek = Some(|r: &mut R, p: u64| r.seek(SeekFrom::Start(p)).map(|_| ()));
+        let len = d.r.seek(SeekFrom::End(0))?;
+        if len < (HEADER_LEN + FOOTER_LEN) as u64 {
+            return Err(gcz_codec::Error::Truncated {
+                place: Place::Footer,
+            }
+            .into());
+        }
+        let end = len - FOOTER_LEN as u64;
+        d.reseek(end)?;
+        let mut fb = [0u8; FOOTER_LEN];
+        read_exact_or(&mut d.r, &mut fb, Place::Footer)?;
+        let f = Footer::parse(&fb)?;
+        let io = f.index_offset;
+        if io < HEADER_LEN as u64 || io > end {
+            return Err(corrupt(Place::Footer, "index offset out of range"));
+        }
+        let place = Place::Index { offset: io };
+        let count = u64::from(f.blocks);
+        if count > limits.max_blocks {
+            return Err(gcz_codec::Error::Limit {
+                place,
+                what: "block count",
+                value: count,
+                limit: limits.max_blocks,
+            }
+            .into());
+        }
+        if 12 + count * INDEX_ENTRY_LEN as u64 != end - io {
+            return Err(corrupt(place, "index size does not match the footer"));
+        }
+        if d.header.original_size != SIZE_UNKNOWN && d.header.original_size != f.original_size {
+            return Err(corrupt(
+                Place::Footer,
+                "original size differs from the file header's",
+            ));
+        }
+        d.reseek(io)?;
+        let mut head = [0u8; 8];
+        read_exact_or(&mut d.r, &mut head, place)?;
+        if head[..4] != INDEX_MAGIC {
+            return Err(corrupt(place, "index magic missing"));
+        }
+        if u64::from(u32::from_le_bytes([head[4], head[5], head[6], head[7]])) != count {
+            return Err(corrupt(place, "index count differs from the footer's"));
+        }
+        let mut crc = crc32fast::Hasher::new();
+        crc.update(&head);
+        let mut chunk = vec![0u8; INDEX_ENTRY_LEN * 64];
+        let mut left = count * INDEX_ENTRY_LEN as u64;
+        while left > 0 {
+            let k = left.min(chunk.len() as u64) as usize;
+            read_exact_or(&mut d.r, &mut chunk[..k], place)?;
+            crc.update(&chunk[..k]);
+            left -= k as u64;
+        }
+        let mut c = [0u8; 4];
+        read_exact_or(&mut d.r, &mut c, place)?;
+        if crc.finalize() != u32::from_le_bytes(c) {
+            return Err(gcz_codec::Error::Checksum {
+                place,
+                what: "index CRC32",
+            }
+            .into());
+        }
+        d.index = Some(IndexInfo {
+            index_offset: io,
+            count,
+            original_size: f.original_size,
+        });
+        d.file_pos = HEADER_LEN as u64;
+        d.r_moved = true;
+        Ok(d)
+    }
+
+    fn ix(&self) -> IndexInfo {
+        // Every `Decoder<R: Seek>` is made by `open_seekable*`, which sets it;
+        // a decoder made by `open` on a seekable reader has no index.
+        self.index.unwrap_or(IndexInfo {
+            index_offset: 0,
+            count: 0,
+            original_size: 0,
+        })
+    }
+
+    fn require_index(&self) -> Result<IndexInfo> {
+        self.index.ok_or_else(|| {
+            io::Error::new(
+                io::ErrorKind::Unsupported,
+                "seeking needs a decoder made by Decoder::open_seekable",
+            )
+            .into()
+        })
+    }
+
+    /// First block index `i` for which `pred` holds (`pred` false then true
+    /// along the index); `count` if none.
+    fn lower_bound(&mut self, pred: impl Fn(&IndexEntry) -> bool) -> Result<u64> {
+        let (mut lo, mut hi) = (0u64, self.ix().count);
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if pred(&self.entry(mid)?) {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        Ok(lo)
+    }
+
+    /// Loads block `i` through the index and positions at its start.
+    fn load_block(&mut self, i: u64) -> Result<()> {
+        let e = self.entry(i)?;
+        self.cur = None;
+        self.seq = None;
+        self.eof = false;
+        self.stopped = None;
+        self.file_pos = e.block_offset;
+        self.r_moved = true;
+        self.next_n = i;
+        self.expect_decoded = e.decoded_offset;
+        self.expect_line = e.first_line;
+        let place = Place::Block {
+            n: i,
+            offset: e.block_offset,
+        };
+        let res = self.read_block().and_then(|got| {
+            if !got {
+                return Err(corrupt(place, "the index points past the last block"));
+            }
+            match &self.cur {
+                Some(c) if c.h.index_entry(e.block_offset).same(&e) => Ok(()),
+                _ => Err(corrupt(place, "block does not match its index entry")),
+            }
+        });
+        if res.is_err() {
+            self.cur = None;
+            self.stopped = Some(i);
+        }
+        res
+    }
+
+    fn set_pos(&mut self, p: usize) {
+        if let Some(c) = &mut self.cur {
+            c.pos = p.min(c.data.len());
+        }
+    }
+
+    /// Positions at the end of the file (a decoder reading on returns nothing).
+    fn seek_end(&mut self) -> Result<()> {
+        let ix = self.ix();
+        if ix.count == 0 {
+            self.cur = None;
+            self.seq = None;
+            self.eof = true;
+            self.stopped = None;
+            return Ok(());
+        }
+        self.load_block(ix.count - 1)?;
+        let len = self.cur.as_ref().map_or(0, |c| c.data.len());
+        self.set_pos(len);
+        self.eof = true;
+        Ok(())
+    }
+
+    /// Positions at byte `offset` of the decoded G-code (Marlin's `sdpos`).
+    /// `offset` may be the file's size (the end). `next_line` then hands out
+    /// the rest of the line holding that byte.
+    pub fn seek_to_offset(&mut self, offset: u64) -> Result<()> {
+        let ix = self.require_index()?;
+        if offset > ix.original_size {
+            return Err(Error::OutOfRange {
+                what: "decoded byte offset",
+                target: offset,
+                have: format!("the decoded file has {} bytes", ix.original_size),
+            });
+        }
+        if offset == ix.original_size {
+            return self.seek_end();
+        }
+        let i = self.lower_bound(|e| e.decoded_offset + u64::from(e.decoded_size) > offset)?;
+        let e = self.entry(i)?;
+        self.load_block(i)?;
+        self.set_pos((offset - e.decoded_offset) as usize);
+        Ok(())
+    }
+
+    /// Number of `\n` in the decoded file (from the index).
+    pub fn line_ends(&mut self) -> Result<u64> {
+        let ix = self.require_index()?;
+        if ix.count == 0 {
+            return Ok(0);
+        }
+        let e = self.entry(ix.count - 1)?;
+        Ok(e.first_line + u64::from(e.lines))
+    }
+
+    /// Positions at the start of line `line` (0-based: the line after the
+    /// `line`-th `\n`). `line` may equal the number of `\n` in the file: that
+    /// is the unterminated last line, or the end of the file.
+    pub fn seek_to_line(&mut self, line: u64) -> Result<()> {
+        self.require_index()?;
+        let total = self.line_ends()?;
+        if line > total {
+            return Err(Error::OutOfRange {
+                what: "line",
+                target: line,
+                have: format!("the file has {total} line ends"),
+            });
+        }
+        if line == 0 {
+            return self.seek_to_offset(0);
+        }
+        let i = self.lower_bound(|e| e.first_line + u64::from(e.lines) >= line)?;
+        self.load_block(i)?;
+        let (found, size, place) = match &self.cur {
+            Some(c) => {
+                let k = (line - c.h.first_line) as usize;
+                let found = k
+                    .checked_sub(1)
+                    .and_then(|k| memchr::memchr_iter(b'\n', &c.data).nth(k));
+                let place = Place::Block {
+                    n: c.h.n,
+                    offset: c.offset,
+                };
+                (found, c.data.len(), place)
+            }
+            None => (None, 0, Place::Index { offset: 0 }),
+        };
+        let Some(at) = found else {
+            return Err(corrupt(
+                place,
+                "block holds fewer line ends than its header says",
+            ));
+        };
+        if at + 1 == size && i + 1 < self.ix().count {
+            return self.load_block(i + 1);
+        }
+        self.set_pos(at + 1);
+        Ok(())
+    }
+
+    /// Positions at the first line of layer `layer` (FORMAT.md section 6:
+    /// the block with `first_layer == layer` and `LAYER_START`, otherwise
+    /// the layer's first line inside the last block with a lower
+    /// `first_layer`, found with the encoder's layer rule). Layer 0 is the
+    /// start of the file.
+    pub fn seek_to_layer(&mut self, layer: u64) -> Result<()> {
+        let ix = self.require_index()?;
+        if layer == 0 {
+            return self.seek_to_offset(0);
+        }
+        if ix.count == 0 {
+            return Err(Error::OutOfRange {
+                what: "layer",
+                target: layer,
+                have: "the file is empty (layer 0 only)".into(),
+            });
+        }
+        let i = self.lower_bound(|e| u64::from(e.first_layer) >= layer)?;
+        if i < ix.count {
+            let e = self.entry(i)?;
+            if u64::from(e.first_layer) == layer && e.flags & BLOCK_LAYER_START != 0 {
+                return self.load_block(i);
+            }
+        }
+        if i == 0 {
+            let e = self.entry(0)?;
+            return Err(Error::LayerNotFound {
+                layer,
+                block: 0,
+                offset: e.block_offset,
+            });
+        }
+        let j = i - 1;
+        self.load_block(j)?;
+        self.position()?; // computes the block's layer starts
+        let (first_layer, start, offset) = match &self.cur {
+            Some(c) => {
+                let starts = c.layers.as_ref().map_or(&[][..], |l| &l.starts[..]);
+                let k = layer - c.h.first_layer - 1;
+                (
+                    c.h.first_layer,
+                    starts.get(k as usize).copied().ok_or(starts.len()),
+                    c.offset,
+                )
+            }
+            None => (0, Err(0), 0),
+        };
+        match start {
+            Ok(s) => {
+                self.set_pos(s);
+                Ok(())
+            }
+            Err(_) if i < ix.count => Err(Error::LayerNotFound {
+                layer,
+                block: j,
+                offset,
+            }),
+            Err(n) => Err(Error::OutOfRange {
+                what: "layer",
+                target: layer,
+                have: format!("the file has layers 0..={}", first_layer + n as u64),
+            }),
+        }
+    }
+
+    /// The number of layers (the last layer + 1). Decodes the last block;
+    /// the decoder's position is kept.
+    pub fn layer_count(&mut self) -> Result<u64> {
+        let ix = self.require_index()?;
+        if ix.count == 0 {
+            return Ok(1);
+        }
+        let here = self.position()?;
+        self.load_block(ix.count - 1)?;
+        let p = {
+            let len = self.cur.as_ref().map_or(0, |c| c.data.len());
+            self.set_pos(len);
+            self.eof = true;
+            self.position()?
+        };
+        self.seek_to_position(&here)?;
+        Ok(p.layer + 1)
+    }
+
+    /// Resumes at a saved [`Position`]; checks that it belongs to this file
+    /// (block, offset and line must agree with the index and the block).
+    pub fn seek_to_position(&mut self, p: &Position) -> Result<()> {
+        let ix = self.require_index()?;
+        if ix.count == 0 {
+            if *p == Position::default() {
+                return self.seek_end();
+            }
+            return Err(Error::BadPosition("the file is empty".into()));
+        }
+        if p.block >= ix.count {
+            return Err(Error::BadPosition(format!(
+                "block {} (the file has {} blocks)",
+                p.block, ix.count
+            )));
+        }
+        let e = self.entry(p.block)?;
+        if p.offset_in_block > u64::from(e.decoded_size)
+            || e.decoded_offset + p.offset_in_block != p.offset
+        {
+            return Err(Error::BadPosition(format!(
+                "block {} holds decoded bytes {}..{}, the position says {} + {}",
+                p.block,
+                e.decoded_offset,
+                e.decoded_offset + u64::from(e.decoded_size),
+                p.offset - p.offset_in_block.min(p.offset),
+                p.offset_in_block
+            )));
+        }
+        self.load_block(p.block)?;
+        self.set_pos(p.offset_in_block as usize);
+        let line = match &mut self.cur {
+            Some(c) => c.h.first_line + c.newlines_before(p.offset_in_block as usize),
+            None => 0,
+        };
+        if line != p.line {
+            return Err(Error::BadPosition(format!(
+                "byte {} is on line {line}, the position says line {}",
+                p.offset, p.line
+            )));
+        }
+        if p.offset_in_block == u64::from(e.decoded_size) && p.block + 1 == ix.count {
+            self.eof = true;
+        }
+        Ok(())
+    }
+}
+
+impl<R: Read> BufRead for Decoder<R> {
+    fn fill_buf(&mut self) -> io::Result<&[u8]> {
+        self.fill_block().map_err(Error::into_io)
+    }
+
+    fn consume(&mut self, amt: usize) {
+        if let Some(c) = &mut self.cur {
+            c.pos = c.pos.saturating_add(amt).min(c.data.len());
+        }
+    }
+}
+
+impl<R: Read> Read for Decoder<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let avail = self.fill_buf()?;
+        let n = avail.len().min(buf.len());
+        buf[..n].copy_from_slice(&avail[..n]);
+        self.consume(n);
+        Ok(n)
+    }
+}
