@@ -50,6 +50,12 @@ pub struct Args {
     /// Print the report as JSON.
     #[arg(long)]
     json: bool,
+    /// Solid base (thesis 4.7.2): print the first N layers with --base-cells.
+    #[arg(long, default_value_t = 0)]
+    base_layers: usize,
+    /// Cells of the base layers (default: a grid of about 1 mm squares).
+    #[arg(long)]
+    base_cells: Option<String>,
     /// Do not generate G-code (no plan.gcode, no G-code size column).
     #[arg(long)]
     no_gcode: bool,
@@ -154,6 +160,7 @@ fn run_parallel(
                     gcode: gfn,
                     keep_plans: false,
                     repeats,
+                    base: None,
                 };
                 let r = run_case(name, solid, cells, algs, &opts)
                     .map(|(reports, _)| reports)
@@ -267,7 +274,20 @@ pub fn run(a: Args) -> CliResult {
         }
         vec![a.algorithm.as_str()]
     };
+    let base_spec = if a.base_layers > 0 {
+        Some(match &a.base_cells {
+            Some(s) => CellSpec::parse(s, a.seed).map_err(|e| CliError::input(e.to_string()))?,
+            None => {
+                let b = solid.bbox();
+                let n = |k: usize| ((b.max[k] - b.min[k]).ceil() as usize).clamp(1, 1000);
+                CellSpec::Grid { nx: n(0), ny: n(1) }
+            }
+        })
+    } else {
+        None
+    };
     let opts = RunOptions {
+        base: base_spec.as_ref().map(|s| (a.base_layers, s)),
         layer_height: a.layer_height,
         gcode: gfn,
         keep_plans: a.output.is_some(),

@@ -65,6 +65,19 @@ pub fn build_geometry(
     spec: &CellSpec,
     layer_height: f64,
 ) -> Result<Vec<LayerGeom>, PlanError> {
+    build_geometry_with(solid, spec, layer_height, None)
+}
+
+/// [`build_geometry`] with an optional solid base (thesis 4.7.2): the first
+/// `base.0` layers use the dense cells `base.1` (for instance a 1 mm grid),
+/// the rest `spec`. The numbering restarts at the switch (all nodes are new
+/// there; the updater's walk stays valid, it just finds no unchanged cell).
+pub fn build_geometry_with(
+    solid: &Solid,
+    spec: &CellSpec,
+    layer_height: f64,
+    base: Option<(usize, &CellSpec)>,
+) -> Result<Vec<LayerGeom>, PlanError> {
     if !(layer_height.is_finite() && layer_height > 0.0) {
         return Err(PlanError::Invalid(format!(
             "layer height {layer_height} must be > 0"
@@ -78,27 +91,45 @@ pub fn build_geometry(
         )));
     }
     let b = solid.bbox();
-    let cells = Cells::new(spec, b.min, b.max);
+    let main = Cells::new(spec, b.min, b.max);
+    let (base_layers, base_cells) = match base {
+        Some((n, s)) if n > 0 => (n, Some(Cells::new(s, b.min, b.max))),
+        _ => (0, None),
+    };
     let cuts: Vec<f64> = heights.iter().map(|h| h.0).collect();
     let sections = solid.sections(&cuts);
-    let same_every_layer = solid.is_prism() && matches!(spec, CellSpec::Grid { .. });
     let mut numbering = Numbering::new();
     let mut out = Vec::with_capacity(heights.len());
-    let mut first: Option<LayerGraph> = None;
+    // one cached graph per pattern for prisms with grid cells
+    let mut first: [Option<LayerGraph>; 2] = [None, None];
+    let mut printed = 0usize;
     for (sec, &(z_cut, z)) in sections.iter().zip(&heights) {
         if sec.rings.is_empty() {
             continue;
         }
-        let graph = match (&first, same_every_layer) {
+        let in_base = printed < base_layers;
+        if printed == base_layers && base_layers > 0 {
+            // every node changes here: start the numbers afresh, so the
+            // main part does not carry the base's large numbers (and `x`
+            // entries) for the rest of the print
+            numbering = Numbering::new();
+        }
+        printed += 1;
+        let (cells, slot) = match (&base_cells, in_base) {
+            (Some(c), true) => (c, 0),
+            _ => (&main, 1),
+        };
+        let same_every_layer = solid.is_prism() && matches!(cells.spec, CellSpec::Grid { .. });
+        let graph = match (&first[slot], same_every_layer) {
             (Some(g), true) => {
                 let mut g = g.clone();
                 g.z = z_cut;
                 g
             }
             _ => {
-                let g = layer::build(sec, &cells.diagram(z_cut), &cells);
+                let g = layer::build(sec, &cells.diagram(z_cut), cells);
                 if same_every_layer {
-                    first = Some(g.clone());
+                    first[slot] = Some(g.clone());
                 }
                 g
             }

@@ -187,3 +187,34 @@ fn bad_layer_height_is_an_error() {
     assert!(build_geometry(&Solid::cube(30.0), &CellSpec::Grid { nx: 2, ny: 2 }, 1e-6).is_err());
     assert!(plan_layers(&[], "nope").is_err());
 }
+
+#[test]
+fn solid_base_layers_use_the_dense_cells() {
+    use gcz_planner::plan::build_geometry_with;
+    let base = CellSpec::Grid { nx: 30, ny: 30 };
+    let solid = Solid::cube(30.0);
+    let geoms = build_geometry_with(
+        &solid,
+        &CellSpec::Random { count: 20, seed: 1 },
+        1.0,
+        Some((4, &base)),
+    )
+    .unwrap();
+    assert_eq!(geoms.len(), 30);
+    for g in &geoms[..4] {
+        assert_eq!(g.graph.nodes.len(), 31 * 31);
+    }
+    assert!(geoms[4].graph.nodes.len() < 31 * 31 / 4);
+    // numbering restarts at the change of pattern: the main part's numbers
+    // stay compact
+    for g in &geoms[4..] {
+        assert!(*g.numbers.iter().max().unwrap() as usize <= 2 * g.numbers.len());
+    }
+    for alg in ["proposed", "modified-hierholzer"] {
+        let plan = plan_layers(&geoms, alg).unwrap();
+        for l in &plan.layers {
+            validate(&l.graph, &l.walk).unwrap();
+            assert_eq!(l.metrics.u_turns, 0);
+        }
+    }
+}
