@@ -1,20 +1,36 @@
-//! Per-algorithm timing (release build, best of 7 batches, so load from
-//! other processes inflates it less):
+//! Per-algorithm timing in CPU time of this thread (Linux
+//! /proc/thread-self/schedstat, so other processes on a loaded machine do
+//! not count; wall time elsewhere), best of 7 batches:
 //! `cargo run --release -p gcz-traverse --example timing [iterations]`.
 use gcz_traverse::proposed::Proposed;
 use gcz_traverse::{by_name, generate, metrics, Graph, LayerUpdater, Traversal, ALGORITHMS};
 use std::time::Instant;
+
+/// This thread's CPU time in seconds (wall time if unavailable).
+fn now() -> f64 {
+    if let Ok(s) = std::fs::read_to_string("/proc/thread-self/schedstat") {
+        if let Some(ns) = s
+            .split_whitespace()
+            .next()
+            .and_then(|x| x.parse::<f64>().ok())
+        {
+            return ns * 1e-9;
+        }
+    }
+    thread_local!(static T0: Instant = Instant::now());
+    T0.with(|t| t.elapsed().as_secs_f64())
+}
 
 /// Best per-call time (s) of `f` on fresh clones of `g` (clone cost removed).
 fn best(n: usize, g: &Graph, mut f: impl FnMut(&Graph)) -> f64 {
     let mut best = f64::INFINITY;
     for _ in 0..7 {
         let clones: Vec<Graph> = (0..n).map(|_| g.clone()).collect();
-        let t = Instant::now();
+        let t = now();
         for c in &clones {
             f(c);
         }
-        best = best.min(t.elapsed().as_secs_f64() / n as f64);
+        best = best.min((now() - t) / n as f64);
     }
     best
 }
@@ -44,7 +60,7 @@ fn sphere() {
     let (mut tp, mut tm) = (f64::INFINITY, f64::INFINITY);
     for _ in 0..5 {
         let fresh: Vec<Graph> = graphs.to_vec();
-        let t = Instant::now();
+        let t = now();
         for k in 1..graphs.len() {
             let s = graphs[k - 1].position(walks[k - 1].last().unwrap());
             std::hint::black_box(
@@ -53,14 +69,14 @@ fn sphere() {
                     .unwrap(),
             );
         }
-        tp = tp.min(t.elapsed().as_secs_f64());
+        tp = tp.min(now() - t);
         let fresh: Vec<Graph> = graphs.to_vec();
-        let t = Instant::now();
+        let t = now();
         for k in 1..graphs.len() {
             let s = graphs[k - 1].position(walks[k - 1].last().unwrap());
             std::hint::black_box(mh.plan(&fresh[k], s).unwrap());
         }
-        tm = tm.min(t.elapsed().as_secs_f64());
+        tm = tm.min(now() - t);
     }
     let edges: usize = graphs.iter().map(|g| g.edge_count()).sum();
     println!(

@@ -298,8 +298,32 @@ impl Csr {
 }
 
 /// Algorithm 4 (and Algorithm 7, which is the same generator) on U-turn
-/// free pieces of one component. `nodes` bounds the node indices.
-pub(crate) fn generate(pieces: Vec<Vec<u32>>, nodes: usize) -> Generated {
+/// free pieces of one component. `nodes` bounds the node indices. When
+/// stuck, the chains left are joined with each other (the text also adds
+/// chains to other subpaths: "the first chain, 8-9, can be reversed ... and
+/// added to the last chain") and the generator runs again, as long as that
+/// joins something.
+pub(crate) fn generate(mut pieces: Vec<Vec<u32>>, nodes: usize) -> Generated {
+    loop {
+        let gen = generate_once(pieces, nodes);
+        if gen.left.is_empty() {
+            return gen;
+        }
+        let before = gen.left.len();
+        let joined = join_chains(gen.left);
+        if joined.len() == before {
+            return Generated {
+                main: gen.main,
+                left: joined,
+            };
+        }
+        pieces = Vec::with_capacity(joined.len() + 1);
+        pieces.push(gen.main);
+        pieces.extend(joined);
+    }
+}
+
+fn generate_once(pieces: Vec<Vec<u32>>, nodes: usize) -> Generated {
     let mut pieces: Vec<Vec<u32>> = pieces.into_iter().filter(|p| p.len() >= 2).collect();
     if pieces.len() <= 1 {
         return Generated {
@@ -433,23 +457,10 @@ pub(crate) fn generate(pieces: Vec<Vec<u32>>, nodes: usize) -> Generated {
             left.push(l);
         }
     }
-    let main = m.to_vec();
-    if left.is_empty() {
-        return Generated { main, left };
+    Generated {
+        main: m.to_vec(),
+        left,
     }
-    // Stuck. The text also adds chains to other subpaths ("the first chain,
-    // 8-9, can be reversed ... and added to the last chain"): join the chains
-    // left with each other where they meet without a U-turn (chains that
-    // close up become loops), and run the generator again.
-    let before = left.len();
-    let joined = join_chains(left);
-    if joined.len() == before {
-        return Generated { main, left: joined };
-    }
-    let mut again = Vec::with_capacity(joined.len() + 1);
-    again.push(main);
-    again.extend(joined);
-    generate(again, nodes)
 }
 
 /// Joins chains end to end where they share an end node and the join is
