@@ -128,13 +128,16 @@ fn bgcode_sizes(files: &[PathBuf]) -> Vec<Option<u64>> {
     }
 }
 
+/// Runs `f` until `min_time` seconds have passed (at least once); returns
+/// the last result and the fastest run's wall-clock time (the fastest run
+/// is the least disturbed by other processes).
 fn timed<T>(min_time: f64, mut f: impl FnMut() -> T) -> (T, f64) {
-    let t0 = Instant::now();
-    let mut r = f();
-    let mut runs = 1u32;
-    let mut best = t0.elapsed().as_secs_f64();
     let total = Instant::now();
-    while total.elapsed().as_secs_f64() + best < min_time && runs < 50 {
+    let t = Instant::now();
+    let mut r = f();
+    let mut best = t.elapsed().as_secs_f64();
+    let mut runs = 1u32;
+    while total.elapsed().as_secs_f64() < min_time && runs < 50 {
         let t = Instant::now();
         r = f();
         best = best.min(t.elapsed().as_secs_f64());
@@ -253,7 +256,7 @@ pub fn run(a: Args) -> CliResult {
     let _ = writeln!(
         so,
         "\n{} files, {} bytes -> gcz {} bytes; xz -9e {} bytes; median gcz/xz {}; total gcz/xz {}; \
-         encode {:.1} MB/s, decode {:.1} MB/s (aggregate, one thread)",
+         encode {:.1} MB/s, decode {:.1} MB/s (aggregate, one thread, best-of-runs wall clock)",
         files.len(),
         t_orig,
         t_gcz,

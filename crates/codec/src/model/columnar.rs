@@ -39,8 +39,10 @@ pub const S_COMMENTS: u8 = 2;
 pub const S_TEXT: u8 = 3;
 /// Number formats per letter.
 pub const S_FORMATS: u8 = 4;
-/// Residuals of letter `A` (`A + i` for the i-th letter).
+/// Residuals of letter `A` on lines with an E number (`A + i` for the i-th letter).
 pub const S_LETTER0: u8 = 16;
+/// Residuals of letter `A` on lines without an E number (travel, setup).
+pub const S_LETTER1: u8 = 42;
 
 const OP_END_NONE: u8 = 0;
 const OP_END_LF: u8 = 1;
@@ -404,7 +406,8 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
     let mut line_ids: Vec<u8> = Vec::new();
     let mut comments: Vec<u8> = Vec::new();
     let mut text: Vec<u8> = Vec::new();
-    let mut nums: Vec<Vec<u8>> = vec![Vec::new(); 26];
+    let mut nums: Vec<Vec<u8>> = vec![Vec::new(); 52];
+    let mut line_res: Vec<(usize, i64)> = Vec::with_capacity(8);
     let mut pred = Predictor::new(&fmts);
     let mut tpl: Vec<u8> = Vec::with_capacity(64);
     let mut lit: Vec<u8> = Vec::with_capacity(64);
@@ -424,6 +427,7 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
         let lt = line.text;
         let mut seen_cmd = false;
         pred.line_start();
+        line_res.clear();
         for t in toks {
             let bytes = t.bytes(lt);
             match t.kind {
@@ -480,7 +484,7 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
                             tpl.push(OP_NUM);
                             tpl.push(li as u8);
                             let r = v.wrapping_sub(pred.predict(li));
-                            put_varint(&mut nums[li], zigzag(r));
+                            line_res.push((li, r));
                             pred.update(li, v);
                         }
                         None => {
@@ -528,6 +532,14 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
             Ending::CrLf => OP_END_CRLF,
             Ending::None => OP_END_NONE,
         });
+        let class = if line_res.iter().any(|&(li, _)| li == LE) {
+            0
+        } else {
+            26
+        };
+        for &(li, r) in &line_res {
+            put_varint(&mut nums[class + li], zigzag(r));
+        }
         let id = match shapes.get(&tpl) {
             Some(&id) => id,
             None => {
@@ -577,7 +589,11 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
     ];
     for (i, n) in nums.into_iter().enumerate() {
         out.push(RawStream {
-            id: S_LETTER0 + i as u8,
+            id: if i < 26 {
+                S_LETTER0 + i as u8
+            } else {
+                S_LETTER1 + (i - 26) as u8
+            },
             kind: Kind::Ints,
             data: n,
         });
@@ -590,6 +606,7 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
 #[derive(Debug, Clone, Copy)]
 enum Elem {
     Lit(u32, u32),
+    /// Letter index, plus 26 on a line without an E number.
     Num(u8),
     Comment,
     Text,
@@ -605,6 +622,34 @@ pub fn stream_name(id: u8) -> &'static str {
         "num K", "num L", "num M", "num N", "num O", "num P", "num Q", "num R", "num S", "num T",
         "num U", "num V", "num W", "num X", "num Y", "num Z",
     ];
+    const LETTERS1: [&str; 26] = [
+        "num A (no E)",
+        "num B (no E)",
+        "num C (no E)",
+        "num D (no E)",
+        "num E (no E)",
+        "num F (no E)",
+        "num G (no E)",
+        "num H (no E)",
+        "num I (no E)",
+        "num J (no E)",
+        "num K (no E)",
+        "num L (no E)",
+        "num M (no E)",
+        "num N (no E)",
+        "num O (no E)",
+        "num P (no E)",
+        "num Q (no E)",
+        "num R (no E)",
+        "num S (no E)",
+        "num T (no E)",
+        "num U (no E)",
+        "num V (no E)",
+        "num W (no E)",
+        "num X (no E)",
+        "num Y (no E)",
+        "num Z (no E)",
+    ];
     match id {
         S_SHAPES => "shape table",
         S_LINES => "shape per line",
@@ -612,6 +657,7 @@ pub fn stream_name(id: u8) -> &'static str {
         S_TEXT => "other text",
         S_FORMATS => "number formats",
         i if (S_LETTER0..S_LETTER0 + 26).contains(&i) => LETTERS[(i - S_LETTER0) as usize],
+        i if (S_LETTER1..S_LETTER1 + 26).contains(&i) => LETTERS1[(i - S_LETTER1) as usize],
         _ => "unknown",
     }
 }
@@ -734,6 +780,16 @@ pub fn decode(
         if !ended || c.pos != body_end {
             return Err(Error::corrupt(place, "shape without an end"));
         }
+        let has_e = elems[start_elems as usize..]
+            .iter()
+            .any(|e| matches!(e, Elem::Num(l) if *l as usize == LE));
+        if !has_e {
+            for e in &mut elems[start_elems as usize..] {
+                if let Elem::Num(l) = e {
+                    *l += 26;
+                }
+            }
+        }
         shape_at.push((start_elems, elems.len() as u32));
     }
     if !c.is_empty() {
@@ -748,6 +804,7 @@ pub fn decode(
     let mut ic = Cursor::new(ids, place);
     let mut ncur: Vec<Cursor<'_>> = (0..26u8)
         .map(|i| Cursor::new(get(S_LETTER0 + i), place))
+        .chain((0..26u8).map(|i| Cursor::new(get(S_LETTER1 + i), place)))
         .collect();
     let fmts: [NumFmt; 26] = fmts.map(|f| f.unwrap_or_default());
     let mut pred = Predictor::new(&fmts);
@@ -763,9 +820,9 @@ pub fn decode(
                 Elem::Lit(at, n) => {
                     out.extend_from_slice(&tb[at as usize..(at + n) as usize]);
                 }
-                Elem::Num(li) => {
-                    let li = li as usize;
-                    let r = ncur[li].svarint()?;
+                Elem::Num(slot) => {
+                    let r = ncur[slot as usize].svarint()?;
+                    let li = slot as usize % 26;
                     let v = pred.predict(li).wrapping_add(r);
                     pred.update(li, v);
                     write_num(out, v, fmts[li]);
