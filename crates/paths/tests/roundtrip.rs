@@ -185,8 +185,9 @@ fn testdata_gcode_keeps_its_geometry() {
 }
 
 /// The G-code files of ../shared/corpus that convert with the default
-/// options, up to 3 MB in a debug build (all in release): their geometry
-/// survives G-code -> paths -> G-code. Skips when the corpus is absent.
+/// options, up to 3 MB in a debug build (all in release, or with
+/// GCZ_CORPUS_ALL=1): their geometry survives G-code -> paths -> G-code.
+/// Skips when the corpus is absent.
 #[test]
 fn corpus_gcode_keeps_its_geometry() {
     let corpus = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/corpus");
@@ -194,11 +195,8 @@ fn corpus_gcode_keeps_its_geometry() {
         eprintln!("skipping: {} not found", corpus.display());
         return;
     }
-    let limit = if cfg!(debug_assertions) {
-        3 << 20
-    } else {
-        u64::MAX
-    };
+    let all = !cfg!(debug_assertions) || std::env::var_os("GCZ_CORPUS_ALL").is_some();
+    let limit = if all { u64::MAX } else { 3 << 20 };
     let mut stack = vec![corpus];
     let mut n = 0;
     while let Some(d) = stack.pop() {
