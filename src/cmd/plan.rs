@@ -56,6 +56,12 @@ pub struct Args {
     /// Cells of the base layers (default: a grid of about 1 mm squares).
     #[arg(long)]
     base_cells: Option<String>,
+    /// Perimeter shells (thesis 4.7.3): closed loops inside the outline.
+    #[arg(long, default_value_t = 0)]
+    shells: usize,
+    /// Distance between shells (and from the outline to the first), mm.
+    #[arg(long, default_value_t = 0.5)]
+    shell_spacing: f64,
     /// Do not generate G-code (no plan.gcode, no G-code size column).
     #[arg(long)]
     no_gcode: bool,
@@ -160,7 +166,7 @@ fn run_parallel(
                     gcode: gfn,
                     keep_plans: false,
                     repeats,
-                    base: None,
+                    geom: Default::default(),
                 };
                 let r = run_case(name, solid, cells, algs, &opts)
                     .map(|(reports, _)| reports)
@@ -287,7 +293,11 @@ pub fn run(a: Args) -> CliResult {
         None
     };
     let opts = RunOptions {
-        base: base_spec.as_ref().map(|s| (a.base_layers, s)),
+        geom: gcz_planner::plan::GeomOptions {
+            base: base_spec.as_ref().map(|s| (a.base_layers, s)),
+            shells: a.shells,
+            shell_spacing: a.shell_spacing,
+        },
         layer_height: a.layer_height,
         gcode: gfn,
         keep_plans: a.output.is_some(),

@@ -25,6 +25,8 @@ pub enum NodeKey {
     Cross { lo: u32, hi: u32, edge: u64 },
     /// A vertex of the section outline (its source id).
     Ring(u64),
+    /// A vertex of a perimeter shell (its source id).
+    Shell(u64),
 }
 
 /// What an edge of the layer graph is.
@@ -35,6 +37,8 @@ pub enum EdgeKind {
     /// A piece of the section outline, `a -> b` running along the ring
     /// (solid on the left).
     Boundary { edge: u64 },
+    /// A piece of a perimeter shell (solid on both sides).
+    Shell { edge: u64 },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -66,6 +70,9 @@ struct Seg {
     na: u32,
     nb: u32,
     edge: u64,
+    /// A shell segment: splits the walls it crosses but is not a border of
+    /// the solid (does not change insideness).
+    shell: bool,
 }
 
 /// Uniform grid over the section's box, listing the segments touching each bin.
@@ -126,12 +133,17 @@ pub fn build(section: &Section, diagram: &Diagram, cells: &Cells) -> LayerGraph 
     };
     // 1. section outline: nodes and segments
     let mut segs: Vec<Seg> = Vec::new();
-    for ring in &section.rings {
+    let rings = section.rings.iter().map(|r| (r, false));
+    for (ring, shell) in rings.chain(section.shells.iter().map(|r| (r, true))) {
         let n = ring.pts.len();
         let base = g.nodes.len() as u32;
         for k in 0..n {
-            g.nodes
-                .push((NodeKey::Ring(ring.vertex_ids[k]), ring.pts[k]));
+            let key = if shell {
+                NodeKey::Shell(ring.vertex_ids[k])
+            } else {
+                NodeKey::Ring(ring.vertex_ids[k])
+            };
+            g.nodes.push((key, ring.pts[k]));
         }
         for k in 0..n {
             segs.push(Seg {
@@ -140,6 +152,7 @@ pub fn build(section: &Section, diagram: &Diagram, cells: &Cells) -> LayerGraph 
                 na: base + k as u32,
                 nb: base + ((k + 1) % n) as u32,
                 edge: ring.edge_ids[k],
+                shell,
             });
         }
     }
@@ -205,7 +218,11 @@ pub fn build(section: &Section, diagram: &Diagram, cells: &Cells) -> LayerGraph 
                 let e = diagram.edges[ei as usize];
                 let w = if e.a as usize == v { e.b } else { e.a } as usize;
                 if inside[w].is_none() {
-                    inside[w] = Some(iv ^ (crossings[ei as usize].len() % 2 == 1));
+                    let flips = crossings[ei as usize]
+                        .iter()
+                        .filter(|x| !segs[x.1 as usize].shell)
+                        .count();
+                    inside[w] = Some(iv ^ (flips % 2 == 1));
                     queue.push(w as u32);
                 }
             }
@@ -260,7 +277,9 @@ pub fn build(section: &Section, diagram: &Diagram, cells: &Cells) -> LayerGraph 
                     },
                 });
             }
-            state = !state;
+            if !s.shell {
+                state = !state;
+            }
             prev = n;
         }
         if state {
@@ -283,7 +302,11 @@ pub fn build(section: &Section, diagram: &Diagram, cells: &Cells) -> LayerGraph 
             g.edges.push(GEdge {
                 a: prev,
                 b: n,
-                kind: EdgeKind::Boundary { edge: s.edge },
+                kind: if s.shell {
+                    EdgeKind::Shell { edge: s.edge }
+                } else {
+                    EdgeKind::Boundary { edge: s.edge }
+                },
             });
             prev = n;
         }
@@ -340,6 +363,7 @@ fn trace_cells(g: &LayerGraph, cells: &Cells) -> Vec<CellCycle> {
                     cell.get_or_insert(if fwd { left } else { right });
                 }
                 EdgeKind::Boundary { .. } => solid |= fwd,
+                EdgeKind::Shell { .. } => solid = true,
             }
             // next: at the head, the half-edge just clockwise of the twin
             let v = head(h) as usize;

@@ -65,19 +65,32 @@ pub fn build_geometry(
     spec: &CellSpec,
     layer_height: f64,
 ) -> Result<Vec<LayerGeom>, PlanError> {
-    build_geometry_with(solid, spec, layer_height, None)
+    build_geometry_with(solid, spec, layer_height, &GeomOptions::default())
 }
 
-/// [`build_geometry`] with an optional solid base (thesis 4.7.2): the first
-/// `base.0` layers use the dense cells `base.1` (for instance a 1 mm grid),
-/// the rest `spec`. The numbering restarts at the switch (all nodes are new
+/// Options of [`build_geometry_with`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct GeomOptions<'a> {
+    /// Solid base (thesis 4.7.2): this many first layers with these cells.
+    pub base: Option<(usize, &'a CellSpec)>,
+    /// Perimeter shells (thesis 4.7.3): this many loops inside the outline...
+    pub shells: usize,
+    /// ... this far apart (mm; the thesis used 0.5).
+    pub shell_spacing: f64,
+}
+
+/// [`build_geometry`] with options: a solid base (thesis 4.7.2: the first
+/// `base.0` layers use the dense cells `base.1`, for instance a 1 mm grid,
+/// the rest `spec`) and perimeter shells (4.7.3: closed loops inside the
+/// outline, joined to the graph where cell walls cross them). The numbering restarts at the switch (all nodes are new
 /// there; the updater's walk stays valid, it just finds no unchanged cell).
 pub fn build_geometry_with(
     solid: &Solid,
     spec: &CellSpec,
     layer_height: f64,
-    base: Option<(usize, &CellSpec)>,
+    opts: &GeomOptions<'_>,
 ) -> Result<Vec<LayerGeom>, PlanError> {
+    let base = opts.base;
     if !(layer_height.is_finite() && layer_height > 0.0) {
         return Err(PlanError::Invalid(format!(
             "layer height {layer_height} must be > 0"
@@ -97,7 +110,18 @@ pub fn build_geometry_with(
         _ => (0, None),
     };
     let cuts: Vec<f64> = heights.iter().map(|h| h.0).collect();
-    let sections = solid.sections(&cuts);
+    let mut sections = solid.sections(&cuts);
+    if opts.shells > 0 {
+        if !(opts.shell_spacing.is_finite() && opts.shell_spacing > 0.0) {
+            return Err(PlanError::Invalid(format!(
+                "shell spacing {} must be > 0",
+                opts.shell_spacing
+            )));
+        }
+        for s in &mut sections {
+            crate::solid::add_shells(s, opts.shells, opts.shell_spacing);
+        }
+    }
     let mut numbering = Numbering::new();
     let mut out = Vec::with_capacity(heights.len());
     // one cached graph per pattern for prisms with grid cells

@@ -4,8 +4,8 @@
 
 use crate::cells::CellSpec;
 use crate::plan::{
-    build_geometry_with, file_sizes, node_tables, plan_layers, to_path_file_with, FileSizes, Plan,
-    Totals,
+    build_geometry_with, file_sizes, node_tables, plan_layers, to_path_file_with, FileSizes,
+    GeomOptions, Plan, Totals,
 };
 use crate::solid::Solid;
 use crate::PlanError;
@@ -40,8 +40,8 @@ pub struct RunOptions<'a> {
     pub keep_plans: bool,
     /// Time each traversal this many times, keep the fastest.
     pub repeats: usize,
-    /// Solid base: this many first layers with these (dense) cells.
-    pub base: Option<(usize, &'a CellSpec)>,
+    /// Solid base and shells.
+    pub geom: GeomOptions<'a>,
 }
 
 /// A plan and its paths.txt/corners.txt model.
@@ -63,10 +63,10 @@ pub fn run_case(
         gcode,
         keep_plans,
         repeats,
-        base,
+        geom,
     } = *opts;
     let t0 = Instant::now();
-    let geoms = build_geometry_with(solid, cells, layer_height, base)?;
+    let geoms = build_geometry_with(solid, cells, layer_height, &geom)?;
     let geometry_s = t0.elapsed().as_secs_f64();
     let tables = node_tables(&geoms, 3)?;
     let mut reports = Vec::new();

@@ -41,6 +41,48 @@ pub struct Section {
     /// Slice chains of a mesh that did not close (mesh not watertight); they
     /// are dropped and counted here.
     pub open_chains: usize,
+    /// Perimeter shells (thesis 4.7.3): inward offsets of the outline,
+    /// printed as extra closed loops inside it (see [`add_shells`]).
+    pub shells: Vec<Ring>,
+}
+
+/// Source-id space of shell vertices and edges (bit 62 set, so never equal
+/// to an outline's ids).
+const SHELL_TAG: u64 = 1 << 62;
+
+/// Adds `count` shells `spacing` mm apart inside the outline (offsets by
+/// `spacing, 2 spacing, ...`, computed by `i_overlay`'s outline offset with
+/// bevel joins). A shell that vanishes (the section is too thin) is left
+/// out. Shell vertex/edge `i` of contour `c` of shell `k` has source id
+/// `SHELL_TAG | k << 40 | c << 20 | i`, so a prism's shells are the same on
+/// every layer.
+pub fn add_shells(sec: &mut Section, count: usize, spacing: f64) {
+    use i_overlay::mesh::float::outline::offset::OutlineOffset;
+    use i_overlay::mesh::float::style::OutlineStyle;
+    sec.shells.clear();
+    if sec.rings.is_empty() || count == 0 || !(spacing > 0.0 && spacing.is_finite()) {
+        return;
+    }
+    let contours: Vec<Vec<Pt>> = sec.rings.iter().map(|r| r.pts.clone()).collect();
+    for k in 1..=count.min(64) {
+        let shapes = contours.outline_as::<i64>(&OutlineStyle::new(-(k as f64) * spacing));
+        let mut c = 0u64;
+        for shape in shapes {
+            for contour in shape {
+                if contour.len() < 3 {
+                    continue;
+                }
+                let tag = SHELL_TAG | (k as u64) << 40 | (c & 0xF_FFFF) << 20;
+                let n = contour.len() as u64;
+                sec.shells.push(Ring {
+                    vertex_ids: (0..n).map(|i| tag | (i & 0xF_FFFF)).collect(),
+                    edge_ids: (0..n).map(|i| tag | (i & 0xF_FFFF)).collect(),
+                    pts: contour,
+                });
+                c += 1;
+            }
+        }
+    }
 }
 
 /// Axis-aligned 3D box `[min, max]`.
@@ -185,6 +227,7 @@ impl Solid {
             z,
             rings,
             open_chains: 0,
+            shells: Vec::new(),
         }
     }
 }
@@ -446,6 +489,7 @@ impl Mesh {
             z: h,
             rings,
             open_chains: open,
+            shells: Vec::new(),
         }
     }
 }
@@ -579,6 +623,29 @@ mod tests {
         for i in 0..r.pts.len() {
             assert!(crate::geom::dist(r.pts[i], r.pts[(i + 1) % r.pts.len()]) > 0.0);
         }
+    }
+
+    #[test]
+    fn shells_are_inset_and_stable() {
+        let s = Solid::holed_block();
+        let mut a = s.sections(&[1.0])[0].clone();
+        let mut b = s.sections(&[30.0])[0].clone();
+        add_shells(&mut a, 2, 0.5);
+        add_shells(&mut b, 2, 0.5);
+        assert_eq!(a.shells, b.shells);
+        // two shells, each an outer rectangle and a hole
+        assert_eq!(a.shells.len(), 4);
+        let outer: Vec<&Ring> = a.shells.iter().filter(|r| r.area() > 0.0).collect();
+        assert_eq!(outer.len(), 2);
+        let areas: Vec<f64> = outer.iter().map(|r| r.area()).collect();
+        assert!(
+            areas.contains(&(64.0 * 39.0)) && areas.contains(&(63.0 * 38.0)),
+            "{areas:?}"
+        );
+        // a thin section loses the shells that do not fit
+        let mut c = Solid::cube(0.8).sections(&[0.4])[0].clone();
+        add_shells(&mut c, 2, 0.5);
+        assert!(c.shells.is_empty());
     }
 
     #[test]

@@ -197,7 +197,10 @@ fn solid_base_layers_use_the_dense_cells() {
         &solid,
         &CellSpec::Random { count: 20, seed: 1 },
         1.0,
-        Some((4, &base)),
+        &gcz_planner::plan::GeomOptions {
+            base: Some((4, &base)),
+            ..Default::default()
+        },
     )
     .unwrap();
     assert_eq!(geoms.len(), 30);
@@ -217,4 +220,76 @@ fn solid_base_layers_use_the_dense_cells() {
             assert_eq!(l.metrics.u_turns, 0);
         }
     }
+}
+
+#[test]
+fn shells_join_the_graph() {
+    use gcz_planner::plan::{build_geometry_with, GeomOptions};
+    let opts = GeomOptions {
+        shells: 2,
+        shell_spacing: 0.5,
+        ..Default::default()
+    };
+    for (solid, cells) in [
+        (Solid::cube(30.0), CellSpec::Grid { nx: 8, ny: 8 }),
+        (
+            Solid::holed_block(),
+            CellSpec::Random { count: 60, seed: 4 },
+        ),
+        (Solid::sphere(20.0), CellSpec::Random { count: 60, seed: 4 }),
+    ] {
+        let plain = build_geometry(&solid, &cells, 2.0).unwrap();
+        let geoms = build_geometry_with(&solid, &cells, 2.0, &opts).unwrap();
+        assert_eq!(plain.len(), geoms.len());
+        for (p, g) in plain.iter().zip(&geoms) {
+            assert!(g.graph.nodes.len() > p.graph.nodes.len());
+            // the cell faces still tile the section
+            let area: f64 = g
+                .graph
+                .cells
+                .iter()
+                .map(|c| {
+                    let pts: Vec<_> = c
+                        .nodes
+                        .iter()
+                        .map(|&n| g.graph.nodes[n as usize].1)
+                        .collect();
+                    gcz_planner::geom::ring_area(&pts)
+                })
+                .sum();
+            let pa: f64 = p
+                .graph
+                .cells
+                .iter()
+                .map(|c| {
+                    let pts: Vec<_> = c
+                        .nodes
+                        .iter()
+                        .map(|&n| p.graph.nodes[n as usize].1)
+                        .collect();
+                    gcz_planner::geom::ring_area(&pts)
+                })
+                .sum();
+            assert!((area - pa).abs() < 1e-6 * pa, "{area} vs {pa}");
+        }
+        for alg in ["proposed", "modified-hierholzer", "converter"] {
+            let plan = plan_layers(&geoms, alg).unwrap();
+            for l in &plan.layers {
+                validate(&l.graph, &l.walk).unwrap();
+                assert_eq!(l.metrics.u_turns, 0, "{} {alg}", solid.name());
+                assert_eq!(l.metrics.fast_travels + 1, l.metrics.islands);
+            }
+        }
+    }
+    // a prism keeps its 2.5D lines with shells
+    let geoms = build_geometry_with(
+        &Solid::cube(30.0),
+        &CellSpec::Grid { nx: 8, ny: 8 },
+        1.0,
+        &opts,
+    )
+    .unwrap();
+    let plan = plan_layers(&geoms, "proposed").unwrap();
+    let (sizes, _, _) = file_sizes(&to_path_file(&plan, 3).unwrap()).unwrap();
+    assert_eq!(sizes.repeated_layers, geoms.len() - 1);
 }
