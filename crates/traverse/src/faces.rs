@@ -26,8 +26,10 @@ pub(crate) struct Faces {
     pub seq: Vec<u32>,
     /// Key of each face (see [`face_keys`]), computed when first asked for.
     keys: OnceLock<Vec<u64>>,
-    /// The keys, sorted.
-    sorted: OnceLock<Vec<u64>>,
+    /// The keys as an open-addressing set (power-of-two table, 0 = empty;
+    /// a key 0 is stored as 1, which can only merge two keys' identities
+    /// with the same 2^-64 odds as any hash collision).
+    set: OnceLock<Vec<u64>>,
 }
 
 impl Faces {
@@ -103,7 +105,7 @@ fn compute(g: &Graph) -> Faces {
         start,
         seq,
         keys: OnceLock::new(),
-        sorted: OnceLock::new(),
+        set: OnceLock::new(),
     }
 }
 
@@ -131,14 +133,33 @@ pub(crate) fn face_keys(g: &Graph) -> &[u64] {
     })
 }
 
-/// [`face_keys`], sorted (for membership tests by binary search).
-pub(crate) fn sorted_face_keys(g: &Graph) -> &[u64] {
+/// Whether `g` has a face with key `k` (see [`face_keys`]).
+pub(crate) fn has_face_key(g: &Graph, k: u64) -> bool {
     let fs = faces(g);
-    fs.sorted.get_or_init(|| {
-        let mut k = face_keys(g).to_vec();
-        k.sort_unstable();
-        k
-    })
+    let set = fs.set.get_or_init(|| {
+        let keys = face_keys(g);
+        let cap = (2 * keys.len()).next_power_of_two().max(16);
+        let mut t = vec![0u64; cap];
+        for &k in keys {
+            let k = k.max(1);
+            let mut i = (k as usize) & (cap - 1);
+            while t[i] != 0 && t[i] != k {
+                i = (i + 1) & (cap - 1);
+            }
+            t[i] = k;
+        }
+        t
+    });
+    let k = k.max(1);
+    let mask = set.len() - 1;
+    let mut i = (k as usize) & mask;
+    loop {
+        match set[i] {
+            0 => return false,
+            x if x == k => return true,
+            _ => i = (i + 1) & mask,
+        }
+    }
 }
 
 fn cyclic_key(ids: &[u32]) -> u64 {

@@ -71,14 +71,11 @@ pub fn grid_merged(n: usize, k: usize) -> Graph {
     Graph::new(nodes, edges).expect("a subgraph of a grid is simple")
 }
 
-/// Id base of the boundary nodes of [`disc_grid`].
-pub const DISC_BOUNDARY_ID: NodeId = 1 << 24;
-
 /// A layer of a grid-celled disc, like a sphere sliced with square cells:
 /// the n x n grid centred on the origin, clipped to the disc of radius
 /// `radius`. Grid corners inside keep their grid ids; where a grid edge
 /// leaves the disc a boundary node is put on the circle with id
-/// [`DISC_BOUNDARY_ID`] + that grid edge's index, a topological identity
+/// (n + 1)^2 + that grid edge's index, a topological identity
 /// that persists (while it moves) from layer to layer as long as the circle
 /// crosses the same grid edge; boundary nodes are joined around the circle.
 pub fn disc_grid(n: usize, radius: f64) -> Graph {
@@ -110,7 +107,7 @@ pub fn disc_grid(n: usize, radius: f64) -> Graph {
                 let qc = pi.x * pi.x + pi.y * pi.y - radius * radius;
                 let t = (-qb + (qb * qb - 4.0 * qa * qc).max(0.0).sqrt()) / (2.0 * qa);
                 let q = Point::new(pi.x + t * dx, pi.y + t * dy);
-                let id = DISC_BOUNDARY_ID + i as NodeId;
+                let id = ((n + 1) * (n + 1) + i) as NodeId;
                 nodes.push((id, q));
                 edges.push((ai, id));
                 ring.push((q.y.atan2(q.x), id));

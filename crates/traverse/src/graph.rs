@@ -173,7 +173,7 @@ impl Graph {
         }
         let n = ids.len();
         let max_id = ids.iter().copied().max().unwrap_or(0) as usize;
-        let index = if max_id < 4 * n + 64 {
+        let index = if max_id < 16 * n + 1024 {
             let mut t = vec![NIL; max_id + 1];
             for (i, &id) in ids.iter().enumerate() {
                 if t[id as usize] != NIL {

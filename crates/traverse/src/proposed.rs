@@ -54,7 +54,7 @@
 
 use crate::components::{forced_u_turns, plan_by_component};
 use crate::converter::finish_pieces;
-use crate::faces::{face_keys, faces, sorted_face_keys};
+use crate::faces::{face_keys, faces, has_face_key};
 use crate::graph::{Graph, NIL};
 use crate::hierholzer::Pick;
 use crate::{Error, LayerUpdater, Planned, Point, Step, Traversal, Walk};
@@ -87,13 +87,12 @@ fn changed_nodes(prev: &Graph, next: &Graph, stats: &mut UpdateStats) -> Vec<boo
         stats.cells = f;
         return vec![false; next.node_count()];
     }
-    let pk = sorted_face_keys(prev);
     let nk = face_keys(next);
     let fs = faces(next);
     let mut unchanged = vec![false; next.node_count()];
     let mut face_unchanged = vec![false; fs.len()];
     for (f, k) in nk.iter().enumerate() {
-        if pk.binary_search(k).is_ok() {
+        if has_face_key(prev, *k) {
             face_unchanged[f] = true;
             stats.unchanged_cells += 1;
             for &d in fs.darts(f as u32) {
