@@ -15,8 +15,8 @@
 
 use criterion::{black_box, BenchmarkId, Criterion, Throughput};
 use gcz_entropy::{
-    decode_ints_adaptive, decode_ints_static, encode_ints_adaptive, encode_ints_adaptive_with,
-    encode_ints_order0, encode_ints_static, StreamConfig,
+    decode_ints_adaptive, decode_ints_order0, decode_ints_static, encode_ints_adaptive,
+    encode_ints_adaptive_with, encode_ints_order0, encode_ints_static, StreamConfig,
 };
 use std::io::Write;
 use std::path::PathBuf;
@@ -189,6 +189,98 @@ fn varints(vals: &[i64]) -> Vec<u8> {
     out
 }
 
+fn unvarints(buf: &[u8], out: &mut Vec<i64>) {
+    let mut u = 0u64;
+    let mut shift = 0;
+    for &b in buf {
+        u |= ((b & 0x7F) as u64) << shift;
+        if b & 0x80 == 0 {
+            out.push(((u >> 1) as i64) ^ -((u & 1) as i64));
+            u = 0;
+            shift = 0;
+        } else {
+            shift += 7;
+        }
+    }
+}
+
+/// CPU time of this thread in seconds (utime + stime from /proc), so the
+/// speed table means something on a machine shared with other jobs.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split(' ').collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
+/// Million values per CPU second of `f` (which handles `n` values).
+fn mvals_per_cpu_s(n: usize, mut f: impl FnMut()) -> Option<f64> {
+    f();
+    let t0 = cpu_seconds()?;
+    let mut iters = 0u64;
+    loop {
+        f();
+        iters += 1;
+        let t = cpu_seconds()? - t0;
+        if t >= 1.0 {
+            return Some(n as f64 * iters as f64 / t / 1e6);
+        }
+    }
+}
+
+fn speed_table(s: &Streams) {
+    println!("speed, million values per CPU second (1 thread; /proc utime+stime):");
+    println!(
+        "{:<10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>12}",
+        "stream",
+        "adapt-enc",
+        "adapt-dec",
+        "order0-enc",
+        "order0-dec",
+        "static-enc",
+        "static-dec",
+        "zstd19v-dec"
+    );
+    for (name, vals) in [("x_delta", &s.x), ("e_delta", &s.e)] {
+        let n = vals.len();
+        let a = encode_ints_adaptive(vals);
+        let o = encode_ints_order0(vals);
+        let st = encode_ints_static(vals);
+        let z = zstd::bulk::compress(&varints(vals), 19).unwrap_or_default();
+        let mut out = Vec::with_capacity(n);
+        let fmt = |x: Option<f64>| x.map(|v| format!("{v:.1}")).unwrap_or_else(|| "n/a".into());
+        let ae = fmt(mvals_per_cpu_s(n, || {
+            black_box(encode_ints_adaptive(black_box(vals)));
+        }));
+        let ad = fmt(mvals_per_cpu_s(n, || {
+            out.clear();
+            decode_ints_adaptive(black_box(&a), n, &mut out).unwrap();
+        }));
+        let oe = fmt(mvals_per_cpu_s(n, || {
+            black_box(encode_ints_order0(black_box(vals)));
+        }));
+        let od = fmt(mvals_per_cpu_s(n, || {
+            out.clear();
+            decode_ints_order0(black_box(&o), n, &mut out).unwrap();
+        }));
+        let se = fmt(mvals_per_cpu_s(n, || {
+            black_box(encode_ints_static(black_box(vals)));
+        }));
+        let sd = fmt(mvals_per_cpu_s(n, || {
+            out.clear();
+            decode_ints_static(black_box(&st), n, &mut out).unwrap();
+        }));
+        let zd = fmt(mvals_per_cpu_s(n, || {
+            out.clear();
+            let raw = zstd::bulk::decompress(black_box(&z), n * 10).unwrap();
+            unvarints(&raw, &mut out);
+        }));
+        println!("{name:<10} {ae:>10} {ad:>10} {oe:>10} {od:>10} {se:>10} {sd:>10} {zd:>12}");
+    }
+    println!();
+}
+
 fn xz_size(data: &[u8]) -> Option<usize> {
     let mut child = Command::new("xz")
         .args(["-9e", "-c", "--format=xz"])
@@ -310,6 +402,9 @@ fn bench(c: &mut Criterion, s: &Streams) {
 fn main() {
     let s = load();
     size_table(&s);
+    if std::env::var_os("GCZ_BENCH_NO_SPEED_TABLE").is_none() {
+        speed_table(&s);
+    }
     let mut c = Criterion::default()
         .warm_up_time(std::time::Duration::from_millis(500))
         .measurement_time(std::time::Duration::from_secs(2))

@@ -3,8 +3,9 @@
 //! A value is binarised as
 //! 1. a *nonzero* flag,
 //! 2. for signed values, a *sign* flag,
-//! 3. the *bucket* `k = floor(log2 |v|)` (0..=63) through a 6-bit
-//!    [`BitTree`](crate::BitTree)-style tree,
+//! 3. the *bucket* `k = floor(log2 |v|)` (0..=63) through a 5-bit
+//!    [`BitTree`](crate::BitTree)-style tree over `min(k, 31)`, with 6 raw
+//!    bits of `k - 31` after the escape value 31,
 //! 4. the `k` mantissa bits below the leading one: the top two are coded
 //!    with models indexed by the bucket (and the first bit), the rest as raw
 //!    bits (cheap: one division per 16 bits in the decoder).
@@ -22,7 +23,7 @@ const CODED_MANTISSA_BITS: u32 = 2;
 struct Ctx {
     nonzero: BitModel,
     sign: BitModel,
-    bucket: [BitModel; 64],
+    bucket: [BitModel; 32],
     m1: [BitModel; 64],
     m2: [BitModel; 128],
 }
@@ -32,7 +33,7 @@ impl Ctx {
         Ctx {
             nonzero: BitModel::new(),
             sign: BitModel::new(),
-            bucket: [BitModel::new(); 64],
+            bucket: [BitModel::new(); 32],
             m1: [BitModel::new(); 64],
             m2: [BitModel::new(); 128],
         }
@@ -42,12 +43,17 @@ impl Ctx {
     fn encode_mag(&mut self, enc: &mut RangeEncoder, mag: u64) {
         debug_assert!(mag != 0);
         let k = 63 - mag.leading_zeros();
-        // 6-bit tree over k.
+        // 5-bit tree over min(k, 31); k >= 31 (|v| >= 2^31) escapes to 6
+        // raw bits of k - 31.
+        let kk = k.min(31);
         let mut m = 1usize;
-        for i in (0..6).rev() {
-            let bit = (k >> i) & 1 != 0;
-            enc.encode_bit(&mut self.bucket[m & 63], bit);
+        for i in (0..5).rev() {
+            let bit = (kk >> i) & 1 != 0;
+            enc.encode_bit(&mut self.bucket[m & 31], bit);
             m = (m << 1) | bit as usize;
+        }
+        if kk == 31 {
+            enc.encode_direct((k - 31) as u64, 6);
         }
         let rest = mag ^ (1u64 << k);
         if k >= 1 {
@@ -66,11 +72,15 @@ impl Ctx {
     #[inline(always)]
     fn decode_mag(&mut self, dec: &mut RangeDecoder<'_>) -> u64 {
         let mut m = 1usize;
-        for _ in 0..6 {
-            let bit = dec.decode_bit(&mut self.bucket[m & 63]);
+        for _ in 0..5 {
+            let bit = dec.decode_bit(&mut self.bucket[m & 31]);
             m = (m << 1) | bit as usize;
         }
-        let k = (m - 64) as u32;
+        let mut k = (m - 32) as u32;
+        if k == 31 {
+            // Valid streams have k - 31 <= 32; clamp corrupt ones.
+            k = (31 + dec.decode_direct(6) as u32).min(63);
+        }
         let mut mag = 1u64;
         if k >= 1 {
             let b1 = dec.decode_bit(&mut self.m1[k as usize & 63]);

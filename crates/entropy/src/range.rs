@@ -17,16 +17,16 @@ pub(crate) const PROB_BITS: u32 = 15;
 const PROB_ONE: u16 = 1 << PROB_BITS;
 const TOP: u32 = 1 << 24;
 /// Adaptation shift of the fast half of a [`BitModel`].
-const FAST_SHIFT: u32 = 4;
+const FAST_SHIFT: u32 = 3;
 /// Adaptation shift of the slow half of a [`BitModel`].
-const SLOW_SHIFT: u32 = 7;
+const SLOW_SHIFT: u32 = 6;
 
 /// An adaptive probability for one binary decision.
 ///
-/// It keeps two estimates of P(bit = 0), one adapting fast (shift 4) and one
-/// slowly (shift 7), and codes with their mean. This follows short bursts
+/// It keeps two estimates of P(bit = 0), one adapting fast (shift 3) and one
+/// slowly (shift 6), and codes with their mean. This follows short bursts
 /// and still converges close to a skewed stationary probability (the
-/// cheapest a bit can get is about 0.003 bits).
+/// cheapest a bit can get is about 0.0015 bits).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BitModel {
     fast: u16,
@@ -49,7 +49,7 @@ impl BitModel {
     }
 
     /// Current probability of a 0 bit, scaled to `1 << 15`; always in
-    /// `[71, 32768 - 71]`.
+    /// `[35, 32768 - 35]`.
     #[inline(always)]
     pub fn p0(&self) -> u32 {
         (self.fast as u32 + self.slow as u32) >> 1
@@ -57,13 +57,16 @@ impl BitModel {
 
     #[inline(always)]
     fn update(&mut self, bit: bool) {
-        if bit {
-            self.fast -= self.fast >> FAST_SHIFT;
-            self.slow -= self.slow >> SLOW_SHIFT;
-        } else {
-            self.fast += (PROB_ONE - self.fast) >> FAST_SHIFT;
-            self.slow += (PROB_ONE - self.slow) >> SLOW_SHIFT;
-        }
+        // Both outcomes computed, then selected: compiles to conditional
+        // moves instead of an unpredictable branch.
+        let (f, s) = (self.fast, self.slow);
+        let (f1, s1) = (f - (f >> FAST_SHIFT), s - (s >> SLOW_SHIFT));
+        let (f0, s0) = (
+            f + ((PROB_ONE - f) >> FAST_SHIFT),
+            s + ((PROB_ONE - s) >> SLOW_SHIFT),
+        );
+        self.fast = if bit { f1 } else { f0 };
+        self.slow = if bit { s1 } else { s0 };
     }
 
     /// Estimated cost in bits of coding `bit` with this model now (for
@@ -150,12 +153,9 @@ impl RangeEncoder {
     #[inline(always)]
     pub fn encode_bit(&mut self, m: &mut BitModel, bit: bool) {
         let bound = (self.range >> PROB_BITS) * m.p0();
-        if bit {
-            self.low += bound as u64;
-            self.range -= bound;
-        } else {
-            self.range = bound;
-        }
+        let mask = (bit as u64).wrapping_neg();
+        self.low += bound as u64 & mask;
+        self.range = if bit { self.range - bound } else { bound };
         m.update(bit);
         self.normalize();
     }
@@ -262,12 +262,9 @@ impl<'a> RangeDecoder<'a> {
     pub fn decode_bit(&mut self, m: &mut BitModel) -> bool {
         let bound = (self.range >> PROB_BITS) * m.p0();
         let bit = self.code >= bound;
-        if bit {
-            self.code = self.code.wrapping_sub(bound);
-            self.range -= bound;
-        } else {
-            self.range = bound;
-        }
+        let mask = (bit as u32).wrapping_neg();
+        self.code = self.code.wrapping_sub(bound & mask);
+        self.range = if bit { self.range - bound } else { bound };
         m.update(bit);
         self.normalize();
         bit
@@ -477,10 +474,10 @@ mod tests {
         for _ in 0..10_000 {
             m.update(true);
         }
-        assert!(m.p0() >= 64, "{}", m.p0());
+        assert!(m.p0() >= 32, "{}", m.p0());
         for _ in 0..10_000 {
             m.update(false);
         }
-        assert!(m.p0() <= (1 << PROB_BITS) - 64, "{}", m.p0());
+        assert!(m.p0() <= (1 << PROB_BITS) - 32, "{}", m.p0());
     }
 }

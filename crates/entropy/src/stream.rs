@@ -194,7 +194,7 @@ impl Default for StreamConfig {
     fn default() -> Self {
         StreamConfig {
             match_min_len: 2,
-            match_log2: 16,
+            match_log2: 14,
             rep_order: 1,
             rep_log2: 12,
         }
