@@ -76,6 +76,46 @@ pub struct UpdateStats {
     pub subpaths: usize,
     /// Subpaths started from left-over connections.
     pub new_subpaths: usize,
+    /// The next layer is the same drawing as the previous one and the
+    /// previous walk was a U-turn-free closed walk of it: the walk was only
+    /// re-started (what Algorithms 5-7 give then, without computing cells;
+    /// `cells` and `unchanged_cells` are then 0).
+    pub identical: bool,
+}
+
+/// The identical-layer shortcut: a single closed, U-turn-free walk that is
+/// valid for `g` is re-started at the node nearest to `start`.
+fn reuse_identical(g: &Graph, walk: &Walk, start: Option<Point>) -> Option<Vec<u32>> {
+    let mut seq: Vec<u32> = Vec::with_capacity(walk.steps.len());
+    let mut used = vec![0u8; g.edge_count()];
+    for st in &walk.steps {
+        let Step::Node(id) = *st else { return None };
+        let v = g.index_of(id)?;
+        if let Some(&p) = seq.last() {
+            let e = g.edge_between(p, v)? as usize;
+            if used[e] == 2 {
+                return None;
+            }
+            used[e] += 1;
+            if seq.len() >= 2 && seq[seq.len() - 2] == v {
+                return None;
+            }
+        }
+        seq.push(v);
+    }
+    if seq.len() < 3 || seq[0] != seq[seq.len() - 1] || used.iter().any(|&u| u != 2) {
+        return None;
+    }
+    if seq[1] == seq[seq.len() - 2] && g.deg(seq[0]) > 1 {
+        // a U-turn at the join; leave it to the general path
+        return None;
+    }
+    // the start the component planner would choose
+    let s = match start {
+        Some(p) => g.nearest(p, |_| true)?,
+        None => (0..g.node_count() as u32).find(|&v| g.deg(v) > 0)?,
+    };
+    Some(crate::transitions::finish(seq, s, g.node_count()))
 }
 
 /// Algorithm 5: changed nodes of `next` (by internal index).
@@ -261,6 +301,28 @@ impl Proposed {
         start: Option<Point>,
     ) -> Result<(Planned, UpdateStats), Error> {
         let mut stats = UpdateStats::default();
+        if prev_graph.same_drawing(next) {
+            if let Some(seq) = reuse_identical(next, prev_walk, start) {
+                stats.identical = true;
+                stats.subpaths = 1;
+                stats.reused_steps = seq.len() - 1;
+                let walk = Walk {
+                    steps: seq
+                        .iter()
+                        .map(|&v| Step::Node(next.ids[v as usize]))
+                        .collect(),
+                };
+                let forced = forced_u_turns(next, &walk);
+                return Ok((
+                    Planned {
+                        walk,
+                        u_turns_before_fallback: 0,
+                        forced_u_turns: forced,
+                    },
+                    stats,
+                ));
+            }
+        }
         let changed = changed_nodes(prev_graph, next, &mut stats);
         let mut used = vec![0u8; next.edge_count()];
         let mut subpaths = break_walk(next, prev_walk, &changed, &mut used);
@@ -392,7 +454,25 @@ mod tests {
             .unwrap();
         assert_eq!(p.walk, w0);
         assert_eq!(st.reused_steps, 2 * g.edge_count());
-        assert_eq!(st.unchanged_cells, st.cells);
+        assert!(st.identical);
+        // the general path (a copy with one node moved a hair is another
+        // drawing whose cells are all unchanged) gives the same walk
+        let (mut nodes, edges): (Vec<_>, Vec<_>) = (g.nodes().collect(), g.edges().collect());
+        nodes[5].1.x += 1e-9;
+        let g2 = Graph::new(nodes, edges).unwrap();
+        let (p2, st2) = Proposed
+            .update_report(&g, &w0, &g2, g.position(w0.last().unwrap()))
+            .unwrap();
+        assert!(!st2.identical);
+        assert_eq!(st2.unchanged_cells, st2.cells);
+        assert_eq!(p2.walk, w0);
+        // started elsewhere, it is the same walk re-started
+        let (p3, _) = Proposed
+            .update_report(&g, &w0, &g1, Some(Point::new(3.0, 3.0)))
+            .unwrap();
+        assert_eq!(p3.walk.first(), Some(crate::generate::grid_id(6, 3, 3)));
+        validate(&g1, &p3.walk).unwrap();
+        assert_eq!(metrics(&g1, &p3.walk).u_turns, 0);
     }
 
     #[test]

@@ -300,3 +300,24 @@ fn proposed_through_a_sliced_sphere() {
     // most of each walk is taken over from the layer below
     assert!(reused * 10 > total * 6, "reused {reused} of {total}");
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// Graph JSON with bytes flipped: parsing fails cleanly or gives a graph
+    /// every algorithm handles (what the fuzz target checks at scale).
+    #[test]
+    fn corrupted_json_never_panics(g in graph_strategy(15), flips in proptest::collection::vec((any::<usize>(), any::<u8>()), 0..6)) {
+        let mut bytes = gcz_traverse::json::graph_to_json(&g).into_bytes();
+        for (i, b) in flips {
+            let n = bytes.len();
+            bytes[i % n] = b;
+        }
+        if let Ok(g2) = gcz_traverse::json::parse_graph(&bytes) {
+            for name in ALGORITHMS {
+                let w = by_name(name).unwrap().plan(&g2, None).unwrap();
+                prop_assert!(validate(&g2, &w).is_ok());
+            }
+        }
+    }
+}
