@@ -114,6 +114,9 @@ impl CellSpec {
                 if nx == 0 || ny == 0 || nx > MAX_GRID || ny > MAX_GRID {
                     return Err(bad(&format!("grid sides must be 1..={MAX_GRID}")));
                 }
+                if nx * ny > MAX_GRID_CELLS {
+                    return Err(bad(&format!("at most {MAX_GRID_CELLS} grid cells")));
+                }
                 Ok(CellSpec::Grid { nx, ny })
             }
             _ => Err(bad("unknown pattern (random, grid)")),
@@ -141,8 +144,14 @@ impl CellSpec {
     }
 }
 
+/// Neighbours kept per site, nearest first (memory stays `N * NEAR_KEEP`);
+/// a cell whose security radius reaches past them is finished by brute force.
+pub const NEAR_KEEP: usize = 192;
+
 /// Largest number of random sites accepted.
 pub const MAX_SITES: usize = 5000;
+/// Most grid cells accepted.
+pub const MAX_GRID_CELLS: usize = 250_000;
 /// Largest grid side accepted.
 pub const MAX_GRID: usize = 1000;
 
@@ -260,13 +269,19 @@ impl Cells {
                         p
                     })
                     .collect();
+                let cmp = |a: &(f64, u32), b: &(f64, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
                 let near = (0..count)
                     .map(|i| {
                         let mut v: Vec<(f64, u32)> = (0..count)
                             .filter(|&j| j != i)
                             .map(|j| (d3(sites[i], sites[j]), j as u32))
                             .collect();
-                        v.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                        if v.len() > NEAR_KEEP {
+                            v.select_nth_unstable_by(NEAR_KEEP, cmp);
+                            v.truncate(NEAR_KEEP);
+                            v.shrink_to_fit();
+                        }
+                        v.sort_by(cmp);
                         v
                     })
                     .collect();
@@ -581,21 +596,40 @@ pub fn power_diagram(
                 .sqrt()
         };
         let mut r = radius(&poly);
-        for &(dij, j) in &near[i] {
-            if dij >= 2.0 * r {
-                break;
-            }
+        let mut done = false;
+        let mut cut = |j: u32, poly: &mut Poly, tmp: &mut Poly| {
             let sj = sites[j as usize];
             let wj = (h - sj[2]).powi(2);
             let cj = sj[0] * sj[0] + sj[1] * sj[1] + wj;
             // pow_i <= pow_j  <=>  2 (s_j - s_i) . p <= c_j - c_i
             let a = [2.0 * (sj[0] - si[0]), 2.0 * (sj[1] - si[1])];
-            clip(&poly, a, cj - ci, j, &mut tmp);
-            std::mem::swap(&mut poly, &mut tmp);
+            clip(poly, a, cj - ci, j, tmp);
+            std::mem::swap(poly, tmp);
+        };
+        for &(dij, j) in &near[i] {
+            if dij >= 2.0 * r {
+                done = true;
+                break;
+            }
+            cut(j, &mut poly, &mut tmp);
             if poly.is_empty() {
+                done = true;
                 break;
             }
             r = radius(&poly);
+        }
+        if !done && near[i].len() + 1 < sites.len() {
+            // the kept neighbours did not settle the cell: every other site
+            let mut skip = vec![false; sites.len()];
+            skip[i] = true;
+            for &(_, j) in &near[i] {
+                skip[j as usize] = true;
+            }
+            for j in 0..sites.len() {
+                if !skip[j] && !poly.is_empty() {
+                    cut(j as u32, &mut poly, &mut tmp);
+                }
+            }
         }
         if poly.is_empty() {
             continue;
@@ -845,6 +879,53 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn truncated_neighbour_lists_fall_back_to_all_sites() {
+        // more sites than NEAR_KEEP, crowded in one corner plus a few far
+        // ones whose cells need distant neighbours
+        let mut sites: Vec<[f64; 3]> = Vec::new();
+        let mut rng = SplitMix64(9);
+        for _ in 0..400 {
+            sites.push([
+                rng.next_f64() * 3.0,
+                rng.next_f64() * 3.0,
+                rng.next_f64() * 30.0,
+            ]);
+        }
+        for k in 0..5 {
+            sites.push([29.0, 6.0 * k as f64, 15.0]);
+        }
+        let cmp = |a: &(f64, u32), b: &(f64, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+        let near: Vec<Vec<(f64, u32)>> = (0..sites.len())
+            .map(|i| {
+                let mut v: Vec<(f64, u32)> = (0..sites.len())
+                    .filter(|&j| j != i)
+                    .map(|j| (d3(sites[i], sites[j]), j as u32))
+                    .collect();
+                v.sort_by(cmp);
+                v.truncate(NEAR_KEEP);
+                v
+            })
+            .collect();
+        let full: Vec<Vec<(f64, u32)>> = (0..sites.len())
+            .map(|i| {
+                let mut v: Vec<(f64, u32)> = (0..sites.len())
+                    .filter(|&j| j != i)
+                    .map(|j| (d3(sites[i], sites[j]), j as u32))
+                    .collect();
+                v.sort_by(cmp);
+                v
+            })
+            .collect();
+        let outer = [[-2.5, -2.5], [32.5, 32.5]];
+        let a = power_diagram(&sites, &near, outer, 15.0);
+        let b = power_diagram(&sites, &full, outer, 15.0);
+        let ka: std::collections::BTreeSet<VKey> = a.verts.iter().map(|v| v.0).collect();
+        let kb: std::collections::BTreeSet<VKey> = b.verts.iter().map(|v| v.0).collect();
+        assert_eq!(ka, kb);
+        assert_eq!(a.edges.len(), b.edges.len());
     }
 
     #[test]

@@ -68,6 +68,10 @@ pub fn build_geometry(
     build_geometry_with(solid, spec, layer_height, &GeomOptions::default())
 }
 
+/// Most nodes (summed over layers) a print may have: the layer graphs are
+/// kept in memory (about 100 bytes a node), so this bounds memory near 1 GB.
+pub const MAX_TOTAL_NODES: usize = 10_000_000;
+
 /// Options of [`build_geometry_with`].
 #[derive(Clone, Copy, Debug, Default)]
 pub struct GeomOptions<'a> {
@@ -127,6 +131,7 @@ pub fn build_geometry_with(
     // one cached graph per pattern for prisms with grid cells
     let mut first: [Option<LayerGraph>; 2] = [None, None];
     let mut printed = 0usize;
+    let mut total_nodes = 0usize;
     for (sec, &(z_cut, z)) in sections.iter().zip(&heights) {
         if sec.rings.is_empty() {
             continue;
@@ -158,6 +163,18 @@ pub fn build_geometry_with(
                 g
             }
         };
+        total_nodes += graph.nodes.len();
+        // a prism's layers are all alike: refuse early from the first one
+        let estimate = if solid.is_prism() && base_layers == 0 {
+            graph.nodes.len().saturating_mul(heights.len())
+        } else {
+            total_nodes
+        };
+        if total_nodes.max(estimate) > MAX_TOTAL_NODES {
+            return Err(PlanError::Invalid(format!(
+                "the print would have more than {MAX_TOTAL_NODES} nodes over its layers (reached at z={z:.3}); use fewer cells or thicker layers"
+            )));
+        }
         let keys: Vec<_> = graph.nodes.iter().map(|n| n.0).collect();
         let numbers = numbering.assign(&keys);
         out.push(LayerGeom {

@@ -186,6 +186,14 @@ fn bad_layer_height_is_an_error() {
     .is_err());
     assert!(build_geometry(&Solid::cube(30.0), &CellSpec::Grid { nx: 2, ny: 2 }, 1e-6).is_err());
     assert!(plan_layers(&[], "nope").is_err());
+    // too many nodes over the print: refused, not allocated
+    let e = build_geometry(
+        &Solid::cube(30.0),
+        &CellSpec::Grid { nx: 400, ny: 400 },
+        0.1,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("nodes"), "{e}");
 }
 
 #[test]
