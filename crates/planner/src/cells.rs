@@ -597,7 +597,7 @@ pub fn power_diagram(
         };
         let mut r = radius(&poly);
         let mut done = false;
-        let mut cut = |j: u32, poly: &mut Poly, tmp: &mut Poly| {
+        let cut = |j: u32, poly: &mut Poly, tmp: &mut Poly| {
             let sj = sites[j as usize];
             let wj = (h - sj[2]).powi(2);
             let cj = sj[0] * sj[0] + sj[1] * sj[1] + wj;
@@ -625,8 +625,8 @@ pub fn power_diagram(
             for &(_, j) in &near[i] {
                 skip[j as usize] = true;
             }
-            for j in 0..sites.len() {
-                if !skip[j] && !poly.is_empty() {
+            for (j, &sk) in skip.iter().enumerate() {
+                if !sk && !poly.is_empty() {
                     cut(j as u32, &mut poly, &mut tmp);
                 }
             }
