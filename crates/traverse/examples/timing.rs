@@ -1,24 +1,19 @@
-//! Per-algorithm timing in CPU time of this thread (Linux
-//! /proc/thread-self/schedstat, so other processes on a loaded machine do
-//! not count; wall time elsewhere), best of 7 batches:
+//! Per-algorithm timing in CPU time of this thread
+//! (CLOCK_THREAD_CPUTIME_ID), best of 7 batches:
 //! `cargo run --release -p gcz-traverse --example timing [iterations]`.
 use gcz_traverse::proposed::Proposed;
 use gcz_traverse::{by_name, generate, metrics, Graph, LayerUpdater, Traversal, ALGORITHMS};
-use std::time::Instant;
 
-/// This thread's CPU time in seconds (wall time if unavailable).
+/// This thread's CPU time in seconds (CLOCK_THREAD_CPUTIME_ID: precise,
+/// and other processes on a loaded machine do not count).
 fn now() -> f64 {
-    if let Ok(s) = std::fs::read_to_string("/proc/thread-self/schedstat") {
-        if let Some(ns) = s
-            .split_whitespace()
-            .next()
-            .and_then(|x| x.parse::<f64>().ok())
-        {
-            return ns * 1e-9;
-        }
-    }
-    thread_local!(static T0: Instant = Instant::now());
-    T0.with(|t| t.elapsed().as_secs_f64())
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec we own.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
 }
 
 /// Best per-call time (s) of `f` on fresh clones of `g` (clone cost removed).
