@@ -26,6 +26,16 @@
 //! by one [`Step::Travel`] each, and a walk starts at the node nearest to the
 //! `start` point (where the previous layer ended, thesis 4.7.1).
 //!
+//! Guarantees (tested): every walk passes [`validate`]; all but the two
+//! naive algorithms make no travel inside a component; modified-hierholzer,
+//! converter and proposed leave only forced U-turns (one per degree-1 node
+//! not at a walk's start), so none on graphs of minimum degree 2 (the proof
+//! is in the `transitions` module). [`Traversal::plan_report`] says how many
+//! U-turns an algorithm left before its fallback and how many are forced.
+//! [`json`] reads and writes the `gcz plan-graph` format, [`generate`] makes
+//! grids, sliced discs, random planar and random graphs and the thesis's
+//! example graphs.
+//!
 //! ```
 //! use gcz_traverse::{by_name, generate, metrics, validate};
 //!

@@ -212,6 +212,17 @@ fn grids_planar_and_disconnected_graphs() {
     ]);
     edges.extend([(5000, 5001), (5001, 5002), (5002, 5000)]);
     cases.push(Graph::new(nodes, edges).unwrap());
+    // the thesis's worked examples (Figure 3.1's graph has a spur 4-7)
+    use gcz_traverse::generate::thesis;
+    cases.extend([
+        thesis::figure_3_1(),
+        thesis::converter_example(),
+        thesis::layer0(),
+        thesis::layer1(),
+        thesis::two_squares(),
+        generate::disc_grid(12, 5.3),
+        generate::grid_merged(8, 3),
+    ]);
     for g in &cases {
         let comps = g.component_count();
         for name in ALGORITHMS {
@@ -225,7 +236,10 @@ fn grids_planar_and_disconnected_graphs() {
                 assert_eq!(m.fast_travels, comps - 1, "{name}");
             }
             if ["modified-hierholzer", "converter", "proposed"].contains(name) {
-                assert_eq!(m.u_turns, 0, "{name}");
+                assert_eq!(m.u_turns, p.forced_u_turns, "{name}");
+                if g.leaves().is_empty() {
+                    assert_eq!(m.u_turns, 0, "{name}");
+                }
             }
         }
     }
