@@ -6,9 +6,9 @@
 //! handful of values. An order-0 integer model cannot see that, LZ coders
 //! (zstd, xz) can. [`IntStreamModel`] codes each value as
 //! 1. "equals the [`MatchModel`]'s prediction" (an LZ-style pointer into the
-//!    stream's own history, found by hashing the last two values and kept
-//!    going across single misses), an adaptive flag whose context is the
-//!    match length and the last two outcomes; else
+//!    stream's own history, found by hashing the last two and the last
+//!    eight values and kept going across single misses), an adaptive flag
+//!    whose context is the match length and the last two outcomes; else
 //! 2. "equals the [`RepeatPredictor`]'s guess" (the value that followed the
 //!    previous value last time), if that guess differs; else
 //! 3. the value itself with an [`IntModel`] whose context is the bucket and
@@ -88,24 +88,34 @@ impl RepeatPredictor {
 #[derive(Clone, Debug)]
 pub struct MatchModel {
     hist: Vec<i64>,
-    /// Hash of the last `min_len` values -> history position after them (+1; 0 = empty).
+    /// Hash of the last `min_len` values -> history position after them (0 = empty).
     table: Vec<u32>,
+    /// Same for the last [`LONG_LEN`] values, to find long matches that the
+    /// short hash (which only remembers the latest occurrence) misses.
+    long: Vec<u32>,
     mask: usize,
     min_len: usize,
     ptr: usize,
     len: usize,
 }
 
+/// Context length of the match model's second hash.
+const LONG_LEN: usize = 8;
+/// Longest match verified backwards.
+const MAX_VERIFY: usize = 32;
+
 impl MatchModel {
-    /// `1 << log2_size` hash slots (4 bytes each; clamped to 4..=24), hash
-    /// over the last `min_len` values (clamped to 1..=8). The history grows
-    /// by 8 bytes per coded value, so the caller's bound on the value count
+    /// `1 << log2_size` hash slots in each of two tables (4 bytes each;
+    /// clamped to 4..=24), the first over the last `min_len` values
+    /// (clamped to 1..=8), the second over the last 8. The history grows by
+    /// 8 bytes per coded value, so the caller's bound on the value count
     /// bounds it.
     pub fn new(log2_size: u32, min_len: usize) -> Self {
         let size = 1usize << log2_size.clamp(4, 24);
         MatchModel {
             hist: Vec::new(),
             table: vec![0; size],
+            long: vec![0; size],
             mask: size - 1,
             min_len: min_len.clamp(1, 8),
             ptr: 0,
@@ -114,13 +124,13 @@ impl MatchModel {
     }
 
     #[inline(always)]
-    fn ctx_hash(&self) -> Option<usize> {
+    fn hash_of(&self, k: usize) -> Option<usize> {
         let n = self.hist.len();
-        if n < self.min_len {
+        if n < k {
             return None;
         }
-        let mut h = self.min_len as u64;
-        for &v in &self.hist[n - self.min_len..] {
+        let mut h = k as u64;
+        for &v in &self.hist[n - k..] {
             h = mix(h, v);
         }
         Some((h >> 20) as usize & self.mask)
@@ -136,9 +146,21 @@ impl MatchModel {
         }
     }
 
+    /// Length of the common history before `cand` and before the end
+    /// (at most [`MAX_VERIFY`]).
+    #[inline(always)]
+    fn verify(&self, cand: usize) -> usize {
+        let pos = self.hist.len();
+        let mut l = 0;
+        while l < MAX_VERIFY && l < cand && self.hist[cand - 1 - l] == self.hist[pos - 1 - l] {
+            l += 1;
+        }
+        l
+    }
+
     /// Appends `v` to the history and moves the match on. After a miss the
-    /// match keeps going (like LZMA's "rep0" after a literal) unless the
-    /// hash finds a longer verified match.
+    /// match keeps going (like LZMA's "rep0" after a literal) unless a hash
+    /// finds a longer verified match.
     #[inline(always)]
     pub fn update(&mut self, v: i64) {
         if self.ptr > 0 {
@@ -151,24 +173,37 @@ impl MatchModel {
         }
         self.hist.push(v);
         let pos = self.hist.len();
-        if let Some(h) = self.ctx_hash() {
+        if pos > u32::MAX as usize {
+            // Positions no longer fit the tables: stop matching.
+            self.ptr = 0;
+            self.len = 0;
+            return;
+        }
+        if let Some(h) = self.hash_of(LONG_LEN) {
+            if self.len < 2 * LONG_LEN {
+                let cand = self.long[h] as usize;
+                if cand > 0 && cand < pos && cand != self.ptr {
+                    let l = self.verify(cand);
+                    if l >= LONG_LEN && l > self.len {
+                        self.ptr = cand;
+                        self.len = l;
+                    }
+                }
+            }
+            self.long[h] = pos as u32;
+        }
+        if let Some(h) = self.hash_of(self.min_len) {
             if self.len < self.min_len {
                 let cand = self.table[h] as usize;
                 if cand > 0 && cand < pos && cand != self.ptr {
-                    // Verify and measure the match backwards (bounded).
-                    let mut l = 0;
-                    while l < 32 && l < cand && self.hist[cand - 1 - l] == self.hist[pos - 1 - l] {
-                        l += 1;
-                    }
+                    let l = self.verify(cand);
                     if l >= self.min_len && l > self.len {
                         self.ptr = cand;
                         self.len = l;
                     }
                 }
             }
-            if pos <= u32::MAX as usize {
-                self.table[h] = pos as u32;
-            }
+            self.table[h] = pos as u32;
         }
         if self.ptr >= pos {
             self.ptr = 0;
