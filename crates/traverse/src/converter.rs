@@ -28,7 +28,7 @@
 //! - The generator can get stuck (pieces left that touch the main path
 //!   only where no placement avoids a U-turn, or chains that touch it only
 //!   inside). The thesis does not say what then; here the pieces left are
-//!   joined by the transition repair of [`crate::transitions`], which always
+//!   joined by the transition repair of the `transitions` module (src/transitions.rs), which always
 //!   succeeds, so the result has no U-turn at any node of degree >= 2.
 //!
 //! The candidates are found through per-node indexes (chains by end node,

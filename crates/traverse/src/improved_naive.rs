@@ -4,7 +4,7 @@
 //! travel to the nearest node that still has one.
 //!
 //! Cells are the faces of the drawing, boundary included
-//! ([`crate::faces`]). Among several untraversed cells at a node the first
+//! (the `faces` module (src/faces.rs)). Among several untraversed cells at a node the first
 //! counter-clockwise (from the +x axis) is taken. The nearest-node search
 //! stays inside the component; components are visited nearest-first.
 //!

@@ -3,7 +3,7 @@
 //! next cell does not start where the last one ended.
 //!
 //! The cells are the faces of the drawing, the boundary included (see
-//! [`crate::faces`]); tracing every face once covers every edge exactly
+//! the `faces` module (src/faces.rs)); tracing every face once covers every edge exactly
 //! twice. Within a component the cells come in the order they are found
 //! (scanning nodes in input order, neighbours counter-clockwise), except
 //! that the first is a cell at the start node, begun there; each cell

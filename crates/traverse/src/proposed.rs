@@ -17,7 +17,7 @@
 //!
 //! Choices where the text leaves room:
 //! - Cells are the faces of each layer's drawing, boundary included
-//!   ([`crate::faces`]); a cell is identified by its cyclic sequence of node
+//!   (the `faces` module (src/faces.rs)); a cell is identified by its cyclic sequence of node
 //!   ids (counter-clockwise), which is stronger than the thesis's test of
 //!   equal node counts (that misses a cell that traded one neighbour for
 //!   another). Node ids are the caller's and must persist across layers for
@@ -35,7 +35,7 @@
 //!   on its figure, which the text lacks; a unit test replays them).
 //! - Per component, the generator's result is started at the node nearest
 //!   to `start` (4.7.1); whatever the generator cannot join, and any U-turn,
-//!   is handled by the transition repair ([`crate::transitions`]), so the
+//!   is handled by the transition repair (the `transitions` module (src/transitions.rs)), so the
 //!   result has no U-turn at any node of degree >= 2 and no travel inside a
 //!   component.
 //!

@@ -9,7 +9,7 @@
 //! 3. else continue in another cell with an edge at the current node,
 //!    preferring one that is not N.
 //!
-//! Cells are the faces of the drawing, boundary included ([`crate::faces`]);
+//! Cells are the faces of the drawing, boundary included (the `faces` module (src/faces.rs));
 //! each face edge is one copy of the doubled edge, so every edge is
 //! traversed once in each direction. Choices where the text is ambiguous:
 //! the pseudocode tests "an edge into another cell" before "unchanged",
