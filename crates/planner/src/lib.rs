@@ -6,7 +6,8 @@
 //! Voronoi diagram is a 2D power diagram, see [`cells`]); the two are
 //! overlaid into a [`LayerGraph`] whose nodes carry topological identities
 //! ([`NodeKey`]) and compact numbers stable from layer to layer
-//! ([`Numbering`]).
+//! ([`Numbering`]). Solid base layers and perimeter shells are options of
+//! [`plan::build_geometry_with`].
 //!
 //! ```
 //! use gcz_planner::{layer, Cells, CellSpec, Solid};
@@ -17,7 +18,23 @@
 //! let g = layer::build(sec, &cells.diagram(0.05), &cells);
 //! assert_eq!(g.nodes.len(), 81); // the 9 x 9 lattice of an 8 x 8 grid
 //! assert_eq!(g.cells.len(), 64);
+//!
+//! // The whole print: geometry once, then any algorithm of gcz-traverse.
+//! let geoms = gcz_planner::plan::build_geometry(&cube, &CellSpec::Grid { nx: 8, ny: 8 }, 1.0)?;
+//! let p = gcz_planner::plan::plan_layers(&geoms, "proposed")?;
+//! assert_eq!(p.totals.layers, 30);
+//! assert_eq!(p.totals.u_turns, 0);
+//! assert_eq!(p.totals.fast_travels, 30); // one per layer change, none inside a layer
+//! let pf = gcz_planner::plan::to_path_file(&p, 3)?;
+//! let (sizes, _paths_txt, _corners_txt) = gcz_planner::plan::file_sizes(&pf)?;
+//! assert_eq!(sizes.repeated_layers, 29); // a prism with grid cells: 2.5D lines
+//! # Ok::<(), gcz_planner::PlanError>(())
 //! ```
+//!
+//! Also here: orchestration ([`plan`]: layer heights, numbering, walks via
+//! gcz-traverse, the paths.txt/corners.txt model), reports and the thesis's
+//! 16 cases ([`report`]), and an SVG drawing of a layer ([`svg`]). See
+//! crates/planner/README.md for the design and measured numbers.
 
 pub mod cells;
 pub mod geom;

@@ -336,7 +336,10 @@ impl Mesh {
         Ok(Mesh::new(verts, faces))
     }
 
-    pub fn new(verts: Vec<[f64; 3]>, faces: Vec<[u32; 3]>) -> Mesh {
+    /// A mesh from vertices and faces (indices into `verts`; faces naming a
+    /// vertex that does not exist are dropped).
+    pub fn new(verts: Vec<[f64; 3]>, mut faces: Vec<[u32; 3]>) -> Mesh {
+        faces.retain(|f| f.iter().all(|&i| (i as usize) < verts.len()));
         let mut min = [f64::INFINITY; 3];
         let mut max = [f64::NEG_INFINITY; 3];
         for v in &verts {
