@@ -301,6 +301,14 @@ impl<R: Read> Decoder<R> {
         if tag != BLOCK_MAGIC {
             return Err(corrupt(place, "block magic missing"));
         }
+        // The previous block is used up: free its bytes before decoding this
+        // one, so that only one decoded block is held. (Its header and marker
+        // state stay for the chain; `position()` after a failure here fails
+        // too, so it never needs the old bytes.)
+        if let Some(c) = &mut self.cur {
+            c.data = Vec::new();
+            c.layers = None;
+        }
         let mut crc = crc32fast::Hasher::new();
         crc.update(&BLOCK_MAGIC);
         let mut l = [0u8; 4];

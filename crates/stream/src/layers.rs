@@ -59,6 +59,13 @@ fn seeded(seed: Seed, first_z: f64) -> LayerTracker {
     t
 }
 
+/// True unless the line can neither be a marker (first non-blank `;`) nor
+/// carry a Z word: such lines leave the tracker's state unchanged.
+fn may_matter(line: &[u8]) -> bool {
+    let first = line.iter().find(|c| **c != b' ' && **c != b'\t');
+    first == Some(&b';') || memchr::memchr2(b'Z', b'z', line).is_some()
+}
+
 /// Runs the tracker over the block's fed lines; returns the starts and
 /// whether a marker line was seen.
 fn scan(data: &[u8], mid_line: bool, seed: Seed, first_z: f64) -> (Vec<usize>, bool) {
@@ -79,7 +86,9 @@ fn scan(data: &[u8], mid_line: bool, seed: Seed, first_z: f64) -> (Vec<usize>, b
         // start of a MID_LINE block; an unterminated tail after the first line
         // only occurs at the end of the file, where the encoder feeds it.
         let fed = if k == 0 { whole && !mid_line } else { true };
-        if fed {
+        // The tracker only reacts to marker comments (`;` first) and to moves
+        // with a Z word: skip every other line without calling it.
+        if fed && may_matter(line) {
             if probe.starts_layer(line) {
                 has_marker = true;
             }
