@@ -736,8 +736,9 @@ fn insert_loop(m: &mut Main, l: &[u32]) -> bool {
 /// then the walk is started at `s`; whatever the generator could not join
 /// is joined by the transition repair.
 pub(crate) fn convert_closed(g: &Graph, seq: Vec<u32>, s: u32) -> Vec<u32> {
-    if u_turns_in(&seq) == 0 {
-        return crate::transitions::finish(seq, s, g.node_count());
+    let leaf = |v: u32| g.deg(v) == 1;
+    if crate::transitions::avoidable_u_turns(&seq, leaf) == 0 {
+        return crate::transitions::finish(seq, s, g.node_count(), leaf);
     }
     let pieces = break_at_u_turns(&seq);
     finish_pieces(g, pieces, s, &seq)
@@ -752,7 +753,7 @@ pub(crate) fn finish_pieces(
 ) -> Vec<u32> {
     let gen = generate(pieces, g.node_count());
     if gen.left.is_empty() {
-        return crate::transitions::finish(gen.main, s, g.node_count());
+        return crate::transitions::finish(gen.main, s, g.node_count(), |v| g.deg(v) == 1);
     }
     let mut all: Vec<(&[u32], bool)> = vec![(&gen.main, true)];
     for p in &gen.left {

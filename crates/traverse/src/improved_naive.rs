@@ -45,7 +45,9 @@ impl Traversal for ImprovedNaive {
             .map(|v| g.deg(v) as u32)
             .collect();
         let walk = plan_by_component(g, start, |s| {
-            let mut index = Buckets::new(g, &comp_nodes[comp[s as usize] as usize]);
+            let nodes = &comp_nodes[comp[s as usize] as usize];
+            let mut open_nodes = nodes.len();
+            let mut index = Buckets::new(g, nodes);
             let mut segs: Vec<Vec<u32>> = Vec::new();
             let mut seg = vec![s];
             let mut cur = s;
@@ -58,6 +60,9 @@ impl Traversal for ImprovedNaive {
                     Some(k) => k,
                     None => {
                         // nearest node with an untraversed cell
+                        if open_nodes == 0 {
+                            break;
+                        }
                         let Some(v) = index.nearest(g.pos[cur as usize], &open) else {
                             break;
                         };
@@ -73,7 +78,11 @@ impl Traversal for ImprovedNaive {
                 let f = fs.dart_face[d0 as usize];
                 done[f as usize] = true;
                 for &k in fs.darts(f) {
-                    open[fs.dart_src[k as usize] as usize] -= 1;
+                    let o = &mut open[fs.dart_src[k as usize] as usize];
+                    *o -= 1;
+                    if *o == 0 {
+                        open_nodes -= 1;
+                    }
                 }
                 let mut k = d0;
                 loop {
@@ -162,15 +171,22 @@ impl Buckets {
         let mut best: Option<(f64, u32)> = None;
         let rmax = self.nx.max(self.ny);
         for r in 0..=rmax {
-            let (i0, i1) = (ci.saturating_sub(r), (ci + r).min(self.nx - 1));
-            let (j0, j1) = (cj.saturating_sub(r), (cj + r).min(self.ny - 1));
-            for j in j0..=j1 {
-                for i in i0..=i1 {
-                    // only the ring's border
-                    if r > 0 && i != i0 && i != i1 && j != j0 && j != j1 {
+            // the cells at Chebyshev distance exactly r
+            let (ci, cj, r) = (ci as isize, cj as isize, r as isize);
+            for dj in -r..=r {
+                let j = cj + dj;
+                if j < 0 || j >= self.ny as isize {
+                    continue;
+                }
+                let step = if dj.abs() == r { 1 } else { (2 * r).max(1) };
+                let mut di = -r;
+                while di <= r {
+                    let i = ci + di;
+                    di += step;
+                    if i < 0 || i >= self.nx as isize {
                         continue;
                     }
-                    let bucket = &mut self.items[j * self.nx + i];
+                    let bucket = &mut self.items[j as usize * self.nx + i as usize];
                     let mut k = 0;
                     while k < bucket.len() {
                         let (v, x, y) = bucket[k];
@@ -186,15 +202,13 @@ impl Buckets {
                     }
                 }
             }
+            let r = r as usize;
             if let Some((bd, _)) = best {
                 // every bucket beyond ring r is at least r cells away
                 let reach = r as f64 * self.cell;
                 if bd < reach * reach {
                     break;
                 }
-            }
-            if i0 == 0 && j0 == 0 && i1 == self.nx - 1 && j1 == self.ny - 1 {
-                break;
             }
         }
         best.map(|(_, v)| v)

@@ -173,11 +173,11 @@ impl Traversal for ModifiedHierholzer {
         let mut before = 0;
         let walk = plan_by_component(g, start, |s| {
             let c = circuit(g, &mut st, s);
-            let u = u_turns_in(&c);
-            if u == 0 {
+            // only U-turns at nodes of degree >= 2 can be removed
+            if crate::transitions::avoidable_u_turns(&c, |v| g.deg(v) == 1) == 0 {
                 return Ok(vec![c]);
             }
-            before += u;
+            before += u_turns_in(&c);
             Ok(vec![crate::converter::convert_closed(g, c, s)])
         })?;
         let forced = forced_u_turns(g, &walk);

@@ -115,7 +115,9 @@ fn reuse_identical(g: &Graph, walk: &Walk, start: Option<Point>) -> Option<Vec<u
         Some(p) => g.nearest(p, |_| true)?,
         None => (0..g.node_count() as u32).find(|&v| g.deg(v) > 0)?,
     };
-    Some(crate::transitions::finish(seq, s, g.node_count()))
+    Some(crate::transitions::finish(seq, s, g.node_count(), |v| {
+        g.deg(v) == 1
+    }))
 }
 
 /// Algorithm 5: changed nodes of `next` (by internal index).

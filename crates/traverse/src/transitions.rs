@@ -26,6 +26,7 @@
 //! a loop change or a partial reversal) made total: it never gets stuck.
 
 use crate::graph::NIL;
+#[cfg(test)]
 use crate::walk::u_turns_in;
 
 /// Darts of a set of trails: dart `2i` and `2i + 1` are the two ends of
@@ -284,16 +285,22 @@ impl Ts {
 /// as possible: none at nodes of degree >= 2. A walk that is already
 /// U-turn-free is only rotated (when its end-to-start join is not a U-turn
 /// or it already starts at `s`).
-pub(crate) fn finish(mut seq: Vec<u32>, s: u32, nodes: usize) -> Vec<u32> {
+pub(crate) fn finish(
+    mut seq: Vec<u32>,
+    s: u32,
+    nodes: usize,
+    leaf: impl Fn(u32) -> bool,
+) -> Vec<u32> {
     if seq.len() < 3 || seq[0] != seq[seq.len() - 1] {
         return repaired(&[(&seq, false)], s, nodes, &seq);
     }
-    if u_turns_in(&seq) == 0 {
+    // U-turns only at degree-1 nodes are forced: nothing to repair
+    if avoidable_u_turns(&seq, &leaf) == 0 {
         if seq[0] == s {
             return seq;
         }
         let n = seq.len();
-        if seq[1] == seq[n - 2] {
+        if seq[1] == seq[n - 2] && !leaf(seq[0]) {
             // The end-to-start join v <- x, v -> x is a U-turn. With v also
             // inside, v x P a v b Q x v, reversing the part after that inner
             // v gives v x P a v x Q' b v: the join is now b, x and the inner
@@ -303,7 +310,7 @@ pub(crate) fn finish(mut seq: Vec<u32>, s: u32, nodes: usize) -> Vec<u32> {
                 seq[i..].reverse();
             }
         }
-        let closure_u = seq[1] == seq[n - 2];
+        let closure_u = seq[1] == seq[n - 2] && !leaf(seq[0]);
         if !closure_u {
             if let Some(i) = seq.iter().position(|&v| v == s) {
                 let mut out = Vec::with_capacity(seq.len());
@@ -314,6 +321,13 @@ pub(crate) fn finish(mut seq: Vec<u32>, s: u32, nodes: usize) -> Vec<u32> {
         }
     }
     repaired(&[(&seq, true)], s, nodes, &seq)
+}
+
+/// U-turns of a node sequence at nodes that are not leaves.
+pub(crate) fn avoidable_u_turns(seq: &[u32], leaf: impl Fn(u32) -> bool) -> usize {
+    seq.windows(3)
+        .filter(|w| w[0] == w[2] && !leaf(w[1]))
+        .count()
 }
 
 /// Repairs a set of pieces covering one component and walks it from `s`.
@@ -339,7 +353,7 @@ mod tests {
         // 0-1-0-3-2-3-0? build the doubled square as 0-1-0-3-2-1-2-3-0
         let seq = vec![0, 1, 0, 3, 2, 1, 2, 3, 0];
         assert!(u_turns_in(&seq) > 0);
-        let out = finish(seq, 0, 4);
+        let out = finish(seq, 0, 4, |_| false);
         assert_eq!(u_turns_in(&out), 0, "{out:?}");
         assert_eq!(out.len(), 9);
         assert_eq!(out[0], 0);
@@ -360,7 +374,7 @@ mod tests {
         // not; starting it at 2 needs the join fixed first
         let seq = vec![0, 1, 2, 3, 0, 4, 5, 0, 3, 2, 1, 0];
         assert_eq!(u_turns_in(&seq), 0);
-        let out = finish(seq, 2, 6);
+        let out = finish(seq, 2, 6, |_| false);
         assert_eq!(out[0], 2);
         assert_eq!(u_turns_in(&out), 0, "{out:?}");
         assert_eq!(out.len(), 12);
@@ -369,7 +383,7 @@ mod tests {
     #[test]
     fn a_leaf_start_hides_its_u_turn() {
         // path 0-1-2 doubled: the only tracing is 0-1-2-1-0
-        let out = finish(vec![1, 2, 1, 0, 1], 0, 3);
+        let out = finish(vec![1, 2, 1, 0, 1], 0, 3, |v| v != 1);
         assert_eq!(out, vec![0, 1, 2, 1, 0]);
         assert_eq!(u_turns_in(&out), 1); // at 2, forced
     }
