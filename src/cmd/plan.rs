@@ -19,7 +19,8 @@ pub struct Args {
     /// Plan an STL mesh instead of a built-in solid (moved to the origin).
     #[arg(long, value_name = "FILE")]
     stl: Option<PathBuf>,
-    /// Cells: random:N (3D sites), grid:N or grid:NXxNY (vertical prisms).
+    /// Cells: random:N (3D sites), grid:N or grid:NXxNY (vertical prisms),
+    /// composite:A,B (A in the left half of the box, B in the right).
     #[arg(long, default_value = "random:100")]
     cells: String,
     /// Seed of the random sites.
@@ -258,6 +259,9 @@ pub fn run(a: Args) -> CliResult {
         }
         return Ok(());
     }
+    if a.compare && a.output.is_some() {
+        return Err(CliError::input("-o writes one plan; drop --compare or -o"));
+    }
     let solid = load_solid(&a)?;
     let cells = CellSpec::parse(&a.cells, a.seed).map_err(|e| CliError::input(e.to_string()))?;
     let case = format!(
@@ -306,9 +310,6 @@ pub fn run(a: Args) -> CliResult {
     let (reports, plans) = run_case(&case, &solid, &cells, &chosen, &opts)
         .map_err(|e| CliError::other(e.to_string()))?;
     if let Some(dir) = &a.output {
-        if a.compare {
-            return Err(CliError::input("-o writes one plan; drop --compare or -o"));
-        }
         std::fs::create_dir_all(dir)
             .map_err(|e| CliError::other(format!("cannot create {}: {e}", dir.display())))?;
         let (plan, pf) = &plans[0];
