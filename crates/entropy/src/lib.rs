@@ -10,11 +10,22 @@
 //!    [`BitTree`] (symbols of up to 16 bits) and [`IntModel`] (full-range
 //!    signed/unsigned integers binarised as nonzero flag, sign, log2 bucket,
 //!    two context-coded mantissa bits and raw low bits, with a caller-chosen
-//!    context per value). Best compression, models adapt to each block.
-//!    [`encode_ints_adaptive`] / [`decode_ints_adaptive`] code a whole stream
-//!    with one `IntModel` conditioned on the previous value's bucket.
+//!    context per value). [`IntStreamModel`] puts an LZ-like
+//!    [`MatchModel`] and a [`RepeatPredictor`] in front of an `IntModel`, so
+//!    repeats (perimeters layer after layer, infill zig-zags, feedrate
+//!    cycles) cost a fraction of a bit. Best compression; models adapt to
+//!    each block. [`encode_ints_adaptive`] / [`decode_ints_adaptive`] code a
+//!    whole stream with one `IntStreamModel`.
+//! 2. **Static rANS** (the speed path): values become a byte token plus raw
+//!    extra bits, tokens are coded with one 12-bit frequency table per
+//!    stream (stored compactly in the stream header) and 4 interleaved
+//!    32-bit rANS states: [`encode_ints_static`] / [`decode_ints_static`],
+//!    [`encode_uints_static`], [`encode_bytes_static`] and their decoders.
+//!    About 10x faster to decode than the adaptive coder, order-0 only.
 //!
-//! ## Example
+//! See the crate README for measured sizes and speeds.
+//!
+//! ## Example (adaptive, with your own contexts)
 //!
 //! ```
 //! use gcz_entropy::{bucket, IntModel, RangeDecoder, RangeEncoder};
@@ -51,6 +62,11 @@
 //! values expected (which the caller has already bounded) and never
 //! allocate more than that. Reading past the end of a buffer feeds zeros and
 //! is reported as [`Error::Truncated`] by `check`/`finish`.
+
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
 
 mod bits;
 mod intmodel;
