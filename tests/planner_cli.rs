@@ -194,6 +194,43 @@ fn compare_json_lists_every_algorithm() {
 }
 
 #[test]
+fn composite_cells_base_and_shells_from_the_cli() {
+    let st = gcz()
+        .args([
+            "plan",
+            "--solid",
+            "sphere",
+            "--cells",
+            "composite:grid:4,random:30",
+            "--layer-height",
+            "4",
+            "--base-layers",
+            "2",
+            "--shells",
+            "1",
+            "--algorithm",
+            "modified-hierholzer",
+            "--json",
+            "--no-gcode",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert_eq!(v[0]["totals"]["layers"], 10);
+    assert_eq!(v[0]["totals"]["u_turns"], 0);
+    assert_eq!(
+        v[0]["totals"]["fast_travels"],
+        v[0]["totals"]["min_fast_travels"]
+    );
+    assert!(v[0]["gcode_bytes"].is_null());
+}
+
+#[test]
 fn bad_input_is_reported() {
     for args in [
         vec!["plan", "--solid", "torus"],

@@ -934,6 +934,14 @@ mod tests {
         check_power(400, 3, 0.05);
         check_power(10, 1, 29.95);
         check_power(2, 5, 10.0);
+        // planes through a site's own height (its weight is zero there)
+        for seed in [7u64, 8, 9] {
+            let c = Cells::new(&CellSpec::Random { count: 100, seed }, [0.0; 3], [30.0; 3]);
+            let Kind::Power { sites, .. } = &c.kind else {
+                unreachable!()
+            };
+            check_power(100, seed, sites[seed as usize][2]);
+        }
     }
 
     /// At the height of a site, its power cell contains its own projection.
