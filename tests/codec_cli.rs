@@ -69,6 +69,19 @@ fn roundtrip_via_files() {
     assert!(gcz().arg("decode").arg(&z).status().unwrap().success());
     assert_eq!(std::fs::read(&src).unwrap(), sample());
     assert!(gcz().arg("verify").arg(&z).status().unwrap().success());
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        std::fs::set_permissions(&src, std::fs::Permissions::from_mode(0o644)).unwrap();
+        assert!(gcz()
+            .args(["encode", "-f"])
+            .arg(&src)
+            .status()
+            .unwrap()
+            .success());
+        assert_eq!(mode(&z), 0o644, "output keeps the input's permissions");
+    }
 }
 
 fn pipe(args: &[&str], input: &[u8]) -> std::process::Output {

@@ -22,7 +22,7 @@ pub struct Args {
     #[arg(long)]
     pub no_external: bool,
     /// zstd level for gcz's text streams.
-    #[arg(short = 'l', long, default_value_t = 19)]
+    #[arg(short = 'l', long, default_value_t = 3)]
     pub level: i32,
     /// gcz block size.
     #[arg(long, default_value = "2M", value_parser = parse_size)]

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use gcz_codec::Limits;
 
-use super::encode::{codec_error, Progress};
+use super::encode::{codec_error, copy_permissions, Progress};
 use crate::util::{read_input, show, AtomicOutput, CliError, CliResult};
 
 #[derive(clap::Args)]
@@ -51,6 +51,7 @@ pub fn run(a: Args) -> CliResult {
     if a.salvage {
         return salvage(&a, &output);
     }
+    let mut perms = None;
     let (reader, size): (Box<dyn io::Read>, u64) = if a.input == Path::new("-") {
         (
             Box::new(io::BufReader::with_capacity(1 << 16, io::stdin().lock())),
@@ -68,6 +69,7 @@ pub fn run(a: Args) -> CliResult {
                 a.input.display()
             )));
         }
+        perms = Some(m.permissions());
         (Box::new(io::BufReader::with_capacity(1 << 16, f)), m.len())
     };
     let mut out = AtomicOutput::create(&output, a.force)?;
@@ -80,7 +82,9 @@ pub fn run(a: Args) -> CliResult {
         ),
         e => codec_error(&a.input, e),
     })?;
-    out.commit()
+    out.commit()?;
+    copy_permissions(perms, &output);
+    Ok(())
 }
 
 fn salvage(a: &Args, output: &Path) -> CliResult {

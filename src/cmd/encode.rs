@@ -27,8 +27,8 @@ pub struct Args {
     /// Nominal block size (decoded bytes), e.g. 512K, 2M; max 16M.
     #[arg(long, default_value = "2M", value_parser = parse_size)]
     pub block_size: usize,
-    /// zstd level for the text streams (1..=22).
-    #[arg(short = 'l', long, default_value_t = 19, value_parser = clap::value_parser!(i32).range(1..=22))]
+    /// zstd level for the text streams (1..=22); 19 is ~2% smaller and ~5x slower.
+    #[arg(short = 'l', long, default_value_t = 3, value_parser = clap::value_parser!(i32).range(1..=22))]
     pub level: i32,
     /// Store every block verbatim through zstd (no G-code model): the baseline.
     #[arg(long)]
@@ -133,6 +133,16 @@ pub fn codec_error(path: &Path, e: gcz_codec::Error) -> CliError {
     }
 }
 
+/// Gives a new output file the input's permissions (as gzip does); the
+/// temporary file it was written as is private (0600).
+pub fn copy_permissions(perms: Option<fs::Permissions>, output: &Path) {
+    if let Some(p) = perms {
+        if output != Path::new("-") {
+            let _ = fs::set_permissions(output, p);
+        }
+    }
+}
+
 fn default_output(input: &Path) -> PathBuf {
     if input == Path::new("-") {
         return PathBuf::from("-");
@@ -144,6 +154,7 @@ fn default_output(input: &Path) -> PathBuf {
 
 fn encode_one(input: &Path, output: &Path, a: &Args, opts: &EncodeOptions) -> CliResult {
     let t0 = Instant::now();
+    let mut perms = None;
     let (reader, size): (Box<dyn io::Read>, Option<u64>) = if input == Path::new("-") {
         (Box::new(io::stdin().lock()), None)
     } else {
@@ -159,6 +170,7 @@ fn encode_one(input: &Path, output: &Path, a: &Args, opts: &EncodeOptions) -> Cl
             )));
         }
         let size = if m.is_file() { Some(m.len()) } else { None };
+        perms = Some(m.permissions());
         (Box::new(f), size)
     };
     let mut out = AtomicOutput::create(output, a.force)?;
@@ -176,6 +188,7 @@ fn encode_one(input: &Path, output: &Path, a: &Args, opts: &EncodeOptions) -> Cl
         e => codec_error(input, e),
     })?;
     out.commit()?;
+    copy_permissions(perms, output);
     if a.verbose {
         let secs = t0.elapsed().as_secs_f64().max(1e-9);
         eprintln!(

@@ -44,7 +44,7 @@ impl Default for EncodeOptions {
     fn default() -> Self {
         EncodeOptions {
             block_size: 2 << 20,
-            zstd_level: 19,
+            zstd_level: 3,
             model: ModelChoice::Auto,
         }
     }
