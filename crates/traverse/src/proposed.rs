@@ -39,6 +39,12 @@
 //!   result has no U-turn at any node of degree >= 2 and no travel inside a
 //!   component.
 //!
+//! - When the next layer is the same drawing (same ids, positions and edges,
+//!   as on a 2.5D stack) and the previous walk is a valid U-turn-free closed
+//!   walk of it, the result of Algorithms 5-7 is known without computing
+//!   cells: the previous walk, checked step by step and re-started at the
+//!   node nearest to `start` ([`UpdateStats::identical`]).
+//!
 //! For the first layer (or as a [`Traversal`]) it is modified Hierholzer
 //! with the converter fallback.
 //!
