@@ -110,6 +110,10 @@ pub fn read_input(path: &Path) -> CliResult<Input> {
 /// over it by [`AtomicOutput::commit`]. Dropped without commit, it is deleted.
 pub enum AtomicOutput {
     Stdout(io::BufWriter<io::Stdout>),
+    /// A destination that is not a regular file (`/dev/null`, a FIFO, a
+    /// terminal): written in place, since renaming over it would replace
+    /// the device node.
+    Device(io::BufWriter<fs::File>, PathBuf),
     File {
         tmp: tempfile::NamedTempFile,
         writer: Option<io::BufWriter<fs::File>>,
@@ -127,11 +131,29 @@ impl AtomicOutput {
                 io::stdout(),
             )));
         }
-        if !force && dest.exists() {
-            return Err(CliError::other(format!(
-                "{} already exists; use -f to overwrite it",
-                dest.display()
-            )));
+        let existing = fs::metadata(dest).ok();
+        if let Some(meta) = &existing {
+            if meta.is_dir() {
+                return Err(CliError::other(format!(
+                    "{} is a directory; name an output file",
+                    dest.display()
+                )));
+            }
+            if !meta.is_file() {
+                let f = fs::OpenOptions::new().write(true).open(dest).map_err(|e| {
+                    CliError::other(format!("cannot write {}: {e}", dest.display()))
+                })?;
+                return Ok(AtomicOutput::Device(
+                    io::BufWriter::with_capacity(1 << 16, f),
+                    dest.to_path_buf(),
+                ));
+            }
+            if !force {
+                return Err(CliError::other(format!(
+                    "{} already exists; use -f to overwrite it",
+                    dest.display()
+                )));
+            }
         }
         let dir = match dest.parent() {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -143,6 +165,18 @@ impl AtomicOutput {
             .map_err(|e| {
                 CliError::other(format!("cannot create a file in {}: {e}", dir.display()))
             })?;
+        // tempfile creates files readable by the owner only; give the result
+        // the permissions of the file it replaces, or the usual 0644.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let perms = existing
+                .map(|m| m.permissions())
+                .unwrap_or_else(|| fs::Permissions::from_mode(0o644));
+            tmp.as_file()
+                .set_permissions(perms)
+                .map_err(|e| CliError::other(format!("cannot write {}: {e}", dest.display())))?;
+        }
         let f = tmp
             .as_file()
             .try_clone()
@@ -160,6 +194,9 @@ impl AtomicOutput {
             AtomicOutput::Stdout(mut w) => w
                 .flush()
                 .map_err(|e| CliError::other(format!("cannot write standard output: {e}"))),
+            AtomicOutput::Device(mut w, dest) => w
+                .flush()
+                .map_err(|e| CliError::other(format!("cannot write {}: {e}", dest.display()))),
             AtomicOutput::File {
                 tmp,
                 mut writer,
@@ -183,6 +220,7 @@ impl Write for AtomicOutput {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
         match self {
             AtomicOutput::Stdout(w) => w.write(buf),
+            AtomicOutput::Device(w, _) => w.write(buf),
             AtomicOutput::File { writer, .. } => writer
                 .as_mut()
                 .expect("writer present until commit")
@@ -192,6 +230,7 @@ impl Write for AtomicOutput {
     fn write_all(&mut self, buf: &[u8]) -> io::Result<()> {
         match self {
             AtomicOutput::Stdout(w) => w.write_all(buf),
+            AtomicOutput::Device(w, _) => w.write_all(buf),
             AtomicOutput::File { writer, .. } => writer
                 .as_mut()
                 .expect("writer present until commit")
@@ -201,6 +240,7 @@ impl Write for AtomicOutput {
     fn flush(&mut self) -> io::Result<()> {
         match self {
             AtomicOutput::Stdout(w) => w.flush(),
+            AtomicOutput::Device(w, _) => w.flush(),
             AtomicOutput::File { writer, .. } => writer
                 .as_mut()
                 .expect("writer present until commit")
