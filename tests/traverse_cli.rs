@@ -1,5 +1,4 @@
-//! End-to-end tests of `gcz plan-graph` (STAGED: the intended
-//! tests/traverse_cli.rs, active once src/cmd/plan_graph.rs is in place).
+//! End-to-end tests of `gcz plan-graph`.
 
 use std::io::Write;
 use std::process::{Command, Stdio};
