@@ -15,6 +15,10 @@
 //! n == 0:   (empty)
 //! mode 0:   0x00, token                       extra bits...
 //! mode 1:   0x01, table, varint(nwords), nwords x u16 LE rANS words, extra bits...
+//! mode 2:   0x02, 3 class thresholds, 4 tables, varint(nwords), words, extra bits...
+//!           (token i uses table number = how many thresholds token i-1
+//!           reaches, token -1 counting as 0; chosen when the estimated
+//!           size is at least 1% below mode 1's)
 //! table:    bit-packed LSB first, padded to a byte: 8 bits max token T,
 //!           then for tokens 0..T: 4-bit bit length L of the frequency and
 //!           L-1 bits below its leading one; L = 0 is followed by a 4-bit
@@ -228,7 +232,107 @@ fn read_varint(buf: &[u8], pos: &mut usize) -> Result<u64, Error> {
     })
 }
 
-/// Codes a token sequence (mode byte, table, rANS words) into `out`.
+/// Number of tables in context mode (mode 2).
+const CTX_TABLES: usize = 4;
+
+/// Estimated bits to code `counts` with frequencies `f`.
+fn cost_bits(counts: &[u32; 256], f: &[u32; 256]) -> f64 {
+    let mut bits = 0.0;
+    for s in 0..256 {
+        if counts[s] > 0 {
+            bits += counts[s] as f64 * (M as f64 / f[s] as f64).log2();
+        }
+    }
+    bits
+}
+
+/// Frequencies for a context table: at least two symbols present (phantom
+/// counts of 1 where needed, so any table is valid).
+fn normalize_padded(counts: &[u32; 256]) -> [u32; 256] {
+    let mut c = *counts;
+    let mut s = 0;
+    while c.iter().filter(|&&x| x > 0).count() < 2 {
+        if c[s] == 0 {
+            c[s] = 1;
+        }
+        s += 1;
+    }
+    normalize(&c)
+}
+
+/// Class boundaries for the context mode: quartiles of the token values.
+fn thresholds(counts: &[u32; 256], n: usize) -> [u8; CTX_TABLES - 1] {
+    let mut th = [0u8; CTX_TABLES - 1];
+    let mut cum = 0usize;
+    let mut j = 0;
+    for t in 0..256 {
+        cum += counts[t] as usize;
+        while j < CTX_TABLES - 1 && cum * CTX_TABLES > (j + 1) * n {
+            // Tokens above t go to class j + 1.
+            th[j] = (t + 1).min(255) as u8;
+            j += 1;
+        }
+    }
+    th
+}
+
+#[inline(always)]
+fn class_table(th: &[u8; CTX_TABLES - 1]) -> [u8; 256] {
+    let mut c = [0u8; 256];
+    for (t, slot) in c.iter_mut().enumerate() {
+        *slot = th.iter().filter(|&&x| t >= x as usize).count() as u8;
+    }
+    c
+}
+
+/// rANS-codes `tokens`, each with the table `tabs[class[i]]`, appending
+/// varint(nwords) and the words to `out`.
+fn rans_encode(
+    tokens: &[u8],
+    tabs: &[[u32; 256]],
+    classes: impl Fn(usize) -> usize,
+    out: &mut Vec<u8>,
+) {
+    let cums: Vec<[u32; 256]> = tabs
+        .iter()
+        .map(|f| {
+            let mut cum = [0u32; 256];
+            let mut c = 0;
+            for s in 0..256 {
+                cum[s] = c;
+                c += f[s];
+            }
+            cum
+        })
+        .collect();
+    let mut words: Vec<u16> = Vec::with_capacity(tokens.len() / 2 + 2 * LANES);
+    let mut st = [RANS_L; LANES];
+    for i in (0..tokens.len()).rev() {
+        let s = tokens[i] as usize;
+        let k = classes(i);
+        let x = &mut st[i % LANES];
+        let fs = tabs[k][s];
+        let x_max = fs << (32 - RANS_PROB_BITS);
+        if *x >= x_max {
+            words.push(*x as u16);
+            *x >>= 16;
+        }
+        *x = ((*x / fs) << RANS_PROB_BITS) + (*x % fs) + cums[k][s];
+    }
+    for j in (0..LANES).rev() {
+        words.push((st[j] >> 16) as u16);
+        words.push(st[j] as u16);
+    }
+    write_varint(words.len() as u64, out);
+    out.reserve(words.len() * 2);
+    for &w in words.iter().rev() {
+        out.extend_from_slice(&w.to_le_bytes());
+    }
+}
+
+/// Codes a token sequence (mode byte, table(s), rANS words) into `out`.
+/// Picks one table (mode 1) or [`CTX_TABLES`] tables selected by the class
+/// of the previous token (mode 2), whichever is estimated smaller.
 fn encode_tokens(tokens: &[u8], out: &mut Vec<u8>) {
     if tokens.is_empty() {
         return;
@@ -243,36 +347,50 @@ fn encode_tokens(tokens: &[u8], out: &mut Vec<u8>) {
         return;
     }
     let f = normalize(&counts);
-    let mut cum = [0u32; 256];
-    let mut c = 0;
-    for s in 0..256 {
-        cum[s] = c;
-        c += f[s];
-    }
-    out.push(1);
-    write_table(&f, out);
+    let mut one = Vec::new();
+    write_table(&f, &mut one);
+    let cost1 = cost_bits(&counts, &f) + 8.0 * one.len() as f64;
 
-    let mut words: Vec<u16> = Vec::with_capacity(tokens.len() / 2 + 2 * LANES);
-    let mut st = [RANS_L; LANES];
-    for i in (0..tokens.len()).rev() {
-        let s = tokens[i] as usize;
-        let x = &mut st[i % LANES];
-        let fs = f[s];
-        let x_max = fs << (32 - RANS_PROB_BITS);
-        if *x >= x_max {
-            words.push(*x as u16);
-            *x >>= 16;
-        }
-        *x = ((*x / fs) << RANS_PROB_BITS) + (*x % fs) + cum[s];
+    // Context mode candidate.
+    let th = thresholds(&counts, tokens.len());
+    let class_of = class_table(&th);
+    let mut ccounts = [[0u32; 256]; CTX_TABLES];
+    let mut prev = 0u8;
+    for &t in tokens {
+        ccounts[class_of[prev as usize] as usize][t as usize] += 1;
+        prev = t;
     }
-    for j in (0..LANES).rev() {
-        words.push((st[j] >> 16) as u16);
-        words.push(st[j] as u16);
+    let cf: Vec<[u32; 256]> = ccounts.iter().map(normalize_padded).collect();
+    let mut hdr2 = th.to_vec();
+    for fk in &cf {
+        write_table(fk, &mut hdr2);
     }
-    write_varint(words.len() as u64, out);
-    out.reserve(words.len() * 2);
-    for &w in words.iter().rev() {
-        out.extend_from_slice(&w.to_le_bytes());
+    let cost2: f64 = ccounts
+        .iter()
+        .zip(&cf)
+        .map(|(c, fk)| cost_bits(c, fk))
+        .sum::<f64>()
+        + 8.0 * hdr2.len() as f64;
+
+    if cost2 < cost1 * 0.99 {
+        out.push(2);
+        out.extend_from_slice(&hdr2);
+        rans_encode(
+            tokens,
+            &cf,
+            |i| {
+                if i == 0 {
+                    class_of[0] as usize
+                } else {
+                    class_of[tokens[i - 1] as usize] as usize
+                }
+            },
+            out,
+        );
+    } else {
+        out.push(1);
+        out.extend_from_slice(&one);
+        rans_encode(tokens, std::slice::from_ref(&f), |_| 0, out);
     }
 }
 
@@ -326,98 +444,150 @@ fn decode_tokens<F: FnMut(u8, &mut BitReader<'_>)>(
             bits.finish()
         }
         1 => {
-            let (f, mut pos, max_tok) = read_table(buf, 1)?;
-            let nwords = read_varint(buf, &mut pos)?;
-            let word_start = pos;
-            let avail = (buf.len() - pos) as u64 / 2;
-            if nwords > avail {
-                return Err(Error::Truncated { offset: buf.len() });
-            }
-            if nwords < 2 * LANES as u64 {
-                return Err(Error::Corrupt {
-                    offset: word_start,
-                    what: "rANS stream shorter than its final states",
-                });
-            }
-            let words_end = word_start + nwords as usize * 2;
+            let (f, pos, max_tok) = read_table(buf, 1)?;
             let mut table = vec![0u32; M as usize];
-            let mut cum = 0u32;
-            for s in 0..=max_tok {
-                for slot in cum..cum + f[s] {
-                    table[slot as usize] = s as u32 | (f[s] << 8) | ((slot - cum) << 20);
-                }
-                cum += f[s];
+            fill_table(&mut table, &f, max_tok);
+            decode_rans::<false, F>(buf, pos, n, &table, &[0; 256], emit)
+        }
+        2 => {
+            let mut th = [0u8; CTX_TABLES - 1];
+            let mut pos = 1;
+            for t in th.iter_mut() {
+                *t = *buf.get(pos).ok_or(Error::Truncated { offset: buf.len() })?;
+                pos += 1;
             }
-            let table: &[u32; M as usize] = match table.as_slice().try_into() {
-                Ok(t) => t,
-                Err(_) => unreachable!("table has M entries"),
-            };
-            let mut rd = WordReader {
-                buf: &buf[word_start..words_end],
-                pos: 0,
-                overrun: false,
-            };
-            let mut st = [0u32; LANES];
-            for x in st.iter_mut() {
-                let lo = rd.next();
-                let hi = rd.next();
-                *x = (hi << 16) | lo;
-                if *x < RANS_L {
-                    return Err(Error::Corrupt {
-                        offset: word_start,
-                        what: "rANS initial state out of range",
-                    });
-                }
+            let class_of = class_table(&th);
+            let mut table = vec![0u32; CTX_TABLES * M as usize];
+            for k in 0..CTX_TABLES {
+                let (f, p, max_tok) = read_table(buf, pos)?;
+                pos = p;
+                fill_table(
+                    &mut table[k * M as usize..(k + 1) * M as usize],
+                    &f,
+                    max_tok,
+                );
             }
-            let mut bits = BitReader::new(&buf[words_end..], words_end);
-            let mut i = 0;
-            macro_rules! step {
-                ($j:expr) => {{
-                    let x = st[$j];
-                    let e = table[(x & (M - 1)) as usize];
-                    let fs = (e >> 8) & 0xFFF;
-                    let mut y = fs * (x >> RANS_PROB_BITS) + (e >> 20);
-                    if y < RANS_L {
-                        y = (y << 16) | rd.next();
-                    }
-                    st[$j] = y;
-                    emit(e as u8, &mut bits);
-                }};
+            let mut offs = [0u32; 256];
+            for t in 0..256 {
+                offs[t] = class_of[t] as u32 * M;
             }
-            while i + LANES <= n {
-                step!(0);
-                step!(1);
-                step!(2);
-                step!(3);
-                i += LANES;
-            }
-            for j in 0..n - i {
-                step!(j);
-            }
-            if rd.overrun {
-                return Err(Error::Truncated {
-                    offset: buf.len().min(words_end),
-                });
-            }
-            if st.iter().any(|&x| x != RANS_L) {
-                return Err(Error::Corrupt {
-                    offset: word_start + rd.pos,
-                    what: "rANS final state mismatch",
-                });
-            }
-            if rd.pos != rd.buf.len() {
-                return Err(Error::Corrupt {
-                    offset: word_start + rd.pos,
-                    what: "unused rANS words",
-                });
-            }
-            bits.finish()
+            decode_rans::<true, F>(buf, pos, n, &table, &offs, emit)
         }
         _ => Err(Error::Corrupt {
             offset: 0,
             what: "unknown static stream mode",
         }),
     }
+}
+
+fn fill_table(table: &mut [u32], f: &[u32; 256], max_tok: usize) {
+    let mut cum = 0u32;
+    for s in 0..=max_tok {
+        for slot in cum..cum + f[s] {
+            if let Some(e) = table.get_mut(slot as usize) {
+                *e = s as u32 | (f[s] << 8) | ((slot - cum) << 20);
+            }
+        }
+        cum += f[s];
+    }
+}
+
+/// The rANS part of [`decode_tokens`]: `buf[pos..]` holds varint(nwords),
+/// the words and the extra bits. With `CTX`, symbol `i` uses the table at
+/// offset `offs[token i-1]` (`offs[0]` for the first).
+#[inline(always)]
+fn decode_rans<const CTX: bool, F: FnMut(u8, &mut BitReader<'_>)>(
+    buf: &[u8],
+    mut pos: usize,
+    n: usize,
+    table: &[u32],
+    offs: &[u32; 256],
+    mut emit: F,
+) -> Result<(), Error> {
+    let nwords = read_varint(buf, &mut pos)?;
+    let word_start = pos;
+    let avail = (buf.len() - pos) as u64 / 2;
+    if nwords > avail {
+        return Err(Error::Truncated { offset: buf.len() });
+    }
+    if nwords < 2 * LANES as u64 {
+        return Err(Error::Corrupt {
+            offset: word_start,
+            what: "rANS stream shorter than its final states",
+        });
+    }
+    let words_end = word_start + nwords as usize * 2;
+    let mut rd = WordReader {
+        buf: &buf[word_start..words_end],
+        pos: 0,
+        overrun: false,
+    };
+    let mut st = [0u32; LANES];
+    for x in st.iter_mut() {
+        let lo = rd.next();
+        let hi = rd.next();
+        *x = (hi << 16) | lo;
+        if *x < RANS_L {
+            return Err(Error::Corrupt {
+                offset: word_start,
+                what: "rANS initial state out of range",
+            });
+        }
+    }
+    let mut bits = BitReader::new(&buf[words_end..], words_end);
+    let mut base = if CTX { offs[0] as usize } else { 0 };
+    let mut i = 0;
+    macro_rules! step {
+        ($j:expr) => {{
+            let x = st[$j];
+            let e = if CTX {
+                table
+                    .get(base + (x & (M - 1)) as usize)
+                    .copied()
+                    .unwrap_or(0)
+            } else {
+                table[(x & (M - 1)) as usize]
+            };
+            let fs = (e >> 8) & 0xFFF;
+            let mut y = fs * (x >> RANS_PROB_BITS) + (e >> 20);
+            if y < RANS_L {
+                y = (y << 16) | rd.next();
+            }
+            st[$j] = y;
+            if CTX {
+                base = offs[(e & 0xFF) as usize] as usize;
+            }
+            emit(e as u8, &mut bits);
+        }};
+    }
+    while i + LANES <= n {
+        step!(0);
+        step!(1);
+        step!(2);
+        step!(3);
+        i += LANES;
+    }
+    for j in 0..n - i {
+        step!(j);
+    }
+    if rd.overrun {
+        return Err(Error::Truncated {
+            offset: buf.len().min(words_end),
+        });
+    }
+    if st.iter().any(|&x| x != RANS_L) {
+        return Err(Error::Corrupt {
+            offset: word_start + rd.pos,
+            what: "rANS final state mismatch",
+        });
+    }
+    if rd.pos != rd.buf.len() {
+        return Err(Error::Corrupt {
+            offset: word_start + rd.pos,
+            what: "unused rANS words",
+        });
+    }
+    bits.finish()
 }
 
 fn encode_uint_iter(n: usize, vals: impl Iterator<Item = u64> + Clone) -> Vec<u8> {
@@ -569,6 +739,58 @@ mod tests {
     }
 
     #[test]
+    fn context_mode_used_and_round_trips() {
+        // Small after large and large after small: the previous token
+        // predicts the next one, so mode 2 must win.
+        let mut r = 12345u64;
+        let vals: Vec<i64> = (0..5000)
+            .map(|i| {
+                r = r
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let noise = (r >> 33) as i64 % 50;
+                if i % 2 == 0 {
+                    noise % 3
+                } else {
+                    3000 + noise * 40
+                }
+            })
+            .collect();
+        let bytes = rt_ints(&vals);
+        assert_eq!(bytes[0], 2, "context mode expected");
+        let mut one = Vec::new();
+        let tokens: Vec<u8> = vals.iter().map(|&v| uint_token(zigzag(v)).0).collect();
+        // Mode 1 on the same tokens is larger.
+        let f = normalize(&{
+            let mut c = [0u32; 256];
+            for &t in &tokens {
+                c[t as usize] += 1;
+            }
+            c
+        });
+        write_table(&f, &mut one);
+        rans_encode(&tokens, std::slice::from_ref(&f), |_| 0, &mut one);
+        let mut two = Vec::new();
+        encode_tokens(&tokens, &mut two);
+        assert!(two.len() < one.len(), "{} vs {}", two.len(), one.len());
+        // Truncating a mode-2 stream is an error.
+        let mut out = Vec::new();
+        assert!(decode_ints_static(&bytes[..bytes.len() - 3], vals.len(), &mut out).is_err());
+    }
+
+    #[test]
+    fn padded_tables_are_valid() {
+        let mut c = [0u32; 256];
+        let f = normalize_padded(&c);
+        assert_eq!(f.iter().sum::<u32>(), M);
+        c[0] = 7;
+        let f = normalize_padded(&c);
+        assert_eq!(f.iter().sum::<u32>(), M);
+        // 7 real + 1 phantom count: 7/8 and 1/8 of 4096.
+        assert_eq!((f[0], f[1]), (3584, 512));
+    }
+
+    #[test]
     fn corruption_detected() {
         let vals: Vec<i64> = (0..1000).map(|i| (i * 37 % 101) - 50).collect();
         let bytes = encode_ints_static(&vals);
@@ -582,6 +804,20 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn prop_ints_markov(seed in any::<u64>(), n in 0usize..3000) {
+            // Token depends on the previous one: exercises mode 2.
+            let mut r = seed | 1;
+            let mut prev = 0i64;
+            let vals: Vec<i64> = (0..n).map(|_| {
+                r ^= r << 13; r ^= r >> 7; r ^= r << 17;
+                let v = if prev.abs() < 8 { (r % 5000) as i64 - 2500 } else { (r % 7) as i64 - 3 };
+                prev = v;
+                v
+            }).collect();
+            rt_ints(&vals);
+        }
+
         #[test]
         fn prop_ints(vals in proptest::collection::vec(any::<i64>(), 0..300)) {
             rt_ints(&vals);
