@@ -12,7 +12,7 @@ use crate::container::{
     parse_index, BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_MAGIC, FOOTER_LEN, HEADER_LEN,
     INDEX_ENTRY_LEN, INDEX_MAGIC, SIZE_UNKNOWN,
 };
-use crate::streams::decode_stream;
+use crate::streams::decode_stream_capped;
 use crate::{model, Error, Limits, Place, Result};
 
 /// One decoded block.
@@ -106,7 +106,15 @@ pub fn decode_payload(
         at += len;
         streams.push((
             s.id,
-            decode_stream(s.coding, coded, s.raw_len, place, s.id, limits)?,
+            decode_stream_capped(
+                s.coding,
+                coded,
+                s.raw_len,
+                h.decoded_size.saturating_add(1),
+                place,
+                s.id,
+                limits,
+            )?,
         ));
     }
     let size = h.decoded_size as usize;

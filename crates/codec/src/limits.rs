@@ -26,7 +26,7 @@ pub struct Limits {
 
 impl Limits {
     /// Limits for a host decoder: blocks up to 64 MiB (the encoder never
-    /// writes more than 16 MiB).
+    /// writes more than 32 MiB, and 4 MiB with its default block size).
     pub const DEFAULT: Limits = Limits {
         max_block_decoded: 64 << 20,
         max_block_stored: 80 << 20,

@@ -123,6 +123,21 @@ pub fn decode_stream(
     stream: u8,
     limits: &Limits,
 ) -> Result<Vec<u8>> {
+    decode_stream_capped(coding, coded, raw_len, u64::MAX, place, stream, limits)
+}
+
+/// [`decode_stream`] for a stream that may hold at most `max_values`
+/// integers (the block's decoded size + 1 for columnar streams: every value
+/// produces at least one byte), which bounds the entropy decoders' buffers.
+pub fn decode_stream_capped(
+    coding: u8,
+    coded: &[u8],
+    raw_len: u64,
+    max_values: u64,
+    place: Place,
+    stream: u8,
+    limits: &Limits,
+) -> Result<Vec<u8>> {
     Limits::check(
         raw_len,
         limits.max_stream_decoded,
@@ -152,7 +167,7 @@ pub fn decode_stream(
             let mut cur = Cursor::new(coded, place);
             // Every value takes at least one varint byte: the count is bounded by raw_len.
             let count = cur
-                .len(raw_len, "value count")
+                .len(raw_len.min(max_values), "value count")
                 .map_err(|_| bad("value count larger than the stream"))?;
             let body = &coded[cur.pos..];
             let mut vals = Vec::new();

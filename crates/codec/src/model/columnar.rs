@@ -819,6 +819,9 @@ pub fn decode(
             match *e {
                 Elem::Lit(at, n) => {
                     out.extend_from_slice(&tb[at as usize..(at + n) as usize]);
+                    if out.len() > decoded_size {
+                        return Err(Error::corrupt(place, "decoded lines exceed the block size"));
+                    }
                 }
                 Elem::Num(slot) => {
                     let r = ncur[slot as usize].svarint()?;
@@ -826,6 +829,9 @@ pub fn decode(
                     let v = pred.predict(li).wrapping_add(r);
                     pred.update(li, v);
                     write_num(out, v, fmts[li]);
+                    if out.len() > decoded_size {
+                        return Err(Error::corrupt(place, "decoded lines exceed the block size"));
+                    }
                 }
                 Elem::Comment => {
                     let c = take_text(comments, &mut cpos, place, "comment")?;
