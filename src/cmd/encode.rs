@@ -27,7 +27,7 @@ pub struct Args {
     /// Nominal block size (decoded bytes), e.g. 512K, 2M; max 16M.
     #[arg(long, default_value = "2M", value_parser = parse_size)]
     pub block_size: usize,
-    /// zstd level for the text streams (1..=22); 19 is ~2% smaller and ~5x slower.
+    /// zstd level for the text streams (1..=22); 19 is ~3% smaller and ~4x slower.
     #[arg(short = 'l', long, default_value_t = 3, value_parser = clap::value_parser!(i32).range(1..=22))]
     pub level: i32,
     /// Store every block verbatim through zstd (no G-code model): the baseline.
