@@ -76,6 +76,19 @@ fn main() {
             streams += 1;
         }
     }
+    // The whole gcz-stream Decoder over the file, line by line: peak Rust heap
+    // (the zstd crate's C allocations, 96,000 bytes of decoder context, are not
+    // seen by this allocator; RSS includes them).
+    let base = NOW.load(Ordering::Relaxed);
+    PEAK.store(base, Ordering::Relaxed);
+    let mut d = gcz_stream::Decoder::open(&gcz[..]).expect("open");
+    while d.next_line().expect("decode").is_some() {}
+    drop(d);
+    println!(
+        "{path}: gcz-stream Decoder peak Rust heap {} B ({:.1} KiB)",
+        PEAK.load(Ordering::Relaxed) - base,
+        (PEAK.load(Ordering::Relaxed) - base) as f64 / 1024.0
+    );
     println!(
         "{path}: {streams} zstd streams, largest {worst_block} B; ruzstd heap besides the output: \
          peak {worst_overhead} B ({:.1} KiB); {:.1} MB/s",
