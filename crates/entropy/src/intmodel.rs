@@ -142,6 +142,11 @@ impl IntModel {
         }
     }
 
+    /// Forgets all statistics (as if new), keeping the allocation.
+    pub fn reset(&mut self) {
+        self.ctx.fill(Ctx::new());
+    }
+
     /// Number of contexts.
     pub fn contexts(&self) -> usize {
         self.ctx.len()

@@ -293,6 +293,28 @@ impl IntStreamModel {
         }
     }
 
+    /// Forgets everything learned (as if new) but keeps the allocations, for
+    /// reuse across blocks.
+    pub fn reset(&mut self) {
+        self.ints.reset();
+        if let Some(m) = self.mm.as_mut() {
+            m.hist.clear();
+            m.table.fill(0);
+            m.long.fill(0);
+            m.ptr = 0;
+            m.len = 0;
+        }
+        if let Some(r) = self.rep.as_mut() {
+            r.table.fill((0, 0));
+            r.hist = [0; 4];
+            r.rehash();
+        }
+        self.hit1 = [BitModel::new(); 64];
+        self.hit2 = [BitModel::new(); 4];
+        self.hits = 0;
+        self.prev = 0;
+    }
+
     #[inline(always)]
     fn ctx(&self) -> usize {
         (bucket(self.prev).min(STREAM_CONTEXTS / 2 - 1) << 1) | (self.prev < 0) as usize
@@ -444,6 +466,23 @@ mod tests {
         let mut out = Vec::new();
         decode_ints_adaptive(&encode_ints_adaptive(&vals), vals.len(), &mut out).unwrap();
         assert_eq!(out, vals);
+    }
+
+    #[test]
+    fn reset_model_codes_like_a_new_one() {
+        let a: Vec<i64> = (0..3000).map(|i| (i * 31 % 97) - 40).collect();
+        let b: Vec<i64> = (0..3000).map(|i| (i * 17 % 89) - 30).collect();
+        let mut m = IntStreamModel::new();
+        let mut enc = RangeEncoder::new();
+        for &v in &a {
+            m.encode(&mut enc, v);
+        }
+        m.reset();
+        let mut enc = RangeEncoder::new();
+        for &v in &b {
+            m.encode(&mut enc, v);
+        }
+        assert_eq!(enc.finish(), encode_ints_adaptive(&b));
     }
 
     #[test]
