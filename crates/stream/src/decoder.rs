@@ -283,20 +283,20 @@ impl<R: Read> Decoder<R> {
 
     /// Reads the next block into `cur`. `Ok(false)` at the index (end of the
     /// blocks), after the end-of-file checks; `cur` then keeps the last block.
-    fn read_block(&mut self) -> Result<bool> {
-        if self.r_moved {
-            self.reseek(self.file_pos)?;
-            self.r_moved = false;
-        }
-        let n = self.next_n;
-        let offset = self.file_pos;
+    /// Reads block `n` (stored at `offset`, where the reader stands) and
+    /// decodes it; `None` if the index starts there instead. With
+    /// `free_cur`, the current block's bytes are freed once a block follows.
+    fn fetch(
+        &mut self,
+        n: u64,
+        offset: u64,
+        free_cur: bool,
+    ) -> Result<Option<(BlockHeader, Vec<u8>, u64)>> {
         let place = Place::Block { n, offset };
         let mut tag = [0u8; 4];
         read_exact_or(&mut self.r, &mut tag, place)?;
         if tag == INDEX_MAGIC {
-            self.finish(offset)?;
-            self.eof = true;
-            return Ok(false);
+            return Ok(None);
         }
         if tag != BLOCK_MAGIC {
             return Err(corrupt(place, "block magic missing"));
@@ -305,9 +305,11 @@ impl<R: Read> Decoder<R> {
         // one, so that only one decoded block is held. (Its header and marker
         // state stay for the chain; `position()` after a failure here fails
         // too, so it never needs the old bytes.)
-        if let Some(c) = &mut self.cur {
-            c.data = Vec::new();
-            c.layers = None;
+        if free_cur {
+            if let Some(c) = &mut self.cur {
+                c.data = Vec::new();
+                c.layers = None;
+            }
         }
         let mut crc = crc32fast::Hasher::new();
         crc.update(&BLOCK_MAGIC);
@@ -342,17 +344,38 @@ impl<R: Read> Decoder<R> {
         if h.n != n {
             return Err(corrupt(place, format!("block says it is number {}", h.n)));
         }
+        let data = decode_payload(&h, &self.payload, place, &self.limits)?;
+        // The header's line count feeds line seeking and positions; the
+        // xxh3 covers the bytes, not this field, so check it here.
+        if memchr::memchr_iter(b'\n', &data).count() as u64 != h.lines {
+            return Err(corrupt(place, "line count differs from the block's bytes"));
+        }
+        if self.payload.capacity() > (1 << 20) && self.payload.capacity() > 2 * self.payload.len() {
+            self.payload = Vec::new();
+        }
+        let stored = 12 + hlen + h.payload_len();
+        Ok(Some((h, data, stored)))
+    }
+
+    fn read_block(&mut self) -> Result<bool> {
+        if self.r_moved {
+            self.reseek(self.file_pos)?;
+            self.r_moved = false;
+        }
+        let n = self.next_n;
+        let offset = self.file_pos;
+        let place = Place::Block { n, offset };
+        let Some((h, data, stored)) = self.fetch(n, offset, true)? else {
+            self.finish(offset)?;
+            self.eof = true;
+            return Ok(false);
+        };
         if h.decoded_offset != self.expect_decoded || h.first_line != self.expect_line {
             return Err(corrupt(
                 place,
                 "block position does not follow the previous block",
             ));
         }
-        let data = decode_payload(&h, &self.payload, place, &self.limits)?;
-        if self.payload.capacity() > (1 << 20) && self.payload.capacity() > 2 * self.payload.len() {
-            self.payload = Vec::new();
-        }
-        let stored = 12 + hlen + h.payload_len();
         if let Some(s) = &mut self.seq {
             s.content.update(&data);
             s.entries.update(&entry_bytes(&h.index_entry(offset)));
@@ -554,6 +577,21 @@ impl<R: Read> Decoder<R> {
     /// At the end of the file it is the end of the last block.
     pub fn position(&mut self) -> Result<Position> {
         self.fill()?;
+        // The last block has no next entry to check the layer rule's seed
+        // against: find out from the blocks before it.
+        let last_unknown = match (&self.cur, self.index) {
+            (Some(c), Some(ix)) => {
+                c.layers.is_none() && c.markers_before.is_none() && c.h.n + 1 == ix.count
+            }
+            _ => false,
+        };
+        if last_unknown {
+            let n = self.cur.as_ref().map_or(0, |c| c.h.n);
+            let known = self.markers_before_block(n)?;
+            if let Some(c) = self.cur.as_mut() {
+                c.markers_before = known;
+            }
+        }
         let next_info = match (&self.cur, self.index) {
             (Some(c), Some(ix))
                 if c.layers.is_none() && c.markers_before.is_none() && c.h.n + 1 < ix.count =>
@@ -584,6 +622,44 @@ impl<R: Read> Decoder<R> {
             line,
             layer,
         })
+    }
+
+    /// Whether a marker line occurs before block `i`, found by decoding up to
+    /// 16 blocks before it (without disturbing the current block): a block
+    /// with a marker says yes; block 0 without one, or a block whose layer
+    /// starts the index confirms only under the "Z" state, says no.
+    fn markers_before_block(&mut self, i: u64) -> Result<Option<bool>> {
+        const MAX_BACK: u64 = 16;
+        let mut k = i;
+        while k > 0 && i - k < MAX_BACK {
+            k -= 1;
+            let e = self.entry(k)?;
+            self.reseek(e.block_offset)?;
+            self.r_moved = true;
+            let place = Place::Block {
+                n: k,
+                offset: e.block_offset,
+            };
+            let Some((h, data, _)) = self.fetch(k, e.block_offset, false)? else {
+                return Err(corrupt(place, "the index points past the last block"));
+            };
+            if !h.index_entry(e.block_offset).same(&e) {
+                return Err(corrupt(place, "block does not match its index entry"));
+            }
+            if layers::has_marker(&data, h.flags & BLOCK_MID_LINE != 0) {
+                return Ok(Some(true));
+            }
+            if k == 0 {
+                return Ok(Some(false));
+            }
+            let next = self.entry(k + 1)?;
+            if let Some(exp) = expected_starts(h.first_layer, next.first_layer.into(), next.flags) {
+                if let Some(m) = layers::confirmed_seed(&h, &data, exp) {
+                    return Ok(Some(m));
+                }
+            }
+        }
+        Ok(None)
     }
 
     /// Index entry `i` (seekable decoders), read from the file.

@@ -174,6 +174,25 @@ pub fn block_layers(
     BlockLayers { starts }
 }
 
+/// Which tracker state at the block start the index confirms: `Some(true)`
+/// if only the "markers" seed gives `expected` layer starts, `Some(false)`
+/// if only the "Z" seed does, `None` if both or neither do.
+pub fn confirmed_seed(h: &BlockHeader, data: &[u8], expected: u64) -> Option<bool> {
+    let mid = h.flags & BLOCK_MID_LINE != 0;
+    let m = scan(data, mid, Seed::Markers, h.first_z).0.len() as u64 == expected;
+    let z = if h.first_layer == 0 {
+        f64::NAN
+    } else {
+        h.first_z
+    };
+    let zz = scan(data, mid, Seed::Z, z).0.len() as u64 == expected;
+    match (m, zz) {
+        (true, false) => Some(true),
+        (false, true) => Some(false),
+        _ => None,
+    }
+}
+
 /// The number of layer starts after the first line of a block whose entry
 /// has `first_layer`, given the next block's `first_layer` and flags.
 pub fn expected_starts(first_layer: u64, next_first_layer: u64, next_flags: u32) -> Option<u64> {

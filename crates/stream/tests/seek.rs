@@ -516,3 +516,25 @@ fn errors_name_the_block() {
     d.read_to_end(&mut rest).unwrap();
     assert!(rest.len() < orig.len() && orig.ends_with(&rest));
 }
+
+#[test]
+fn regression_markers_and_z_moves_at_small_blocks() {
+    let lines = [
+        "; layer 0, z = x",
+        "M104 S200\r",
+        "; layer 0, z = x",
+        "G0 X1 Z0 ; travel",
+        "M104 S200\r",
+        "G0 X1 Z0 ; travel",
+        "; layer 0, z = x",
+        "M104 S200\r",
+        "G0 X1 Z0 ; travel",
+        "G0 X1 Z2 ; travel",
+        "; layer 14, z = x",
+        "; layer 20, z = x",
+        "G0 X1 Z2.2857142857142856 ; travel",
+        "G0 X1 Z6.857142857142857 ; travel",
+    ];
+    let orig = lines.join("\n").into_bytes();
+    check(&orig, 35, ModelChoice::Verbatim, true);
+}
