@@ -55,7 +55,9 @@ pub struct FileInfo {
     pub ratio: f64,
     pub blocks: u64,
     pub lines: u64,
-    /// Layer number of the last block's first line (a lower bound of the layer count).
+    /// Number of the last layer (layer 0 is everything before the first
+    /// layer change; FORMAT.md section 6), found by decoding every block and
+    /// running the encoder's layer rule over its lines.
     pub layers: u64,
     pub generator: Option<String>,
     pub content_xxh3: String,
@@ -100,7 +102,9 @@ pub fn find_generator(text: &[u8]) -> Option<String> {
     None
 }
 
-/// Summarises a `.gcz` held in memory (headers and index; decodes block 0 for the generator).
+/// Summarises a `.gcz` held in memory: headers and index, and every block
+/// decoded once (one at a time) to find the generator and count the layers.
+/// A damaged block is an error naming it.
 pub fn inspect(gcz: &[u8], limits: &Limits) -> Result<FileInfo> {
     let ix = read_index(gcz, limits)?;
     let mut blocks = Vec::with_capacity(ix.blocks.len());
@@ -153,12 +157,36 @@ pub fn inspect(gcz: &[u8], limits: &Limits) -> Result<FileInfo> {
             streams,
         });
     }
-    let generator = match ix.blocks.first() {
-        Some(e) => decode_block_at(gcz, 0, e.block_offset, limits)
-            .ok()
-            .and_then(|b| find_generator(&b.data)),
-        None => None,
-    };
+    // The layer count is not stored in the file: run the encoder's rule over
+    // the decoded lines, block after block, one block in memory at a time.
+    let mut generator = None;
+    let mut tracker = crate::layers::LayerTracker::new();
+    let mut partial: Vec<u8> = Vec::new();
+    for (n, e) in ix.blocks.iter().enumerate() {
+        let b = decode_block_at(gcz, n as u64, e.block_offset, limits)?;
+        if n == 0 {
+            generator = find_generator(&b.data);
+        }
+        let mut rest: &[u8] = &b.data;
+        while let Some(i) = memchr::memchr(b'\n', rest) {
+            if partial.is_empty() {
+                tracker.feed(&rest[..i]);
+            } else {
+                partial.extend_from_slice(&rest[..i]);
+                tracker.feed(&partial);
+                partial.clear();
+            }
+            rest = &rest[i + 1..];
+        }
+        // A line cut at the block's end; bounded by the limits on one line,
+        // which are checked by the block decoder.
+        if partial.len() + rest.len() <= limits.max_block_decoded as usize {
+            partial.extend_from_slice(rest);
+        }
+    }
+    if !partial.is_empty() {
+        tracker.feed(&partial);
+    }
     let orig = ix.footer.original_size;
     Ok(FileInfo {
         format_version: ix.header.version,
@@ -171,10 +199,45 @@ pub fn inspect(gcz: &[u8], limits: &Limits) -> Result<FileInfo> {
         },
         blocks: blocks.len() as u64,
         lines,
-        layers: blocks.last().map(|b| b.first_layer).unwrap_or(0),
+        layers: tracker.layer,
         generator,
         content_xxh3: format!("{:016x}", ix.footer.content_xxh3),
         streams: totals,
         block_list: blocks,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{encode, EncodeOptions};
+
+    /// The PrusaSlicer sample has 49 `;LAYER_CHANGE` markers and, before the
+    /// first of them, one rising Z move (`G1 Z5 F5000 ; lift nozzle`), which
+    /// the rule of FORMAT.md section 6 counts as layer 1: 50 layers (checked
+    /// by hand with grep). The count must not depend on the block size, also
+    /// when lines are cut across blocks.
+    #[test]
+    fn layer_count_is_the_whole_files() {
+        let src = std::fs::read(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../testdata/prusa_box10_grid.gcode"
+        ))
+        .unwrap();
+        for block_size in [2 << 20, 4096, 700] {
+            let opts = EncodeOptions {
+                block_size,
+                ..EncodeOptions::default()
+            };
+            let gcz = encode(&src, &opts).unwrap();
+            let info = inspect(&gcz, &Limits::DEFAULT).unwrap();
+            assert_eq!(info.layers, 50, "block size {block_size}");
+            if block_size == 700 {
+                assert!(info.blocks > 100);
+            }
+        }
+        // A file without markers or Z moves has only layer 0.
+        let gcz = encode(b"M104 S200\nG1 X1 Y1\n", &EncodeOptions::default()).unwrap();
+        assert_eq!(inspect(&gcz, &Limits::DEFAULT).unwrap().layers, 0);
+    }
 }
