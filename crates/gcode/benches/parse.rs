@@ -26,7 +26,7 @@ fn find_corpus_file() -> Option<PathBuf> {
                 stack.push(p);
             } else if p.extension().is_some_and(|x| x == "gcode")
                 && md.len() < 16 << 20
-                && best.as_ref().map_or(true, |(s, _)| md.len() > *s)
+                && best.as_ref().is_none_or(|(s, _)| md.len() > *s)
             {
                 best = Some((md.len(), p));
             }
@@ -42,7 +42,7 @@ fn generated() -> Vec<u8> {
     v.extend_from_slice(b"; generated benchmark input\nG21\nG90\nM82\nM117 Printing\n");
     while v.len() < 8 << 20 {
         i += 1;
-        if i % 500 == 0 {
+        if i.is_multiple_of(500) {
             v.extend_from_slice(
                 format!(
                     ";LAYER_CHANGE\n;Z:{:.1}\nG1 Z{:.1} F720\n",
@@ -55,7 +55,7 @@ fn generated() -> Vec<u8> {
         e += 0.03125;
         let x = 100.0 + ((i * 37) % 5000) as f64 / 100.0;
         let y = 100.0 + ((i * 91) % 5000) as f64 / 100.0;
-        if i % 17 == 0 {
+        if i.is_multiple_of(17) {
             v.extend_from_slice(format!("G0 X{x:.3} Y{y:.3} F9000\n").as_bytes());
         } else {
             v.extend_from_slice(format!("G1 X{x:.3} Y{y:.3} E{e:.5}\n").as_bytes());

@@ -220,7 +220,7 @@ impl Number {
                 .checked_mul(pow10_u64(u32::from(decimals - self.decimals))?)?
         } else {
             let p = pow10_u64(u32::from(self.decimals - decimals))?;
-            if self.mantissa % p != 0 {
+            if !self.mantissa.is_multiple_of(p) {
                 return None;
             }
             self.mantissa / p

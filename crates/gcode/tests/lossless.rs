@@ -132,9 +132,9 @@ fn hard_inputs() {
     check("nul", b"G1\0X1\n\0\0\0\n;\0\n");
     check("lone cr", b"G1 X1\rG1 X2\r");
     let mut big = b"; ".to_vec();
-    big.extend(std::iter::repeat(b'A').take(1 << 20));
+    big.extend(std::iter::repeat_n(b'A', 1 << 20));
     big.extend_from_slice(b"\nG1 X");
-    big.extend(std::iter::repeat(b'9').take(1 << 20));
+    big.extend(std::iter::repeat_n(b'9', 1 << 20));
     big.extend_from_slice(b"\r\nG1 ");
     for i in 0..100_000 {
         big.extend_from_slice(format!("X{i}").as_bytes());
@@ -145,7 +145,7 @@ fn hard_inputs() {
 #[test]
 fn one_mb_line_tokens() {
     let mut line = b"G1 X".to_vec();
-    line.extend(std::iter::repeat(b'1').take(1 << 20));
+    line.extend(std::iter::repeat_n(b'1', 1 << 20));
     let mut p = Parser::new();
     let t = p.parse(&line);
     assert_eq!(t.len(), 3);
@@ -156,7 +156,7 @@ fn one_mb_line_tokens() {
 fn line_reader_bounds_memory() {
     // a 1 MiB line with a 64 KiB limit fails naming line 2, without reading it all into memory
     let mut data = b"G1 X1\n".to_vec();
-    data.extend(std::iter::repeat(b'x').take(1 << 20));
+    data.extend(std::iter::repeat_n(b'x', 1 << 20));
     let mut r = LineReader::with_max_line(std::io::BufReader::new(data.as_slice()), 64 << 10);
     let mut buf = Vec::new();
     assert_eq!(r.next_line(&mut buf).unwrap(), Some(Ending::Lf));
