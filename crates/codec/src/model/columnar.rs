@@ -23,6 +23,7 @@
 
 use std::collections::HashMap;
 
+use gcz_entropy::bucket;
 use gcz_gcode::{lines, Ending, Number, Parser, TokenKind};
 
 use super::{Kind, RawStream};
@@ -53,6 +54,9 @@ const OP_COMMENT: u8 = 5;
 const OP_TEXT: u8 = 6;
 const OP_CHK: u8 = 7;
 const OP_MODE: u8 = 8;
+
+/// Number format flag of letter Y: the block uses the Y slope predictors.
+const FMT_Y_SLOPE: u8 = 4;
 
 const MODE_G90: u8 = 0;
 const MODE_G91: u8 = 1;
@@ -267,6 +271,15 @@ struct Predictor {
     /// Extrusion per mm of XY travel (mm of E / mm), per feature.
     rate: [f64; FEATURES],
     feature: usize,
+    /// The last two non-zero XY moves (`pos - start` at line end), newest first.
+    hist: [[i64; 2]; 2],
+    /// Decayed costs of the Y predictors (0: no change, 1: slope of
+    /// `hist[0]`, 2: slope of `hist[1]`).
+    score: [u32; 3],
+    /// A Y number was already read on this line.
+    y_seen: bool,
+    /// The block uses the Y slope predictors (format flag bit 2 of Y).
+    y_slope: bool,
 }
 
 impl Predictor {
@@ -283,12 +296,66 @@ impl Predictor {
             e_per_mm_unit: POW10[fmts[LE].decimals as usize] as f64,
             rate: [0.0; FEATURES],
             feature: 0,
+            hist: [[0; 2]; 2],
+            score: [0; 3],
+            y_seen: false,
+            y_slope: false,
         }
     }
 
     #[inline]
     fn line_start(&mut self) {
         self.start = self.pos;
+        self.y_seen = false;
+    }
+
+    #[inline]
+    fn line_end(&mut self) {
+        let d = [
+            self.pos[0].wrapping_sub(self.start[0]),
+            self.pos[1].wrapping_sub(self.start[1]),
+        ];
+        if d != [0, 0] {
+            self.hist[1] = self.hist[0];
+            self.hist[0] = d;
+        }
+    }
+
+    /// Candidate Y moves for a Y number after a non-zero X move on this
+    /// line: `[0, dx * h0.y / h0.x, dx * h1.y / h1.x]` (rounded half away
+    /// from zero; 0 where `h.x == 0`). `None` if the Y predictors do not apply.
+    #[inline]
+    fn y_cands(&self) -> Option<[i64; 3]> {
+        let dx = self.pos[0].wrapping_sub(self.start[0]);
+        if self.y_seen || dx == 0 {
+            return None;
+        }
+        let slope = |h: [i64; 2]| -> i64 {
+            if h[0] == 0 {
+                return 0;
+            }
+            let n = i128::from(dx) * i128::from(h[1]);
+            let d = i128::from(h[0]);
+            let mut q = n / d;
+            let r = n % d;
+            if 2 * r.abs() >= d.abs() {
+                q += if (n < 0) == (d < 0) { 1 } else { -1 };
+            }
+            q.clamp(i128::from(i64::MIN), i128::from(i64::MAX)) as i64
+        };
+        Some([0, slope(self.hist[0]), slope(self.hist[1])])
+    }
+
+    /// Index of the Y predictor with the lowest score (ties: lowest index).
+    #[inline]
+    fn y_choice(&self) -> usize {
+        let mut b = 0;
+        for i in 1..3 {
+            if self.score[i] < self.score[b] {
+                b = i;
+            }
+        }
+        b
     }
 
     /// XY length moved so far on this line, in mm.
@@ -297,6 +364,16 @@ impl Predictor {
         let dx = self.pos[0].wrapping_sub(self.start[0]) as f64 * self.mm_x;
         let dy = self.pos[1].wrapping_sub(self.start[1]) as f64 * self.mm_y;
         (dx * dx + dy * dy).sqrt()
+    }
+
+    /// The Y prediction without the slope predictors.
+    #[inline]
+    fn plain_y(&self) -> i64 {
+        if self.rel_xyz {
+            0
+        } else {
+            self.prev[LY]
+        }
     }
 
     #[inline]
@@ -312,6 +389,13 @@ impl Predictor {
                     base
                 }
             }
+            LY => {
+                let base = self.plain_y();
+                match self.y_cands().filter(|_| self.y_slope) {
+                    Some(c) => base.wrapping_add(c[self.y_choice()]),
+                    None => base,
+                }
+            }
             LX..=LZ if self.rel_xyz => 0,
             _ => self.prev[li],
         }
@@ -321,6 +405,16 @@ impl Predictor {
     fn update(&mut self, li: usize, v: i64) {
         let p = self.prev[li];
         self.prev[li] = v;
+        if li == LY {
+            if let Some(c) = self.y_cands() {
+                let dy = if self.rel_xyz { v } else { v.wrapping_sub(p) };
+                for (s, c) in self.score.iter_mut().zip(c) {
+                    let e = bucket(dy.wrapping_sub(c)) as u32 * 16;
+                    *s = *s - (*s >> 3) + e;
+                }
+            }
+            self.y_seen = true;
+        }
         match li {
             LX | LY => {
                 let k = li - LX;
@@ -407,8 +501,15 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
     let mut comments: Vec<u8> = Vec::new();
     let mut text: Vec<u8> = Vec::new();
     let mut nums: Vec<Vec<u8>> = vec![Vec::new(); 52];
-    let mut line_res: Vec<(usize, i64)> = Vec::with_capacity(8);
+    // (letter, residual, residual without the Y slope predictors)
+    let mut line_res: Vec<(usize, i64, i64)> = Vec::with_capacity(8);
+    let mut y_plain: [Vec<u8>; 2] = [Vec::new(), Vec::new()];
+    // The same residuals as values: [with E, without E] x [slope, plain].
+    let mut y_vals: [[Vec<i64>; 2]; 2] = Default::default();
+    // Estimated bits of the Y residuals with / without the slope predictors.
+    let mut est = [0u64; 2];
     let mut pred = Predictor::new(&fmts);
+    pred.y_slope = true;
     let mut tpl: Vec<u8> = Vec::with_capacity(64);
     let mut lit: Vec<u8> = Vec::with_capacity(64);
     let mut scratch: Vec<u8> = Vec::with_capacity(32);
@@ -484,7 +585,12 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
                             tpl.push(OP_NUM);
                             tpl.push(li as u8);
                             let r = v.wrapping_sub(pred.predict(li));
-                            line_res.push((li, r));
+                            let alt = if li == LY {
+                                v.wrapping_sub(pred.plain_y())
+                            } else {
+                                r
+                            };
+                            line_res.push((li, r, alt));
                             pred.update(li, v);
                         }
                         None => {
@@ -526,19 +632,27 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
                 }
             }
         }
+        pred.line_end();
         flush(&mut tpl, &mut lit);
         tpl.push(match line.ending {
             Ending::Lf => OP_END_LF,
             Ending::CrLf => OP_END_CRLF,
             Ending::None => OP_END_NONE,
         });
-        let class = if line_res.iter().any(|&(li, _)| li == LE) {
+        let class = if line_res.iter().any(|&(li, _, _)| li == LE) {
             0
         } else {
             26
         };
-        for &(li, r) in &line_res {
+        for &(li, r, alt) in &line_res {
             put_varint(&mut nums[class + li], zigzag(r));
+            if li == LY {
+                put_varint(&mut y_plain[class / 26], zigzag(alt));
+                y_vals[class / 26][0].push(r);
+                y_vals[class / 26][1].push(alt);
+                est[0] += 1 + bucket(r) as u64;
+                est[1] += 1 + bucket(alt) as u64;
+            }
         }
         let id = match shapes.get(&tpl) {
             Some(&id) => id,
@@ -553,6 +667,24 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
             }
         };
         put_varint(&mut line_ids, u64::from(id));
+    }
+    // Keep the Y slope predictors only if they make the coded Y streams
+    // smaller (a cheap estimate first, then the real coders: the slope
+    // predictors can break repeats the adaptive coder's match model finds).
+    let coded = |k: usize| -> usize {
+        y_vals
+            .iter()
+            .map(|c| gcz_entropy::encode_ints_adaptive(&c[k]).len())
+            .sum()
+    };
+    if est[0] < est[1] && coded(0) < coded(1) {
+        if let Some(f) = fmt_bytes.chunks_exact_mut(3).find(|c| c[0] == b'Y') {
+            f[2] |= FMT_Y_SLOPE;
+        }
+    } else {
+        let [a, b] = y_plain;
+        nums[LY] = a;
+        nums[26 + LY] = b;
     }
     let mut table = Vec::new();
     put_varint(&mut table, shape_list.len() as u64);
@@ -698,6 +830,7 @@ pub fn decode(
     }
     // Formats.
     let mut fmts: [Option<NumFmt>; 26] = [None; 26];
+    let mut y_slope = false;
     let fb = get(S_FORMATS);
     if fb.len() % 3 != 0 {
         return Err(Error::corrupt(place, "number format table size"));
@@ -706,9 +839,11 @@ pub fn decode(
         let li = letter_index(c[0])
             .filter(|_| c[0].is_ascii_uppercase())
             .ok_or_else(|| Error::corrupt(place, "bad letter in number formats"))?;
-        if c[1] > MAX_DECIMALS || c[2] > 3 {
+        let max_flags = if c[0] == b'Y' { 7 } else { 3 };
+        if c[1] > MAX_DECIMALS || c[2] > max_flags {
             return Err(Error::corrupt(place, "bad number format"));
         }
+        y_slope |= c[0] == b'Y' && c[2] & FMT_Y_SLOPE != 0;
         fmts[li] = Some(NumFmt {
             decimals: c[1],
             fixed: c[2] & 1 != 0,
@@ -808,6 +943,7 @@ pub fn decode(
         .collect();
     let fmts: [NumFmt; 26] = fmts.map(|f| f.unwrap_or_default());
     let mut pred = Predictor::new(&fmts);
+    pred.y_slope = y_slope;
     while !ic.is_empty() {
         let id = ic.varint()? as usize;
         let &(a, b) = shape_at
@@ -852,6 +988,7 @@ pub fn decode(
                 },
             }
         }
+        pred.line_end();
         if out.len() > decoded_size {
             return Err(Error::corrupt(place, "decoded lines exceed the block size"));
         }
@@ -919,6 +1056,43 @@ mod tests {
         rt(b"G91\nG1 X1 Y-1\nG90\nM83\nG1 E1\nM82\nG1 X0.500 Y.5 E1.20000\nT1\nSET_VELOCITY_LIMIT VELOCITY=20\n");
         rt(b"G92 E0\n;TYPE:Perimeter\nG1 X1 Y1 E.5\nG1 X2 Y2 E.6\n; FEATURE: Infill\nG1 X3 E1\nG1 Y3 E1.5\n;TYPE:Perimeter\nG1 X1 Y1 E2\n");
         rt(b"\0\xff\r\rX\n\n  \t\nG1 X99999999999999999999999.5\ng1 x1 y2\nG1 X1 ");
+    }
+
+    #[test]
+    fn y_slope_prediction() {
+        // 45-degree zigzag infill: Y follows from X and the move before last.
+        let mut s = String::from("G90\nG1 X0 Y0\n");
+        let (mut x, mut y) = (0i64, 0i64);
+        for i in 0..400 {
+            let l = 20_000 + (i * 7919) % 13_000;
+            if i % 2 == 0 {
+                x += l;
+                y += l;
+            } else {
+                x -= 500 + (i % 3) * 7;
+                y -= 500 + (i % 3) * 7 - 1000;
+            }
+            s.push_str(&format!(
+                "G1 X{}.{:03} Y{}.{:03} E.5\n",
+                x / 1000,
+                x % 1000,
+                y / 1000,
+                y % 1000
+            ));
+        }
+        let st = encode(s.as_bytes()).unwrap();
+        let f = &st.iter().find(|s| s.id == S_FORMATS).unwrap().data;
+        let yf = f.chunks_exact(3).find(|c| c[0] == b'Y').unwrap();
+        assert_ne!(yf[2] & FMT_Y_SLOPE, 0, "slope predictors chosen");
+        rt(s.as_bytes());
+        // The flag is refused on other letters.
+        let mut streams: Vec<(u8, Vec<u8>)> = st.into_iter().map(|s| (s.id, s.data)).collect();
+        let fs = streams.iter_mut().find(|s| s.0 == S_FORMATS).unwrap();
+        let xi = fs.1.chunks_exact(3).position(|c| c[0] == b'X').unwrap();
+        fs.1[xi * 3 + 2] |= FMT_Y_SLOPE;
+        let mut out = Vec::new();
+        let p = Place::Block { n: 0, offset: 0 };
+        assert!(decode(&streams, s.len(), p, &Limits::DEFAULT, &mut out).is_err());
     }
 
     #[test]
