@@ -254,6 +254,20 @@ const LE: usize = 4;
 /// `;TYPE:`/`;FEATURE:` comment).
 const FEATURES: usize = 16;
 
+/// `1 - pi/4`: a line of width w and height h has the cross-section
+/// `h * (w - h * AREA_K)` (rectangle with half-round sides).
+const AREA_K: f64 = 0.214_601_836_602_551_72;
+
+/// The decimal number `b` (Rust's correctly rounded `f64` parse), 0 if it is
+/// not one.
+fn parse_f64(b: &[u8]) -> f64 {
+    std::str::from_utf8(b)
+        .ok()
+        .and_then(|t| t.parse::<f64>().ok())
+        .filter(|v| v.is_finite())
+        .unwrap_or(0.0)
+}
+
 /// Prediction state shared by encoder and decoder (FORMAT.md 7.1).
 #[derive(Clone)]
 struct Predictor {
@@ -280,6 +294,12 @@ struct Predictor {
     y_seen: bool,
     /// The block uses the Y slope predictors (format flag bit 2 of Y).
     y_slope: bool,
+    /// Last `;WIDTH:` and `;HEIGHT:` comment values (0 = none yet).
+    width: f64,
+    height: f64,
+    /// Cross-section factor of the extrusion (`width - height * (1 - pi/4)`,
+    /// 1 without a usable width); `rate` is per unit of it.
+    area: f64,
 }
 
 impl Predictor {
@@ -300,6 +320,9 @@ impl Predictor {
             score: [0; 3],
             y_seen: false,
             y_slope: false,
+            width: 0.0,
+            height: 0.0,
+            area: 1.0,
         }
     }
 
@@ -383,7 +406,8 @@ impl Predictor {
                 let base = if self.rel_e { 0 } else { self.prev[LE] };
                 let len = self.seg_len();
                 if len > 0.0 {
-                    let d = (len * self.rate[self.feature] * self.e_per_mm_unit).round();
+                    let d =
+                        (len * self.rate[self.feature] * self.area * self.e_per_mm_unit).round();
                     base.wrapping_add(d as i64)
                 } else {
                     base
@@ -428,7 +452,7 @@ impl Predictor {
                 let de = if self.rel_e { v } else { v.wrapping_sub(p) };
                 let len = self.seg_len();
                 if len > 1e-3 && de > 0 {
-                    let r = de as f64 / self.e_per_mm_unit / len;
+                    let r = de as f64 / self.e_per_mm_unit / len / self.area;
                     if r.is_finite() {
                         self.rate[self.feature] = r;
                     }
@@ -447,7 +471,19 @@ impl Predictor {
                 .iter()
                 .fold(0u32, |h, &b| h.wrapping_mul(31).wrapping_add(u32::from(b)));
             self.feature = (h as usize) % FEATURES;
+        } else if let Some(v) = body.strip_prefix(b"WIDTH:") {
+            self.width = parse_f64(v);
+            self.set_area();
+        } else if let Some(v) = body.strip_prefix(b"HEIGHT:") {
+            self.height = parse_f64(v);
+            self.set_area();
         }
+    }
+
+    #[inline]
+    fn set_area(&mut self) {
+        let a = self.width - self.height * AREA_K;
+        self.area = if a.is_finite() && a > 1e-6 { a } else { 1.0 };
     }
 
     #[inline]
@@ -1093,6 +1129,33 @@ mod tests {
         let mut out = Vec::new();
         let p = Place::Block { n: 0, offset: 0 };
         assert!(decode(&streams, s.len(), p, &Limits::DEFAULT, &mut out).is_err());
+    }
+
+    #[test]
+    fn e_follows_width_comments() {
+        // E per mm proportional to width - height * (1 - pi/4): after the
+        // first line, every E residual is (about) zero.
+        let mut s = String::from("G90\nM83\n;TYPE:Perimeter\n;HEIGHT:0.2\nG1 X0 Y0\n");
+        let mut x = 0;
+        for i in 0..200 {
+            let w = 0.4 + f64::from(i % 7) * 0.03;
+            x += 10;
+            let e = 10.0 * (w - 0.2 * AREA_K) * 0.1;
+            s.push_str(&format!(";WIDTH:{w}\nG1 X{x} E{e:.5}\n"));
+        }
+        rt(s.as_bytes());
+        let st = encode(s.as_bytes()).unwrap();
+        let e = &st
+            .iter()
+            .find(|s| s.id == S_LETTER0 + LE as u8)
+            .unwrap()
+            .data;
+        // The first value (3 varint bytes) is not predicted.
+        assert_eq!(e.len(), 200 + 2);
+        assert!(
+            e[3..].iter().all(|&b| b <= 2),
+            "E residuals not predicted: {e:?}"
+        );
     }
 
     #[test]
