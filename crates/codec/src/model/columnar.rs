@@ -57,6 +57,8 @@ const OP_MODE: u8 = 8;
 
 /// Number format flag of letter Y: the block uses the Y slope predictors.
 const FMT_Y_SLOPE: u8 = 4;
+/// Number format flag of letter X: the block uses the X move predictors.
+const FMT_X_PRED: u8 = 4;
 
 const MODE_G90: u8 = 0;
 const MODE_G91: u8 = 1;
@@ -268,6 +270,18 @@ fn parse_f64(b: &[u8]) -> f64 {
         .unwrap_or(0.0)
 }
 
+/// Index of the lowest score (ties: the lowest index).
+#[inline]
+fn best_score(s: &[u32]) -> usize {
+    let mut b = 0;
+    for i in 1..s.len() {
+        if s[i] < s[b] {
+            b = i;
+        }
+    }
+    b
+}
+
 /// Prediction state shared by encoder and decoder (FORMAT.md 7.1).
 #[derive(Clone)]
 struct Predictor {
@@ -294,6 +308,13 @@ struct Predictor {
     y_seen: bool,
     /// The block uses the Y slope predictors (format flag bit 2 of Y).
     y_slope: bool,
+    /// Decayed costs of the X predictors (no change, `hist[0].x`,
+    /// `-hist[1].x`, `hist[1].x`).
+    x_score: [u32; 4],
+    /// An X number was already read on this line.
+    x_seen: bool,
+    /// The block uses the X move predictors (format flag bit 2 of X).
+    x_pred: bool,
     /// Last `;WIDTH:` and `;HEIGHT:` comment values (0 = none yet).
     width: f64,
     height: f64,
@@ -320,6 +341,9 @@ impl Predictor {
             score: [0; 3],
             y_seen: false,
             y_slope: false,
+            x_score: [0; 4],
+            x_seen: false,
+            x_pred: false,
             width: 0.0,
             height: 0.0,
             area: 1.0,
@@ -330,6 +354,7 @@ impl Predictor {
     fn line_start(&mut self) {
         self.start = self.pos;
         self.y_seen = false;
+        self.x_seen = false;
     }
 
     #[inline]
@@ -389,6 +414,26 @@ impl Predictor {
         (dx * dx + dy * dy).sqrt()
     }
 
+    /// Candidate X moves for the first X number of a line.
+    #[inline]
+    fn x_cands(&self) -> Option<[i64; 4]> {
+        if self.x_seen {
+            return None;
+        }
+        let [h0, h1] = self.hist;
+        Some([0, h0[0], h1[0].wrapping_neg(), h1[0]])
+    }
+
+    /// The X prediction without the move predictors.
+    #[inline]
+    fn plain_x(&self) -> i64 {
+        if self.rel_xyz {
+            0
+        } else {
+            self.prev[LX]
+        }
+    }
+
     /// The Y prediction without the slope predictors.
     #[inline]
     fn plain_y(&self) -> i64 {
@@ -413,6 +458,13 @@ impl Predictor {
                     base
                 }
             }
+            LX => {
+                let base = self.plain_x();
+                match self.x_cands().filter(|_| self.x_pred) {
+                    Some(c) => base.wrapping_add(c[best_score(&self.x_score)]),
+                    None => base,
+                }
+            }
             LY => {
                 let base = self.plain_y();
                 match self.y_cands().filter(|_| self.y_slope) {
@@ -429,6 +481,16 @@ impl Predictor {
     fn update(&mut self, li: usize, v: i64) {
         let p = self.prev[li];
         self.prev[li] = v;
+        if li == LX {
+            if let Some(c) = self.x_cands() {
+                let dx = if self.rel_xyz { v } else { v.wrapping_sub(p) };
+                for (s, c) in self.x_score.iter_mut().zip(c) {
+                    let e = bucket(dx.wrapping_sub(c)) as u32 * 16;
+                    *s = *s - (*s >> 3) + e;
+                }
+            }
+            self.x_seen = true;
+        }
         if li == LY {
             if let Some(c) = self.y_cands() {
                 let dy = if self.rel_xyz { v } else { v.wrapping_sub(p) };
@@ -539,13 +601,15 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
     let mut nums: Vec<Vec<u8>> = vec![Vec::new(); 52];
     // (letter, residual, residual without the Y slope predictors)
     let mut line_res: Vec<(usize, i64, i64)> = Vec::with_capacity(8);
-    let mut y_plain: [Vec<u8>; 2] = [Vec::new(), Vec::new()];
-    // The same residuals as values: [with E, without E] x [slope, plain].
-    let mut y_vals: [[Vec<i64>; 2]; 2] = Default::default();
-    // Estimated bits of the Y residuals with / without the slope predictors.
-    let mut est = [0u64; 2];
+    // For X (k = 0) and Y (k = 1): the residuals without the move/slope
+    // predictors per class (with E, without E); the residuals as values
+    // [class][with, without]; estimated bits [with, without].
+    let mut xy_plain: [[Vec<u8>; 2]; 2] = Default::default();
+    let mut xy_vals: [[[Vec<i64>; 2]; 2]; 2] = Default::default();
+    let mut est = [[0u64; 2]; 2];
     let mut pred = Predictor::new(&fmts);
     pred.y_slope = true;
+    pred.x_pred = true;
     let mut tpl: Vec<u8> = Vec::with_capacity(64);
     let mut lit: Vec<u8> = Vec::with_capacity(64);
     let mut scratch: Vec<u8> = Vec::with_capacity(32);
@@ -621,10 +685,10 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
                             tpl.push(OP_NUM);
                             tpl.push(li as u8);
                             let r = v.wrapping_sub(pred.predict(li));
-                            let alt = if li == LY {
-                                v.wrapping_sub(pred.plain_y())
-                            } else {
-                                r
+                            let alt = match li {
+                                LX => v.wrapping_sub(pred.plain_x()),
+                                LY => v.wrapping_sub(pred.plain_y()),
+                                _ => r,
                             };
                             line_res.push((li, r, alt));
                             pred.update(li, v);
@@ -682,12 +746,13 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
         };
         for &(li, r, alt) in &line_res {
             put_varint(&mut nums[class + li], zigzag(r));
-            if li == LY {
-                put_varint(&mut y_plain[class / 26], zigzag(alt));
-                y_vals[class / 26][0].push(r);
-                y_vals[class / 26][1].push(alt);
-                est[0] += 1 + bucket(r) as u64;
-                est[1] += 1 + bucket(alt) as u64;
+            if li == LX || li == LY {
+                let k = li - LX;
+                put_varint(&mut xy_plain[k][class / 26], zigzag(alt));
+                xy_vals[k][class / 26][0].push(r);
+                xy_vals[k][class / 26][1].push(alt);
+                est[k][0] += 1 + bucket(r) as u64;
+                est[k][1] += 1 + bucket(alt) as u64;
             }
         }
         let id = match shapes.get(&tpl) {
@@ -707,20 +772,28 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
     // Keep the Y slope predictors only if they make the coded Y streams
     // smaller (a cheap estimate first, then the real coders: the slope
     // predictors can break repeats the adaptive coder's match model finds).
-    let coded = |k: usize| -> usize {
-        y_vals
-            .iter()
-            .map(|c| gcz_entropy::encode_ints_adaptive(&c[k]).len())
-            .sum()
-    };
-    if est[0] < est[1] && coded(0) < coded(1) {
-        if let Some(f) = fmt_bytes.chunks_exact_mut(3).find(|c| c[0] == b'Y') {
-            f[2] |= FMT_Y_SLOPE;
+    // The same for the X move predictors.
+    for (k, plain) in xy_plain.into_iter().enumerate() {
+        let vals = &xy_vals[k];
+        let coded = |w: usize| -> usize {
+            vals.iter()
+                .map(|c| gcz_entropy::encode_ints_adaptive(&c[w]).len())
+                .sum()
+        };
+        let (letter, flag) = if k == 0 {
+            (b'X', FMT_X_PRED)
+        } else {
+            (b'Y', FMT_Y_SLOPE)
+        };
+        if est[k][0] < est[k][1] && coded(0) < coded(1) {
+            if let Some(f) = fmt_bytes.chunks_exact_mut(3).find(|c| c[0] == letter) {
+                f[2] |= flag;
+            }
+        } else {
+            let [a, b] = plain;
+            nums[LX + k] = a;
+            nums[26 + LX + k] = b;
         }
-    } else {
-        let [a, b] = y_plain;
-        nums[LY] = a;
-        nums[26 + LY] = b;
     }
     let mut table = Vec::new();
     put_varint(&mut table, shape_list.len() as u64);
@@ -867,6 +940,7 @@ pub fn decode(
     // Formats.
     let mut fmts: [Option<NumFmt>; 26] = [None; 26];
     let mut y_slope = false;
+    let mut x_pred = false;
     let fb = get(S_FORMATS);
     if fb.len() % 3 != 0 {
         return Err(Error::corrupt(place, "number format table size"));
@@ -875,11 +949,12 @@ pub fn decode(
         let li = letter_index(c[0])
             .filter(|_| c[0].is_ascii_uppercase())
             .ok_or_else(|| Error::corrupt(place, "bad letter in number formats"))?;
-        let max_flags = if c[0] == b'Y' { 7 } else { 3 };
+        let max_flags = if matches!(c[0], b'X' | b'Y') { 7 } else { 3 };
         if c[1] > MAX_DECIMALS || c[2] > max_flags {
             return Err(Error::corrupt(place, "bad number format"));
         }
         y_slope |= c[0] == b'Y' && c[2] & FMT_Y_SLOPE != 0;
+        x_pred |= c[0] == b'X' && c[2] & FMT_X_PRED != 0;
         fmts[li] = Some(NumFmt {
             decimals: c[1],
             fixed: c[2] & 1 != 0,
@@ -980,6 +1055,7 @@ pub fn decode(
     let fmts: [NumFmt; 26] = fmts.map(|f| f.unwrap_or_default());
     let mut pred = Predictor::new(&fmts);
     pred.y_slope = y_slope;
+    pred.x_pred = x_pred;
     while !ic.is_empty() {
         let id = ic.varint()? as usize;
         let &(a, b) = shape_at
@@ -1124,11 +1200,41 @@ mod tests {
         // The flag is refused on other letters.
         let mut streams: Vec<(u8, Vec<u8>)> = st.into_iter().map(|s| (s.id, s.data)).collect();
         let fs = streams.iter_mut().find(|s| s.0 == S_FORMATS).unwrap();
-        let xi = fs.1.chunks_exact(3).position(|c| c[0] == b'X').unwrap();
+        let xi = fs.1.chunks_exact(3).position(|c| c[0] == b'E').unwrap();
         fs.1[xi * 3 + 2] |= FMT_Y_SLOPE;
         let mut out = Vec::new();
         let p = Place::Block { n: 0, offset: 0 };
         assert!(decode(&streams, s.len(), p, &Limits::DEFAULT, &mut out).is_err());
+    }
+
+    #[test]
+    fn x_move_prediction() {
+        // Back-and-forth infill lines of growing length: each X move is
+        // minus the one before last, plus 0 or 13.
+        let mut s = String::from("G90\nG1 X0 Y0\n");
+        let (mut x, mut y, mut len) = (0i64, 0i64, 20_000i64);
+        for i in 0..400i64 {
+            if i % 2 == 0 {
+                len = -len + if len > 0 { -13 } else { 13 };
+                x += len;
+            } else {
+                x += 500;
+                y += 400 + (i * 7919) % 101;
+            }
+            s.push_str(&format!("G1 X{x} Y{y} E1\n"));
+        }
+        let st = encode(s.as_bytes()).unwrap();
+        let f = &st.iter().find(|s| s.id == S_FORMATS).unwrap().data;
+        let xf = f.chunks_exact(3).find(|c| c[0] == b'X').unwrap();
+        assert_ne!(xf[2] & FMT_X_PRED, 0, "X move predictors chosen");
+        let x = &st
+            .iter()
+            .find(|s| s.id == S_LETTER0 + LX as u8)
+            .unwrap()
+            .data;
+        // Unpredicted: ~2.5 bytes per value (1000 bytes).
+        assert!(x.len() < 700, "X residuals: {x:?}");
+        rt(s.as_bytes());
     }
 
     #[test]
