@@ -270,6 +270,9 @@ fn parse_f64(b: &[u8]) -> f64 {
         .unwrap_or(0.0)
 }
 
+/// Values per stream the encoder trial-codes to choose the X/Y predictors.
+const TRIAL: usize = 8192;
+
 /// Index of the lowest score (ties: the lowest index).
 #[inline]
 fn best_score(s: &[u32]) -> usize {
@@ -382,6 +385,19 @@ impl Predictor {
             if h[0] == 0 {
                 return 0;
             }
+            // The same exact result in i64 when nothing can overflow
+            // (the usual case; 128-bit division is slow).
+            if let (Some(n), true) = (dx.checked_mul(h[1]), h[0] != i64::MIN) {
+                if n != i64::MIN && n.unsigned_abs() < 1 << 61 && h[0].unsigned_abs() < 1 << 61 {
+                    let d = h[0];
+                    let mut q = n / d;
+                    let r = n % d;
+                    if 2 * r.abs() >= d.abs() {
+                        q += if (n < 0) == (d < 0) { 1 } else { -1 };
+                    }
+                    return q;
+                }
+            }
             let n = i128::from(dx) * i128::from(h[1]);
             let d = i128::from(h[0]);
             let mut q = n / d;
@@ -482,7 +498,7 @@ impl Predictor {
         let p = self.prev[li];
         self.prev[li] = v;
         if li == LX {
-            if let Some(c) = self.x_cands() {
+            if let Some(c) = self.x_cands().filter(|_| self.x_pred) {
                 let dx = if self.rel_xyz { v } else { v.wrapping_sub(p) };
                 for (s, c) in self.x_score.iter_mut().zip(c) {
                     let e = bucket(dx.wrapping_sub(c)) as u32 * 16;
@@ -492,7 +508,7 @@ impl Predictor {
             self.x_seen = true;
         }
         if li == LY {
-            if let Some(c) = self.y_cands() {
+            if let Some(c) = self.y_cands().filter(|_| self.y_slope) {
                 let dy = if self.rel_xyz { v } else { v.wrapping_sub(p) };
                 for (s, c) in self.score.iter_mut().zip(c) {
                     let e = bucket(dy.wrapping_sub(c)) as u32 * 16;
@@ -775,9 +791,10 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
     // The same for the X move predictors.
     for (k, plain) in xy_plain.into_iter().enumerate() {
         let vals = &xy_vals[k];
+        // Trial-code at most TRIAL values per class (encode speed).
         let coded = |w: usize| -> usize {
             vals.iter()
-                .map(|c| gcz_entropy::encode_ints_adaptive(&c[w]).len())
+                .map(|c| gcz_entropy::encode_ints_adaptive(&c[w][..c[w].len().min(TRIAL)]).len())
                 .sum()
         };
         let (letter, flag) = if k == 0 {
