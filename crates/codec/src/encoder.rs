@@ -191,7 +191,9 @@ impl<W: Write> Encoder<W> {
         let (model_id, coded) = if model_id != MODEL_VERBATIM {
             let size: usize = coded.iter().map(|(_, b)| b.len()).sum();
             // Keep verbatim if the model did not pay (random bytes, tiny blocks).
-            if size > data.len() / 2 {
+            // (Small blocks always: trying is cheap and the X/Y predictors
+            // can bring the columnar size under half without beating zstd.)
+            if size > data.len() / 2 || data.len() < 1 << 16 {
                 let v = code_streams(&verbatim(), &so);
                 let vs: usize = v.iter().map(|(_, b)| b.len()).sum();
                 if vs < size {
