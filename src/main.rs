@@ -3,7 +3,6 @@
 //! `src/cmd/`.
 
 mod cmd;
-#[allow(dead_code)] // helpers used by the subcommands as they land
 mod util;
 
 use clap::{Parser, Subcommand};
