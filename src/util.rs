@@ -125,6 +125,18 @@ impl AtomicOutput {
     /// Opens `dest` (or standard output for `-`). Refuses to replace an
     /// existing file unless `force`.
     pub fn create(dest: &Path, force: bool) -> CliResult<Self> {
+        Self::create_with_permissions(dest, force, None)
+    }
+
+    /// Like [`AtomicOutput::create`], with the permissions the file gets
+    /// (gzip-style: the input's); `None` keeps those of the file it replaces,
+    /// or 0644. They are set on the temporary file before the rename, so the
+    /// destination never has other permissions, even for a moment.
+    pub fn create_with_permissions(
+        dest: &Path,
+        force: bool,
+        permissions: Option<fs::Permissions>,
+    ) -> CliResult<Self> {
         if dest == Path::new("-") {
             return Ok(AtomicOutput::Stdout(io::BufWriter::with_capacity(
                 1 << 16,
@@ -166,12 +178,15 @@ impl AtomicOutput {
                 CliError::other(format!("cannot create a file in {}: {e}", dir.display()))
             })?;
         // tempfile creates files readable by the owner only; give the result
-        // the permissions of the file it replaces, or the usual 0644.
+        // the permissions asked for, or those of the file it replaces, or the
+        // usual 0644.
+        #[cfg(not(unix))]
+        let _ = permissions;
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
-            let perms = existing
-                .map(|m| m.permissions())
+            let perms = permissions
+                .or_else(|| existing.map(|m| m.permissions()))
                 .unwrap_or_else(|| fs::Permissions::from_mode(0o644));
             tmp.as_file()
                 .set_permissions(perms)

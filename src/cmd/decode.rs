@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use gcz_codec::Limits;
 
-use super::encode::{codec_error, copy_permissions, Progress};
+use super::encode::{codec_error, Progress};
 use crate::util::{read_input, show, AtomicOutput, CliError, CliResult};
 
 #[derive(clap::Args)]
@@ -72,7 +72,7 @@ pub fn run(a: Args) -> CliResult {
         perms = Some(m.permissions());
         (Box::new(io::BufReader::with_capacity(1 << 16, f)), m.len())
     };
-    let mut out = AtomicOutput::create(&output, a.force)?;
+    let mut out = AtomicOutput::create_with_permissions(&output, a.force, perms)?;
     let mut bar = Progress::new(&a.input.display().to_string(), size, a.quiet);
     let res = gcz_codec::decode_to(reader, &mut out, &Limits::DEFAULT, |n| bar.update(n));
     bar.finish();
@@ -83,7 +83,6 @@ pub fn run(a: Args) -> CliResult {
         e => codec_error(&a.input, e),
     })?;
     out.commit()?;
-    copy_permissions(perms, &output);
     Ok(())
 }
 

@@ -133,16 +133,6 @@ pub fn codec_error(path: &Path, e: gcz_codec::Error) -> CliError {
     }
 }
 
-/// Gives a new output file the input's permissions (as gzip does); the
-/// temporary file it was written as is private (0600).
-pub fn copy_permissions(perms: Option<fs::Permissions>, output: &Path) {
-    if let Some(p) = perms {
-        if output != Path::new("-") {
-            let _ = fs::set_permissions(output, p);
-        }
-    }
-}
-
 fn default_output(input: &Path) -> PathBuf {
     if input == Path::new("-") {
         return PathBuf::from("-");
@@ -173,7 +163,7 @@ fn encode_one(input: &Path, output: &Path, a: &Args, opts: &EncodeOptions) -> Cl
         perms = Some(m.permissions());
         (Box::new(f), size)
     };
-    let mut out = AtomicOutput::create(output, a.force)?;
+    let mut out = AtomicOutput::create_with_permissions(output, a.force, perms)?;
     let mut bar = Progress::new(
         &input.display().to_string(),
         size.unwrap_or(0),
@@ -188,7 +178,6 @@ fn encode_one(input: &Path, output: &Path, a: &Args, opts: &EncodeOptions) -> Cl
         e => codec_error(input, e),
     })?;
     out.commit()?;
-    copy_permissions(perms, output);
     if a.verbose {
         let secs = t0.elapsed().as_secs_f64().max(1e-9);
         eprintln!(
