@@ -291,15 +291,12 @@ fn damaged(buf: &[u8], seed: u64) -> Vec<Vec<u8>> {
     out
 }
 
+/// A whole-stream decoder.
+type Decoder = fn(&[u8], usize, &mut Vec<i64>) -> Result<(), Error>;
+
 /// Decodes `n` values with the given decoder from a damaged stream and
 /// hashes the outcome (error or values).
-fn hash_damaged(
-    h: &mut Fnv,
-    buf: &[u8],
-    n: usize,
-    seed: u64,
-    dec: fn(&[u8], usize, &mut Vec<i64>) -> Result<(), Error>,
-) {
+fn hash_damaged(h: &mut Fnv, buf: &[u8], n: usize, seed: u64, dec: Decoder) {
     for b in damaged(buf, seed) {
         let mut out = vec![7];
         let r = dec(&b, n, &mut out);
@@ -573,7 +570,7 @@ fn compute() -> Vec<(String, u64)> {
                     1 => x & ((1u64 << n) - 1),
                     2 => x & 1,
                     3 => (x % 7) * 3,
-                    4 => (x >> 3) & if i % 2 == 0 { 15 } else { 255 },
+                    4 => (x >> 3) & if i.is_multiple_of(2) { 15 } else { 255 },
                     5 => x & 0x1FFF,
                     _ => 1,
                 };
