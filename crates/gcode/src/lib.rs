@@ -12,7 +12,8 @@
 //! | numbers | [`Number`] | keeps the exact text (`+`, `-0`, `007`, `.5`, `5.`, trailing zeros) and the value |
 //! | tokens | [`Parser::parse`] -> [`Token`]s of a [`TokenKind`] | words, `N`, `*`, `;`/`( )` comments, `%`, string args, Klipper extended commands, other bytes |
 //! | helpers | [`command`], [`param`], [`extended_command`], [`extended_param`], [`checksum`], [`verify_checksum`], [`thumbnail_marker`] | |
-//! | state | [`MachineState::apply`] -> [`Motion`]; [`LayerTracker`] | G90/G91, M82/M83, G92, G20/G21, G0-G3, G28, layers |
+//! | state | [`MachineState::apply`] -> [`Motion`]; [`LayerTracker`] | G90/G91, M82/M83, G92, G20/G21, G0-G3, G28, heights of extruding moves |
+//! | layers | [`layers::LayerRule`], [`layers::LayerTracker`] | the layer numbering of every gcz tool (`.gcz` index, `cat`/`send --from-layer`, `info`) |
 //!
 //! ```
 //! use gcz_gcode::{command, lines, LayerTracker, MachineState, Parser, TokenKind};
@@ -51,6 +52,7 @@
 //! MB/s); nom is used for the small structured sub-grammars (thumbnail
 //! markers).
 
+pub mod layers;
 mod lines;
 mod number;
 mod state;
