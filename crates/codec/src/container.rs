@@ -30,11 +30,20 @@ pub const BLOCK_LAYER_START: u32 = 1;
 /// was cut inside a line longer than the block size).
 pub const BLOCK_MID_LINE: u32 = 2;
 
+/// File header `flags`, bits 0-1: the layer rule of the block index
+/// (FORMAT.md sections 2 and 6; see [`crate::layers::mode_from_header_flags`]).
+pub const HEADER_LAYERS_MASK: u16 = 0b11;
+/// Layer bits: marker mode (only slicer layer markers start layers).
+pub const HEADER_LAYERS_MARKERS: u16 = 1;
+/// Layer bits: Z mode (moves to a new highest Z start layers).
+pub const HEADER_LAYERS_Z: u16 = 2;
+
 /// The fixed file header.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct FileHeader {
     pub version: u16,
-    /// Reserved, written as 0.
+    /// Bits 0-1: the layer rule ([`HEADER_LAYERS_MASK`]; 0 in files written
+    /// before it); other bits 0.
     pub flags: u16,
     /// The encoder's nominal block size (decoded bytes), informational.
     pub block_size: u32,

@@ -1,6 +1,7 @@
 //! The encoder: cuts the input into blocks at layer boundaries, runs the
 //! model over each block, codes its streams, and writes header, blocks,
-//! index and footer. Memory use is bounded by two blocks, whatever the input
+//! index and footer. Memory use is bounded by two blocks (and the layer
+//! rule's 2 MiB probe window before the first block), whatever the input
 //! size, when fed through [`encode_reader`].
 
 use std::io::{Read, Write};
@@ -9,9 +10,9 @@ use xxhash_rust::xxh3::{xxh3_64, Xxh3};
 
 use crate::container::{
     frame_block, index_bytes, BlockHeader, FileHeader, Footer, IndexEntry, StreamEntry,
-    BLOCK_LAYER_START, BLOCK_MID_LINE, SIZE_UNKNOWN, VERSION,
+    BLOCK_LAYER_START, BLOCK_MID_LINE, HEADER_LEN, SIZE_UNKNOWN, VERSION,
 };
-use crate::layers::LayerTracker;
+use crate::layers::{header_flags_for, LayerRule, LayerTracker, MAX_RULE_LINE, PROBE_BYTES};
 use crate::model::{self, RawStream, MODEL_COLUMNAR, MODEL_VERBATIM};
 use crate::streams::{encode_stream, StreamOptions};
 use crate::{Error, Result};
@@ -73,13 +74,20 @@ pub struct Encoder<W: Write> {
     hasher: Xxh3,
     decoded: u64,
     lines: u64,
+    /// The file header, until the layer rule is known (it goes into the
+    /// header's flags) and the header is written.
+    header: Option<FileHeader>,
+    /// The layer rule applied line by line (FORMAT.md section 6); decided
+    /// from the first [`PROBE_BYTES`] of the input before the first block.
     tracker: LayerTracker,
     mid_line: bool,
 }
 
 impl<W: Write> Encoder<W> {
-    /// Writes the file header. `original_size` is `None` when not known in advance.
-    pub fn new(mut w: W, opts: EncodeOptions, original_size: Option<u64>) -> Result<Self> {
+    /// Starts a file. `original_size` is `None` when not known in advance.
+    /// The header is written with the first block (its flags hold the layer
+    /// rule, which the first bytes of the input decide).
+    pub fn new(w: W, opts: EncodeOptions, original_size: Option<u64>) -> Result<Self> {
         if opts.block_size == 0 || opts.block_size > MAX_BLOCK_SIZE {
             return Err(Error::Io(std::io::Error::new(
                 std::io::ErrorKind::InvalidInput,
@@ -92,30 +100,55 @@ impl<W: Write> Encoder<W> {
             block_size: opts.block_size as u32,
             original_size: original_size.unwrap_or(SIZE_UNKNOWN),
         };
-        let b = h.to_bytes();
-        w.write_all(&b)?;
         Ok(Encoder {
             w,
             opts,
-            offset: b.len() as u64,
+            offset: HEADER_LEN as u64,
             index: Vec::new(),
             hasher: Xxh3::new(),
             decoded: 0,
             lines: 0,
-            tracker: LayerTracker::new(),
+            header: Some(h),
+            tracker: LayerTracker::new(LayerRule::LEGACY),
             mid_line: false,
         })
     }
 
-    /// Finds where the next block ends in `buf` (which holds at least
-    /// `2 * block_size + 1` bytes unless `eof`), advancing the layer tracker
+    /// Decides the layer rule from `head` (the input's first bytes: at least
+    /// [`PROBE_BYTES`] + 1 of them, or all of it with `eof`) and writes the
+    /// header.
+    fn start(&mut self, head: &[u8], eof: bool) -> Result<()> {
+        if let Some(mut h) = self.header.take() {
+            let rule = LayerRule::detect(head, eof);
+            h.flags = header_flags_for(rule.mode);
+            self.w.write_all(&h.to_bytes())?;
+            self.tracker = LayerTracker::new(rule);
+        }
+        Ok(())
+    }
+
+    /// The layer rule in use (known once the first block is cut).
+    pub fn layer_rule(&self) -> Option<LayerRule> {
+        self.header.is_none().then(|| self.tracker.rule())
+    }
+
+    /// Bytes the encoder must see past a block start before it cuts the
+    /// block (unless the input ends): two blocks, and at least one line the
+    /// layer rule looks at.
+    fn lookahead(&self) -> usize {
+        (2 * self.opts.block_size).max(MAX_RULE_LINE)
+    }
+
+    /// Finds where the next block ends in `buf` (which holds more than
+    /// [`Encoder::lookahead`] bytes unless `eof`), advancing the layer tracker
     /// over the lines it takes. Returns (cut, first_layer, first_z, layer_start).
     fn cut(&mut self, buf: &[u8], eof: bool) -> (usize, u64, f64, bool) {
         let target = self.opts.block_size;
         let max = 2 * target;
+        let base = self.decoded;
         let mut pos = 0usize;
-        let mut first_layer = self.tracker.layer;
-        let mut first_z = self.tracker.z;
+        let mut first_layer = self.tracker.layer();
+        let mut first_z = self.tracker.z();
         let mut layer_start = false;
         let mut mid = self.mid_line;
         while pos < buf.len() {
@@ -125,7 +158,8 @@ impl<W: Write> Encoder<W> {
                 None => pos + max + 1, // an unfinished line: treat as long
             };
             let line = &buf[pos..end.min(buf.len())];
-            let starts = !mid && self.tracker.starts_layer(line);
+            let at = base + pos as u64;
+            let starts = !mid && self.tracker.starts_layer(at, line);
             if pos > 0 && starts && pos >= target {
                 break;
             }
@@ -133,20 +167,31 @@ impl<W: Write> Encoder<W> {
                 if pos > 0 {
                     break;
                 }
-                // One line longer than the maximum block: cut inside it.
+                // One line longer than the maximum block: cut inside it. The
+                // layer rule still sees the line whole when it is short
+                // enough for the rule to look at (the buffer holds at least
+                // MAX_RULE_LINE + 1 bytes here); a longer one it ignores.
+                if !mid {
+                    self.tracker.feed(at, line);
+                    if starts {
+                        layer_start = true;
+                        first_layer = self.tracker.layer();
+                    }
+                    first_z = self.tracker.z();
+                }
                 pos = max.min(buf.len());
                 self.mid_line = true;
                 return (pos, first_layer, first_z, layer_start);
             }
             if !mid {
-                self.tracker.feed(line);
+                self.tracker.feed(at, line);
                 if pos == 0 && starts {
                     layer_start = true;
-                    first_layer = self.tracker.layer;
+                    first_layer = self.tracker.layer();
                 }
             }
-            if self.tracker.layer == first_layer {
-                first_z = self.tracker.z;
+            if self.tracker.layer() == first_layer {
+                first_z = self.tracker.z();
             }
             mid = false;
             pos = end;
@@ -234,6 +279,8 @@ impl<W: Write> Encoder<W> {
 
     /// Writes the index and footer; returns the writer and the statistics.
     pub fn finish(mut self) -> Result<(W, EncodeStats)> {
+        // An empty input: the header is still to be written.
+        self.start(&[], true)?;
         let idx = index_bytes(&self.index);
         self.w.write_all(&idx)?;
         let f = Footer {
@@ -249,7 +296,7 @@ impl<W: Write> Encoder<W> {
             encoded_size: self.offset + idx.len() as u64 + f.to_bytes().len() as u64,
             blocks: self.index.len() as u64,
             lines: self.lines,
-            layers: self.tracker.layer,
+            layers: self.tracker.layer(),
         };
         Ok((self.w, stats))
     }
@@ -257,10 +304,17 @@ impl<W: Write> Encoder<W> {
     /// Encodes the blocks of `buf` that are complete; returns how many bytes it consumed.
     /// With `eof`, consumes everything.
     fn push(&mut self, buf: &[u8], eof: bool) -> Result<usize> {
+        if self.header.is_some() {
+            if !eof && buf.len() <= PROBE_BYTES {
+                return Ok(0);
+            }
+            self.start(buf, eof)?;
+        }
         let mut done = 0;
+        let keep = self.lookahead();
         while done < buf.len() {
             let rest = &buf[done..];
-            if !eof && rest.len() <= 2 * self.opts.block_size {
+            if !eof && rest.len() <= keep {
                 break;
             }
             let was_mid = self.mid_line;
@@ -311,8 +365,10 @@ pub fn encode(input: &[u8], opts: &EncodeOptions) -> Result<Vec<u8>> {
     Ok(out)
 }
 
-/// Encodes everything `r` yields, holding at most about `2 * block_size +
-/// 64 KiB` of input at a time. `progress` is called with the number of input
+/// Encodes everything `r` yields, holding at most about `max(2 *
+/// block_size, 4 KiB) + 64 KiB` of input at a time (`max(2 * block_size, 2
+/// MiB) + 64 KiB` until the first block: the layer rule's probe window,
+/// FORMAT.md section 6). `progress` is called with the number of input
 /// bytes consumed so far.
 pub fn encode_reader<R: Read, W: Write>(
     mut r: R,
@@ -322,7 +378,8 @@ pub fn encode_reader<R: Read, W: Write>(
     mut progress: impl FnMut(u64),
 ) -> Result<EncodeStats> {
     let mut e = Encoder::new(w, *opts, original_size)?;
-    let want = 2 * opts.block_size + 1;
+    // The first block needs the layer rule's probe window too.
+    let mut want = e.lookahead().max(PROBE_BYTES) + 1;
     let mut buf: Vec<u8> = Vec::with_capacity(want + (64 << 10));
     let mut total = 0u64;
     let mut eof = false;
@@ -346,6 +403,7 @@ pub fn encode_reader<R: Read, W: Write>(
         }
         let used = e.push(&buf, eof)?;
         buf.drain(..used);
+        want = e.lookahead() + 1;
         progress(total);
     }
     Ok(e.finish()?.1)

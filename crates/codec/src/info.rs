@@ -4,7 +4,10 @@
 
 use serde::Serialize;
 
-use crate::decoder::{decode_block_at, read_block_header, read_index};
+use crate::decoder::{decode_block_at, read_block_header, read_index, FileIndex};
+use crate::layers::{
+    mode_from_header_flags, mode_name, scan_block, LayerMode, LayerRule, LayerTracker, Probe,
+};
 use crate::model::stream_name;
 use crate::streams::Coding;
 use crate::{Limits, Result};
@@ -56,9 +59,14 @@ pub struct FileInfo {
     pub blocks: u64,
     pub lines: u64,
     /// Number of the last layer (layer 0 is everything before the first
-    /// layer change; FORMAT.md section 6), found by decoding every block and
-    /// running the encoder's layer rule over its lines.
+    /// layer change; FORMAT.md section 6), so the number of layers after
+    /// the start G-code: the last block's `first_layer` plus the layers that
+    /// start inside it (one block decoded). Files written before the header
+    /// named the layer rule (`layer_mode` "legacy") are counted by decoding
+    /// every block and running their rule over all lines.
     pub layers: u64,
+    /// The file's layer rule: "markers", "z-moves" or "legacy".
+    pub layer_mode: &'static str,
     pub generator: Option<String>,
     pub content_xxh3: String,
     pub streams: Vec<StreamTotal>,
@@ -102,9 +110,95 @@ pub fn find_generator(text: &[u8]) -> Option<String> {
     None
 }
 
-/// Summarises a `.gcz` held in memory: headers and index, and every block
-/// decoded once (one at a time) to find the generator and count the layers.
-/// A damaged block is an error naming it.
+/// The Z-mode rule of a file: where layer 1 starts, from the first
+/// [`crate::layers::PROBE_BYTES`] of the decoded file (blocks decoded one at
+/// a time until the probe has decided).
+pub fn z_mode_rule(gcz: &[u8], ix: &FileIndex, limits: &Limits) -> Result<LayerRule> {
+    let mut p = Probe::new();
+    let mut all = true;
+    for (n, e) in ix.blocks.iter().enumerate() {
+        if p.z_decided() {
+            all = false;
+            break;
+        }
+        let b = decode_block_at(gcz, n as u64, e.block_offset, limits)?;
+        p.push(&b.data);
+    }
+    let r = p.finish(all);
+    Ok(LayerRule {
+        mode: LayerMode::ZMoves,
+        layer1_at: r.layer1_at,
+    })
+}
+
+/// Generator (from block 0) and last layer from the index and the last block.
+fn layers_from_index(
+    gcz: &[u8],
+    ix: &FileIndex,
+    mode: LayerMode,
+    limits: &Limits,
+) -> Result<(Option<String>, u64)> {
+    let Some(last) = ix.blocks.len().checked_sub(1) else {
+        return Ok((None, 0));
+    };
+    let b0 = decode_block_at(gcz, 0, ix.blocks[0].block_offset, limits)?;
+    let generator = find_generator(&b0.data);
+    let b = if last == 0 {
+        b0
+    } else {
+        decode_block_at(gcz, last as u64, ix.blocks[last].block_offset, limits)?
+    };
+    let h = &b.header;
+    let rule = if mode == LayerMode::ZMoves && h.first_layer == 0 {
+        z_mode_rule(gcz, ix, limits)?
+    } else {
+        LayerRule {
+            mode,
+            layer1_at: None,
+        }
+    };
+    let (_, t) = scan_block(rule, h.first_layer, h.first_z, h.decoded_offset, &b.data);
+    Ok((generator, t.layer()))
+}
+
+/// Generator and last layer of a file written before the layer bits: the
+/// legacy rule's state at a block start is not stored, so every block is
+/// decoded (one at a time) and the rule runs over every line.
+fn legacy_layers(gcz: &[u8], ix: &FileIndex, limits: &Limits) -> Result<(Option<String>, u64)> {
+    let mut generator = None;
+    let mut tracker = LayerTracker::new(LayerRule::LEGACY);
+    let mut partial: Vec<u8> = Vec::new();
+    for (n, e) in ix.blocks.iter().enumerate() {
+        let b = decode_block_at(gcz, n as u64, e.block_offset, limits)?;
+        if n == 0 {
+            generator = find_generator(&b.data);
+        }
+        let mut rest: &[u8] = &b.data;
+        while let Some(i) = memchr::memchr(b'\n', rest) {
+            if partial.is_empty() {
+                tracker.feed(0, &rest[..i]);
+            } else {
+                partial.extend_from_slice(&rest[..i]);
+                tracker.feed(0, &partial);
+                partial.clear();
+            }
+            rest = &rest[i + 1..];
+        }
+        // A line cut at the block's end; bounded by the limits on one line,
+        // which are checked by the block decoder.
+        if partial.len() + rest.len() <= limits.max_block_decoded as usize {
+            partial.extend_from_slice(rest);
+        }
+    }
+    if !partial.is_empty() {
+        tracker.feed(0, &partial);
+    }
+    Ok((generator, tracker.layer()))
+}
+
+/// Summarises a `.gcz` held in memory: headers and index, the first block
+/// (for the generator) and the last (for the layer count; files of the
+/// legacy layer rule: every block). A damaged block is an error naming it.
 pub fn inspect(gcz: &[u8], limits: &Limits) -> Result<FileInfo> {
     let ix = read_index(gcz, limits)?;
     let mut blocks = Vec::with_capacity(ix.blocks.len());
@@ -157,36 +251,11 @@ pub fn inspect(gcz: &[u8], limits: &Limits) -> Result<FileInfo> {
             streams,
         });
     }
-    // The layer count is not stored in the file: run the encoder's rule over
-    // the decoded lines, block after block, one block in memory at a time.
-    let mut generator = None;
-    let mut tracker = crate::layers::LayerTracker::new();
-    let mut partial: Vec<u8> = Vec::new();
-    for (n, e) in ix.blocks.iter().enumerate() {
-        let b = decode_block_at(gcz, n as u64, e.block_offset, limits)?;
-        if n == 0 {
-            generator = find_generator(&b.data);
-        }
-        let mut rest: &[u8] = &b.data;
-        while let Some(i) = memchr::memchr(b'\n', rest) {
-            if partial.is_empty() {
-                tracker.feed(&rest[..i]);
-            } else {
-                partial.extend_from_slice(&rest[..i]);
-                tracker.feed(&partial);
-                partial.clear();
-            }
-            rest = &rest[i + 1..];
-        }
-        // A line cut at the block's end; bounded by the limits on one line,
-        // which are checked by the block decoder.
-        if partial.len() + rest.len() <= limits.max_block_decoded as usize {
-            partial.extend_from_slice(rest);
-        }
-    }
-    if !partial.is_empty() {
-        tracker.feed(&partial);
-    }
+    let mode = mode_from_header_flags(ix.header.flags);
+    let (generator, layers) = match mode {
+        LayerMode::Legacy => legacy_layers(gcz, &ix, limits)?,
+        _ => layers_from_index(gcz, &ix, mode, limits)?,
+    };
     let orig = ix.footer.original_size;
     Ok(FileInfo {
         format_version: ix.header.version,
@@ -199,7 +268,8 @@ pub fn inspect(gcz: &[u8], limits: &Limits) -> Result<FileInfo> {
         },
         blocks: blocks.len() as u64,
         lines,
-        layers: tracker.layer,
+        layers,
+        layer_mode: mode_name(mode),
         generator,
         content_xxh3: format!("{:016x}", ix.footer.content_xxh3),
         streams: totals,
@@ -212,18 +282,22 @@ mod tests {
     use super::*;
     use crate::{encode, EncodeOptions};
 
-    /// The PrusaSlicer sample has 49 `;LAYER_CHANGE` markers and, before the
-    /// first of them, one rising Z move (`G1 Z5 F5000 ; lift nozzle`), which
-    /// the rule of FORMAT.md section 6 counts as layer 1: 50 layers (checked
-    /// by hand with grep). The count must not depend on the block size, also
+    fn testdata(name: &str) -> Vec<u8> {
+        std::fs::read(format!(
+            "{}/../../testdata/{name}",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .unwrap()
+    }
+
+    /// The PrusaSlicer sample has 49 `;LAYER_CHANGE` markers (`grep -c
+    /// '^;LAYER_CHANGE'`), the first on line 24, after the start G-code's
+    /// `G1 Z5 F5000 ; lift nozzle` (line 16), which is layer 0 in marker
+    /// mode: 49 layers. The count must not depend on the block size, also
     /// when lines are cut across blocks.
     #[test]
     fn layer_count_is_the_whole_files() {
-        let src = std::fs::read(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../testdata/prusa_box10_grid.gcode"
-        ))
-        .unwrap();
+        let src = testdata("prusa_box10_grid.gcode");
         for block_size in [2 << 20, 4096, 700] {
             let opts = EncodeOptions {
                 block_size,
@@ -231,13 +305,72 @@ mod tests {
             };
             let gcz = encode(&src, &opts).unwrap();
             let info = inspect(&gcz, &Limits::DEFAULT).unwrap();
-            assert_eq!(info.layers, 50, "block size {block_size}");
+            assert_eq!(info.layers, 49, "block size {block_size}");
+            assert_eq!(info.layer_mode, "markers");
             if block_size == 700 {
                 assert!(info.blocks > 100);
             }
         }
         // A file without markers or Z moves has only layer 0.
         let gcz = encode(b"M104 S200\nG1 X1 Y1\n", &EncodeOptions::default()).unwrap();
+        let info = inspect(&gcz, &Limits::DEFAULT).unwrap();
+        assert_eq!((info.layers, info.layer_mode), (0, "z-moves"));
+        let gcz = encode(b"", &EncodeOptions::default()).unwrap();
         assert_eq!(inspect(&gcz, &Limits::DEFAULT).unwrap().layers, 0);
+    }
+
+    /// Slic3r 1.3 without markers: the start G-code lifts to Z5 (line 12),
+    /// the first layer is `G1 Z0.350` on line 21, then 32 more rising Z
+    /// moves up to Z9.950 (line 889; `grep -n Z` lists 34 Z moves before the
+    /// config block at line 981, one of them the lift): 33 layers in Z mode,
+    /// also when layer 1 lies in a later block than the last block's start.
+    #[test]
+    fn z_mode_layer_count() {
+        let src = testdata("slic3r_pyramid.gcode");
+        for block_size in [2 << 20, 4096, 700, 100] {
+            let opts = EncodeOptions {
+                block_size,
+                ..EncodeOptions::default()
+            };
+            let gcz = encode(&src, &opts).unwrap();
+            let info = inspect(&gcz, &Limits::DEFAULT).unwrap();
+            assert_eq!(
+                (info.layers, info.layer_mode),
+                (33, "z-moves"),
+                "block size {block_size}"
+            );
+        }
+        // The start G-code alone (lines 1-20, before the first layer) is
+        // layer 0 whatever the block size; its lift to Z5 is no layer.
+        let start: Vec<u8> = src
+            .split_inclusive(|&c| c == b'\n')
+            .take(20)
+            .flatten()
+            .copied()
+            .collect();
+        for block_size in [2 << 20, 100] {
+            let opts = EncodeOptions {
+                block_size,
+                ..EncodeOptions::default()
+            };
+            let info = inspect(&encode(&start, &opts).unwrap(), &Limits::DEFAULT).unwrap();
+            // No extrusion in it: the Z mode's fallback makes the lift layer 1.
+            assert_eq!(info.layers, 1, "block size {block_size}");
+        }
+    }
+
+    /// A file whose header has no layer bits (as files written before them)
+    /// is counted with the old rule over every line: the PrusaSlicer
+    /// sample's lift to Z5 before the first marker was layer 1 there, so 50.
+    #[test]
+    fn legacy_files_keep_their_count() {
+        let src = testdata("prusa_box10_grid.gcode");
+        let mut gcz = encode(&src, &EncodeOptions::default()).unwrap();
+        let mut h = crate::container::FileHeader::parse(&gcz).unwrap();
+        assert_eq!(h.flags, crate::container::HEADER_LAYERS_MARKERS);
+        h.flags = 0;
+        gcz[..crate::container::HEADER_LEN].copy_from_slice(&h.to_bytes());
+        let info = inspect(&gcz, &Limits::DEFAULT).unwrap();
+        assert_eq!((info.layers, info.layer_mode), (50, "legacy"));
     }
 }

@@ -1,121 +1,80 @@
-//! Layer tracking for the block index. Layers only feed the index (where a
-//! reader can seek); they never affect what the decoder reproduces, so a
-//! wrong guess costs seek precision, never correctness.
+//! Layers for the block index (FORMAT.md section 6). The rule itself lives
+//! in [`gcz_gcode::layers`] (one numbering for every gcz tool); this module
+//! re-exports it and maps its [`LayerMode`] to the file header's layer bits
+//! (FORMAT.md section 2).
 //!
-//! A layer starts at a slicer layer marker (`;LAYER_CHANGE`, `;LAYER:n`,
-//! `; layer n`, `;LAYER_START`) when the file has them; in a file without
-//! markers, at a `G0`/`G1` move to a Z above every Z seen so far.
+//! Layers only feed the index (where a reader can seek); they never affect
+//! what the decoder reproduces, so a wrong guess costs seek precision, never
+//! correctness.
 
-/// Tracks the current layer and its Z, line by line.
-#[derive(Debug, Clone, Default)]
-pub struct LayerTracker {
-    /// Current layer number (0 before the first layer change).
-    pub layer: u64,
-    /// Z of the current layer (NaN until one is known).
-    pub z: f64,
-    max_z: f64,
-    markers: bool,
-    pending_marker: bool,
+pub use gcz_gcode::layers::{
+    is_marker, move_z, z_comment, LayerMode, LayerRule, LayerTracker, Probe, MAX_RULE_LINE,
+    PROBE_BYTES,
+};
+
+use crate::container::{HEADER_LAYERS_MARKERS, HEADER_LAYERS_MASK, HEADER_LAYERS_Z};
+
+/// The layer mode a file header's `flags` name. Bits 0-1: 0 = a file written
+/// before the layer bits ([`LayerMode::Legacy`]), 1 = markers, 2 = Z moves;
+/// 3 is reserved and read as legacy (whose seeking guesses the state).
+pub fn mode_from_header_flags(flags: u16) -> LayerMode {
+    match flags & HEADER_LAYERS_MASK {
+        HEADER_LAYERS_MARKERS => LayerMode::Markers,
+        HEADER_LAYERS_Z => LayerMode::ZMoves,
+        _ => LayerMode::Legacy,
+    }
 }
 
-fn is_marker(line: &[u8]) -> bool {
-    let t = trim_start(line);
-    let Some(rest) = t.strip_prefix(b";") else {
-        return false;
+/// The header `flags` bits for a mode (0 for legacy).
+pub fn header_flags_for(mode: LayerMode) -> u16 {
+    match mode {
+        LayerMode::Markers => HEADER_LAYERS_MARKERS,
+        LayerMode::ZMoves => HEADER_LAYERS_Z,
+        LayerMode::Legacy => 0,
+    }
+}
+
+/// The name `gcz info` shows for a mode.
+pub fn mode_name(mode: LayerMode) -> &'static str {
+    match mode {
+        LayerMode::Markers => "markers",
+        LayerMode::ZMoves => "z-moves",
+        LayerMode::Legacy => "legacy",
+    }
+}
+
+/// Runs the rule over one decoded block of a file in marker or Z mode,
+/// from the state the block's index entry gives (`first_layer`, `first_z`;
+/// exact in these modes, see [`LayerTracker::resume`]). `decoded_offset`
+/// is the block's offset in the decoded file. The block's first line is not
+/// looked at: whether it starts a layer is the block's `LAYER_START` flag,
+/// and it may be the continuation of a line cut by the block before
+/// (`MID_LINE`). Returns the offsets (in the block) of the other lines that
+/// start layers, and the tracker after the block's last line.
+///
+/// In Z mode a block with `first_layer == 0` needs the file's `layer1_at`
+/// in `rule` (see [`Probe`]).
+pub fn scan_block(
+    rule: LayerRule,
+    first_layer: u64,
+    first_z: f64,
+    decoded_offset: u64,
+    data: &[u8],
+) -> (Vec<usize>, LayerTracker) {
+    let mut t = LayerTracker::resume(rule, first_layer, first_z);
+    let mut starts = Vec::new();
+    let mut pos = match memchr::memchr(b'\n', data) {
+        Some(i) => i + 1,
+        None => data.len(),
     };
-    let rest = trim_start(rest);
-    rest.starts_with(b"LAYER_CHANGE")
-        || rest.starts_with(b"LAYER:")
-        || rest.starts_with(b"LAYER_START")
-        || (rest.len() > 6 && rest[..6].eq_ignore_ascii_case(b"layer ") && rest[6].is_ascii_digit())
-}
-
-fn trim_start(s: &[u8]) -> &[u8] {
-    let i = s
-        .iter()
-        .position(|&c| c != b' ' && c != b'\t')
-        .unwrap_or(s.len());
-    &s[i..]
-}
-
-/// The Z word of a `G0`/`G1` line, if any.
-fn move_z(line: &[u8]) -> Option<f64> {
-    let t = trim_start(line);
-    let t = if t.first().is_some_and(|c| *c == b'N' || *c == b'n') {
-        let i = t.iter().position(|c| *c == b' ').unwrap_or(t.len());
-        trim_start(&t[i..])
-    } else {
-        t
-    };
-    let code = t.get(..2)?;
-    if !code[0].eq_ignore_ascii_case(&b'G') {
-        return None;
-    }
-    let rest = &t[1..];
-    let n = rest.iter().take_while(|c| c.is_ascii_digit()).count();
-    if !(rest[..n] == *b"0" || rest[..n] == *b"1" || rest[..n] == *b"00" || rest[..n] == *b"01") {
-        return None;
-    }
-    let body = &rest[n..];
-    let body = &body[..body.iter().position(|c| *c == b';').unwrap_or(body.len())];
-    let i = body.iter().position(|c| *c == b'Z' || *c == b'z')?;
-    let v = &body[i + 1..];
-    let e = v
-        .iter()
-        .position(|c| !(c.is_ascii_digit() || *c == b'.' || *c == b'-' || *c == b'+'))
-        .unwrap_or(v.len());
-    std::str::from_utf8(&v[..e]).ok()?.parse::<f64>().ok()
-}
-
-impl LayerTracker {
-    pub fn new() -> Self {
-        LayerTracker {
-            layer: 0,
-            z: f64::NAN,
-            max_z: f64::NEG_INFINITY,
-            markers: false,
-            pending_marker: false,
+    while pos < data.len() {
+        let end = memchr::memchr(b'\n', &data[pos..]).map_or(data.len(), |i| pos + i + 1);
+        if t.feed(decoded_offset + pos as u64, &data[pos..end]) {
+            starts.push(pos);
         }
+        pos = end;
     }
-
-    /// True if `line` (a whole line, with or without its ending) starts a new layer.
-    pub fn starts_layer(&self, line: &[u8]) -> bool {
-        if is_marker(line) {
-            return true;
-        }
-        if self.markers {
-            return false;
-        }
-        matches!(move_z(line), Some(z) if z > self.max_z + 1e-9 && self.layer_z_ok(z))
-    }
-
-    fn layer_z_ok(&self, z: f64) -> bool {
-        z.is_finite()
-    }
-
-    /// Advances over one whole line.
-    pub fn feed(&mut self, line: &[u8]) {
-        if is_marker(line) {
-            self.markers = true;
-            self.layer += 1;
-            self.pending_marker = true;
-            return;
-        }
-        if let Some(z) = move_z(line) {
-            if self.markers {
-                if self.pending_marker {
-                    self.z = z;
-                    self.pending_marker = false;
-                }
-            } else if z > self.max_z + 1e-9 && z.is_finite() {
-                self.layer += 1;
-                self.z = z;
-            }
-            if z > self.max_z {
-                self.max_z = z;
-            }
-        }
-    }
+    (starts, t)
 }
 
 #[cfg(test)]
@@ -123,30 +82,41 @@ mod tests {
     use super::*;
 
     #[test]
-    fn z_and_markers() {
-        let mut t = LayerTracker::new();
-        assert!(t.starts_layer(b"G1 Z0.2 F300"));
-        t.feed(b"G1 Z0.2 F300");
-        assert_eq!((t.layer, t.z), (1, 0.2));
-        assert!(!t.starts_layer(b"G1 X1 Y2 E3"));
-        assert!(!t.starts_layer(b"G1 Z0.2"));
-        assert!(t.starts_layer(b"G0 Z0.4 ; up"));
-        let mut t = LayerTracker::new();
-        for l in [
-            ";LAYER_CHANGE",
-            ";Z:0.2",
-            "G1 Z.2 F7800",
-            "G1 Z.6",
-            "G1 Z.2",
-            ";LAYER_CHANGE",
-            "G1 Z.4",
-        ] {
-            t.feed(l.as_bytes());
+    fn header_bits_round_trip() {
+        for m in [LayerMode::Markers, LayerMode::ZMoves, LayerMode::Legacy] {
+            assert_eq!(mode_from_header_flags(header_flags_for(m)), m);
         }
-        assert_eq!((t.layer, t.z), (2, 0.4));
-        assert!(!t.starts_layer(b"G1 Z5"));
-        assert!(t.starts_layer(b";LAYER:3"));
-        assert!(move_z(b"M104 Z1").is_none());
-        assert_eq!(move_z(b"N12 G1 Z1.5*33"), Some(1.5));
+        assert_eq!(mode_from_header_flags(0), LayerMode::Legacy);
+        assert_eq!(mode_from_header_flags(3), LayerMode::Legacy);
+        assert_eq!(mode_from_header_flags(0xFFFD), LayerMode::Markers);
+    }
+
+    #[test]
+    fn scan_block_skips_the_first_line() {
+        // A block that starts with a marker (its LAYER_START line, counted
+        // in first_layer = 4): only the second marker is a start inside it.
+        let data = b";LAYER_CHANGE\nG1 Z.4\n;LAYER_CHANGE\nG1 Z.6";
+        let (s, t) = scan_block(LayerRule::MARKERS, 4, 0.4, 1000, data);
+        assert_eq!(s, vec![21]);
+        assert_eq!((t.layer(), t.z()), (5, 0.6));
+        // Z mode from the block's layer and Z: 0.5 is above 0.4; 0.45 is
+        // not above 0.5.
+        let z = LayerRule {
+            mode: LayerMode::ZMoves,
+            layer1_at: Some(3),
+        };
+        let (s, t) = scan_block(z, 2, 0.4, 1000, b"G1 X1\nG1 Z0.5\nG1 Z0.45\n");
+        assert_eq!(s, vec![6]);
+        assert_eq!(t.layer(), 3);
+        // Layer 0 of a Z-mode file whose layer 1 starts at byte 1009 of the
+        // file ("G1 Z5\n" 6 + "M1\n" 3 into the block): the lift to 5 before
+        // it is no layer, and Z 0.3 after it is below 2.
+        let z = LayerRule {
+            mode: LayerMode::ZMoves,
+            layer1_at: Some(1009),
+        };
+        let (s, t) = scan_block(z, 0, f64::NAN, 1000, b"G1 Z5\nM1\nG1 Z2\nG1 Z.3\n");
+        assert_eq!(s, vec![9]);
+        assert_eq!((t.layer(), t.z()), (1, 2.0));
     }
 }
