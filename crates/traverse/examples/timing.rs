@@ -132,8 +132,8 @@ fn main() {
             let (p, st) = Proposed.update_report(g, &w, next, s).unwrap();
             let m = metrics(next, &p.walk);
             println!(
-                "  update -> {nname:14} proposed {:7.1} us  modified-hierholzer {:7.1} us  ratio {:.2}  (u-turns {}, travels {}, reused {} of {} steps, {} of {} cells unchanged)",
-                up * 1e6, mt * 1e6, up / mt, m.u_turns, m.fast_travels, st.reused_steps, 2 * next.edge_count(), st.unchanged_cells, st.cells
+                "  update -> {nname:14} proposed {:7.1} us  modified-hierholzer {:7.1} us  ratio {:.2}  (u-turns {}, travels {}, reused {} of {} steps, {} of {} nodes changed, repaired {})",
+                up * 1e6, mt * 1e6, up / mt, m.u_turns, m.fast_travels, st.reused_steps, 2 * next.edge_count(), st.changed_nodes, next.node_count(), st.repaired
             );
         }
     }

@@ -2,7 +2,7 @@
 //! identities and 2D positions, undirected simple edges.
 
 use crate::Error;
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock};
 
 /// A node's identity, chosen by the caller. The planner uses topological ids
 /// that persist from layer to layer; a robot planner may use anything.
@@ -111,8 +111,15 @@ pub struct Graph {
     /// For each adjacency entry (a dart u->w), the entry of the reverse dart w->u.
     pub(crate) twin: Vec<u32>,
     index: IdIndex,
+    /// [`edge_key`] of every edge, sorted.
+    pub(crate) keys: Vec<u64>,
     pub(crate) faces: OnceLock<crate::faces::Faces>,
     comps: OnceLock<(Vec<u32>, usize)>,
+    /// The last walk `proposed` returned for this graph (a copy). When the
+    /// same walk comes back as the previous layer's, it is known to be a
+    /// valid double tracing of this graph without U-turns but forced ones,
+    /// and the updater need not check its steps.
+    issued: Mutex<Option<Vec<crate::Step>>>,
 }
 
 impl Clone for Graph {
@@ -125,10 +132,18 @@ impl Clone for Graph {
             adj: self.adj.clone(),
             twin: self.twin.clone(),
             index: self.index.clone(),
+            keys: self.keys.clone(),
             faces: OnceLock::new(),
             comps: OnceLock::new(),
+            issued: Mutex::new(None),
         }
     }
+}
+
+/// An undirected edge as one number: the smaller id in the high half.
+#[inline]
+pub(crate) fn edge_key(a: NodeId, b: NodeId) -> u64 {
+    ((a.min(b) as u64) << 32) | a.max(b) as u64
 }
 
 /// A monotone stand-in for the angle of (dx, dy) in [0, 4): no trigonometry,
@@ -209,23 +224,26 @@ impl Graph {
             }
             es.push([ia, ib]);
         }
-        // duplicate detection: sort normalized pairs
-        let mut norm: Vec<(u32, u32, u32)> = es
+        // duplicate detection: sort the edges by their id pairs (the sorted
+        // keys are kept: the layer updater diffs two layers' edge sets with
+        // them in one merge pass)
+        let mut norm: Vec<(u64, u32)> = es
             .iter()
             .enumerate()
-            .map(|(i, &[a, b])| (a.min(b), a.max(b), i as u32))
+            .map(|(i, &[a, b])| (edge_key(ids[a as usize], ids[b as usize]), i as u32))
             .collect();
         norm.sort_unstable();
         for w in norm.windows(2) {
-            if w[0].0 == w[1].0 && w[0].1 == w[1].1 {
-                let i = w[0].2.max(w[1].2) as usize;
+            if w[0].0 == w[1].0 {
+                let i = w[0].1.max(w[1].1) as usize;
                 return Err(Error::DuplicateEdge {
                     edge: i,
-                    a: ids[w[0].0 as usize],
-                    b: ids[w[0].1 as usize],
+                    a: (w[0].0 >> 32) as NodeId,
+                    b: w[0].0 as NodeId,
                 });
             }
         }
+        let keys: Vec<u64> = norm.iter().map(|&(k, _)| k).collect();
         // CSR adjacency sorted counter-clockwise
         let mut deg = vec![0u32; n + 1];
         for &[a, b] in &es {
@@ -276,8 +294,10 @@ impl Graph {
             adj,
             twin,
             index,
+            keys,
             faces: OnceLock::new(),
             comps: OnceLock::new(),
+            issued: Mutex::new(None),
         })
     }
 
@@ -354,6 +374,23 @@ impl Graph {
     pub(crate) fn components(&self) -> (&[u32], usize) {
         let c = self.comps.get_or_init(|| self.compute_components());
         (&c.0, c.1)
+    }
+
+    /// Records `steps` as a walk the updater may trust for this graph (call
+    /// only with walks that passed every guarantee for it).
+    pub(crate) fn issue(&self, steps: &[crate::Step]) {
+        if let Ok(mut g) = self.issued.lock() {
+            let v = g.get_or_insert_with(Vec::new);
+            v.clear();
+            v.extend_from_slice(steps);
+        }
+    }
+    /// Whether `steps` is the walk last recorded by [`Graph::issue`].
+    pub(crate) fn issued(&self, steps: &[crate::Step]) -> bool {
+        self.issued
+            .lock()
+            .map(|g| g.as_deref() == Some(steps))
+            .unwrap_or(false)
     }
 
     /// Whether `other` is the same drawing: same ids, positions and edges in

@@ -60,6 +60,7 @@ pub mod json;
 pub mod modified_hierholzer;
 pub mod naive;
 pub mod proposed;
+mod splice;
 pub(crate) mod transitions;
 mod walk;
 pub mod yaman;

@@ -1,52 +1,53 @@
 //! The thesis's proposed method (3.3, Algorithms 5-7): plan the first layer
-//! once, then update the previous layer's walk for each next layer.
+//! once, then update the previous layer's walk for each next layer instead
+//! of planning it from scratch.
 //!
-//! - Path breaker (Algorithm 5): a cell is unchanged when the next layer
-//!   has the same cell; the nodes of unchanged cells are unchanged nodes;
-//!   the other nodes of changed cells are changed nodes. The previous walk
-//!   is cut at every changed node (the node dropped, as 3 is dropped from
-//!   1-0-2-3-0-2-1-3-0-1-2-3-1 in the example, leaving 1-0-2, 0-2-1, 0-1-2
-//!   and the single node 1, which is no subpath).
-//! - Subpath enlarger (Algorithm 6): the edge copies the subpaths do not
-//!   use are the new connections; each subpath in turn is extended at its
-//!   end while a new connection continues it without a U-turn, preferring
-//!   an edge with both copies unused ("the bridges must not be burned");
-//!   connections left over start new subpaths, enlarged the same way.
-//! - Path generator (Algorithm 7): the generator of the converter
-//!   ([`crate::converter`]) joins the subpaths.
+//! [`Proposed`] does the update incrementally (the `splice` module
+//! (src/splice.rs) has the details):
 //!
-//! Choices where the text leaves room:
-//! - Cells are the faces of each layer's drawing, boundary included
-//!   (the `faces` module (src/faces.rs)); a cell is identified by its cyclic sequence of node
-//!   ids (counter-clockwise), which is stronger than the thesis's test of
-//!   equal node counts (that misses a cell that traded one neighbour for
-//!   another). Node ids are the caller's and must persist across layers for
-//!   anything to be reused (the planner's topological ids do).
+//! - Path breaker (Algorithm 5): the changed nodes are found by diffing the
+//!   two layers' edge sets (sorted `(min id, max id)` keys, one merge pass):
+//!   a node is changed when an edge at it exists in only one layer. The
+//!   previous walk is cut at every occurrence of a changed node and where it
+//!   uses an edge the next layer lacks; the pieces left (runs) are copied
+//!   as they are.
+//! - Subpath enlarger and path generator (Algorithms 6-7): the runs' ends
+//!   (all at changed nodes) are joined through the new edges (both copies)
+//!   and through each other by modified Hierholzer (no U-turn where another
+//!   edge is left, edges with both copies unused first, closed subwalks
+//!   inserted where they fit, reversed if need be) on the small multigraph
+//!   of changed nodes, new edges and runs.
+//! - What that leaves (U-turns it could not avoid, several pieces of one
+//!   island) goes to the transition repair (the `transitions` module
+//!   (src/transitions.rs)), so the result has no U-turn at any node of
+//!   degree >= 2 and no travel inside a component.
+//!
+//! The cost is one merge of the edge keys and one checked pass over the
+//! previous walk, plus work proportional to the changed region: no cells
+//! are computed.
+//!
+//! Differences from the thesis's text, where it leaves room or where the
+//! incremental form is stronger:
+//! - "Changed" is decided on edges, not on cells: the thesis compares cells
+//!   by their node counts, which misses a cell that traded one neighbour for
+//!   another; comparing neighbour sets by node id is exact. A node whose
+//!   edges persist keeps every turn the previous walk made there.
+//! - A changed node is not dropped from the walk: the walk is only cut
+//!   there, so traversals of edges both layers have are kept even at
+//!   changed nodes; only the turns at changed nodes are re-planned.
 //! - The previous walk is also cut where it steps along an edge the next
-//!   layer does not have, or would use an edge a third time, and at
-//!   U-turns; so whatever the previous walk and the two graphs are, the
-//!   subpaths are U-turn-free pieces of the next graph.
-//! - The worked example extends the blue subpath 1-0-2 only at its end and
-//!   stops there although its start could still grow, and reverses the
-//!   green one only because its end cannot grow at all. So: a subpath is
-//!   extended at its end; only if not a single step is possible there, it
-//!   is reversed and extended at its other end. Ties between equally good
-//!   edges go to the first counter-clockwise (the example's choices depend
-//!   on its figure, which the text lacks; a unit test replays them).
-//! - Per component, the generator's result is started at the node nearest
-//!   to `start` (4.7.1); whatever the generator cannot join, and any U-turn,
-//!   is handled by the transition repair (the `transitions` module (src/transitions.rs)), so the
-//!   result has no U-turn at any node of degree >= 2 and no travel inside a
-//!   component.
+//!   layer does not have, would use an edge a third time, or makes a
+//!   U-turn at a node of degree >= 2; so whatever the previous walk and the
+//!   two graphs are, the runs are U-turn-free pieces of the next graph.
 //!
-//! - When the next layer is the same drawing (same ids, positions and edges,
-//!   as on a 2.5D stack) and the previous walk is a valid U-turn-free closed
-//!   walk of it, the result of Algorithms 5-7 is known without computing
-//!   cells: the previous walk, checked step by step and re-started at the
-//!   node nearest to `start` ([`UpdateStats::identical`]).
+//! [`ProposedCells`] is the literal reading: cells (faces of the drawing)
+//! compared by their cyclic sequence of node ids, changed nodes dropped,
+//! Algorithm 6's enlarger and the converter's generator. It reproduces the
+//! worked example of section 3.3 step by step (a unit test) and costs the
+//! cells of both layers.
 //!
-//! For the first layer (or as a [`Traversal`]) it is modified Hierholzer
-//! with the converter fallback.
+//! For the first layer (or as a [`Traversal`]) both are modified
+//! Hierholzer with the converter fallback.
 //!
 //! ```
 //! use gcz_traverse::{generate, metrics, proposed::Proposed, validate, LayerUpdater, Traversal};
@@ -65,27 +66,42 @@ use crate::graph::{Graph, NIL};
 use crate::hierholzer::Pick;
 use crate::{Error, LayerUpdater, Planned, Point, Step, Traversal, Walk};
 
-/// Algorithms 5-7 (and modified Hierholzer for a first layer). Stateless.
+/// Algorithms 5-7, incremental (and modified Hierholzer for a first
+/// layer). Stateless.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Proposed;
+
+/// Algorithms 5-7 as the thesis words them, with the cell test (and
+/// modified Hierholzer for a first layer). Stateless.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ProposedCells;
 
 /// What an update reused.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct UpdateStats {
-    /// Cells of the next layer found unchanged.
+    /// [`Proposed`]: nodes at an edge only one of the layers has.
+    pub changed_nodes: usize,
+    /// [`Proposed`]: edges of the next layer the previous lacks, and the
+    /// other way round.
+    pub added_edges: usize,
+    pub removed_edges: usize,
+    /// [`Proposed`]: whether the transition repair had to finish the walk.
+    pub repaired: bool,
+    /// [`ProposedCells`]: cells of the next layer found unchanged.
     pub unchanged_cells: usize,
-    /// Cells of the next layer in all.
+    /// [`ProposedCells`]: cells of the next layer in all.
     pub cells: usize,
     /// Edge traversals taken over from the previous walk.
     pub reused_steps: usize,
-    /// Subpaths the breaker produced.
+    /// Subpaths the breaker produced (runs, for [`Proposed`]).
     pub subpaths: usize,
-    /// Subpaths started from left-over connections.
+    /// [`ProposedCells`]: subpaths started from left-over connections.
     pub new_subpaths: usize,
-    /// The next layer is the same drawing as the previous one and the
-    /// previous walk was a U-turn-free closed walk of it: the walk was only
-    /// re-started (what Algorithms 5-7 give then, without computing cells;
-    /// `cells` and `unchanged_cells` are then 0).
+    /// [`Proposed`]: no node changed. [`ProposedCells`]: the next layer is
+    /// the same drawing as the previous one and the previous walk was a
+    /// U-turn-free closed walk of it: the walk was only re-started (what
+    /// Algorithms 5-7 give then, without computing cells; `cells` and
+    /// `unchanged_cells` are then 0).
     pub identical: bool,
 }
 
@@ -308,6 +324,63 @@ impl Proposed {
         next: &Graph,
         start: Option<Point>,
     ) -> Result<(Planned, UpdateStats), Error> {
+        let (walk, sp) = crate::splice::update(prev_graph, prev_walk, next, start);
+        let stats = UpdateStats {
+            changed_nodes: sp.changed_nodes,
+            added_edges: sp.added_edges,
+            removed_edges: sp.removed_edges,
+            repaired: sp.repaired,
+            reused_steps: sp.reused_steps,
+            subpaths: sp.runs,
+            identical: sp.changed_nodes == 0,
+            ..Default::default()
+        };
+        next.issue(&walk.steps);
+        let forced = forced_u_turns(next, &walk);
+        Ok((
+            Planned {
+                walk,
+                u_turns_before_fallback: 0,
+                forced_u_turns: forced,
+            },
+            stats,
+        ))
+    }
+}
+
+impl LayerUpdater for Proposed {
+    fn update(
+        &self,
+        prev_graph: &Graph,
+        prev_walk: &Walk,
+        next: &Graph,
+        start: Option<Point>,
+    ) -> Result<Walk, Error> {
+        self.update_report(prev_graph, prev_walk, next, start)
+            .map(|(p, _)| p.walk)
+    }
+}
+
+impl Traversal for Proposed {
+    fn name(&self) -> &'static str {
+        "proposed"
+    }
+    fn plan_report(&self, g: &Graph, start: Option<Point>) -> Result<Planned, Error> {
+        let p = crate::modified_hierholzer::ModifiedHierholzer.plan_report(g, start)?;
+        g.issue(&p.walk.steps);
+        Ok(p)
+    }
+}
+
+impl ProposedCells {
+    /// [`LayerUpdater::update`] with what it reused.
+    pub fn update_report(
+        &self,
+        prev_graph: &Graph,
+        prev_walk: &Walk,
+        next: &Graph,
+        start: Option<Point>,
+    ) -> Result<(Planned, UpdateStats), Error> {
         let mut stats = UpdateStats::default();
         if prev_graph.same_drawing(next) {
             if let Some(seq) = reuse_identical(next, prev_walk, start) {
@@ -361,7 +434,7 @@ impl Proposed {
     }
 }
 
-impl LayerUpdater for Proposed {
+impl LayerUpdater for ProposedCells {
     fn update(
         &self,
         prev_graph: &Graph,
@@ -374,7 +447,7 @@ impl LayerUpdater for Proposed {
     }
 }
 
-impl Traversal for Proposed {
+impl Traversal for ProposedCells {
     fn name(&self) -> &'static str {
         "proposed"
     }
@@ -445,11 +518,19 @@ mod tests {
             ids(&l1, &gen.main),
             vec![1, 0, 2, 3, 4, 5, 0, 2, 1, 4, 5, 3, 2, 1, 0, 5, 3, 4, 1]
         );
-        // and the default choices give a valid, U-turn-free walk too
-        let w1 = Proposed.update(&l0, &w0, &l1, None).unwrap();
+        // and the default choices give a valid, U-turn-free walk too, as
+        // does the incremental updater (which finds every node but 2
+        // changed: 0, 1 and 3 have other neighbours, 4 and 5 are new)
+        let w1 = ProposedCells.update(&l0, &w0, &l1, None).unwrap();
         validate(&l1, &w1).unwrap();
         assert_eq!(metrics(&l1, &w1).u_turns, 0);
         assert_eq!(metrics(&l1, &w1).fast_travels, 0);
+        let (p, st) = Proposed.update_report(&l0, &w0, &l1, None).unwrap();
+        validate(&l1, &p.walk).unwrap();
+        assert_eq!(metrics(&l1, &p.walk).u_turns, 0);
+        assert_eq!(metrics(&l1, &p.walk).fast_travels, 0);
+        assert_eq!(st.changed_nodes, 5);
+        assert_eq!((st.added_edges, st.removed_edges), (5, 2));
     }
 
     #[test]
@@ -457,46 +538,60 @@ mod tests {
         let g = grid(6);
         let w0 = Proposed.plan(&g, None).unwrap();
         let g1 = grid(6);
-        let (p, st) = Proposed
-            .update_report(&g, &w0, &g1, g.position(w0.last().unwrap()))
-            .unwrap();
-        assert_eq!(p.walk, w0);
-        assert_eq!(st.reused_steps, 2 * g.edge_count());
-        assert!(st.identical);
-        // the general path (a copy with one node moved a hair is another
-        // drawing whose cells are all unchanged) gives the same walk
+        // a copy with one node moved a hair: another drawing, same edges
+        // and cells
         let (mut nodes, edges): (Vec<_>, Vec<_>) = (g.nodes().collect(), g.edges().collect());
         nodes[5].1.x += 1e-9;
         let g2 = Graph::new(nodes, edges).unwrap();
-        let (p2, st2) = Proposed
-            .update_report(&g, &w0, &g2, g.position(w0.last().unwrap()))
-            .unwrap();
+        let end = g.position(w0.last().unwrap());
+        for next in [&g1, &g2] {
+            let (p, st) = Proposed.update_report(&g, &w0, next, end).unwrap();
+            assert_eq!(p.walk, w0);
+            assert_eq!(st.reused_steps, 2 * g.edge_count());
+            assert!(st.identical);
+            assert_eq!((st.changed_nodes, st.subpaths), (0, 1));
+        }
+        let (p, st) = ProposedCells.update_report(&g, &w0, &g1, end).unwrap();
+        assert_eq!(p.walk, w0);
+        assert_eq!(st.reused_steps, 2 * g.edge_count());
+        assert!(st.identical);
+        // the general path of the cell test gives the same walk
+        let (p2, st2) = ProposedCells.update_report(&g, &w0, &g2, end).unwrap();
         assert!(!st2.identical);
         assert_eq!(st2.unchanged_cells, st2.cells);
         assert_eq!(p2.walk, w0);
         // started elsewhere, it is the same walk re-started
-        let (p3, _) = Proposed
-            .update_report(&g, &w0, &g1, Some(Point::new(3.0, 3.0)))
-            .unwrap();
-        assert_eq!(p3.walk.first(), Some(crate::generate::grid_id(6, 3, 3)));
-        validate(&g1, &p3.walk).unwrap();
-        assert_eq!(metrics(&g1, &p3.walk).u_turns, 0);
+        for w in [
+            Proposed
+                .update(&g, &w0, &g1, Some(Point::new(3.0, 3.0)))
+                .unwrap(),
+            ProposedCells
+                .update(&g, &w0, &g1, Some(Point::new(3.0, 3.0)))
+                .unwrap(),
+        ] {
+            assert_eq!(w.first(), Some(crate::generate::grid_id(6, 3, 3)));
+            validate(&g1, &w).unwrap();
+            assert_eq!(metrics(&g1, &w).u_turns, 0);
+        }
     }
 
     #[test]
     fn changed_layers_stay_valid() {
-        let mut g = random_planar(7, 0);
-        let mut w = Proposed.plan(&g, None).unwrap();
-        for seed in 1..6 {
-            let n = random_planar(7, seed);
-            let w1 = Proposed
-                .update(&g, &w, &n, g.position(w.last().unwrap()))
-                .unwrap();
-            validate(&n, &w1).unwrap();
-            let m = metrics(&n, &w1);
-            assert_eq!((m.u_turns, m.fast_travels), (0, 0));
-            g = n;
-            w = w1;
+        let updaters: [&dyn LayerUpdater; 2] = [&Proposed, &ProposedCells];
+        for up in updaters {
+            let mut g = random_planar(7, 0);
+            let mut w = Proposed.plan(&g, None).unwrap();
+            for seed in 1..6 {
+                let n = random_planar(7, seed);
+                let w1 = up
+                    .update(&g, &w, &n, g.position(w.last().unwrap()))
+                    .unwrap();
+                validate(&n, &w1).unwrap();
+                let m = metrics(&n, &w1);
+                assert_eq!((m.u_turns, m.fast_travels), (0, 0));
+                g = n;
+                w = w1;
+            }
         }
     }
 }

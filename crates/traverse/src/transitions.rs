@@ -285,42 +285,57 @@ impl Ts {
 /// as possible: none at nodes of degree >= 2. A walk that is already
 /// U-turn-free is only rotated (when its end-to-start join is not a U-turn
 /// or it already starts at `s`).
-pub(crate) fn finish(
-    mut seq: Vec<u32>,
-    s: u32,
-    nodes: usize,
-    leaf: impl Fn(u32) -> bool,
-) -> Vec<u32> {
+pub(crate) fn finish(seq: Vec<u32>, s: u32, nodes: usize, leaf: impl Fn(u32) -> bool) -> Vec<u32> {
     if seq.len() < 3 || seq[0] != seq[seq.len() - 1] {
         return repaired(&[(&seq, false)], s, nodes, &seq);
     }
     // U-turns only at degree-1 nodes are forced: nothing to repair
     if avoidable_u_turns(&seq, &leaf) == 0 {
-        if seq[0] == s {
-            return seq;
-        }
-        let n = seq.len();
-        if seq[1] == seq[n - 2] && !leaf(seq[0]) {
-            // The end-to-start join v <- x, v -> x is a U-turn. With v also
-            // inside, v x P a v b Q x v, reversing the part after that inner
-            // v gives v x P a v x Q' b v: the join is now b, x and the inner
-            // v joins a, x; neither a nor b is x (x's two copies are the
-            // join's), so no U-turn anywhere, and the walk can be rotated.
-            if let Some(i) = (1..n - 1).find(|&i| seq[i] == seq[0]) {
-                seq[i..].reverse();
-            }
-        }
-        let closure_u = seq[1] == seq[n - 2] && !leaf(seq[0]);
-        if !closure_u {
-            if let Some(i) = seq.iter().position(|&v| v == s) {
-                let mut out = Vec::with_capacity(seq.len());
-                out.extend_from_slice(&seq[i..]);
-                out.extend_from_slice(&seq[1..=i]);
-                return out;
-            }
+        match rotate_closed(seq, s, &leaf) {
+            Ok(out) => return out,
+            Err(seq) => return repaired(&[(&seq, true)], s, nodes, &seq),
         }
     }
     repaired(&[(&seq, true)], s, nodes, &seq)
+}
+
+/// Re-starts a closed U-turn-free walk (first == last, any node labels) at
+/// `s` without creating a U-turn; gives the walk back when that is not
+/// possible (`s` absent, or an end-to-start U-turn that cannot be moved).
+pub(crate) fn rotate_closed(
+    mut seq: Vec<u32>,
+    s: u32,
+    leaf: impl Fn(u32) -> bool,
+) -> Result<Vec<u32>, Vec<u32>> {
+    let n = seq.len();
+    if n < 3 || seq[0] != seq[n - 1] {
+        return Err(seq);
+    }
+    if seq[0] == s {
+        return Ok(seq);
+    }
+    if seq[1] == seq[n - 2] && !leaf(seq[0]) {
+        // The end-to-start join v <- x, v -> x is a U-turn. With v also
+        // inside, v x P a v b Q x v, reversing the part after that inner
+        // v gives v x P a v x Q' b v: the join is now b, x and the inner
+        // v joins a, x; neither a nor b is x (x's two copies are the
+        // join's), so no U-turn anywhere, and the walk can be rotated.
+        if let Some(i) = (1..n - 1).find(|&i| seq[i] == seq[0]) {
+            seq[i..].reverse();
+        }
+    }
+    if seq[1] == seq[n - 2] && !leaf(seq[0]) {
+        return Err(seq);
+    }
+    match seq.iter().position(|&v| v == s) {
+        Some(i) => {
+            let mut out = Vec::with_capacity(n);
+            out.extend_from_slice(&seq[i..]);
+            out.extend_from_slice(&seq[1..=i]);
+            Ok(out)
+        }
+        None => Err(seq),
+    }
 }
 
 /// U-turns of a node sequence at nodes that are not leaves.

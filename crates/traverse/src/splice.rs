@@ -1,0 +1,834 @@
+//! The incremental core of [`crate::proposed::Proposed`]: keep what the
+//! previous walk did wherever the layer did not change, re-plan only where
+//! it did.
+//!
+//! A closed double tracing is, at every node, a pairing of the node's
+//! edge ends (see the `transitions` module). Between two layers:
+//!
+//! 1. **Diff** (the path breaker's "which nodes changed"): the two graphs'
+//!    sorted edge keys (`(min id, max id)`, kept by [`Graph::new`]) are
+//!    merged in one pass. A node is *changed* when it is the end of an edge
+//!    that only one of the layers has (so new and vanished nodes and every
+//!    node whose set of neighbours differs); every other node has the same
+//!    neighbours, by id, in both layers.
+//! 2. **Cut**: the previous walk is cut at every occurrence of a changed
+//!    node and wherever it steps along an edge the next layer lacks. What is
+//!    left are *runs*: maximal pieces that traverse only edges both layers
+//!    have and turn only at unchanged nodes. They are copied as they are;
+//!    every pairing at an unchanged node is kept.
+//! 3. **Splice** (subpath enlarger and path generator in one): the changed
+//!    nodes, the new edges (two copies each) and the runs (as edges from
+//!    one end to the other) form a small Eulerian multigraph. Modified
+//!    Hierholzer runs on it: a run's end is continued through a new edge or
+//!    another run, never straight back along the edge it arrived by where
+//!    another is left, preferring edges with both copies unused; closed
+//!    subwalks are inserted where they fit without a U-turn, reversed if
+//!    need be. Expanding the runs gives the next walk.
+//!
+//! So the work is one merge of the edge keys and one pass over the previous
+//! walk (both linear with a small constant: no cells, no hashing), plus
+//! planning proportional to the changed region. What the splice cannot
+//! make U-turn-free, and several pieces of one island (which can only meet
+//! at unchanged nodes), go to the transition repair of the `transitions`
+//! module, which always succeeds.
+//!
+//! The previous walk may be anything: the cut pass checks every step
+//! against the next graph (an edge of it, at most two traversals, no
+//! U-turn at a node of degree >= 2) and cuts where a check fails, then
+//! makes the ends of those cuts, and the ends of edges whose copies the
+//! walk left unused, splice nodes too (a second pass; never needed for a
+//! walk that the updater produced for the previous layer).
+
+use crate::graph::{Graph, NIL};
+use crate::transitions::{avoidable_u_turns, finish, repaired, rotate_closed};
+use crate::{NodeId, Point, Step, Traversal, Walk};
+
+/// What an update did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) struct SpliceStats {
+    pub changed_nodes: usize,
+    pub added_edges: usize,
+    pub removed_edges: usize,
+    pub runs: usize,
+    pub reused_steps: usize,
+    /// Passes over the previous walk (1 unless it needed extra cuts).
+    pub passes: usize,
+    /// Whether the transition repair had to finish the job.
+    pub repaired: bool,
+    /// Whether the previous walk was the one issued for the previous graph.
+    pub trusted: bool,
+    /// Closed walks the splice made, and the U-turns at their joins.
+    pub circuits: usize,
+    pub join_u_turns: usize,
+}
+
+/// A run: positions `a.0..=a.1` of the previous walk's steps, then (for a
+/// run across the closing point of a closed segment) `b.0 + 1..=b.1`.
+#[derive(Clone, Copy, Debug)]
+struct Run {
+    a: (u32, u32),
+    b: Option<(u32, u32)>,
+    /// Splice nodes (local numbers) of the first and last node.
+    s: u32,
+    t: u32,
+    /// Ids of the second and the next-to-last node.
+    second: NodeId,
+    penult: NodeId,
+}
+
+#[inline]
+fn id_at(steps: &[Step], q: u32) -> NodeId {
+    match steps[q as usize] {
+        Step::Node(id) => id,
+        // runs only span node steps
+        Step::Travel => NIL,
+    }
+}
+
+/// Working state of one update.
+struct Splice<'a> {
+    g: &'a Graph,
+    steps: &'a [Step],
+    /// The previous walk is one the updater issued for the previous graph:
+    /// a step from an unchanged node follows an edge both layers have, and
+    /// every such edge is traversed exactly twice.
+    trusted: bool,
+    /// Splice-node number of each node of `g` (NIL: unchanged).
+    loc: Vec<u32>,
+    /// Node of `g` of each splice node.
+    node: Vec<u32>,
+    runs: Vec<Run>,
+    /// Whole segments of the previous walk kept as they are: `[lo, hi)`.
+    closed: Vec<(u32, u32)>,
+    kept_steps: usize,
+    /// Edges of `g` to re-plan: ends (splice nodes) and copies left.
+    h_end: Vec<[u32; 2]>,
+    h_rem: Vec<u8>,
+    run_used: Vec<bool>,
+    /// For the dart of run k leaving by direction dir (index 2k + dir): the
+    /// run dart leaving the same node along the other copy of the same
+    /// edge, if it is a run's (NIL otherwise).
+    twin: Vec<u32>,
+    /// Darts per splice node (CSR), see [`Splice::far`] for the coding.
+    dstart: Vec<u32>,
+    darts: Vec<u32>,
+    remdeg: Vec<u32>,
+}
+
+impl<'a> Splice<'a> {
+    fn flag(&mut self, v: u32) {
+        if self.loc[v as usize] == NIL {
+            self.loc[v as usize] = self.node.len() as u32;
+            self.node.push(v);
+        }
+    }
+
+    /// Step 1: flags the ends of edges only one layer has; returns the new
+    /// edges (node pairs of `g`) and the number of vanished ones.
+    fn diff(&mut self, prev: &Graph) -> (Vec<[u32; 2]>, usize) {
+        let (pk, nk) = (&prev.keys, &self.g.keys);
+        let mut added = Vec::new();
+        let mut removed = 0;
+        let (mut i, mut j) = (0, 0);
+        loop {
+            // skip equal stretches eight keys at a time
+            while i + 8 <= pk.len() && j + 8 <= nk.len() && pk[i..i + 8] == nk[j..j + 8] {
+                i += 8;
+                j += 8;
+            }
+            let (a, b) = (pk.get(i).copied(), nk.get(j).copied());
+            match (a, b) {
+                (None, None) => break,
+                (Some(x), Some(y)) if x == y => {
+                    i += 1;
+                    j += 1;
+                }
+                (Some(x), y) if y.is_none_or(|y| x < y) => {
+                    removed += 1;
+                    for id in [(x >> 32) as NodeId, x as NodeId] {
+                        if let Some(v) = self.g.index_of(id) {
+                            self.flag(v);
+                        }
+                    }
+                    i += 1;
+                }
+                (_, Some(y)) => {
+                    let (p, q) = (
+                        self.g.index_of((y >> 32) as NodeId),
+                        self.g.index_of(y as NodeId),
+                    );
+                    if let (Some(p), Some(q)) = (p, q) {
+                        self.flag(p);
+                        self.flag(q);
+                        added.push([p, q]);
+                    }
+                    j += 1;
+                }
+                _ => unreachable!("covered above"),
+            }
+        }
+        (added, removed)
+    }
+
+    /// Step 2: one pass over the previous walk. Returns false when it cut
+    /// at a node that was not a splice node yet (which is now one): the
+    /// pass must then be run again.
+    fn cut(&mut self, used: &mut [u8]) -> bool {
+        self.runs.clear();
+        self.closed.clear();
+        self.kept_steps = 0;
+        if !self.trusted {
+            used.fill(0);
+        }
+        let mut complete = true;
+        let steps = self.steps;
+        let mut p = 0usize;
+        while p < steps.len() {
+            let lo = p;
+            while p < steps.len() && matches!(steps[p], Step::Node(_)) {
+                p += 1;
+            }
+            let hi = p;
+            p += 1;
+            if hi > lo {
+                complete &= self.cut_segment(lo as u32, hi as u32, used);
+            }
+        }
+        complete
+    }
+
+    fn cut_segment(&mut self, lo: u32, hi: u32, used: &mut [u8]) -> bool {
+        let g = self.g;
+        let steps = self.steps;
+        let mut complete = true;
+        let first_run = self.runs.len();
+        let idx = |q: u32| g.index_of(id_at(steps, q)).unwrap_or(NIL);
+        // run being built: from position rs; `has` = it has a step
+        let mut rs = lo;
+        let mut has = false;
+        let (mut v2, mut v1) = (NIL, idx(lo)); // nodes at q-2, q-1
+        let mut first_kept = false;
+        let mut last_kept = false;
+        for q in lo + 1..hi {
+            let v = idx(q);
+            let kept = if self.trusted {
+                v1 != NIL
+                    && v != NIL
+                    && (self.loc[v1 as usize] == NIL
+                        || self.loc[v as usize] == NIL
+                        || g.edge_between(v1, v).is_some())
+            } else {
+                let e = if v1 != NIL && v != NIL {
+                    g.edge_between(v1, v)
+                } else {
+                    None
+                };
+                match e {
+                    Some(e) if used[e as usize] < 2 => {
+                        used[e as usize] += 1;
+                        true
+                    }
+                    _ => false,
+                }
+            };
+            if q == lo + 1 {
+                first_kept = kept;
+            }
+            if q + 1 == hi {
+                last_kept = kept;
+            }
+            if kept {
+                // the pairing at q-1 (between the steps into and out of it)
+                if has && (self.loc[v1 as usize] != NIL || (v2 == v && g.deg(v1) > 1)) {
+                    self.push_run(rs, q - 1);
+                    rs = q - 1;
+                }
+                has = true;
+                self.kept_steps += 1;
+            } else {
+                if has {
+                    self.push_run(rs, q - 1);
+                }
+                rs = q;
+                has = false;
+            }
+            v2 = v1;
+            v1 = v;
+        }
+        if has {
+            self.push_run(rs, hi - 1);
+        }
+        let emitted_any = self.runs.len() > first_run;
+        // the closing pairing of a closed segment, at its first node
+        let v0 = idx(lo);
+        let closed_seg = hi - lo >= 3 && id_at(steps, lo) == id_at(steps, hi - 1) && v0 != NIL;
+        if closed_seg && first_kept && last_kept && emitted_any {
+            let u_turn = idx(lo + 1) == idx(hi - 2) && g.deg(v0) > 1;
+            if self.loc[v0 as usize] == NIL && !u_turn {
+                let last = self.runs.len() - 1;
+                if last == first_run {
+                    // nothing cut: the whole closed segment is kept
+                    self.runs.pop();
+                    self.closed.push((lo, hi));
+                    return true;
+                }
+                // the last run continues into the first
+                let tail = self.runs.pop().expect("last run");
+                let head = &mut self.runs[first_run];
+                debug_assert_eq!(head.a.0, lo);
+                let b = Some(head.a);
+                *head = Run {
+                    a: tail.a,
+                    b,
+                    s: tail.s,
+                    t: head.t,
+                    second: tail.second,
+                    penult: head.penult,
+                };
+            }
+        }
+        // every run end must be a splice node
+        for r in &self.runs[first_run..] {
+            if r.s == NIL || r.t == NIL {
+                complete = false;
+            }
+        }
+        if !complete {
+            let ends: Vec<(u32, u32)> = self.runs[first_run..]
+                .iter()
+                .map(|r| (r.a.0, r.b.map_or(r.a.1, |b| b.1)))
+                .collect();
+            for (a, b) in ends {
+                for q in [a, b] {
+                    let v = idx(q);
+                    if v != NIL {
+                        self.flag(v);
+                    }
+                }
+            }
+        }
+        complete
+    }
+
+    fn push_run(&mut self, a: u32, b: u32) {
+        let steps = self.steps;
+        let ix = |q: u32| self.g.index_of(id_at(steps, q)).unwrap_or(NIL);
+        let (va, vb) = (ix(a), ix(b));
+        let l = |v: u32| if v == NIL { NIL } else { self.loc[v as usize] };
+        self.runs.push(Run {
+            a: (a, b),
+            b: None,
+            s: l(va),
+            t: l(vb),
+            second: id_at(steps, a + 1),
+            penult: id_at(steps, b - 1),
+        });
+    }
+
+    // Darts: bit 0 = run (1) or edge (0); bit 1 = direction (run: 0 from
+    // its start, 1 from its end; edge: 0 from h_end[k][0], 1 from [1]).
+    #[inline]
+    fn far(&self, d: u32) -> NodeId {
+        let (k, dir) = ((d >> 2) as usize, (d >> 1) & 1);
+        if d & 1 == 1 {
+            let r = &self.runs[k];
+            if dir == 0 {
+                r.second
+            } else {
+                r.penult
+            }
+        } else {
+            self.g.ids[self.node[self.h_end[k][(dir ^ 1) as usize] as usize] as usize]
+        }
+    }
+    /// Id of the node the dart arrives from at its far end.
+    #[inline]
+    fn last(&self, d: u32) -> NodeId {
+        self.far(d ^ 2)
+    }
+    /// Splice node the dart leaves from.
+    #[inline]
+    fn from(&self, d: u32) -> u32 {
+        let (k, dir) = ((d >> 2) as usize, (d >> 1) & 1);
+        if d & 1 == 1 {
+            let r = &self.runs[k];
+            if dir == 0 {
+                r.s
+            } else {
+                r.t
+            }
+        } else {
+            self.h_end[k][dir as usize]
+        }
+    }
+    #[inline]
+    fn to(&self, d: u32) -> u32 {
+        self.from(d ^ 2)
+    }
+    /// None if the dart is used up, else whether the other copy of its
+    /// first edge is still unused too ("the bridges must not be burned").
+    #[inline]
+    fn avail(&self, d: u32) -> Option<bool> {
+        let k = (d >> 2) as usize;
+        if d & 1 == 1 {
+            if self.run_used[k] {
+                return None;
+            }
+            let t = self.twin[(d >> 1) as usize];
+            Some(t == NIL || !self.run_used[(t >> 2) as usize])
+        } else {
+            let r = self.h_rem[k];
+            (r > 0).then_some(r == 2)
+        }
+    }
+    fn take(&mut self, d: u32) {
+        let k = (d >> 2) as usize;
+        if d & 1 == 1 {
+            self.run_used[k] = true;
+        } else {
+            self.h_rem[k] -= 1;
+        }
+        let (a, b) = (self.from(d), self.to(d));
+        self.remdeg[a as usize] -= 1;
+        self.remdeg[b as usize] -= 1;
+    }
+
+    fn build_darts(&mut self) {
+        let m = self.node.len();
+        let mut start = vec![0u32; m + 1];
+        for e in &self.h_end {
+            start[e[0] as usize + 1] += 1;
+            start[e[1] as usize + 1] += 1;
+        }
+        for r in &self.runs {
+            start[r.s as usize + 1] += 1;
+            start[r.t as usize + 1] += 1;
+        }
+        for v in 0..m {
+            start[v + 1] += start[v];
+        }
+        let mut fill = start.clone();
+        let mut darts = vec![0u32; start[m] as usize];
+        let mut remdeg = vec![0u32; m];
+        for (k, e) in self.h_end.iter().enumerate() {
+            for dir in 0..2u32 {
+                let v = e[dir as usize] as usize;
+                darts[fill[v] as usize] = ((k as u32) << 2) | (dir << 1);
+                fill[v] += 1;
+                remdeg[v] += self.h_rem[k] as u32;
+            }
+        }
+        for (k, r) in self.runs.iter().enumerate() {
+            for (dir, v) in [(0u32, r.s), (1, r.t)] {
+                darts[fill[v as usize] as usize] = ((k as u32) << 2) | (dir << 1) | 1;
+                fill[v as usize] += 1;
+                remdeg[v as usize] += 1;
+            }
+        }
+        self.dstart = start;
+        self.darts = darts;
+        self.remdeg = remdeg;
+        self.run_used = vec![false; self.runs.len()];
+        // the two traversals of a kept edge at a splice node are two runs'
+        // ends there with the same far node
+        let mut twin = vec![NIL; 2 * self.runs.len()];
+        for c in 0..m {
+            let ds = &self.darts[self.dstart[c] as usize..self.dstart[c + 1] as usize];
+            for (i, &d) in ds.iter().enumerate() {
+                if d & 1 == 0 || twin[(d >> 1) as usize] != NIL {
+                    continue;
+                }
+                let f = self.far(d);
+                if let Some(&o) = ds[i + 1..]
+                    .iter()
+                    .find(|&&o| o & 1 == 1 && self.far(o) == f)
+                {
+                    twin[(d >> 1) as usize] = o;
+                    twin[(o >> 1) as usize] = d;
+                }
+            }
+        }
+        self.twin = twin;
+    }
+
+    /// The dart to leave `c` by: not towards `avoid` if possible, then one
+    /// that leaves an edge with both copies unused; first in order.
+    fn choose(&self, c: u32, avoid: [NodeId; 2]) -> Option<u32> {
+        let mut best: Option<(u8, u32)> = None;
+        for &d in
+            &self.darts[self.dstart[c as usize] as usize..self.dstart[c as usize + 1] as usize]
+        {
+            let Some(fresh) = self.avail(d) else { continue };
+            let f = self.far(d);
+            let rank = (u8::from(f == avoid[0] || f == avoid[1]) << 1) | u8::from(!fresh);
+            if rank == 0 {
+                return Some(d);
+            }
+            if !matches!(best, Some((b, _)) if rank >= b) {
+                best = Some((rank, d));
+            }
+        }
+        best.map(|(_, d)| d)
+    }
+
+    /// Walks from splice node `v` until stuck (back at `v`, the multigraph
+    /// being Eulerian); the first dart avoids both `avoid` ids.
+    fn walk_closed(&mut self, v: u32, avoid: [NodeId; 2], out: &mut Vec<u32>) {
+        out.clear();
+        let mut c = v;
+        let mut av = avoid;
+        while let Some(d) = self.choose(c, av) {
+            self.take(d);
+            out.push(d);
+            av = [self.last(d), NIL];
+            c = self.to(d);
+        }
+    }
+
+    /// Modified Hierholzer on the splice multigraph from splice node `s`:
+    /// the darts of a closed walk.
+    fn circuit(&mut self, s: u32) -> Vec<u32> {
+        // entries: node, dart out, links
+        let mut enode: Vec<u32> = vec![s];
+        let mut eout: Vec<u32> = vec![NIL];
+        let mut enext: Vec<u32> = vec![NIL];
+        let mut eprev: Vec<u32> = vec![NIL];
+        let mut sub = Vec::new();
+        self.walk_closed(s, [NIL, NIL], &mut sub);
+        for &d in &sub {
+            let i = enode.len() as u32;
+            eout[i as usize - 1] = d;
+            enode.push(self.to(d));
+            eout.push(NIL);
+            enext.push(NIL);
+            eprev.push(i - 1);
+            enext[i as usize - 1] = i;
+        }
+        let mut pending: Vec<u32> = (0..enode.len() as u32).collect();
+        while let Some(ent) = pending.pop() {
+            let v = enode[ent as usize];
+            if self.remdeg[v as usize] == 0 {
+                continue;
+            }
+            let pe = eprev[ent as usize];
+            let pnode = if pe == NIL {
+                NIL
+            } else {
+                self.last(eout[pe as usize])
+            };
+            let out = eout[ent as usize];
+            let qnode = if out == NIL { NIL } else { self.far(out) };
+            self.walk_closed(v, [pnode, qnode], &mut sub);
+            if sub.is_empty() {
+                continue;
+            }
+            let x1 = self.far(sub[0]);
+            let xk = self.last(sub[sub.len() - 1]);
+            let fwd_ok = x1 != pnode && xk != qnode;
+            let rev_ok = xk != pnode && x1 != qnode;
+            if !fwd_ok && rev_ok {
+                sub.reverse();
+                for d in sub.iter_mut() {
+                    *d ^= 2;
+                }
+            }
+            let ne = enext[ent as usize];
+            eout[ent as usize] = sub[0];
+            let mut last = ent;
+            for j in 0..sub.len() {
+                let i = enode.len() as u32;
+                enode.push(self.to(sub[j]));
+                eout.push(if j + 1 < sub.len() { sub[j + 1] } else { out });
+                eprev.push(last);
+                enext.push(NIL);
+                enext[last as usize] = i;
+                last = i;
+                pending.push(i);
+            }
+            enext[last as usize] = ne;
+            if ne != NIL {
+                eprev[ne as usize] = last;
+            }
+        }
+        let mut darts = Vec::with_capacity(enode.len());
+        let mut e = 0u32;
+        while e != NIL && eout[e as usize] != NIL {
+            darts.push(eout[e as usize]);
+            e = enext[e as usize];
+        }
+        darts
+    }
+
+    /// The node ids of a circuit (closed) and its avoidable U-turns at the
+    /// joins (runs and the steps of the splice have none inside).
+    fn expand(&self, darts: &[u32], out: &mut Vec<NodeId>) -> usize {
+        let Some(&d0) = darts.first() else {
+            return 0;
+        };
+        out.push(self.g.ids[self.node[self.from(d0) as usize] as usize]);
+        let mut uturns = 0;
+        let mut prev: Option<u32> = None;
+        for &d in darts {
+            if let Some(p) = prev {
+                if self.last(p) == self.far(d) && self.g.deg(self.node[self.from(d) as usize]) > 1 {
+                    uturns += 1;
+                }
+            }
+            prev = Some(d);
+            let k = (d >> 2) as usize;
+            if d & 1 == 0 {
+                out.push(self.g.ids[self.node[self.to(d) as usize] as usize]);
+                continue;
+            }
+            let r = &self.runs[k];
+            let seq = |x: (u32, u32)| (x.0..=x.1).map(|q| id_at(self.steps, q));
+            if d & 2 == 0 {
+                out.extend(seq(r.a).skip(1));
+                if let Some(b) = r.b {
+                    out.extend(seq(b).skip(1));
+                }
+            } else {
+                match r.b {
+                    Some(b) => {
+                        out.extend(seq(b).rev().skip(1));
+                        out.extend(seq(r.a).rev().skip(1));
+                    }
+                    None => out.extend(seq(r.a).rev().skip(1)),
+                }
+            }
+        }
+        uturns
+    }
+}
+
+/// Updates `prev_walk` (a walk of `prev`, or anything) into a walk of
+/// `next` started at the node nearest to `start`, islands nearest-first.
+pub(crate) fn update(
+    prev: &Graph,
+    prev_walk: &Walk,
+    next: &Graph,
+    start: Option<Point>,
+) -> (Walk, SpliceStats) {
+    let mut st = SpliceStats::default();
+    let n = next.node_count();
+    let mut sp = Splice {
+        g: next,
+        steps: &prev_walk.steps,
+        trusted: prev.issued(&prev_walk.steps),
+        loc: vec![NIL; n],
+        node: Vec::new(),
+        runs: Vec::new(),
+        closed: Vec::new(),
+        kept_steps: 0,
+        h_end: Vec::new(),
+        h_rem: Vec::new(),
+        run_used: Vec::new(),
+        twin: Vec::new(),
+        dstart: Vec::new(),
+        darts: Vec::new(),
+        remdeg: Vec::new(),
+    };
+    let (added, removed) = sp.diff(prev);
+    st.changed_nodes = sp.node.len();
+    st.added_edges = added.len();
+    st.removed_edges = removed;
+    let mut used = if sp.trusted {
+        Vec::new()
+    } else {
+        vec![0u8; next.edge_count()]
+    };
+    // The first pass cuts at the changed nodes. A walk that is not this
+    // updater's own may need more: a second pass cuts at the ends the
+    // first made elsewhere, a third at the ends of edges it left (partly)
+    // unused. Those sets do not depend on the cuts, so it settles.
+    let mut whole_edges;
+    loop {
+        st.passes += 1;
+        if st.passes > 4 {
+            // cannot happen (see above); plan from scratch rather than fail
+            debug_assert!(false, "the cut passes did not settle");
+            let w = crate::modified_hierholzer::ModifiedHierholzer
+                .plan_report(next, start)
+                .map(|p| p.walk)
+                .unwrap_or_default();
+            st.repaired = true;
+            return (w, st);
+        }
+        if !sp.cut(&mut used) {
+            continue;
+        }
+        let expect_kept = 2 * (next.edge_count() - added.len());
+        if sp.trusted {
+            if sp.kept_steps == expect_kept {
+                whole_edges = false;
+                break;
+            }
+            // cannot happen for an issued walk; check everything instead
+            debug_assert!(false, "an issued walk did not cover the graph");
+            sp.trusted = false;
+            used = vec![0u8; next.edge_count()];
+            continue;
+        }
+        let added_unused = added.iter().all(|&[a, b]| {
+            next.edge_between(a, b)
+                .is_some_and(|e| used[e as usize] == 0)
+        });
+        if sp.kept_steps == expect_kept && added_unused {
+            whole_edges = false;
+            break;
+        }
+        // copies other than the new edges' are left: re-plan all edges
+        // with unused copies, their ends become splice nodes
+        whole_edges = true;
+        let before = sp.node.len();
+        for (e, &[a, b]) in next.edges.iter().enumerate() {
+            if used[e] < 2 {
+                sp.flag(a);
+                sp.flag(b);
+            }
+        }
+        if sp.node.len() == before {
+            break;
+        }
+    }
+    if whole_edges {
+        for (e, &[a, b]) in next.edges.iter().enumerate() {
+            if used[e] < 2 {
+                sp.h_end.push([sp.loc[a as usize], sp.loc[b as usize]]);
+                sp.h_rem.push(2 - used[e]);
+            }
+        }
+    } else {
+        for &[a, b] in &added {
+            sp.h_end.push([sp.loc[a as usize], sp.loc[b as usize]]);
+            sp.h_rem.push(2);
+        }
+    }
+    st.runs = sp.runs.len() + sp.closed.len();
+    st.reused_steps = sp.kept_steps;
+    sp.build_darts();
+    // circuits: the splice's, then the kept closed segments
+    let mut circuits: Vec<(Vec<NodeId>, usize)> = Vec::new();
+    for s in 0..sp.node.len() as u32 {
+        if sp.remdeg[s as usize] == 0 {
+            continue;
+        }
+        let darts = sp.circuit(s);
+        let mut ids = Vec::new();
+        let u = sp.expand(&darts, &mut ids);
+        st.circuits += 1;
+        st.join_u_turns += u;
+        circuits.push((ids, u));
+    }
+    for &(lo, hi) in &sp.closed {
+        circuits.push(((lo..hi).map(|q| id_at(sp.steps, q)).collect(), 0));
+    }
+    let walk = assemble(next, circuits, start, &mut st);
+    st.trusted = sp.trusted;
+    (walk, st)
+}
+
+/// Joins the closed circuits into the walk: one per island, nearest-first,
+/// each re-started at its node nearest to where the last one ended.
+/// Several circuits of one island (they can only meet at unchanged nodes)
+/// and circuits with avoidable U-turns are handed to the transition repair.
+fn assemble(
+    g: &Graph,
+    circuits: Vec<(Vec<NodeId>, usize)>,
+    start: Option<Point>,
+    st: &mut SpliceStats,
+) -> Walk {
+    let leaf_id = |id: NodeId| g.degree(id) == Some(1);
+    let first_start = |p: Option<Point>, ok: &dyn Fn(u32) -> bool| match p {
+        Some(p) => g.nearest(p, ok),
+        None => (0..g.node_count() as u32).find(|&v| g.deg(v) > 0 && ok(v)),
+    };
+    let to_idx = |c: &[NodeId]| -> Vec<u32> {
+        c.iter()
+            .map(|&id| g.index_of(id).expect("circuits hold nodes of g"))
+            .collect()
+    };
+    let mut steps: Vec<Step> = Vec::with_capacity(4 * g.edge_count() + circuits.len());
+    if circuits.len() == 1 {
+        let (c, u) = circuits.into_iter().next().expect("one circuit");
+        let Some(s) = first_start(start, &|_| true) else {
+            return Walk::default();
+        };
+        let seq = finish_one(g, c, u, s, &leaf_id, &to_idx, st);
+        steps.extend(seq.into_iter().map(Step::Node));
+        return Walk { steps };
+    }
+    // several: group by island
+    let (comp, ncomp) = g.components();
+    let mut by_comp: Vec<Vec<(Vec<NodeId>, usize)>> = vec![Vec::new(); ncomp];
+    for c in circuits {
+        if c.0.len() < 2 {
+            continue;
+        }
+        let v = g.index_of(c.0[0]).expect("circuits hold nodes of g");
+        by_comp[comp[v as usize] as usize].push(c);
+    }
+    let mut done = vec![false; ncomp];
+    let mut here = start;
+    for _ in 0..ncomp {
+        let Some(s) = first_start(here, &|v| {
+            comp[v as usize] != NIL && !done[comp[v as usize] as usize]
+        }) else {
+            break;
+        };
+        let ci = comp[s as usize] as usize;
+        done[ci] = true;
+        let mut group = std::mem::take(&mut by_comp[ci]);
+        let seq = if group.len() == 1 {
+            let (c, u) = group.pop().expect("one");
+            finish_one(g, c, u, s, &leaf_id, &to_idx, st)
+        } else {
+            st.repaired = true;
+            let idx: Vec<Vec<u32>> = group.iter().map(|c| to_idx(&c.0)).collect();
+            let pieces: Vec<(&[u32], bool)> = idx.iter().map(|p| (p.as_slice(), true)).collect();
+            let fallback: Vec<u32> = idx.concat();
+            repaired(&pieces, s, g.node_count(), &fallback)
+                .into_iter()
+                .map(|v| g.ids[v as usize])
+                .collect()
+        };
+        if seq.len() < 2 {
+            continue;
+        }
+        if !steps.is_empty() {
+            steps.push(Step::Travel);
+        }
+        here = g.position(*seq.last().expect("len >= 2"));
+        steps.extend(seq.into_iter().map(Step::Node));
+    }
+    Walk { steps }
+}
+
+/// One island's circuit, re-started at node `s` (internal index), repaired
+/// if it has avoidable U-turns.
+fn finish_one(
+    g: &Graph,
+    c: Vec<NodeId>,
+    uturns: usize,
+    s: u32,
+    leaf_id: &dyn Fn(NodeId) -> bool,
+    to_idx: &dyn Fn(&[NodeId]) -> Vec<u32>,
+    st: &mut SpliceStats,
+) -> Vec<NodeId> {
+    let sid = g.ids[s as usize];
+    let c = if uturns == 0 {
+        match rotate_closed(c, sid, leaf_id) {
+            Ok(seq) => return seq,
+            Err(c) => c,
+        }
+    } else {
+        c
+    };
+    st.repaired = true;
+    let idx = to_idx(&c);
+    debug_assert!(uturns > 0 || avoidable_u_turns(&idx, |v| g.deg(v) == 1) == 0);
+    finish(idx, s, g.node_count(), |v| g.deg(v) == 1)
+        .into_iter()
+        .map(|v| g.ids[v as usize])
+        .collect()
+}
