@@ -71,12 +71,7 @@ impl Ctx {
 
     #[inline(always)]
     fn decode_mag(&mut self, dec: &mut RangeDecoder<'_>) -> u64 {
-        let mut m = 1usize;
-        for _ in 0..5 {
-            let bit = dec.decode_bit(&mut self.bucket[m & 31]);
-            m = (m << 1) | bit as usize;
-        }
-        let mut k = (m - 32) as u32;
+        let mut k = dec.decode_tree(&mut self.bucket, 5);
         if k == 31 {
             // Valid streams have k - 31 <= 32; clamp corrupt ones.
             k = (31 + dec.decode_direct(6) as u32).min(63);

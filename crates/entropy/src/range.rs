@@ -12,6 +12,36 @@
 
 use crate::Error;
 
+/// `if c { a } else { b }` for a `c` that is a freshly coded bit, i.e.
+/// unpredictable: written with a mask so that it compiles to arithmetic or
+/// a conditional move, not a branch (which would mispredict about half
+/// the time). `std::hint::select_unpredictable` would say the same but
+/// needs Rust 1.88; the workspace's rust-version is 1.87.
+#[inline(always)]
+fn select_unpredictable<T: Sel>(c: bool, a: T, b: T) -> T {
+    T::sel(c, a, b)
+}
+
+trait Sel: Copy {
+    fn sel(c: bool, a: Self, b: Self) -> Self;
+}
+
+impl Sel for u32 {
+    #[inline(always)]
+    fn sel(c: bool, a: u32, b: u32) -> u32 {
+        let m = (c as u32).wrapping_neg();
+        b ^ ((a ^ b) & m)
+    }
+}
+
+impl Sel for u16 {
+    #[inline(always)]
+    fn sel(c: bool, a: u16, b: u16) -> u16 {
+        let m = (c as u16).wrapping_neg();
+        b ^ ((a ^ b) & m)
+    }
+}
+
 /// Number of bits of probability precision.
 pub(crate) const PROB_BITS: u32 = 15;
 const PROB_ONE: u16 = 1 << PROB_BITS;
@@ -65,8 +95,8 @@ impl BitModel {
             f + ((PROB_ONE - f) >> FAST_SHIFT),
             s + ((PROB_ONE - s) >> SLOW_SHIFT),
         );
-        self.fast = if bit { f1 } else { f0 };
-        self.slow = if bit { s1 } else { s0 };
+        self.fast = select_unpredictable(bit, f1, f0);
+        self.slow = select_unpredictable(bit, s1, s0);
     }
 
     /// Estimated cost in bits of coding `bit` with this model now (for
@@ -155,7 +185,7 @@ impl RangeEncoder {
         let bound = (self.range >> PROB_BITS) * m.p0();
         let mask = (bit as u64).wrapping_neg();
         self.low += bound as u64 & mask;
-        self.range = if bit { self.range - bound } else { bound };
+        self.range = select_unpredictable(bit, self.range - bound, bound);
         m.update(bit);
         self.normalize();
     }
@@ -249,25 +279,80 @@ impl<'a> RangeDecoder<'a> {
         }
     }
 
+    /// Brings `range` back to `>= 2^24` (one or two bytes: after any
+    /// decision `range >= (2^24 >> 15) * 35 > 2^14`).
     #[inline(always)]
     fn normalize(&mut self) {
-        while self.range < TOP {
-            self.range <<= 8;
-            self.code = (self.code << 8) | self.next_byte();
+        if self.range < TOP {
+            self.refill();
         }
+    }
+
+    #[inline(always)]
+    fn refill(&mut self) {
+        // Fast path: two bytes available (all but the last byte of a
+        // stream). Two shifts are needed iff range < 2^16.
+        if let Some(&[b0, b1]) = self.buf.get(self.pos..self.pos + 2) {
+            if self.range < 1 << 16 {
+                self.range <<= 16;
+                self.code = (self.code << 16) | (b0 as u32) << 8 | b1 as u32;
+                self.pos += 2;
+            } else {
+                self.range <<= 8;
+                self.code = (self.code << 8) | b0 as u32;
+                self.pos += 1;
+            }
+        } else {
+            while self.range < TOP {
+                self.range <<= 8;
+                self.code = (self.code << 8) | self.next_byte();
+            }
+        }
+    }
+
+    /// Decides one bit of probability `p0` (of a 0, scaled to `2^15`) and
+    /// normalises. The model update is the caller's.
+    #[inline(always)]
+    fn decide(&mut self, p0: u32) -> bool {
+        let bound = (self.range >> PROB_BITS) * p0;
+        let bit = self.code >= bound;
+        let mask = (bit as u32).wrapping_neg();
+        self.code = self.code.wrapping_sub(bound & mask);
+        self.range = select_unpredictable(bit, self.range - bound, bound);
+        self.normalize();
+        bit
     }
 
     /// Decodes one bit with an adaptive model and updates the model.
     #[inline(always)]
     pub fn decode_bit(&mut self, m: &mut BitModel) -> bool {
-        let bound = (self.range >> PROB_BITS) * m.p0();
-        let bit = self.code >= bound;
-        let mask = (bit as u32).wrapping_neg();
-        self.code = self.code.wrapping_sub(bound & mask);
-        self.range = if bit { self.range - bound } else { bound };
+        let bit = self.decide(m.p0());
         m.update(bit);
-        self.normalize();
         bit
+    }
+
+    /// Decodes `levels` bits MSB first through the binary tree `probs`
+    /// (root at index 1, children of `m` at `2m` and `2m + 1`; `probs.len()`
+    /// must be `1 << levels`) and returns the leaf index minus
+    /// `1 << levels`. Both children's probabilities are loaded before each
+    /// decision, which keeps the load off the decoder's dependency chain.
+    #[inline(always)]
+    pub(crate) fn decode_tree(&mut self, probs: &mut [BitModel], levels: u32) -> u32 {
+        debug_assert_eq!(probs.len(), 1 << levels);
+        let mask = probs.len() - 1;
+        let mut m = 1usize;
+        let mut p = probs[1 & mask].p0();
+        for _ in 1..levels {
+            let (p_0, p_1) = (probs[(2 * m) & mask].p0(), probs[(2 * m + 1) & mask].p0());
+            let bit = self.decide(p);
+            probs[m & mask].update(bit);
+            p = select_unpredictable(bit, p_1, p_0);
+            m = 2 * m + bit as usize;
+        }
+        let bit = self.decide(p);
+        probs[m & mask].update(bit);
+        m = 2 * m + bit as usize;
+        (m - (1 << levels)) as u32
     }
 
     /// Decodes `nbits` (0..=64) raw bits written by
@@ -370,12 +455,7 @@ impl<const BITS: u32> BitTree<BITS> {
     /// Decodes a symbol in `0..1 << BITS`.
     #[inline]
     pub fn decode(&mut self, dec: &mut RangeDecoder<'_>) -> u32 {
-        let mut m = 1usize;
-        for _ in 0..BITS {
-            let bit = dec.decode_bit(&mut self.probs[m & (Self::SIZE - 1)]);
-            m = (m << 1) | bit as usize;
-        }
-        (m - Self::SIZE) as u32
+        dec.decode_tree(&mut self.probs[..Self::SIZE], BITS)
     }
 }
 

@@ -88,15 +88,24 @@ impl RepeatPredictor {
 #[derive(Clone, Debug)]
 pub struct MatchModel {
     hist: Vec<i64>,
-    /// Hash of the last `min_len` values -> history position after them (0 = empty).
-    table: Vec<u32>,
+    /// Hash of the last `min_len` values -> history position after them (0 =
+    /// empty) in the low 32 bits, the low 32 bits of that hash above (see
+    /// [`Self::update`]).
+    table: Vec<u64>,
     /// Same for the last [`LONG_LEN`] values, to find long matches that the
     /// short hash (which only remembers the latest occurrence) misses.
-    long: Vec<u32>,
+    long: Vec<u64>,
     mask: usize,
     min_len: usize,
     ptr: usize,
     len: usize,
+    /// The hash of the last `LONG_LEN - 1` values (started from
+    /// `LONG_LEN`), so the next update mixes in only the new value: the
+    /// hash chain is computed while the next value is being decoded, not
+    /// after. Meaningless while the history has fewer values.
+    long_prefix: u64,
+    /// The same for the last `min_len - 1` values (started from `min_len`).
+    short_prefix: u64,
 }
 
 /// Context length of the match model's second hash.
@@ -104,58 +113,104 @@ const LONG_LEN: usize = 8;
 /// Longest match verified backwards.
 const MAX_VERIFY: usize = 32;
 
+/// Hash chain `mix(..mix(start, vals[0])..,vals[last])`.
+#[inline(always)]
+fn chain(start: u64, vals: &[i64]) -> u64 {
+    vals.iter().fold(start, |h, &v| mix(h, v))
+}
+
 impl MatchModel {
-    /// `1 << log2_size` hash slots in each of two tables (4 bytes each;
+    /// `1 << log2_size` hash slots in each of two tables (8 bytes each;
     /// clamped to 4..=24), the first over the last `min_len` values
     /// (clamped to 1..=8), the second over the last 8. The history grows by
     /// 8 bytes per coded value, so the caller's bound on the value count
     /// bounds it.
     pub fn new(log2_size: u32, min_len: usize) -> Self {
         let size = 1usize << log2_size.clamp(4, 24);
+        let min_len = min_len.clamp(1, 8);
         MatchModel {
             hist: Vec::new(),
             table: vec![0; size],
             long: vec![0; size],
             mask: size - 1,
-            min_len: min_len.clamp(1, 8),
+            min_len,
             ptr: 0,
             len: 0,
+            long_prefix: LONG_LEN as u64,
+            short_prefix: min_len as u64,
         }
     }
 
+    /// Reserves history for `n` more values (optional; the history grows
+    /// by itself).
+    pub fn reserve(&mut self, n: usize) {
+        self.hist.reserve(n);
+    }
+
+    /// Forgets everything (as if new), keeping the allocations.
+    fn reset(&mut self) {
+        self.hist.clear();
+        self.table.fill(0);
+        self.long.fill(0);
+        self.ptr = 0;
+        self.len = 0;
+        self.long_prefix = LONG_LEN as u64;
+        self.short_prefix = self.min_len as u64;
+    }
+
     #[inline(always)]
-    fn hash_of(&self, k: usize) -> Option<usize> {
-        let n = self.hist.len();
-        if n < k {
-            return None;
-        }
-        let mut h = k as u64;
-        for &v in &self.hist[n - k..] {
-            h = mix(h, v);
-        }
-        Some((h >> 20) as usize & self.mask)
+    fn slot(&self, h: u64) -> usize {
+        (h >> 20) as usize & self.mask
     }
 
     /// Predicted next value and the current match length (0 = no match).
     #[inline(always)]
     pub fn predict(&self) -> Option<(i64, usize)> {
-        if self.ptr > 0 {
-            self.hist.get(self.ptr).map(|&v| (v, self.len))
-        } else {
-            None
+        let (some, v, len) = self.guess();
+        some.then_some((v, len))
+    }
+
+    /// [`predict`](Self::predict) without the `Option`: (has a
+    /// prediction, value, match length).
+    #[inline(always)]
+    fn guess(&self) -> (bool, i64, usize) {
+        // ptr < hist.len() whenever ptr > 0 (update keeps it so).
+        match self.hist.get(self.ptr) {
+            Some(&v) if self.ptr > 0 => (true, v, self.len),
+            _ => (false, 0, 0),
         }
     }
 
     /// Length of the common history before `cand` and before the end
-    /// (at most [`MAX_VERIFY`]).
+    /// (at most [`MAX_VERIFY`]) if it is at least `need`, else 0;
+    /// `cand < hist.len()`, `need <= 8`.
     #[inline(always)]
-    fn verify(&self, cand: usize) -> usize {
+    fn verify(&self, cand: usize, need: usize) -> usize {
         let pos = self.hist.len();
-        let mut l = 0;
-        while l < MAX_VERIFY && l < cand && self.hist[cand - 1 - l] == self.hist[pos - 1 - l] {
-            l += 1;
+        let lim = MAX_VERIFY.min(cand);
+        let (Some(a), Some(b)) = (
+            self.hist.get(cand - lim..cand),
+            self.hist.get(pos.saturating_sub(lim)..pos),
+        ) else {
+            return 0;
+        };
+        if lim < need {
+            return 0;
         }
-        l
+        // The last `need` values first, without a branch per value: most
+        // candidates fail here, at an unpredictable place.
+        let (a0, a1) = a.split_at(lim - need);
+        let (b0, b1) = b.split_at(lim - need);
+        let diff = a1.iter().zip(b1).fold(0u64, |d, (x, y)| d | (x ^ y) as u64);
+        if diff != 0 {
+            return 0;
+        }
+        need + a0
+            .iter()
+            .rev()
+            .zip(b0.iter().rev())
+            .take_while(|(x, y)| x == y)
+            .count()
     }
 
     /// Appends `v` to the history and moves the match on. After a miss the
@@ -179,35 +234,53 @@ impl MatchModel {
             self.len = 0;
             return;
         }
-        if let Some(h) = self.hash_of(LONG_LEN) {
-            if self.len < 2 * LONG_LEN {
-                let cand = self.long[h] as usize;
-                if cand > 0 && cand < pos && cand != self.ptr {
-                    let l = self.verify(cand);
-                    if l >= LONG_LEN && l > self.len {
-                        self.ptr = cand;
-                        self.len = l;
-                    }
-                }
-            }
-            self.long[h] = pos as u32;
+        // Both table slots are read (and rewritten) first, so the two
+        // cache misses overlap. Each slot also keeps the low half of the
+        // full hash of the context it was stored for: if that differs from
+        // ours, the contexts differ, so `verify` would find fewer than
+        // `LONG_LEN` (resp. `min_len`) common values and reject the
+        // candidate; checking the tag first gives the same decisions
+        // without reading the history at a random place.
+        let (hl, hs) = (mix(self.long_prefix, v), mix(self.short_prefix, v));
+        let (il, is) = (self.slot(hl), self.slot(hs));
+        let mut el = 0u64;
+        if pos >= LONG_LEN {
+            el = std::mem::replace(&mut self.long[il], pos as u64 | (hl as u32 as u64) << 32);
         }
-        if let Some(h) = self.hash_of(self.min_len) {
-            if self.len < self.min_len {
-                let cand = self.table[h] as usize;
-                if cand > 0 && cand < pos && cand != self.ptr {
-                    let l = self.verify(cand);
-                    if l >= self.min_len && l > self.len {
-                        self.ptr = cand;
-                        self.len = l;
-                    }
+        let mut es = 0u64;
+        if pos >= self.min_len {
+            es = std::mem::replace(&mut self.table[is], pos as u64 | (hs as u32 as u64) << 32);
+        }
+        if self.len < 2 * LONG_LEN {
+            let cand = el as u32 as usize;
+            if cand > 0 && (el >> 32) as u32 == hl as u32 && cand < pos && cand != self.ptr {
+                let l = self.verify(cand, LONG_LEN);
+                if l >= LONG_LEN && l > self.len {
+                    self.ptr = cand;
+                    self.len = l;
                 }
             }
-            self.table[h] = pos as u32;
+        }
+        if self.len < self.min_len {
+            let cand = es as u32 as usize;
+            if cand > 0 && (es >> 32) as u32 == hs as u32 && cand < pos && cand != self.ptr {
+                let l = self.verify(cand, self.min_len);
+                if l >= self.min_len && l > self.len {
+                    self.ptr = cand;
+                    self.len = l;
+                }
+            }
         }
         if self.ptr >= pos {
             self.ptr = 0;
             self.len = 0;
+        }
+        // Hash prefixes for the next update.
+        if let Some(t) = self.hist.get(pos.wrapping_sub(LONG_LEN - 1)..) {
+            self.long_prefix = chain(LONG_LEN as u64, t);
+        }
+        if let Some(t) = self.hist.get(pos.wrapping_sub(self.min_len - 1)..) {
+            self.short_prefix = chain(self.min_len as u64, t);
         }
     }
 }
@@ -298,11 +371,7 @@ impl IntStreamModel {
     pub fn reset(&mut self) {
         self.ints.reset();
         if let Some(m) = self.mm.as_mut() {
-            m.hist.clear();
-            m.table.fill(0);
-            m.long.fill(0);
-            m.ptr = 0;
-            m.len = 0;
+            m.reset();
         }
         if let Some(r) = self.rep.as_mut() {
             r.table.fill((0, 0));
