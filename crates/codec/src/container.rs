@@ -29,6 +29,10 @@ pub const BLOCK_LAYER_START: u32 = 1;
 /// Block flag: the block starts in the middle of a line (the previous block
 /// was cut inside a line longer than the block size).
 pub const BLOCK_MID_LINE: u32 = 2;
+/// Block flag (Z-mode files): layer 1 starts inside this block, after its
+/// first line (FORMAT.md section 6), so a decoder reading from block 0 knows
+/// it before the first extruding move that places it.
+pub const BLOCK_LAYER1: u32 = 4;
 
 /// File header `flags`, bits 0-1: the layer rule of the block index
 /// (FORMAT.md sections 2 and 6; see [`crate::layers::mode_from_header_flags`]).

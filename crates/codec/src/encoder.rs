@@ -10,9 +10,11 @@ use xxhash_rust::xxh3::{xxh3_64, Xxh3};
 
 use crate::container::{
     frame_block, index_bytes, BlockHeader, FileHeader, Footer, IndexEntry, StreamEntry,
-    BLOCK_LAYER_START, BLOCK_MID_LINE, HEADER_LEN, SIZE_UNKNOWN, VERSION,
+    BLOCK_LAYER1, BLOCK_LAYER_START, BLOCK_MID_LINE, HEADER_LEN, SIZE_UNKNOWN, VERSION,
 };
-use crate::layers::{header_flags_for, LayerRule, LayerTracker, MAX_RULE_LINE, PROBE_BYTES};
+use crate::layers::{
+    header_flags_for, LayerMode, LayerRule, LayerTracker, MAX_RULE_LINE, PROBE_BYTES,
+};
 use crate::model::{self, RawStream, MODEL_COLUMNAR, MODEL_VERBATIM};
 use crate::streams::{encode_stream, StreamOptions};
 use crate::{Error, Result};
@@ -81,6 +83,8 @@ pub struct Encoder<W: Write> {
     /// from the first [`PROBE_BYTES`] of the input before the first block.
     tracker: LayerTracker,
     mid_line: bool,
+    /// Z mode: layer 1 started inside the block being cut (`BLOCK_LAYER1`).
+    layer1_inside: bool,
 }
 
 impl<W: Write> Encoder<W> {
@@ -111,6 +115,7 @@ impl<W: Write> Encoder<W> {
             header: Some(h),
             tracker: LayerTracker::new(LayerRule::LEGACY),
             mid_line: false,
+            layer1_inside: false,
         })
     }
 
@@ -188,6 +193,11 @@ impl<W: Write> Encoder<W> {
                 if pos == 0 && starts {
                     layer_start = true;
                     first_layer = self.tracker.layer();
+                } else if starts
+                    && self.tracker.layer() == 1
+                    && self.tracker.rule().mode == LayerMode::ZMoves
+                {
+                    self.layer1_inside = true;
                 }
             }
             if self.tracker.layer() == first_layer {
@@ -320,6 +330,9 @@ impl<W: Write> Encoder<W> {
             let was_mid = self.mid_line;
             let (cut, layer, z, layer_start) = self.cut(rest, eof);
             let mut flags = 0;
+            if std::mem::take(&mut self.layer1_inside) {
+                flags |= BLOCK_LAYER1;
+            }
             if layer_start {
                 flags |= BLOCK_LAYER_START;
             }

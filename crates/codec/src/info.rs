@@ -354,8 +354,8 @@ mod tests {
                 ..EncodeOptions::default()
             };
             let info = inspect(&encode(&start, &opts).unwrap(), &Limits::DEFAULT).unwrap();
-            // No extrusion in it: the Z mode's fallback makes the lift layer 1.
-            assert_eq!(info.layers, 1, "block size {block_size}");
+            // No extrusion in it: layer 0 only.
+            assert_eq!(info.layers, 0, "block size {block_size}");
         }
     }
 

@@ -2,9 +2,9 @@
 //! run over the whole original, at any block size, and the streaming
 //! encoder (any read sizes) writes the same file as the whole-buffer one.
 
-use gcz_codec::container::{FileHeader, BLOCK_LAYER_START, BLOCK_MID_LINE};
+use gcz_codec::container::{FileHeader, BLOCK_LAYER1, BLOCK_LAYER_START, BLOCK_MID_LINE};
 use gcz_codec::layers::{mode_from_header_flags, LayerMode, LayerRule, LayerTracker};
-use gcz_codec::{encode, encode_reader, read_index, EncodeOptions, Limits};
+use gcz_codec::{encode, encode_reader, read_index, EncodeOptions, Limits, ModelChoice};
 use proptest::prelude::*;
 use std::io::Read;
 use std::path::PathBuf;
@@ -28,8 +28,14 @@ fn line_layers(data: &[u8]) -> (LayerRule, Vec<(u64, u64, bool)>) {
 }
 
 fn check_index(data: &[u8], block_size: usize) {
+    check_index_with(data, block_size, ModelChoice::Auto)
+}
+
+/// The index depends on the cut, not on the model: `Verbatim` is faster.
+fn check_index_with(data: &[u8], block_size: usize, model: ModelChoice) {
     let opts = EncodeOptions {
         block_size,
+        model,
         ..EncodeOptions::default()
     };
     let gcz = encode(data, &opts).unwrap();
@@ -37,7 +43,19 @@ fn check_index(data: &[u8], block_size: usize) {
     let h = FileHeader::parse(&gcz).unwrap();
     assert_eq!(mode_from_header_flags(h.flags), rule.mode);
     let ix = read_index(&gcz, &Limits::DEFAULT).unwrap();
-    for e in &ix.blocks {
+    // Where layer 1 starts, if it does.
+    let l1 = lines.iter().find(|l| l.2 && l.1 == 1).map(|l| l.0);
+    for (n, e) in ix.blocks.iter().enumerate() {
+        let end = ix
+            .blocks
+            .get(n + 1)
+            .map_or(data.len() as u64, |b| b.decoded_offset);
+        let l1_inside = l1.is_some_and(|p| p > e.decoded_offset && p < end);
+        assert_eq!(
+            e.flags & BLOCK_LAYER1 != 0,
+            l1_inside && rule.mode == LayerMode::ZMoves,
+            "block {n} (block size {block_size})"
+        );
         // The line holding the block's first byte.
         let i = lines.partition_point(|l| l.0 <= e.decoded_offset) - 1;
         let (start, layer, started) = lines[i];
@@ -107,7 +125,7 @@ fn index_agrees_with_the_rule_on_the_corpus() {
             assert_eq!(mode, LayerMode::ZMoves, "{}", f[0]);
         }
         for bs in [2 << 20, 256 << 10] {
-            check_index(&data, bs);
+            check_index_with(&data, bs, ModelChoice::Verbatim);
         }
         seen += 1;
     }
@@ -185,7 +203,7 @@ fn streaming_encoder_sees_the_probe_window() {
         for bs in [2 << 20, 100 << 10] {
             let opts = EncodeOptions {
                 block_size: bs,
-                model: gcz_codec::ModelChoice::Verbatim,
+                model: ModelChoice::Verbatim,
                 ..EncodeOptions::default()
             };
             let whole = encode(&data, &opts).unwrap();

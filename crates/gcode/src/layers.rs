@@ -14,8 +14,9 @@
 //! * Otherwise the file is in **Z mode** ([`LayerMode::ZMoves`]). Layer 1
 //!   starts at the last `G0`/`G1` move with a Z word before the first
 //!   extruding XY move (a move that raises E, as [`crate::MachineState`]
-//!   tracks it) if that move ends within the probe, otherwise (no extrusion
-//!   in the probe: CNC, laser) at the first `G0`/`G1` move with a Z word.
+//!   tracks it), or at that move itself if no Z move precedes it, if that
+//!   move ends within the probe. Without an extruding move in the probe
+//!   (CNC, laser) the file has layer 0 only: layers are printed layers.
 //!   Z moves before layer 1 are not layers (a start G-code's `G1 Z5 ; lift
 //!   nozzle` does not hide the layers below 5 mm). After layer 1, a layer
 //!   starts at a `G0`/`G1` move to a Z above every Z reached since layer 1
@@ -96,8 +97,8 @@ pub struct LayerRule {
     pub mode: LayerMode,
     /// Z mode: byte offset of the line that starts layer 1 (the last Z move
     /// before the first extruding move in the probe), or `None` if the probe
-    /// has no extruding move (then the first Z move starts layer 1).
-    /// Unused in the other modes.
+    /// has no extruding move (then the file has layer 0 only). Unused in the
+    /// other modes.
     pub layer1_at: Option<u64>,
 }
 
@@ -236,6 +237,13 @@ impl Probe {
     /// `layer1_at` (and a marker fixes the mode).
     pub fn z_decided(&self) -> bool {
         self.marker || self.layer1_at.is_some() || self.is_full()
+    }
+
+    /// Offset of the last line with a `G0`/`G1` Z word seen before the first
+    /// extruding move (so far): where layer 1 starts if the first extruding
+    /// move is still to come and no Z move comes before it.
+    pub fn last_z_move(&self) -> Option<u64> {
+        self.last_z_move
     }
 
     /// Feeds the next bytes of the file (bytes past the probe window are
@@ -414,10 +422,7 @@ impl LayerTracker {
             LayerMode::Markers => is_marker(line),
             LayerMode::ZMoves => {
                 if self.layer == 0 {
-                    return match self.rule.layer1_at {
-                        Some(at) => offset == at,
-                        None => move_z(line).is_some_and(f64::is_finite),
-                    };
+                    return self.rule.layer1_at == Some(offset);
                 }
                 matches!(move_z(line), Some(z) if z.is_finite() && z > self.max_z + Z_EPS)
             }
@@ -582,12 +587,11 @@ mod tests {
         // layer; the known weakness of the Z rule); 0.65 is below it.
         assert_eq!(s.iter().map(|x| x.0).collect::<Vec<_>>(), vec![1, 2]);
         assert_eq!(s[0].1, 26);
-        // Without an extrusion in the probe the first Z move is layer 1.
+        // Without an extrusion in the probe (CNC) there is layer 0 only.
         let cnc = b"G21\nG0 Z5\nG1 Z-1 F100\nG1 X10\nG0 Z5\nG0 Z10\n";
         let rule = LayerRule::detect(cnc, true);
         assert_eq!(rule.layer1_at, None);
-        // By hand: 4 ("G0 Z5"), 4 + 6 + 12 + 7 + 6 = 35 ("G0 Z10").
-        assert_eq!(starts(rule, cnc), vec![(1, 4), (2, 35)]);
+        assert_eq!(starts(rule, cnc), vec![]);
         // An extrusion without any Z move before it starts layer 1 itself.
         let flat = b"M83\nG1 X1 Y1 E1\nG1 Z0.2\n";
         let rule = LayerRule::detect(flat, true);

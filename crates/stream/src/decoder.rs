@@ -7,15 +7,16 @@
 use std::io::{self, BufRead, Read, Seek, SeekFrom};
 
 use gcz_codec::container::{
-    BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_LAYER_START, BLOCK_MAGIC, BLOCK_MID_LINE,
-    FOOTER_LEN, HEADER_LEN, INDEX_ENTRY_LEN, INDEX_MAGIC, SIZE_UNKNOWN,
+    BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_LAYER1, BLOCK_LAYER_START, BLOCK_MAGIC,
+    BLOCK_MID_LINE, FOOTER_LEN, HEADER_LEN, INDEX_ENTRY_LEN, INDEX_MAGIC, SIZE_UNKNOWN,
 };
 use gcz_codec::decoder::decode_payload;
 use gcz_codec::{Limits, Place};
 use xxhash_rust::xxh3::Xxh3;
 
-use crate::layers::{self, block_layers, expected_starts, BlockLayers};
+use crate::layers::{self, block_layers, exact_block_layers, expected_starts, BlockLayers};
 use crate::{Error, Result};
+use gcz_codec::layers::{mode_from_header_flags, LayerMode, LayerRule, Probe};
 
 /// Longest line [`Decoder::next_line`] hands out by default (1 MiB; G-code
 /// lines are short, the longest real ones are base64 thumbnail lines of ~80
@@ -125,6 +126,13 @@ pub struct Decoder<R> {
     stopped: Option<u64>,
     payload: Vec<u8>,
     line_buf: Vec<u8>,
+    /// The layer rule the header names (FORMAT.md section 2).
+    layer_mode: LayerMode,
+    /// Z mode: the rule with where layer 1 starts, once known.
+    z_rule: Option<LayerRule>,
+    /// Z mode, sequential decoding: the probe over the blocks read so far
+    /// from block 0 on, and the next block it expects.
+    probe: Option<(Probe, u64)>,
 }
 
 fn read_exact_or<R: Read>(r: &mut R, buf: &mut [u8], place: Place) -> Result<()> {
@@ -210,6 +218,7 @@ impl<R: Read> Decoder<R> {
             }
         }
         let header = FileHeader::parse(&b[..got])?;
+        let layer_mode = mode_from_header_flags(header.flags);
         Ok(Decoder {
             r,
             limits,
@@ -231,6 +240,9 @@ impl<R: Read> Decoder<R> {
             stopped: None,
             payload: Vec::new(),
             line_buf: Vec::new(),
+            layer_mode,
+            z_rule: None,
+            probe: (layer_mode == LayerMode::ZMoves).then(|| (Probe::new(), 0)),
         })
     }
 
@@ -380,11 +392,23 @@ impl<R: Read> Decoder<R> {
             s.content.update(&data);
             s.entries.update(&entry_bytes(&h.index_entry(offset)));
         }
+        if self.z_rule.is_none() {
+            if let Some((p, next)) = &mut self.probe {
+                if *next == n {
+                    p.push(&data);
+                    *next += 1;
+                }
+            }
+        }
         self.file_pos += stored;
         self.next_n += 1;
         self.expect_decoded += h.decoded_size;
         self.expect_line += h.lines;
-        let markers_before = if n == 0 {
+        // The legacy layer rule's state, while the chain from block 0 is
+        // unbroken (files that name their rule need none).
+        let markers_before = if self.layer_mode != LayerMode::Legacy {
+            None
+        } else if n == 0 {
             Some(false)
         } else {
             match &self.cur {
@@ -577,6 +601,9 @@ impl<R: Read> Decoder<R> {
     /// At the end of the file it is the end of the last block.
     pub fn position(&mut self) -> Result<Position> {
         self.fill()?;
+        if self.layer_mode != LayerMode::Legacy {
+            return self.position_exact();
+        }
         // The last block has no next entry to check the layer rule's seed
         // against: find out from the blocks before it.
         let last_unknown = match (&self.cur, self.index) {
@@ -622,6 +649,109 @@ impl<R: Read> Decoder<R> {
             line,
             layer,
         })
+    }
+
+    /// [`Decoder::position`] for files whose header names the layer rule.
+    fn position_exact(&mut self) -> Result<Position> {
+        let need = match &self.cur {
+            Some(c) if c.layers.is_none() => Some(c.h.first_layer),
+            _ => None,
+        };
+        if let Some(first_layer) = need {
+            let rule = if self.layer_mode == LayerMode::ZMoves && first_layer == 0 {
+                self.z_rule()?
+            } else {
+                LayerRule {
+                    mode: self.layer_mode,
+                    layer1_at: None,
+                }
+            };
+            if let Some(c) = self.cur.as_mut() {
+                c.layers = Some(exact_block_layers(rule, &c.h, &c.data));
+            }
+        }
+        let Some(c) = self.cur.as_mut() else {
+            return Ok(Position::default());
+        };
+        let pos = c.pos;
+        let line = c.h.first_line + c.newlines_before(pos);
+        let layer = c
+            .layers
+            .as_ref()
+            .map_or(c.h.first_layer, |l| l.layer_at(c.h.first_layer, pos));
+        Ok(Position {
+            block: c.h.n,
+            offset_in_block: pos as u64,
+            offset: c.h.decoded_offset + pos as u64,
+            line,
+            layer,
+        })
+    }
+
+    /// The Z-mode rule with where layer 1 starts (FORMAT.md section 6: from
+    /// the file's first 2 MiB). A seekable decoder decodes blocks from block 0
+    /// until the probe has decided (without disturbing the current block). A
+    /// sequential one has probed the blocks it read; if those did not decide
+    /// yet (no extruding move in them, less than 2 MiB read: only with blocks
+    /// under 2 MiB), the block's `LAYER1` flag says whether layer 1 starts in
+    /// it, and then it starts at the last Z move so far (that rule is not
+    /// kept: a later block decides).
+    fn z_rule(&mut self) -> Result<LayerRule> {
+        if let Some(r) = self.z_rule {
+            return Ok(r);
+        }
+        let rule = |layer1_at| LayerRule {
+            mode: LayerMode::ZMoves,
+            layer1_at,
+        };
+        if let Some(ix) = self.index {
+            let mut p = Probe::new();
+            let mut k = 0;
+            while k < ix.count && !p.z_decided() {
+                let e = self.entry(k)?;
+                self.reseek(e.block_offset)?;
+                self.r_moved = true;
+                let place = Place::Block {
+                    n: k,
+                    offset: e.block_offset,
+                };
+                let Some((h, data, _)) = self.fetch(k, e.block_offset, false)? else {
+                    return Err(corrupt(place, "the index points past the last block"));
+                };
+                if !h.index_entry(e.block_offset).same(&e) {
+                    return Err(corrupt(place, "block does not match its index entry"));
+                }
+                p.push(&data);
+                k += 1;
+            }
+            let r = rule(p.finish(k == ix.count).layer1_at);
+            self.z_rule = Some(r);
+            return Ok(r);
+        }
+        let at_end = self.eof;
+        match &self.probe {
+            Some((p, _)) if p.z_decided() || at_end => {
+                let r = rule(p.clone().finish(at_end).layer1_at);
+                self.z_rule = Some(r);
+                self.probe = None;
+                Ok(r)
+            }
+            // Not decided from the blocks read so far (no extruding move yet):
+            // if layer 1 starts in the current block (its `LAYER1` flag), it
+            // is the last Z move so far; otherwise not in this block.
+            Some((p, _)) => {
+                let inside = self
+                    .cur
+                    .as_ref()
+                    .is_some_and(|c| c.h.flags & BLOCK_LAYER1 != 0);
+                Ok(rule(if inside {
+                    p.last_z_move()
+                } else {
+                    Some(u64::MAX)
+                }))
+            }
+            None => Ok(rule(Some(u64::MAX))),
+        }
     }
 
     /// Whether a marker line occurs before block `i`, found by decoding up to

@@ -3,12 +3,21 @@
 //! The index gives each block's first layer; a layer that starts inside a
 //! block (FORMAT.md section 6: "inside the last block with `first_layer <
 //! L`, after the lines of earlier layers") is found by running the
-//! encoder's own layer rule ([`gcz_codec::layers::LayerTracker`]) over the
-//! block's lines, feeding exactly the lines the encoder fed: whole lines,
-//! not the continuation piece of a `MID_LINE` block, not a line cut by the
-//! block end.
+//! encoder's own layer rule ([`gcz_codec::layers::LayerTracker`], the one
+//! numbering of `gcz_gcode::layers`) over the block's lines.
 //!
-//! The tracker's state at a block start is not stored in the file: whether
+//! Files whose header names the rule (marker or Z mode) are exact from the
+//! block alone: [`exact_block_layers`] resumes the rule from the block's
+//! `first_layer` and `first_z` (in layer 0 of a Z-mode file it also needs
+//! where layer 1 starts, which the decoder finds from the file's first 2
+//! MiB).
+//!
+//! The rest of this module is for files written before the header named
+//! the rule (layer bits 0, [`LayerRule::LEGACY`]): the encoder fed exactly
+//! whole lines, not the continuation piece of a `MID_LINE` block, not a line
+//! cut by the block end.
+//!
+//! The legacy tracker's state at a block start is not stored in the file: whether
 //! a layer marker comment was seen earlier (then only markers start layers)
 //! and the highest Z so far (files without markers: a move above it starts
 //! a layer). For block 0 the state is exact (a fresh tracker). For a later
@@ -20,7 +29,7 @@
 //! the block has a marker line, else the "Z" seed.
 
 use gcz_codec::container::{BlockHeader, BLOCK_LAYER_START, BLOCK_MID_LINE};
-use gcz_codec::layers::LayerTracker;
+use gcz_codec::layers::{scan_block, LayerRule, LayerTracker};
 
 /// The layer rule applied to one block.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -37,6 +46,14 @@ impl BlockLayers {
     }
 }
 
+/// The layer starts of a block of a marker- or Z-mode file (`rule.mode` is
+/// not [`gcz_codec::layers::LayerMode::Legacy`]); exact.
+pub fn exact_block_layers(rule: LayerRule, h: &BlockHeader, data: &[u8]) -> BlockLayers {
+    BlockLayers {
+        starts: scan_block(rule, h.first_layer, h.first_z, h.decoded_offset, data).0,
+    }
+}
+
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Seed {
     Fresh,
@@ -45,14 +62,16 @@ enum Seed {
 }
 
 fn seeded(seed: Seed, first_z: f64) -> LayerTracker {
-    let mut t = LayerTracker::new();
+    let mut t = LayerTracker::new(LayerRule::LEGACY);
     match seed {
         Seed::Fresh => {}
-        Seed::Markers => t.feed(b";LAYER_CHANGE\n"),
+        Seed::Markers => {
+            t.feed(0, b";LAYER_CHANGE\n");
+        }
         Seed::Z => {
             if first_z.is_finite() {
                 // `{}` prints the shortest text that parses back to the same f64.
-                t.feed(format!("G1 Z{first_z}\n").as_bytes());
+                t.feed(0, format!("G1 Z{first_z}\n").as_bytes());
             }
         }
     }
@@ -89,13 +108,12 @@ fn scan(data: &[u8], mid_line: bool, seed: Seed, first_z: f64) -> (Vec<usize>, b
         // The tracker only reacts to marker comments (`;` first) and to moves
         // with a Z word: skip every other line without calling it.
         if fed && may_matter(line) {
-            if probe.starts_layer(line) {
+            if probe.starts_layer(0, line) {
                 has_marker = true;
             }
-            if k > 0 && t.starts_layer(line) {
+            if t.feed(0, line) && k > 0 {
                 starts.push(pos);
             }
-            t.feed(line);
         }
         pos = end;
         k += 1;
@@ -119,7 +137,7 @@ pub fn has_marker(data: &[u8], mid_line: bool) -> bool {
         for hit in memchr::memmem::find_iter(body, pat) {
             let s = memchr::memrchr(b'\n', &body[..hit]).map_or(0, |i| i + 1);
             let e = memchr::memchr(b'\n', &body[hit..]).map_or(body.len(), |i| hit + i + 1);
-            if probe.starts_layer(&body[s..e]) {
+            if probe.starts_layer(0, &body[s..e]) {
                 return true;
             }
         }

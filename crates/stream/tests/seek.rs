@@ -1,16 +1,16 @@
 //! Seeking and streaming against an independent reading of FORMAT.md
 //! section 6 on the original bytes.
 //!
-//! The layer rule as written: a layer starts at a marker comment
-//! (`;LAYER_CHANGE`, `;LAYER:n`, `;LAYER_START`, `; layer n`) or, "in files
-//! without such markers", at a G0/G1 move to a Z above every Z seen before.
-//! The text is ambiguous about files that have markers but also Z moves
-//! before the first marker (every slicer's start G-code: all PrusaSlicer and
-//! Cura files of the corpus). The encoder reads it online: until the first
-//! marker the file is "without markers", so rising Z moves in the start
-//! G-code count as layers. `expected_layer_starts` follows that reading
-//! (with `online = false` it implements the whole-file reading; the
-//! `format_text_is_ambiguous` test shows they differ on real files).
+//! The layer rule as written there: the first 2 MiB (the probe) decide the
+//! mode. With a marker comment in it (`;LAYER_CHANGE`, `;LAYER:n`,
+//! `;LAYER_START`, `; CHANGE_LAYER`, `; layer n`), exactly the marker lines
+//! start layers. Without, layer 1 starts at the last G0/G1 line with a Z
+//! word before the first extruding XY move (E rises while X or Y changes),
+//! or at that move if no Z line precedes it (no extruding move in the
+//! probe: layer 0 only); later, a G0/G1 Z above every Z since layer 1
+//! starts a layer. Lines over 4096 bytes are ignored.
+//! `expected_layer_starts` implements that reading here, independently of
+//! `gcz_gcode::layers` (its own E tracking included).
 
 use std::io::{Cursor, Read};
 use std::path::PathBuf;
@@ -18,6 +18,9 @@ use std::path::PathBuf;
 use gcz_codec::{encode, EncodeOptions, ModelChoice};
 use gcz_stream::{Decoder, Error, Position};
 use proptest::prelude::*;
+
+const PROBE: usize = 2 << 20;
+const MAX_LINE: usize = 4096;
 
 fn is_marker(line: &[u8]) -> bool {
     let t = trim(line);
@@ -28,6 +31,7 @@ fn is_marker(line: &[u8]) -> bool {
     r.starts_with(b"LAYER_CHANGE")
         || r.starts_with(b"LAYER:")
         || r.starts_with(b"LAYER_START")
+        || r.starts_with(b"CHANGE_LAYER")
         || (r.len() > 6 && r[..6].eq_ignore_ascii_case(b"layer ") && r[6].is_ascii_digit())
 }
 
@@ -61,39 +65,123 @@ fn move_z(line: &[u8]) -> Option<f64> {
     v.parse().ok()
 }
 
-/// Byte offsets where layers 1, 2, ... start. Lines longer than
-/// `2 * block_size` are cut into pieces by the encoder and never start a layer.
-fn expected_layer_starts(orig: &[u8], block_size: usize, online: bool) -> Vec<usize> {
-    let file_has_markers = orig.split(|c| *c == b'\n').any(is_marker);
-    let mut starts = Vec::new();
-    let mut seen_marker = false;
-    let mut max_z = f64::NEG_INFINITY;
+/// A small E/XY tracker (Marlin 2 modes: G90/G91 set E too, M82/M83 set E
+/// alone; G92 sets the named axes): does the line extrude while moving in XY?
+#[derive(Default)]
+struct Extrusion {
+    rel: bool,
+    rel_e: bool,
+    x: f64,
+    y: f64,
+    e: f64,
+}
+
+impl Extrusion {
+    fn feed(&mut self, line: &[u8]) -> bool {
+        let s = String::from_utf8_lossy(line);
+        let code = s
+            .split([';', '('])
+            .next()
+            .unwrap_or("")
+            .trim()
+            .to_ascii_uppercase();
+        let mut words = code.split_whitespace().filter(|w| !w.starts_with('N'));
+        let Some(cmd) = words.next() else {
+            return false;
+        };
+        let val = |w: &str| {
+            let mut c = w.chars();
+            c.next();
+            c.as_str().parse::<f64>().ok()
+        };
+        let args: Vec<(char, f64)> = words
+            .filter_map(|w| Some((w.chars().next()?, val(w)?)))
+            .collect();
+        let get = |c: char| args.iter().find(|a| a.0 == c).map(|a| a.1);
+        match cmd {
+            "G90" => (self.rel, self.rel_e) = (false, false),
+            "G91" => (self.rel, self.rel_e) = (true, true),
+            "M82" => self.rel_e = false,
+            "M83" => self.rel_e = true,
+            "G92" => {
+                if args.is_empty() {
+                    (self.x, self.y, self.e) = (0.0, 0.0, 0.0);
+                }
+                self.x = get('X').unwrap_or(self.x);
+                self.y = get('Y').unwrap_or(self.y);
+                self.e = get('E').unwrap_or(self.e);
+            }
+            "G28" => (self.x, self.y) = (0.0, 0.0),
+            "G0" | "G1" | "G00" | "G01" => {
+                let step = |old: f64, v: Option<f64>, rel: bool| match v {
+                    Some(v) if rel => old + v,
+                    Some(v) => v,
+                    None => old,
+                };
+                let x = step(self.x, get('X'), self.rel);
+                let y = step(self.y, get('Y'), self.rel);
+                let e = step(self.e, get('E'), self.rel_e);
+                let ext = e > self.e && (x != self.x || y != self.y);
+                (self.x, self.y, self.e) = (x, y, e);
+                return ext;
+            }
+            _ => {}
+        }
+        false
+    }
+}
+
+/// Byte offsets where layers 1, 2, ... start.
+fn expected_layer_starts(orig: &[u8]) -> Vec<usize> {
+    let mut lines = Vec::new();
     let mut pos = 0;
     while pos < orig.len() {
         let end = orig[pos..]
             .iter()
             .position(|c| *c == b'\n')
             .map_or(orig.len(), |i| pos + i + 1);
-        let line = &orig[pos..end];
-        if line.len() <= 2 * block_size {
-            let markers_mode = if online {
-                seen_marker
-            } else {
-                file_has_markers
-            };
-            if is_marker(line) {
-                seen_marker = true;
-                starts.push(pos);
-            } else if let Some(z) = move_z(line) {
-                if !markers_mode && z.is_finite() && z > max_z + 1e-9 {
-                    starts.push(pos);
-                }
-                if z > max_z {
-                    max_z = z;
-                }
-            }
+        if end - pos <= MAX_LINE {
+            lines.push((pos, &orig[pos..end]));
         }
         pos = end;
+    }
+    let probe = |p: usize, l: &[u8]| p + l.len() <= PROBE;
+    if lines.iter().any(|&(p, l)| probe(p, l) && is_marker(l)) {
+        return lines
+            .iter()
+            .filter(|(_, l)| is_marker(l))
+            .map(|(p, _)| *p)
+            .collect();
+    }
+    let mut ex = Extrusion::default();
+    let mut last_z = None;
+    let mut layer1 = None;
+    for &(p, l) in lines.iter().take_while(|&&(p, l)| probe(p, l)) {
+        if move_z(l).is_some() {
+            last_z = Some(p);
+        }
+        if ex.feed(l) {
+            layer1 = Some(last_z.unwrap_or(p));
+            break;
+        }
+    }
+    // No extruding move in the probe: layer 0 only.
+    let Some(l1) = layer1 else {
+        return Vec::new();
+    };
+    let mut starts = vec![l1];
+    let mut max_z = lines
+        .iter()
+        .find(|x| x.0 == l1)
+        .and_then(|x| move_z(x.1))
+        .unwrap_or(f64::NEG_INFINITY);
+    for &(p, l) in lines.iter().filter(|x| x.0 > l1) {
+        if let Some(z) = move_z(l) {
+            if z.is_finite() && z > max_z + 1e-9 {
+                starts.push(p);
+                max_z = z;
+            }
+        }
     }
     starts
 }
@@ -164,7 +252,7 @@ fn check(orig: &[u8], block_size: usize, model: ModelChoice, full_tails: bool) {
         .unwrap();
     assert_eq!(bytes, orig, "{ctx}");
 
-    let starts = expected_layer_starts(orig, block_size, true);
+    let starts = expected_layer_starts(orig);
     let lines = line_starts(orig);
     let cur = Cursor::new(&gcz);
     let mut d = Decoder::open_seekable(cur).unwrap();
@@ -346,17 +434,30 @@ fn corpus_every_layer() {
 }
 
 #[test]
-fn format_text_is_ambiguous() {
-    // A PrusaSlicer-style start: a Z move, then markers. Online (what the
-    // encoder does) the start G-code's Z move is layer 1.
+fn start_gcode_is_layer_0() {
+    // A PrusaSlicer-style start: Z moves, then markers: the markers alone
+    // start layers (bytes 20 and 48, counted by hand: "G1 Z5 F3000\n" 12 +
+    // "G1 Z0.2\n" 8; + 14 + 8 + 6).
     let g = b"G1 Z5 F3000\nG1 Z0.2\n;LAYER_CHANGE\nG1 Z0.2\nG1 X1\n;LAYER_CHANGE\nG1 Z0.4\n";
-    assert_eq!(expected_layer_starts(g, 1 << 20, true), vec![0, 20, 48]);
-    assert_eq!(expected_layer_starts(g, 1 << 20, false), vec![20, 48]);
+    assert_eq!(expected_layer_starts(g), vec![20, 48]);
     let gcz = gcz_of(g, 1 << 20, ModelChoice::Verbatim);
     let mut d = Decoder::open_seekable(Cursor::new(&gcz)).unwrap();
-    assert_eq!(d.layer_count().unwrap(), 4);
-    d.seek_to_layer(2).unwrap();
+    assert_eq!(d.layer_count().unwrap(), 3);
+    d.seek_to_layer(1).unwrap();
     assert_eq!(d.position().unwrap().offset, 20);
+    // Without markers: the Z move before the first extrusion is layer 1
+    // (byte 12, after "G1 Z5 F3000\n"), the lift to Z5 is not a layer; the
+    // hop to 0.6 above the layer is (byte 32 = 12 + 8 + "G1 X1 Y1 E1\n" 12),
+    // 0.4 below it is not.
+    let g = b"G1 Z5 F3000\nG1 Z0.2\nG1 X1 Y1 E1\nG1 Z0.6\nG1 Z0.4\nG1 X2 E2\n";
+    assert_eq!(expected_layer_starts(g), vec![12, 32]);
+    for bs in [1 << 20, 8] {
+        let gcz = gcz_of(g, bs, ModelChoice::Verbatim);
+        let mut d = Decoder::open_seekable(Cursor::new(&gcz)).unwrap();
+        assert_eq!(d.layer_count().unwrap(), 3);
+        d.seek_to_layer(1).unwrap();
+        assert_eq!(d.position().unwrap().offset, 12);
+    }
 }
 
 #[test]
@@ -537,4 +638,29 @@ fn regression_markers_and_z_moves_at_small_blocks() {
     ];
     let orig = lines.join("\n").into_bytes();
     check(&orig, 35, ModelChoice::Verbatim, true);
+}
+
+#[test]
+fn sequential_z_mode_layer_1_across_blocks() {
+    // Z mode; layer 1 ("G1 Z0.2" at byte 6) is in block 0 (8-byte blocks),
+    // the first extrusion that places it only in a later block.
+    let g = b"G1 Z5\nG1 Z0.2\nG1 X1 Y1\nG1 X2 Y2\nG1 X1 Y1 E1\n";
+    assert_eq!(expected_layer_starts(g), vec![6]);
+    let gcz = gcz_of(g, 8, ModelChoice::Verbatim);
+    for seekable in [true, false] {
+        let mut d: Decoder<Cursor<&Vec<u8>>> = if seekable {
+            Decoder::open_seekable(Cursor::new(&gcz)).unwrap()
+        } else {
+            Decoder::open(Cursor::new(&gcz)).unwrap()
+        };
+        let mut layers = Vec::new();
+        loop {
+            let p = d.position().unwrap();
+            layers.push(p.layer);
+            if d.next_line().unwrap().is_none() {
+                break;
+            }
+        }
+        assert_eq!(layers, vec![0, 1, 1, 1, 1, 1], "seekable {seekable}");
+    }
 }
