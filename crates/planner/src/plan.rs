@@ -6,7 +6,7 @@ use crate::layer::{self, LayerGraph, Numbering};
 use crate::solid::Solid;
 use crate::PlanError;
 use gcz_traverse::{by_name, metrics, Graph, Point, Step, Walk};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// One layer's geometry, numbered.
 #[derive(Clone, Debug)]
@@ -232,7 +232,9 @@ pub struct Plan {
     pub algorithm: String,
     pub layers: Vec<PlannedLayer>,
     pub totals: Totals,
-    /// Time spent in the traversal algorithm (all layers).
+    /// Time spent in the traversal algorithm (all layers): CPU time of the
+    /// planning thread ([`gcz_traverse::thread_cpu_seconds`]), so other
+    /// work on a loaded machine does not count.
     pub plan_time: Duration,
 }
 
@@ -263,17 +265,17 @@ pub fn plan_layers(geoms: &[LayerGeom], algorithm: &str) -> Result<Plan, PlanErr
     })?;
     let updater = updater_for(algorithm);
     let mut layers: Vec<PlannedLayer> = Vec::with_capacity(geoms.len());
-    let mut t = Duration::ZERO;
+    let mut t = 0.0f64;
     let mut end: Option<Point> = None;
     for geom in geoms {
         let graph = geom.to_graph()?;
-        let t0 = Instant::now();
+        let t0 = gcz_traverse::thread_cpu_seconds();
         let walk = match (&updater, layers.last()) {
             (Some(u), Some(prev)) => u.update(&prev.graph, &prev.walk, &graph, end),
             _ => alg.plan(&graph, end),
         }
         .map_err(|e| PlanError::Invalid(format!("{algorithm} at z={}: {e}", geom.z)))?;
-        t += t0.elapsed();
+        t += gcz_traverse::thread_cpu_seconds() - t0;
         let m = metrics(&graph, &walk);
         if let Some(last) = walk.last() {
             end = graph.position(last);
@@ -313,7 +315,7 @@ pub fn plan_layers(geoms: &[LayerGeom], algorithm: &str) -> Result<Plan, PlanErr
         algorithm: algorithm.to_string(),
         layers,
         totals,
-        plan_time: t,
+        plan_time: Duration::from_secs_f64(t.max(0.0)),
     })
 }
 

@@ -4,17 +4,7 @@
 use gcz_traverse::proposed::Proposed;
 use gcz_traverse::{by_name, generate, metrics, Graph, LayerUpdater, Traversal, ALGORITHMS};
 
-/// This thread's CPU time in seconds (CLOCK_THREAD_CPUTIME_ID: precise,
-/// and other processes on a loaded machine do not count).
-fn now() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes one timespec we own.
-    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
-}
+use gcz_traverse::thread_cpu_seconds as now;
 
 /// Best per-call time (s) of `f` on fresh clones of `g` (clone cost removed).
 fn best(n: usize, g: &Graph, mut f: impl FnMut(&Graph)) -> f64 {

@@ -119,7 +119,7 @@ pub struct Graph {
     /// same walk comes back as the previous layer's, it is known to be a
     /// valid double tracing of this graph without U-turns but forced ones,
     /// and the updater need not check its steps.
-    issued: Mutex<Option<Vec<crate::Step>>>,
+    issued: Mutex<Option<std::sync::Arc<[crate::Step]>>>,
 }
 
 impl Clone for Graph {
@@ -346,6 +346,13 @@ impl Graph {
             .collect()
     }
 
+    /// One more than the largest id, when ids are looked up in a table.
+    pub(crate) fn dense_id_bound(&self) -> Option<usize> {
+        match &self.index {
+            IdIndex::Dense(t) => Some(t.len()),
+            IdIndex::Sparse(_) => None,
+        }
+    }
     pub(crate) fn index_of(&self, id: NodeId) -> Option<u32> {
         match &self.index {
             IdIndex::Dense(t) => t.get(id as usize).copied().filter(|&v| v != NIL),
@@ -380,17 +387,12 @@ impl Graph {
     /// only with walks that passed every guarantee for it).
     pub(crate) fn issue(&self, steps: &[crate::Step]) {
         if let Ok(mut g) = self.issued.lock() {
-            let v = g.get_or_insert_with(Vec::new);
-            v.clear();
-            v.extend_from_slice(steps);
+            *g = Some(steps.into());
         }
     }
-    /// Whether `steps` is the walk last recorded by [`Graph::issue`].
-    pub(crate) fn issued(&self, steps: &[crate::Step]) -> bool {
-        self.issued
-            .lock()
-            .map(|g| g.as_deref() == Some(steps))
-            .unwrap_or(false)
+    /// The walk last recorded by [`Graph::issue`].
+    pub(crate) fn issued(&self) -> Option<std::sync::Arc<[crate::Step]>> {
+        self.issued.lock().ok().and_then(|g| g.clone())
     }
 
     /// Whether `other` is the same drawing: same ids, positions and edges in

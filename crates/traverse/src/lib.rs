@@ -147,6 +147,30 @@ pub trait LayerUpdater {
     ) -> Result<Walk, Error>;
 }
 
+/// CPU time of the calling thread, in seconds from an arbitrary origin
+/// (`CLOCK_THREAD_CPUTIME_ID` on Unix, so time spent waiting for a core on
+/// a loaded machine does not count; wall time since the first call
+/// elsewhere). For timing the algorithms: `gcz plan --bench` and the
+/// examples use it.
+pub fn thread_cpu_seconds() -> f64 {
+    #[cfg(unix)]
+    {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: clock_gettime only writes the timespec we own.
+        let r = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        if r == 0 {
+            return ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9;
+        }
+    }
+    static T0: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    T0.get_or_init(std::time::Instant::now)
+        .elapsed()
+        .as_secs_f64()
+}
+
 /// Names of all algorithms, in the thesis's table order.
 pub const ALGORITHMS: &[&str] = &[
     "naive",

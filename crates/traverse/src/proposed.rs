@@ -87,6 +87,9 @@ pub struct UpdateStats {
     pub removed_edges: usize,
     /// [`Proposed`]: whether the transition repair had to finish the walk.
     pub repaired: bool,
+    /// [`Proposed`]: whether the previous walk was the one it issued for
+    /// the previous graph (then its steps need no checking).
+    pub trusted: bool,
     /// [`ProposedCells`]: cells of the next layer found unchanged.
     pub unchanged_cells: usize,
     /// [`ProposedCells`]: cells of the next layer in all.
@@ -330,6 +333,7 @@ impl Proposed {
             added_edges: sp.added_edges,
             removed_edges: sp.removed_edges,
             repaired: sp.repaired,
+            trusted: sp.trusted,
             reused_steps: sp.reused_steps,
             subpaths: sp.runs,
             identical: sp.changed_nodes == 0,

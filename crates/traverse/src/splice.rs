@@ -40,7 +40,7 @@
 //! walk that the updater produced for the previous layer).
 
 use crate::graph::{Graph, NIL};
-use crate::transitions::{avoidable_u_turns, finish, repaired, rotate_closed};
+use crate::transitions::{finish, repaired, rotation_point};
 use crate::{NodeId, Point, Step, Traversal, Walk};
 
 /// What an update did.
@@ -76,6 +76,9 @@ struct Run {
     penult: NodeId,
 }
 
+/// In the trusted cut's marks: a node of the previous graph only.
+const ABSENT: u32 = NIL - 1;
+
 #[inline]
 fn id_at(steps: &[Step], q: u32) -> NodeId {
     match steps[q as usize] {
@@ -85,22 +88,19 @@ fn id_at(steps: &[Step], q: u32) -> NodeId {
     }
 }
 
-/// Working state of one update.
-struct Splice<'a> {
-    g: &'a Graph,
-    steps: &'a [Step],
-    /// The previous walk is one the updater issued for the previous graph:
-    /// a step from an unchanged node follows an edge both layers have, and
-    /// every such edge is traversed exactly twice.
-    trusted: bool,
-    /// Splice-node number of each node of `g` (NIL: unchanged).
+/// Buffers of an update, kept per thread between calls (an update of a
+/// small change should not pay for allocating them).
+#[derive(Default)]
+struct Bufs {
+    /// Splice-node number of each node of the next graph (NIL: unchanged).
     loc: Vec<u32>,
+    /// Ids of the previous graph's nodes at vanished edges that `g` lacks.
+    absent: Vec<NodeId>,
     /// Node of `g` of each splice node.
     node: Vec<u32>,
     runs: Vec<Run>,
     /// Whole segments of the previous walk kept as they are: `[lo, hi)`.
     closed: Vec<(u32, u32)>,
-    kept_steps: usize,
     /// Edges of `g` to re-plan: ends (splice nodes) and copies left.
     h_end: Vec<[u32; 2]>,
     h_rem: Vec<u8>,
@@ -113,13 +113,35 @@ struct Splice<'a> {
     dstart: Vec<u32>,
     darts: Vec<u32>,
     remdeg: Vec<u32>,
+    /// Splice number (or NIL, or ABSENT) by node id, for the trusted cut.
+    mark: Vec<u32>,
+    specials: Vec<(u32, u32)>,
+    used: Vec<u8>,
+}
+
+thread_local! {
+    static BUFS: std::cell::RefCell<Bufs> = std::cell::RefCell::new(Bufs::default());
+}
+
+/// Working state of one update.
+struct Splice<'a> {
+    g: &'a Graph,
+    steps: &'a [Step],
+    /// The walk the updater issued for the previous graph, if it may be the
+    /// previous walk: then a step from an unchanged node follows an edge
+    /// both layers have, and every such edge is traversed exactly twice
+    /// (the trusted cut checks that the steps are the issued ones).
+    cert: Option<std::sync::Arc<[Step]>>,
+    trusted: bool,
+    kept_steps: usize,
+    b: Bufs,
 }
 
 impl<'a> Splice<'a> {
     fn flag(&mut self, v: u32) {
-        if self.loc[v as usize] == NIL {
-            self.loc[v as usize] = self.node.len() as u32;
-            self.node.push(v);
+        if self.b.loc[v as usize] == NIL {
+            self.b.loc[v as usize] = self.b.node.len() as u32;
+            self.b.node.push(v);
         }
     }
 
@@ -132,7 +154,14 @@ impl<'a> Splice<'a> {
         let (mut i, mut j) = (0, 0);
         loop {
             // skip equal stretches eight keys at a time
-            while i + 8 <= pk.len() && j + 8 <= nk.len() && pk[i..i + 8] == nk[j..j + 8] {
+            while i + 8 <= pk.len()
+                && j + 8 <= nk.len()
+                && pk[i..i + 8]
+                    .iter()
+                    .zip(&nk[j..j + 8])
+                    .fold(0, |acc, (a, b)| acc | (a ^ b))
+                    == 0
+            {
                 i += 8;
                 j += 8;
             }
@@ -146,8 +175,9 @@ impl<'a> Splice<'a> {
                 (Some(x), y) if y.is_none_or(|y| x < y) => {
                     removed += 1;
                     for id in [(x >> 32) as NodeId, x as NodeId] {
-                        if let Some(v) = self.g.index_of(id) {
-                            self.flag(v);
+                        match self.g.index_of(id) {
+                            Some(v) => self.flag(v),
+                            None => self.b.absent.push(id),
                         }
                     }
                     i += 1;
@@ -174,8 +204,8 @@ impl<'a> Splice<'a> {
     /// at a node that was not a splice node yet (which is now one): the
     /// pass must then be run again.
     fn cut(&mut self, used: &mut [u8]) -> bool {
-        self.runs.clear();
-        self.closed.clear();
+        self.b.runs.clear();
+        self.b.closed.clear();
         self.kept_steps = 0;
         if !self.trusted {
             used.fill(0);
@@ -201,7 +231,7 @@ impl<'a> Splice<'a> {
         let g = self.g;
         let steps = self.steps;
         let mut complete = true;
-        let first_run = self.runs.len();
+        let first_run = self.b.runs.len();
         let idx = |q: u32| g.index_of(id_at(steps, q)).unwrap_or(NIL);
         // run being built: from position rs; `has` = it has a step
         let mut rs = lo;
@@ -214,8 +244,8 @@ impl<'a> Splice<'a> {
             let kept = if self.trusted {
                 v1 != NIL
                     && v != NIL
-                    && (self.loc[v1 as usize] == NIL
-                        || self.loc[v as usize] == NIL
+                    && (self.b.loc[v1 as usize] == NIL
+                        || self.b.loc[v as usize] == NIL
                         || g.edge_between(v1, v).is_some())
             } else {
                 let e = if v1 != NIL && v != NIL {
@@ -239,7 +269,7 @@ impl<'a> Splice<'a> {
             }
             if kept {
                 // the pairing at q-1 (between the steps into and out of it)
-                if has && (self.loc[v1 as usize] != NIL || (v2 == v && g.deg(v1) > 1)) {
+                if has && (self.b.loc[v1 as usize] != NIL || (v2 == v && g.deg(v1) > 1)) {
                     self.push_run(rs, q - 1);
                     rs = q - 1;
                 }
@@ -258,23 +288,23 @@ impl<'a> Splice<'a> {
         if has {
             self.push_run(rs, hi - 1);
         }
-        let emitted_any = self.runs.len() > first_run;
+        let emitted_any = self.b.runs.len() > first_run;
         // the closing pairing of a closed segment, at its first node
         let v0 = idx(lo);
         let closed_seg = hi - lo >= 3 && id_at(steps, lo) == id_at(steps, hi - 1) && v0 != NIL;
         if closed_seg && first_kept && last_kept && emitted_any {
             let u_turn = idx(lo + 1) == idx(hi - 2) && g.deg(v0) > 1;
-            if self.loc[v0 as usize] == NIL && !u_turn {
-                let last = self.runs.len() - 1;
+            if self.b.loc[v0 as usize] == NIL && !u_turn {
+                let last = self.b.runs.len() - 1;
                 if last == first_run {
                     // nothing cut: the whole closed segment is kept
-                    self.runs.pop();
-                    self.closed.push((lo, hi));
+                    self.b.runs.pop();
+                    self.b.closed.push((lo, hi));
                     return true;
                 }
                 // the last run continues into the first
-                let tail = self.runs.pop().expect("last run");
-                let head = &mut self.runs[first_run];
+                let tail = self.b.runs.pop().expect("last run");
+                let head = &mut self.b.runs[first_run];
                 debug_assert_eq!(head.a.0, lo);
                 let b = Some(head.a);
                 *head = Run {
@@ -288,13 +318,13 @@ impl<'a> Splice<'a> {
             }
         }
         // every run end must be a splice node
-        for r in &self.runs[first_run..] {
+        for r in &self.b.runs[first_run..] {
             if r.s == NIL || r.t == NIL {
                 complete = false;
             }
         }
         if !complete {
-            let ends: Vec<(u32, u32)> = self.runs[first_run..]
+            let ends: Vec<(u32, u32)> = self.b.runs[first_run..]
                 .iter()
                 .map(|r| (r.a.0, r.b.map_or(r.a.1, |b| b.1)))
                 .collect();
@@ -310,12 +340,166 @@ impl<'a> Splice<'a> {
         complete
     }
 
+    /// Step 2 for an issued walk: a run is cut only where the walk meets a
+    /// changed node (every step from an unchanged node follows an edge both
+    /// layers have), and dropped only if it is a single step along a
+    /// vanished edge or to a vanished node. One lookup per step. Returns
+    /// false if the walk is not as an issued one must be.
+    fn cut_trusted(&mut self) -> bool {
+        // a walk's own ends may meet in a U-turn (not a motion while they
+        // are its ends); such a node is cut like a changed one
+        while let Some(v) = self.cut_trusted_once() {
+            if v == NIL {
+                return false;
+            }
+            self.flag(v);
+        }
+        true
+    }
+
+    /// One try of [`Splice::cut_trusted`]: None when done, Some(node) when
+    /// `node` must be cut too, Some(NIL) when the walk is not as an issued
+    /// one must be.
+    fn cut_trusted_once(&mut self) -> Option<u32> {
+        let Some(bound) = self.g.dense_id_bound() else {
+            return Some(NIL);
+        };
+        let Some(cert) = self.cert.clone() else {
+            return Some(NIL);
+        };
+        let mut mark = std::mem::take(&mut self.b.mark);
+        mark.clear();
+        mark.resize(bound, NIL);
+        for (l, &v) in self.b.node.iter().enumerate() {
+            mark[self.g.ids[v as usize] as usize] = l as u32;
+        }
+        for &id in &self.b.absent {
+            if let Some(m) = mark.get_mut(id as usize) {
+                *m = ABSENT;
+            }
+        }
+        let r = self.cut_trusted_scan(&mark, &cert);
+        self.b.mark = mark;
+        r
+    }
+
+    fn cut_trusted_scan(&mut self, mark: &[u32], cert: &[Step]) -> Option<u32> {
+        self.b.runs.clear();
+        self.b.closed.clear();
+        self.kept_steps = 0;
+        let steps = self.steps;
+        if cert.len() != steps.len() {
+            return Some(NIL);
+        }
+        let mut specials = std::mem::take(&mut self.b.specials);
+        let r = self.cut_trusted_segments(mark, cert, &mut specials);
+        self.b.specials = specials;
+        r
+    }
+
+    fn cut_trusted_segments(
+        &mut self,
+        mark: &[u32],
+        cert: &[Step],
+        specials: &mut Vec<(u32, u32)>,
+    ) -> Option<u32> {
+        let steps = self.steps;
+        let mut p = 0usize;
+        while p < steps.len() {
+            let lo = p;
+            specials.clear();
+            // the one pass: positions of changed or vanished nodes, and
+            // that the walk is the issued one
+            let mut same = true;
+            while let Some(&Step::Node(id)) = steps.get(p) {
+                same &= cert[p] == Step::Node(id);
+                let m = mark.get(id as usize).copied().unwrap_or(ABSENT);
+                if m != NIL {
+                    specials.push((p as u32, m));
+                }
+                p += 1;
+            }
+            if !same || cert.get(p).is_some_and(|c| *c != Step::Travel) {
+                return Some(NIL);
+            }
+            let hi = p as u32;
+            let lo = lo as u32;
+            p += 1;
+            if hi - lo < 3 || id_at(steps, lo) != id_at(steps, hi - 1) {
+                return Some(NIL);
+            }
+            let v0 = id_at(steps, lo);
+            if id_at(steps, lo + 1) == id_at(steps, hi - 2) && mark.get(v0 as usize) == Some(&NIL) {
+                match self.g.index_of(v0) {
+                    Some(v) if self.g.deg(v) > 1 => return Some(v),
+                    Some(_) => {}
+                    None => return Some(NIL),
+                }
+            }
+            // the closing node appears at both ends; count it once
+            if specials.last().is_some_and(|&(q, _)| q == hi - 1) {
+                specials.pop();
+            }
+            if specials.is_empty() {
+                self.b.closed.push((lo, hi));
+                self.kept_steps += (hi - lo - 1) as usize;
+                continue;
+            }
+            let k = specials.len();
+            for i in 0..k {
+                let (a, ma) = specials[i];
+                let (a, b, mb) = if i + 1 < k {
+                    let (b, mb) = specials[i + 1];
+                    ((a, b), None, mb)
+                } else {
+                    // around the closing point, to the first special
+                    let (f, mf) = specials[0];
+                    ((a, hi - 1), (f > lo).then_some((lo, f)), mf)
+                };
+                let len = (a.1 - a.0) + b.map_or(0, |b| b.1 - b.0);
+                if ma == ABSENT || mb == ABSENT {
+                    if len == 1 {
+                        continue; // a step to or from a vanished node
+                    }
+                    return Some(NIL);
+                }
+                if len == 1 {
+                    let (x, y) = (self.b.node[ma as usize], self.b.node[mb as usize]);
+                    if self.g.edge_between(x, y).is_none() {
+                        continue; // a vanished edge
+                    }
+                }
+                let second = id_at(steps, a.0 + 1);
+                let penult = match b {
+                    Some(b) if b.1 > b.0 => id_at(steps, b.1 - 1),
+                    _ => id_at(steps, a.1 - 1),
+                };
+                self.b.runs.push(Run {
+                    a,
+                    b,
+                    s: ma,
+                    t: mb,
+                    second,
+                    penult,
+                });
+                self.kept_steps += len as usize;
+            }
+        }
+        None
+    }
+
     fn push_run(&mut self, a: u32, b: u32) {
         let steps = self.steps;
         let ix = |q: u32| self.g.index_of(id_at(steps, q)).unwrap_or(NIL);
         let (va, vb) = (ix(a), ix(b));
-        let l = |v: u32| if v == NIL { NIL } else { self.loc[v as usize] };
-        self.runs.push(Run {
+        let l = |v: u32| {
+            if v == NIL {
+                NIL
+            } else {
+                self.b.loc[v as usize]
+            }
+        };
+        self.b.runs.push(Run {
             a: (a, b),
             b: None,
             s: l(va),
@@ -331,14 +515,14 @@ impl<'a> Splice<'a> {
     fn far(&self, d: u32) -> NodeId {
         let (k, dir) = ((d >> 2) as usize, (d >> 1) & 1);
         if d & 1 == 1 {
-            let r = &self.runs[k];
+            let r = &self.b.runs[k];
             if dir == 0 {
                 r.second
             } else {
                 r.penult
             }
         } else {
-            self.g.ids[self.node[self.h_end[k][(dir ^ 1) as usize] as usize] as usize]
+            self.g.ids[self.b.node[self.b.h_end[k][(dir ^ 1) as usize] as usize] as usize]
         }
     }
     /// Id of the node the dart arrives from at its far end.
@@ -351,14 +535,14 @@ impl<'a> Splice<'a> {
     fn from(&self, d: u32) -> u32 {
         let (k, dir) = ((d >> 2) as usize, (d >> 1) & 1);
         if d & 1 == 1 {
-            let r = &self.runs[k];
+            let r = &self.b.runs[k];
             if dir == 0 {
                 r.s
             } else {
                 r.t
             }
         } else {
-            self.h_end[k][dir as usize]
+            self.b.h_end[k][dir as usize]
         }
     }
     #[inline]
@@ -371,36 +555,36 @@ impl<'a> Splice<'a> {
     fn avail(&self, d: u32) -> Option<bool> {
         let k = (d >> 2) as usize;
         if d & 1 == 1 {
-            if self.run_used[k] {
+            if self.b.run_used[k] {
                 return None;
             }
-            let t = self.twin[(d >> 1) as usize];
-            Some(t == NIL || !self.run_used[(t >> 2) as usize])
+            let t = self.b.twin[(d >> 1) as usize];
+            Some(t == NIL || !self.b.run_used[(t >> 2) as usize])
         } else {
-            let r = self.h_rem[k];
+            let r = self.b.h_rem[k];
             (r > 0).then_some(r == 2)
         }
     }
     fn take(&mut self, d: u32) {
         let k = (d >> 2) as usize;
         if d & 1 == 1 {
-            self.run_used[k] = true;
+            self.b.run_used[k] = true;
         } else {
-            self.h_rem[k] -= 1;
+            self.b.h_rem[k] -= 1;
         }
         let (a, b) = (self.from(d), self.to(d));
-        self.remdeg[a as usize] -= 1;
-        self.remdeg[b as usize] -= 1;
+        self.b.remdeg[a as usize] -= 1;
+        self.b.remdeg[b as usize] -= 1;
     }
 
     fn build_darts(&mut self) {
-        let m = self.node.len();
+        let m = self.b.node.len();
         let mut start = vec![0u32; m + 1];
-        for e in &self.h_end {
+        for e in &self.b.h_end {
             start[e[0] as usize + 1] += 1;
             start[e[1] as usize + 1] += 1;
         }
-        for r in &self.runs {
+        for r in &self.b.runs {
             start[r.s as usize + 1] += 1;
             start[r.t as usize + 1] += 1;
         }
@@ -410,30 +594,30 @@ impl<'a> Splice<'a> {
         let mut fill = start.clone();
         let mut darts = vec![0u32; start[m] as usize];
         let mut remdeg = vec![0u32; m];
-        for (k, e) in self.h_end.iter().enumerate() {
+        for (k, e) in self.b.h_end.iter().enumerate() {
             for dir in 0..2u32 {
                 let v = e[dir as usize] as usize;
                 darts[fill[v] as usize] = ((k as u32) << 2) | (dir << 1);
                 fill[v] += 1;
-                remdeg[v] += self.h_rem[k] as u32;
+                remdeg[v] += self.b.h_rem[k] as u32;
             }
         }
-        for (k, r) in self.runs.iter().enumerate() {
+        for (k, r) in self.b.runs.iter().enumerate() {
             for (dir, v) in [(0u32, r.s), (1, r.t)] {
                 darts[fill[v as usize] as usize] = ((k as u32) << 2) | (dir << 1) | 1;
                 fill[v as usize] += 1;
                 remdeg[v as usize] += 1;
             }
         }
-        self.dstart = start;
-        self.darts = darts;
-        self.remdeg = remdeg;
-        self.run_used = vec![false; self.runs.len()];
+        self.b.dstart = start;
+        self.b.darts = darts;
+        self.b.remdeg = remdeg;
+        self.b.run_used = vec![false; self.b.runs.len()];
         // the two traversals of a kept edge at a splice node are two runs'
         // ends there with the same far node
-        let mut twin = vec![NIL; 2 * self.runs.len()];
+        let mut twin = vec![NIL; 2 * self.b.runs.len()];
         for c in 0..m {
-            let ds = &self.darts[self.dstart[c] as usize..self.dstart[c + 1] as usize];
+            let ds = &self.b.darts[self.b.dstart[c] as usize..self.b.dstart[c + 1] as usize];
             for (i, &d) in ds.iter().enumerate() {
                 if d & 1 == 0 || twin[(d >> 1) as usize] != NIL {
                     continue;
@@ -448,15 +632,15 @@ impl<'a> Splice<'a> {
                 }
             }
         }
-        self.twin = twin;
+        self.b.twin = twin;
     }
 
     /// The dart to leave `c` by: not towards `avoid` if possible, then one
     /// that leaves an edge with both copies unused; first in order.
     fn choose(&self, c: u32, avoid: [NodeId; 2]) -> Option<u32> {
         let mut best: Option<(u8, u32)> = None;
-        for &d in
-            &self.darts[self.dstart[c as usize] as usize..self.dstart[c as usize + 1] as usize]
+        for &d in &self.b.darts
+            [self.b.dstart[c as usize] as usize..self.b.dstart[c as usize + 1] as usize]
         {
             let Some(fresh) = self.avail(d) else { continue };
             let f = self.far(d);
@@ -507,7 +691,7 @@ impl<'a> Splice<'a> {
         let mut pending: Vec<u32> = (0..enode.len() as u32).collect();
         while let Some(ent) = pending.pop() {
             let v = enode[ent as usize];
-            if self.remdeg[v as usize] == 0 {
+            if self.b.remdeg[v as usize] == 0 {
                 continue;
             }
             let pe = eprev[ent as usize];
@@ -565,22 +749,23 @@ impl<'a> Splice<'a> {
         let Some(&d0) = darts.first() else {
             return 0;
         };
-        out.push(self.g.ids[self.node[self.from(d0) as usize] as usize]);
+        out.push(self.g.ids[self.b.node[self.from(d0) as usize] as usize]);
         let mut uturns = 0;
         let mut prev: Option<u32> = None;
         for &d in darts {
             if let Some(p) = prev {
-                if self.last(p) == self.far(d) && self.g.deg(self.node[self.from(d) as usize]) > 1 {
+                if self.last(p) == self.far(d) && self.g.deg(self.b.node[self.from(d) as usize]) > 1
+                {
                     uturns += 1;
                 }
             }
             prev = Some(d);
             let k = (d >> 2) as usize;
             if d & 1 == 0 {
-                out.push(self.g.ids[self.node[self.to(d) as usize] as usize]);
+                out.push(self.g.ids[self.b.node[self.to(d) as usize] as usize]);
                 continue;
             }
-            let r = &self.runs[k];
+            let r = &self.b.runs[k];
             let seq = |x: (u32, u32)| (x.0..=x.1).map(|q| id_at(self.steps, q));
             if d & 2 == 0 {
                 out.extend(seq(r.a).skip(1));
@@ -611,32 +796,42 @@ pub(crate) fn update(
 ) -> (Walk, SpliceStats) {
     let mut st = SpliceStats::default();
     let n = next.node_count();
+    let cert = prev.issued().filter(|c| c.len() == prev_walk.steps.len());
+    let mut b = BUFS.with(|b| std::mem::take(&mut *b.borrow_mut()));
+    b.loc.clear();
+    b.loc.resize(n, NIL);
+    for v in [
+        &mut b.node,
+        &mut b.dstart,
+        &mut b.darts,
+        &mut b.remdeg,
+        &mut b.twin,
+    ] {
+        v.clear();
+    }
+    b.absent.clear();
+    b.runs.clear();
+    b.closed.clear();
+    b.h_end.clear();
+    b.h_rem.clear();
+    b.run_used.clear();
     let mut sp = Splice {
         g: next,
         steps: &prev_walk.steps,
-        trusted: prev.issued(&prev_walk.steps),
-        loc: vec![NIL; n],
-        node: Vec::new(),
-        runs: Vec::new(),
-        closed: Vec::new(),
+        trusted: cert.is_some(),
+        cert,
         kept_steps: 0,
-        h_end: Vec::new(),
-        h_rem: Vec::new(),
-        run_used: Vec::new(),
-        twin: Vec::new(),
-        dstart: Vec::new(),
-        darts: Vec::new(),
-        remdeg: Vec::new(),
+        b,
     };
     let (added, removed) = sp.diff(prev);
-    st.changed_nodes = sp.node.len();
+    st.changed_nodes = sp.b.node.len();
     st.added_edges = added.len();
     st.removed_edges = removed;
-    let mut used = if sp.trusted {
-        Vec::new()
-    } else {
-        vec![0u8; next.edge_count()]
-    };
+    let mut used = std::mem::take(&mut sp.b.used);
+    used.clear();
+    if !sp.trusted {
+        used.resize(next.edge_count(), 0);
+    }
     // The first pass cuts at the changed nodes. A walk that is not this
     // updater's own may need more: a second pass cuts at the ends the
     // first made elsewhere, a third at the ends of edges it left (partly)
@@ -654,7 +849,18 @@ pub(crate) fn update(
             st.repaired = true;
             return (w, st);
         }
-        if !sp.cut(&mut used) {
+        let complete = if sp.trusted {
+            sp.cut_trusted()
+        } else {
+            sp.cut(&mut used)
+        };
+        if !complete {
+            if sp.trusted {
+                // not the issued walk after all (or not as one must be)
+                sp.trusted = false;
+                used.clear();
+                used.resize(next.edge_count(), 0);
+            }
             continue;
         }
         let expect_kept = 2 * (next.edge_count() - added.len());
@@ -666,7 +872,8 @@ pub(crate) fn update(
             // cannot happen for an issued walk; check everything instead
             debug_assert!(false, "an issued walk did not cover the graph");
             sp.trusted = false;
-            used = vec![0u8; next.edge_count()];
+            used.clear();
+            used.resize(next.edge_count(), 0);
             continue;
         }
         let added_unused = added.iter().all(|&[a, b]| {
@@ -680,37 +887,39 @@ pub(crate) fn update(
         // copies other than the new edges' are left: re-plan all edges
         // with unused copies, their ends become splice nodes
         whole_edges = true;
-        let before = sp.node.len();
+        let before = sp.b.node.len();
         for (e, &[a, b]) in next.edges.iter().enumerate() {
             if used[e] < 2 {
                 sp.flag(a);
                 sp.flag(b);
             }
         }
-        if sp.node.len() == before {
+        if sp.b.node.len() == before {
             break;
         }
     }
     if whole_edges {
         for (e, &[a, b]) in next.edges.iter().enumerate() {
             if used[e] < 2 {
-                sp.h_end.push([sp.loc[a as usize], sp.loc[b as usize]]);
-                sp.h_rem.push(2 - used[e]);
+                sp.b.h_end
+                    .push([sp.b.loc[a as usize], sp.b.loc[b as usize]]);
+                sp.b.h_rem.push(2 - used[e]);
             }
         }
     } else {
         for &[a, b] in &added {
-            sp.h_end.push([sp.loc[a as usize], sp.loc[b as usize]]);
-            sp.h_rem.push(2);
+            sp.b.h_end
+                .push([sp.b.loc[a as usize], sp.b.loc[b as usize]]);
+            sp.b.h_rem.push(2);
         }
     }
-    st.runs = sp.runs.len() + sp.closed.len();
+    st.runs = sp.b.runs.len() + sp.b.closed.len();
     st.reused_steps = sp.kept_steps;
     sp.build_darts();
     // circuits: the splice's, then the kept closed segments
-    let mut circuits: Vec<(Vec<NodeId>, usize)> = Vec::new();
-    for s in 0..sp.node.len() as u32 {
-        if sp.remdeg[s as usize] == 0 {
+    let mut circuits: Vec<Circuit> = Vec::new();
+    for s in 0..sp.b.node.len() as u32 {
+        if sp.b.remdeg[s as usize] == 0 {
             continue;
         }
         let darts = sp.circuit(s);
@@ -718,14 +927,24 @@ pub(crate) fn update(
         let u = sp.expand(&darts, &mut ids);
         st.circuits += 1;
         st.join_u_turns += u;
-        circuits.push((ids, u));
+        circuits.push(Circuit::Ids(ids, u));
     }
-    for &(lo, hi) in &sp.closed {
-        circuits.push(((lo..hi).map(|q| id_at(sp.steps, q)).collect(), 0));
+    for &(lo, hi) in &sp.b.closed {
+        circuits.push(Circuit::Kept(lo, hi));
     }
-    let walk = assemble(next, circuits, start, &mut st);
+    let walk = assemble(next, &prev_walk.steps, circuits, start, &mut st);
     st.trusted = sp.trusted;
+    sp.b.used = used;
+    BUFS.with(|b| *b.borrow_mut() = sp.b);
     (walk, st)
+}
+
+/// A closed walk of one island, before it is re-started.
+enum Circuit {
+    /// Node ids, and the avoidable U-turns at the splice's joins.
+    Ids(Vec<NodeId>, usize),
+    /// Positions `[lo, hi)` of the previous walk, kept whole.
+    Kept(u32, u32),
 }
 
 /// Joins the closed circuits into the walk: one per island, nearest-first,
@@ -734,38 +953,36 @@ pub(crate) fn update(
 /// and circuits with avoidable U-turns are handed to the transition repair.
 fn assemble(
     g: &Graph,
-    circuits: Vec<(Vec<NodeId>, usize)>,
+    steps_prev: &[Step],
+    circuits: Vec<Circuit>,
     start: Option<Point>,
     st: &mut SpliceStats,
 ) -> Walk {
-    let leaf_id = |id: NodeId| g.degree(id) == Some(1);
     let first_start = |p: Option<Point>, ok: &dyn Fn(u32) -> bool| match p {
         Some(p) => g.nearest(p, ok),
         None => (0..g.node_count() as u32).find(|&v| g.deg(v) > 0 && ok(v)),
     };
-    let to_idx = |c: &[NodeId]| -> Vec<u32> {
-        c.iter()
-            .map(|&id| g.index_of(id).expect("circuits hold nodes of g"))
-            .collect()
-    };
     let mut steps: Vec<Step> = Vec::with_capacity(4 * g.edge_count() + circuits.len());
     if circuits.len() == 1 {
-        let (c, u) = circuits.into_iter().next().expect("one circuit");
         let Some(s) = first_start(start, &|_| true) else {
             return Walk::default();
         };
-        let seq = finish_one(g, c, u, s, &leaf_id, &to_idx, st);
-        steps.extend(seq.into_iter().map(Step::Node));
+        let c = circuits.into_iter().next().expect("one circuit");
+        restart(g, steps_prev, c, s, st, &mut steps);
         return Walk { steps };
     }
     // several: group by island
     let (comp, ncomp) = g.components();
-    let mut by_comp: Vec<Vec<(Vec<NodeId>, usize)>> = vec![Vec::new(); ncomp];
+    let mut by_comp: Vec<Vec<Circuit>> = Vec::new();
+    by_comp.resize_with(ncomp, Vec::new);
     for c in circuits {
-        if c.0.len() < 2 {
+        let first = match &c {
+            Circuit::Ids(ids, _) => ids.first().copied(),
+            Circuit::Kept(lo, _) => Some(id_at(steps_prev, *lo)),
+        };
+        let Some(v) = first.and_then(|id| g.index_of(id)) else {
             continue;
-        }
-        let v = g.index_of(c.0[0]).expect("circuits hold nodes of g");
+        };
         by_comp[comp[v as usize] as usize].push(c);
     }
     let mut done = vec![false; ncomp];
@@ -779,56 +996,86 @@ fn assemble(
         let ci = comp[s as usize] as usize;
         done[ci] = true;
         let mut group = std::mem::take(&mut by_comp[ci]);
-        let seq = if group.len() == 1 {
-            let (c, u) = group.pop().expect("one");
-            finish_one(g, c, u, s, &leaf_id, &to_idx, st)
-        } else {
-            st.repaired = true;
-            let idx: Vec<Vec<u32>> = group.iter().map(|c| to_idx(&c.0)).collect();
-            let pieces: Vec<(&[u32], bool)> = idx.iter().map(|p| (p.as_slice(), true)).collect();
-            let fallback: Vec<u32> = idx.concat();
-            repaired(&pieces, s, g.node_count(), &fallback)
-                .into_iter()
-                .map(|v| g.ids[v as usize])
-                .collect()
-        };
-        if seq.len() < 2 {
-            continue;
-        }
+        let before = steps.len();
         if !steps.is_empty() {
             steps.push(Step::Travel);
         }
-        here = g.position(*seq.last().expect("len >= 2"));
-        steps.extend(seq.into_iter().map(Step::Node));
+        if group.len() == 1 {
+            restart(g, steps_prev, group.pop().expect("one"), s, st, &mut steps);
+        } else {
+            st.repaired = true;
+            let idx: Vec<Vec<u32>> = group
+                .into_iter()
+                .map(|c| to_idx(g, &circuit_ids(steps_prev, c).0))
+                .collect();
+            let pieces: Vec<(&[u32], bool)> = idx.iter().map(|p| (p.as_slice(), true)).collect();
+            let fallback: Vec<u32> = idx.concat();
+            let seq = repaired(&pieces, s, g.node_count(), &fallback);
+            steps.extend(seq.into_iter().map(|v| Step::Node(g.ids[v as usize])));
+        }
+        if steps.len() < before + 3 {
+            steps.truncate(before);
+            continue;
+        }
+        if let Some(&Step::Node(last)) = steps.last() {
+            here = g.position(last);
+        }
     }
     Walk { steps }
 }
 
-/// One island's circuit, re-started at node `s` (internal index), repaired
-/// if it has avoidable U-turns.
-fn finish_one(
+fn circuit_ids(steps_prev: &[Step], c: Circuit) -> (Vec<NodeId>, usize) {
+    match c {
+        Circuit::Ids(ids, u) => (ids, u),
+        Circuit::Kept(lo, hi) => ((lo..hi).map(|q| id_at(steps_prev, q)).collect(), 0),
+    }
+}
+
+fn to_idx(g: &Graph, c: &[NodeId]) -> Vec<u32> {
+    c.iter().map(|&id| g.index_of(id).unwrap_or(0)).collect()
+}
+
+/// Appends one island's circuit re-started at node `s` (internal index),
+/// repaired if it has avoidable U-turns.
+fn restart(
     g: &Graph,
-    c: Vec<NodeId>,
-    uturns: usize,
+    steps_prev: &[Step],
+    c: Circuit,
     s: u32,
-    leaf_id: &dyn Fn(NodeId) -> bool,
-    to_idx: &dyn Fn(&[NodeId]) -> Vec<u32>,
     st: &mut SpliceStats,
-) -> Vec<NodeId> {
+    out: &mut Vec<Step>,
+) {
     let sid = g.ids[s as usize];
-    let c = if uturns == 0 {
-        match rotate_closed(c, sid, leaf_id) {
-            Ok(seq) => return seq,
-            Err(c) => c,
+    let leaf = |id: NodeId| g.degree(id) == Some(1);
+    if let Circuit::Kept(lo, hi) = c {
+        let seg = &steps_prev[lo as usize..hi as usize];
+        let n = seg.len();
+        let at = |i: usize| match seg[i] {
+            Step::Node(id) => id,
+            Step::Travel => NIL,
+        };
+        if at(0) == sid {
+            out.extend_from_slice(seg);
+            return;
         }
-    } else {
-        c
-    };
+        if at(1) != at(n - 2) || leaf(at(0)) {
+            if let Some(i) = seg.iter().position(|&x| x == Step::Node(sid)) {
+                out.extend_from_slice(&seg[i..]);
+                out.extend_from_slice(&seg[1..=i]);
+                return;
+            }
+        }
+    }
+    let (mut ids, uturns) = circuit_ids(steps_prev, c);
+    if uturns == 0 {
+        if let Some(i) = rotation_point(&mut ids, sid, leaf) {
+            out.extend(ids[i..].iter().map(|&id| Step::Node(id)));
+            out.extend(ids[1..=i].iter().map(|&id| Step::Node(id)));
+            return;
+        }
+    }
     st.repaired = true;
-    let idx = to_idx(&c);
-    debug_assert!(uturns > 0 || avoidable_u_turns(&idx, |v| g.deg(v) == 1) == 0);
-    finish(idx, s, g.node_count(), |v| g.deg(v) == 1)
-        .into_iter()
-        .map(|v| g.ids[v as usize])
-        .collect()
+    let idx = to_idx(g, &ids);
+    let seq = finish(idx, s, g.node_count(), |v| g.deg(v) == 1);
+    out.extend(seq.into_iter().map(|v| Step::Node(g.ids[v as usize])));
 }

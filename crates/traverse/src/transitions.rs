@@ -307,12 +307,30 @@ pub(crate) fn rotate_closed(
     s: u32,
     leaf: impl Fn(u32) -> bool,
 ) -> Result<Vec<u32>, Vec<u32>> {
+    match rotation_point(&mut seq, s, leaf) {
+        Some(0) => Ok(seq),
+        Some(i) => {
+            let mut out = Vec::with_capacity(seq.len());
+            out.extend_from_slice(&seq[i..]);
+            out.extend_from_slice(&seq[1..=i]);
+            Ok(out)
+        }
+        None => Err(seq),
+    }
+}
+
+/// Where to re-start the closed U-turn-free walk `seq` at `s`: an index
+/// `i` with `seq[i] == s` such that `seq[i..]` then `seq[1..=i]` has no
+/// new U-turn (the walk may first be changed in place so that its
+/// end-to-start join is no U-turn); None when `s` is absent or the join
+/// cannot be fixed.
+pub(crate) fn rotation_point(seq: &mut [u32], s: u32, leaf: impl Fn(u32) -> bool) -> Option<usize> {
     let n = seq.len();
     if n < 3 || seq[0] != seq[n - 1] {
-        return Err(seq);
+        return None;
     }
     if seq[0] == s {
-        return Ok(seq);
+        return Some(0);
     }
     if seq[1] == seq[n - 2] && !leaf(seq[0]) {
         // The end-to-start join v <- x, v -> x is a U-turn. With v also
@@ -325,17 +343,9 @@ pub(crate) fn rotate_closed(
         }
     }
     if seq[1] == seq[n - 2] && !leaf(seq[0]) {
-        return Err(seq);
+        return None;
     }
-    match seq.iter().position(|&v| v == s) {
-        Some(i) => {
-            let mut out = Vec::with_capacity(n);
-            out.extend_from_slice(&seq[i..]);
-            out.extend_from_slice(&seq[1..=i]);
-            Ok(out)
-        }
-        None => Err(seq),
-    }
+    seq.iter().position(|&v| v == s)
 }
 
 /// U-turns of a node sequence at nodes that are not leaves.

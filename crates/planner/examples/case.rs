@@ -1,0 +1,122 @@
+//! Traversal time of modified Hierholzer and proposed on one of the thesis's
+//! 16 cases, as `gcz plan --bench` measures it (thread CPU time of
+//! `plan_layers`, best of N runs), without the G-code and the other
+//! algorithms:
+//! `cargo run --release -p gcz-planner --example case -- [CASE...] [--runs N]`
+//! where CASE is a substring of the case names ("sphere grid", "bunny", ...;
+//! default all). The bunny is read from ../shared/corpus relative to the
+//! workspace root.
+use gcz_planner::plan::{build_geometry, plan_layers};
+use gcz_planner::report::thesis_cases;
+use gcz_planner::{Mesh, Solid};
+use gcz_traverse::proposed::Proposed;
+use gcz_traverse::{LayerUpdater, Traversal};
+
+fn main() {
+    let mut runs = 5usize;
+    let mut stats = false;
+    let mut prof = 0usize;
+    let mut filters: Vec<String> = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        if a == "--prof" {
+            prof = args.next().and_then(|s| s.parse().ok()).unwrap_or(100);
+        } else if a == "--stats" {
+            stats = true;
+        } else if a == "--runs" {
+            runs = args.next().and_then(|s| s.parse().ok()).unwrap_or(5);
+        } else {
+            filters.push(a);
+        }
+    }
+    let stl = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/corpus/stl/stanford_bunny_JerryAZR.stl"
+    );
+    let bunny = std::fs::read(stl)
+        .ok()
+        .and_then(|b| Mesh::from_stl_bytes(&b).ok())
+        .map(|mut m| {
+            m.to_origin();
+            Solid::Mesh(m)
+        });
+    for (name, solid, cells) in thesis_cases(bunny.as_ref(), 7) {
+        if !filters.is_empty() && !filters.iter().any(|f| name.contains(f.as_str())) {
+            continue;
+        }
+        let geoms = build_geometry(&solid, &cells, 0.1).expect("geometry");
+        if prof > 0 {
+            // for a profiler: only the updates, over and over
+            let graphs: Vec<_> = geoms.iter().map(|g| g.to_graph().expect("graph")).collect();
+            let mut walks = vec![Proposed.plan(&graphs[0], None).expect("plan")];
+            for k in 1..graphs.len() {
+                let s = graphs[k - 1].position(walks[k - 1].last().expect("walk"));
+                walks.push(
+                    Proposed
+                        .update(&graphs[k - 1], &walks[k - 1], &graphs[k], s)
+                        .expect("update"),
+                );
+            }
+            let t = gcz_traverse::thread_cpu_seconds();
+            for _ in 0..prof {
+                for k in 1..graphs.len() {
+                    let s = graphs[k - 1].position(walks[k - 1].last().expect("walk"));
+                    std::hint::black_box(
+                        Proposed
+                            .update(&graphs[k - 1], &walks[k - 1], &graphs[k], s)
+                            .expect("update"),
+                    );
+                }
+            }
+            println!(
+                "{name}: {:.2} ms per run of updates",
+                (gcz_traverse::thread_cpu_seconds() - t) * 1e3 / prof as f64
+            );
+            continue;
+        }
+        if stats {
+            let graphs: Vec<_> = geoms.iter().map(|g| g.to_graph().expect("graph")).collect();
+            let mut w = Proposed.plan(&graphs[0], None).expect("plan");
+            let (mut ch, mut nodes, mut rep, mut untrusted, mut runs, mut comps) =
+                (0, 0, 0, 0, 0, 0);
+            for k in 1..graphs.len() {
+                let s = graphs[k - 1].position(w.last().expect("walk"));
+                let (p, st) = Proposed
+                    .update_report(&graphs[k - 1], &w, &graphs[k], s)
+                    .expect("update");
+                ch += st.changed_nodes;
+                nodes += graphs[k].node_count();
+                rep += usize::from(st.repaired);
+                untrusted += usize::from(!st.trusted);
+                runs += st.subpaths;
+                comps += graphs[k].component_count();
+                w = p.walk;
+            }
+            println!("{name:24} changed nodes {:.1}% of {nodes}, runs/layer {:.1}, islands/layer {:.2}, repaired {rep}, untrusted {untrusted}", 100.0 * ch as f64 / nodes as f64, runs as f64 / graphs.len() as f64, comps as f64 / graphs.len() as f64);
+        }
+        let mut best = [f64::INFINITY; 2];
+        let mut totals = Vec::new();
+        for _ in 0..runs {
+            for (i, alg) in ["modified-hierholzer", "proposed"].iter().enumerate() {
+                let p = plan_layers(&geoms, alg).expect("plan");
+                best[i] = best[i].min(p.plan_time.as_secs_f64());
+                if totals.len() < 2 {
+                    totals.push(p.totals);
+                }
+            }
+        }
+        println!(
+            "{name:24} layers {:4} edges {:8}  MH {:7.2} ms  proposed {:7.2} ms  ratio {:.2}  (U-turns {} / {}, travels {} / {}, min {})",
+            totals[1].layers,
+            totals[1].edges,
+            best[0] * 1e3,
+            best[1] * 1e3,
+            best[1] / best[0],
+            totals[0].u_turns,
+            totals[1].u_turns,
+            totals[0].fast_travels,
+            totals[1].fast_travels,
+            totals[1].min_fast_travels
+        );
+    }
+}
