@@ -98,7 +98,9 @@ fn from_line_and_from_layer() {
     assert_eq!(got, cleaned(&all[10..].join("\n")));
 
     let (emu, _k) = Emulator::spawn(EmuConfig::default()).unwrap();
-    let out = gcz(&[path.to_str().unwrap(), "--from-layer", "2"], &emu);
+    // ";LAYER:0" (Cura numbers from 0) is the first layer change: layer 1
+    // (FORMAT.md section 6), so ";LAYER:2" starts layer 3.
+    let out = gcz(&[path.to_str().unwrap(), "--from-layer", "3"], &emu);
     assert!(
         out.status.success(),
         "{}",

@@ -100,8 +100,8 @@ fn cat_from_layer_line_offset() {
     let z = dir.path().join("x.gcz");
     encode(&src, &z, "8K");
     let zs = z.to_str().unwrap();
-    // PrusaSlicer marks layers with ";LAYER_CHANGE"; its start G-code has one
-    // rising Z move before the first marker, which the encoder counts as layer 1.
+    // PrusaSlicer marks layers with ";LAYER_CHANGE": the k-th marker starts
+    // layer k (the start G-code's Z lift before the first one is layer 0).
     let markers: Vec<usize> = orig
         .split_inclusive(|c| *c == b'\n')
         .scan(0usize, |at, l| {
@@ -114,7 +114,7 @@ fn cat_from_layer_line_offset() {
         .collect();
     assert!(markers.len() > 5);
     for (k, &at) in markers.iter().enumerate() {
-        let layer = (k + 2).to_string();
+        let layer = (k + 1).to_string();
         let o = run(&["cat", zs, "--from-layer", &layer]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         assert!(o.stdout == orig[at..], "layer {layer}");
@@ -131,7 +131,7 @@ fn cat_from_layer_line_offset() {
     assert!(o.stdout == orig[at..]);
     let o = run(&["cat", zs, "--from-offset", "12345"]);
     assert!(o.stdout == orig[12345..]);
-    let past = (markers.len() + 2).to_string();
+    let past = (markers.len() + 1).to_string();
     let o = run(&["cat", zs, "--from-layer", &past]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("cannot seek to layer"));

@@ -4,20 +4,30 @@
 //! line or a byte offset of the decoded G-code (resume after a power loss).
 //! Every block is checked before its bytes are written; a damaged block
 //! stops the output there with an error naming the block.
+//!
+//! A plain G-code file works too (`gcz cat part.gcode --from-layer 12`; a
+//! file without the `.gcz` magic, unless its name ends in `.gcz`):
+//! the same layer numbering (FORMAT.md section 6, `gcz_gcode::layers`), so
+//! `--from-layer N` starts at the same line for a `.gcz` and for the G-code
+//! it was made from, and where `gcz send --from-layer N` starts.
 
 use std::fs;
-use std::io::{self, BufRead, Write};
+use std::io::{self, BufRead, Read, Seek, Write};
 use std::path::{Path, PathBuf};
 
 use gcz_stream::{Decoder, Error};
 
-use crate::util::{show, CliError, CliResult};
+use gcz_codec::layers::{LayerRule, LayerTracker};
+
+use crate::util::{read_input, show, CliError, CliResult};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The .gcz file (`-` for standard input; then no --from-* option).
+    /// The .gcz file, or a plain G-code file (`-` for a .gcz on standard
+    /// input; then no --from-* option).
     pub input: PathBuf,
-    /// Start at the first line of this layer (0 = the start; layers as in FORMAT.md section 6).
+    /// Start at the first line of this layer (0 = the start G-code, 1 = the
+    /// first printed layer; layers as in FORMAT.md section 6).
     #[arg(long, value_name = "N", conflicts_with_all = ["from_line", "from_offset"])]
     pub from_layer: Option<u64>,
     /// Start at this line (0-based: the line after the N-th newline).
@@ -61,6 +71,97 @@ fn pump<R: io::Read>(path: &Path, d: &mut Decoder<R>, out: &mut impl Write) -> C
     }
 }
 
+/// True if the file starts with the `.gcz` magic.
+fn is_gcz(f: &mut fs::File) -> io::Result<bool> {
+    let magic = gcz_codec::container::MAGIC;
+    let mut head = [0u8; 8];
+    let mut got = 0;
+    while got < head.len() {
+        match f.read(&mut head[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    f.seek(io::SeekFrom::Start(0))?;
+    Ok(got == magic.len() && head == magic)
+}
+
+/// Where `--from-layer` / `--from-line` / `--from-offset` start in plain
+/// G-code.
+fn plain_start(a: &Args, data: &[u8]) -> CliResult<usize> {
+    if let Some(b) = a.from_offset {
+        return match usize::try_from(b) {
+            Ok(b) if b <= data.len() => Ok(b),
+            _ => Err(CliError::input(format!(
+                "{}: byte {b} is past the end (the file has {} bytes)",
+                show(&a.input),
+                data.len()
+            ))),
+        };
+    }
+    if let Some(n) = a.from_line {
+        if n == 0 {
+            return Ok(0);
+        }
+        return match memchr_nth(data, n) {
+            Some(at) => Ok(at),
+            None => Err(CliError::input(format!(
+                "{}: line {n} is past the end",
+                show(&a.input)
+            ))),
+        };
+    }
+    let Some(layer) = a.from_layer else {
+        return Ok(0);
+    };
+    if layer == 0 {
+        return Ok(0);
+    }
+    let rule = LayerRule::detect(data, true);
+    let mut t = LayerTracker::new(rule);
+    let mut off = 0usize;
+    for line in data.split_inclusive(|&c| c == b'\n') {
+        t.feed(off as u64, line);
+        if t.layer() >= layer {
+            return Ok(off);
+        }
+        off += line.len();
+    }
+    Err(CliError::input(format!(
+        "{}: layer {layer} is past the end (the file has layers 0..={})",
+        show(&a.input),
+        t.layer()
+    )))
+}
+
+/// The offset after the `n`-th `\n` (n >= 1), if there is a byte or the
+/// end of the file there.
+fn memchr_nth(data: &[u8], n: u64) -> Option<usize> {
+    let mut k = 0u64;
+    for (i, c) in data.iter().enumerate() {
+        if *c == b'\n' {
+            k += 1;
+            if k == n {
+                return Some(i + 1);
+            }
+        }
+    }
+    None
+}
+
+/// `gcz cat` of a plain G-code file.
+fn plain(a: &Args, out: &mut impl Write) -> CliResult {
+    let data = read_input(&a.input)?;
+    let at = plain_start(a, &data)?;
+    match out.write_all(&data[at..]).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(CliError::other(format!("writing standard output: {e}"))),
+    }
+}
+
 pub fn run(a: Args) -> CliResult {
     let stdout = io::stdout();
     let mut out = io::BufWriter::with_capacity(1 << 16, stdout.lock());
@@ -86,6 +187,19 @@ pub fn run(a: Args) -> CliResult {
             "{} is a directory, not a file",
             a.input.display()
         )));
+    }
+    // Plain G-code: a file without the magic, unless it is named `.gcz`
+    // (then it is a damaged or foreign file, and decoding says so).
+    let named_gcz = a
+        .input
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gcz"));
+    let mut f = f;
+    if !named_gcz
+        && !is_gcz(&mut f)
+            .map_err(|e| CliError::other(format!("cannot read {}: {e}", a.input.display())))?
+    {
+        return plain(&a, &mut out);
     }
     let r = io::BufReader::with_capacity(1 << 16, f);
     if !seeking {

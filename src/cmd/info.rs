@@ -1,6 +1,8 @@
 //! `gcz info IN.gcz [--json]`: sizes per stream and per block, ratio,
 //! layers, generator.
 
+use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::PathBuf;
 
 use gcz_codec::Limits;
@@ -20,39 +22,64 @@ pub struct Args {
     pub no_blocks: bool,
 }
 
+/// Writes the report; a closed pipe (`gcz info x.gcz | head`) is not an error.
+fn emit(text: &str) -> CliResult {
+    let mut o = std::io::stdout().lock();
+    match o.write_all(text.as_bytes()).and_then(|()| o.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(CliError::other(format!("writing standard output: {e}"))),
+    }
+}
+
 pub fn run(a: Args) -> CliResult {
+    let mut out = String::new();
     let data = read_input(&a.input)?;
     let info = gcz_codec::inspect(&data, &Limits::DEFAULT).map_err(|e| codec_error(&a.input, e))?;
     if a.json {
         let s = serde_json::to_string_pretty(&info)
             .map_err(|e| CliError::other(format!("cannot format JSON: {e}")))?;
-        println!("{s}");
-        return Ok(());
+        out.push_str(&s);
+        out.push('\n');
+        return emit(&out);
     }
-    println!("file:       {}", a.input.display());
-    println!("format:     .gcz version {}", info.format_version);
-    println!(
+    let _ = writeln!(out, "file:       {}", a.input.display());
+    let _ = writeln!(out, "format:     .gcz version {}", info.format_version);
+    let _ = writeln!(
+        out,
         "size:       {} -> {} bytes (ratio {:.2}, {:.2}% of the original)",
         info.original_bytes,
         info.stored_bytes,
         info.ratio,
         100.0 * info.stored_bytes as f64 / info.original_bytes.max(1) as f64
     );
-    println!("lines:      {}", info.lines);
-    println!("layers:     {}", info.layers);
-    println!(
+    let _ = writeln!(out, "lines:      {}", info.lines);
+    let _ = writeln!(
+        out,
+        "layers:     {} after the start G-code (layer rule: {})",
+        info.layers,
+        match info.layer_mode {
+            "markers" => "slicer layer markers",
+            "z-moves" => "moves to a new highest Z",
+            _ => "legacy (file written before the header named the rule)",
+        }
+    );
+    let _ = writeln!(
+        out,
         "generator:  {}",
         info.generator.as_deref().unwrap_or("(not recognised)")
     );
-    println!("xxh3:       {}", info.content_xxh3);
-    println!("blocks:     {}", info.blocks);
-    println!();
-    println!(
+    let _ = writeln!(out, "xxh3:       {}", info.content_xxh3);
+    let _ = writeln!(out, "blocks:     {}", info.blocks);
+    out.push('\n');
+    let _ = writeln!(
+        out,
         "{:<28} {:>12} {:>12} {:>7}",
         "stream", "raw", "stored", "%file"
     );
     for s in &info.streams {
-        println!(
+        let _ = writeln!(
+            out,
             "{:<28} {:>12} {:>12} {:>6.1}%",
             s.name,
             s.raw_bytes,
@@ -61,13 +88,15 @@ pub fn run(a: Args) -> CliResult {
         );
     }
     if !a.no_blocks {
-        println!();
-        println!(
+        out.push('\n');
+        let _ = writeln!(
+            out,
             "{:>5} {:>10} {:>10} {:>10} {:>9} {:>7} {:>8} {:>9}",
             "block", "offset", "stored", "decoded", "line", "layer", "z", "model"
         );
         for b in &info.block_list {
-            println!(
+            let _ = writeln!(
+                out,
                 "{:>5} {:>10} {:>10} {:>10} {:>9} {:>6}{} {:>8} {:>9}",
                 b.n,
                 b.offset,
@@ -80,7 +109,7 @@ pub fn run(a: Args) -> CliResult {
                 b.model
             );
         }
-        println!("(* = the block starts with that layer's first line)");
+        let _ = writeln!(out, "(* = the block starts with that layer's first line)");
     }
-    Ok(())
+    emit(&out)
 }

@@ -3,7 +3,9 @@
 
 use crate::util::{read_input, show, CliError, CliResult};
 use gcz_send::cli::{open_port, stop_on_ctrl_c, ProgressBar};
-use gcz_send::{lines_from_reader, send, Config, Observer, Program, RawLines, SendError, StartAt};
+use gcz_send::{
+    lines_from_reader, send, Config, LayerRule, Observer, Program, RawLines, SendError, StartAt,
+};
 use std::fs::File;
 use std::io::{self, BufReader, Cursor, Read};
 use std::path::{Path, PathBuf};
@@ -25,8 +27,10 @@ pub struct Args {
     /// Skip the first N lines of the input (resume where a send stopped).
     #[arg(long, value_name = "N", conflicts_with = "from_layer")]
     pub from_line: Option<u64>,
-    /// Start at layer N (0 = first layer; layers found from ;LAYER comments
-    /// or Z changes of extruding moves). Skips the start G-code too.
+    /// Start at the first line of layer N, numbered as `gcz cat --from-layer`
+    /// does (FORMAT.md section 6): 0 = the start G-code (everything), 1 = the
+    /// first printed layer; slicer layer comments if the first 2 MiB have
+    /// them, else moves to a new highest Z. N >= 1 skips the start G-code.
     #[arg(long, value_name = "N")]
     pub from_layer: Option<u32>,
     /// Keep several lines in flight (as many bytes as --rx-buffer minus one,
@@ -135,12 +139,17 @@ fn is_gcz(path: &Path) -> CliResult<bool> {
     Ok(got == magic.len() && magic == gcz_codec::container::MAGIC)
 }
 
-/// The input as raw lines, and its line count when cheaply known.
-fn open_source(path: &Path) -> CliResult<(RawLines, Option<u64>)> {
+/// The input as raw lines, its line count when cheaply known, and the
+/// layer rule when the input fixes it (a `.gcz` written before its header
+/// named the rule: the legacy rule its index uses; else probed from the
+/// first 2 MiB, which gives what the `.gcz` header says).
+type Source = (RawLines, Option<u64>, Option<LayerRule>);
+
+fn open_source(path: &Path) -> CliResult<Source> {
     if path == Path::new("-") {
         let data = read_input(path)?.to_vec();
         let total = count_lines(&data);
-        return Ok((lines_from_reader(Cursor::new(data)), Some(total)));
+        return Ok((lines_from_reader(Cursor::new(data)), Some(total), None));
     }
     if is_gcz(path)? {
         let f = File::open(path)
@@ -149,13 +158,15 @@ fn open_source(path: &Path) -> CliResult<(RawLines, Option<u64>)> {
             .map_err(|e| {
                 CliError::input(format!("{} is not a readable .gcz: {e}", path.display()))
             })?;
+        let mode = gcz_codec::layers::mode_from_header_flags(reader.header.flags);
+        let rule = (mode == gcz_codec::layers::LayerMode::Legacy).then_some(LayerRule::LEGACY);
         let it = GczLines {
             reader,
             data: Vec::new(),
             pos: 0,
             done: false,
         };
-        return Ok((Box::new(it), None));
+        return Ok((Box::new(it), None, rule));
     }
     let total = count_lines(&read_input(path)?);
     let f = File::open(path)
@@ -163,6 +174,7 @@ fn open_source(path: &Path) -> CliResult<(RawLines, Option<u64>)> {
     Ok((
         lines_from_reader(BufReader::with_capacity(1 << 16, f)),
         Some(total),
+        None,
     ))
 }
 
@@ -190,8 +202,8 @@ pub fn run(a: Args) -> CliResult {
         (None, Some(l)) => StartAt::Layer(l),
         (None, None) => StartAt::Beginning,
     };
-    let (raw, total) = open_source(&a.input)?;
-    let program = Program::new(raw, start);
+    let (raw, total, rule) = open_source(&a.input)?;
+    let program = Program::with_layer_rule(raw, start, rule);
     let port = open_port(&a.port, a.baud)
         .map_err(|e| CliError::other(format!("cannot open serial port {}: {e}", a.port)))?;
     let stop = stop_on_ctrl_c()

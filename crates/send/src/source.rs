@@ -2,8 +2,16 @@
 //! file through [`lines_from_reader`], or a `.gcz` decoder yielding lines),
 //! cleaned for the wire, numbered by input line, tagged with a layer, and
 //! optionally started at a given line or layer.
+//!
+//! Layers are gcz's one numbering ([`gcz_gcode::layers`], FORMAT.md section
+//! 6): layer 0 is the start G-code, layer `k` starts at the `k`-th layer
+//! change; whether slicer markers or Z moves mark layer changes is decided
+//! from the first 2 MiB, so [`Program`] reads that far ahead before it hands
+//! out the first line. `gcz cat --from-layer N` on the same content starts
+//! at the same line.
 
 use crate::line::clean_line;
+use gcz_gcode::layers::{LayerRule, LayerTracker, Probe, PROBE_BYTES};
 use std::collections::VecDeque;
 use std::io::{self, BufRead, Read};
 
@@ -63,97 +71,6 @@ impl<R: BufRead> Iterator for LineReader<R> {
     }
 }
 
-/// Counts layers in G-code: if the file has slicer layer markers
-/// (`;LAYER:`, `;LAYER_CHANGE`, `;LAYER_START`, `; layer 3`), each one
-/// starts a layer; before the first marker (or in a file without any) the
-/// `gcz-gcode` [`gcz_gcode::LayerTracker`] rule applies: a layer starts at an
-/// extruding XY move at a Z other than the current layer's (z-hops do not
-/// count). Such a layer is sent from the move that set its Z. Layers are
-/// numbered from 0; lines before the first layer are in layer 0 too (the
-/// start G-code), so `--from-layer 0` sends everything.
-#[derive(Debug, Clone, Default)]
-pub struct LayerCounter {
-    comment_mode: bool,
-    started: bool,
-    layer: u32,
-    parser: gcz_gcode::Parser,
-    state: gcz_gcode::MachineState,
-    tracker: gcz_gcode::LayerTracker,
-}
-
-fn is_marker(raw: &[u8]) -> bool {
-    let t = raw.trim_ascii_start();
-    let Some(rest) = t.strip_prefix(b";") else {
-        return false;
-    };
-    let rest = rest.trim_ascii_start();
-    rest.starts_with(b"LAYER_CHANGE")
-        || rest.starts_with(b"LAYER:")
-        || rest.starts_with(b"LAYER_START")
-        || (rest.len() > 6 && rest[..6].eq_ignore_ascii_case(b"layer ") && rest[6].is_ascii_digit())
-}
-
-/// What one line does to the layer count.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LayerEvent {
-    /// Nothing.
-    None,
-    /// This line sets Z (the layer may start here if extrusion follows).
-    ZMove,
-    /// A new layer starts at this line (comment rule).
-    StartsHere,
-    /// A new layer started at the most recent [`LayerEvent::ZMove`] line
-    /// (or here if there was none since the last layer).
-    StartedAtZMove,
-}
-
-impl LayerCounter {
-    /// The current layer.
-    pub fn layer(&self) -> u32 {
-        self.layer
-    }
-
-    /// Feeds one raw line (with comments); returns what it did.
-    pub fn feed(&mut self, raw: &[u8]) -> LayerEvent {
-        if is_marker(raw) {
-            if !self.comment_mode {
-                // The first marker is layer 0, whatever the move rule made
-                // of a purge line before it.
-                self.comment_mode = true;
-                self.started = true;
-                self.layer = 0;
-                return LayerEvent::StartsHere;
-            }
-            return self.bump(LayerEvent::StartsHere);
-        }
-        let tokens = self.parser.parse(raw);
-        let Some(m) = self.state.apply(raw, tokens) else {
-            return LayerEvent::None;
-        };
-        let new_layer = self.tracker.feed(&m);
-        if !self.comment_mode {
-            if let Some(l) = new_layer {
-                self.started = true;
-                self.layer = u32::try_from(l.index).unwrap_or(u32::MAX);
-                return LayerEvent::StartedAtZMove;
-            }
-        }
-        if m.to[2] != m.from[2] {
-            LayerEvent::ZMove
-        } else {
-            LayerEvent::None
-        }
-    }
-
-    fn bump(&mut self, ev: LayerEvent) -> LayerEvent {
-        if self.started {
-            self.layer = self.layer.saturating_add(1);
-        }
-        self.started = true;
-        ev
-    }
-}
-
 /// Where to start sending.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum StartAt {
@@ -162,7 +79,8 @@ pub enum StartAt {
     Beginning,
     /// Skip the first N input lines (resume after an interrupted send).
     Line(u64),
-    /// Skip everything before layer N (see [`LayerCounter`]).
+    /// Skip everything before layer N (FORMAT.md section 6; 0 is the start
+    /// G-code, so `Layer(0)` sends everything; 1 is the first printed layer).
     Layer(u32),
 }
 
@@ -182,32 +100,44 @@ pub struct Program {
     raw: RawLines,
     file_line: u64,
     bytes_read: u64,
-    layers: LayerCounter,
+    /// Decides the layer rule while the first lines are held back.
+    probe: Option<Probe>,
+    /// Raw lines read while probing, with their file line and offset.
+    held: VecDeque<(u64, u64, Vec<u8>)>,
+    layers: LayerTracker,
     start: StartAt,
     started: bool,
-    /// Raw lines held while skipping to a layer, from the last Z move on.
-    held: VecDeque<(u64, Vec<u8>)>,
     ready: VecDeque<GcodeLine>,
     done: bool,
 }
 
-/// Most raw lines held back while looking for the start of a layer.
-const MAX_HELD: usize = 100_000;
-
 impl Program {
-    /// Wraps a raw line source.
+    /// Wraps a raw line source; layers follow the rule its first 2 MiB
+    /// decide (FORMAT.md section 6).
     pub fn new(raw: RawLines, start: StartAt) -> Self {
+        Self::with_layer_rule(raw, start, None)
+    }
+
+    /// Like [`Program::new`] with the layer rule given (for a `.gcz` written
+    /// before its header named the rule: [`LayerRule::LEGACY`], as its
+    /// index does) instead of probed.
+    pub fn with_layer_rule(raw: RawLines, start: StartAt, rule: Option<LayerRule>) -> Self {
         Program {
             raw,
             file_line: 0,
             bytes_read: 0,
-            layers: LayerCounter::default(),
+            probe: if rule.is_none() {
+                Some(Probe::new())
+            } else {
+                None
+            },
+            held: VecDeque::new(),
+            layers: LayerTracker::new(rule.unwrap_or(LayerRule::LEGACY)),
             start,
             started: matches!(
                 start,
                 StartAt::Beginning | StartAt::Layer(0) | StartAt::Line(0)
             ),
-            held: VecDeque::new(),
             ready: VecDeque::new(),
             done: false,
         }
@@ -218,13 +148,50 @@ impl Program {
         self.bytes_read
     }
 
-    fn push_ready(&mut self, file_line: u64, raw: &[u8]) {
-        if let Some(text) = clean_line(raw) {
-            self.ready.push_back(GcodeLine {
-                file_line,
-                layer: self.layers.layer(),
-                text,
-            });
+    /// The layer rule, once decided (after the first 2 MiB or the end).
+    pub fn layer_rule(&self) -> Option<LayerRule> {
+        self.probe.is_none().then(|| self.layers.rule())
+    }
+
+    /// Runs one raw line through the layer rule and the start condition.
+    fn take(&mut self, file_line: u64, offset: u64, raw: &[u8]) {
+        let mut line = Vec::with_capacity(raw.len() + 1);
+        line.extend_from_slice(raw);
+        line.push(b'\n');
+        self.layers.feed(offset, &line);
+        if !self.started {
+            match self.start {
+                StartAt::Line(n) => {
+                    if file_line > n {
+                        self.started = true;
+                    }
+                }
+                StartAt::Layer(n) => {
+                    if self.layers.layer() >= u64::from(n) {
+                        self.started = true;
+                    }
+                }
+                StartAt::Beginning => self.started = true,
+            }
+        }
+        if self.started {
+            if let Some(text) = clean_line(raw) {
+                self.ready.push_back(GcodeLine {
+                    file_line,
+                    layer: u32::try_from(self.layers.layer()).unwrap_or(u32::MAX),
+                    text,
+                });
+            }
+        }
+    }
+
+    /// Ends the probe: the rule is known; the held lines go through it.
+    fn decide(&mut self, at_eof: bool) {
+        if let Some(p) = self.probe.take() {
+            self.layers = LayerTracker::new(p.finish(at_eof));
+            while let Some((fl, off, raw)) = self.held.pop_front() {
+                self.take(fl, off, &raw);
+            }
         }
     }
 
@@ -240,6 +207,7 @@ impl Program {
             let raw = match self.raw.next() {
                 None => {
                     self.done = true;
+                    self.decide(true);
                     continue;
                 }
                 Some(Err(e)) => {
@@ -249,39 +217,22 @@ impl Program {
                 Some(Ok(r)) => r,
             };
             self.file_line += 1;
+            let offset = self.bytes_read;
             self.bytes_read += raw.len() as u64 + 1;
-            let ev = self.layers.feed(&raw);
-            if self.started {
-                self.push_ready(self.file_line, &raw);
+            if let Some(p) = &mut self.probe {
+                // The line end goes in before the next line: the last line
+                // of the input may have none.
+                if offset > 0 {
+                    p.push(b"\n");
+                }
+                p.push(&raw);
+                self.held.push_back((self.file_line, offset, raw));
+                if self.bytes_read > PROBE_BYTES as u64 {
+                    self.decide(false);
+                }
                 continue;
             }
-            match self.start {
-                StartAt::Line(n) => {
-                    if self.file_line >= n {
-                        self.started = true;
-                    }
-                }
-                StartAt::Layer(n) => {
-                    match ev {
-                        LayerEvent::ZMove => self.held.clear(),
-                        LayerEvent::StartsHere => self.held.clear(),
-                        LayerEvent::StartedAtZMove | LayerEvent::None => {}
-                    }
-                    self.held.push_back((self.file_line, raw));
-                    if self.held.len() > MAX_HELD {
-                        self.held.pop_front();
-                    }
-                    if self.layers.layer() >= n && ev != LayerEvent::None && ev != LayerEvent::ZMove
-                    {
-                        self.started = true;
-                        let held = std::mem::take(&mut self.held);
-                        for (fl, r) in held {
-                            self.push_ready(fl, &r);
-                        }
-                    }
-                }
-                StartAt::Beginning => self.started = true,
-            }
+            self.take(self.file_line, offset, &raw);
         }
     }
 }
@@ -308,32 +259,73 @@ mod tests {
     fn z_rule_layers() {
         let all = prog(ZFILE, StartAt::Beginning);
         let layers: Vec<u32> = all.iter().map(|x| x.1).collect();
-        // Layer 0 starts at the first extrusion; layer 1 at line 8 (counted
-        // on the extruding move), layer 2 at line 10.
-        assert_eq!(layers, vec![0, 0, 0, 0, 0, 0, 0, 1, 1, 2]);
+        // No markers: layer 1 is the Z move before the first extrusion
+        // (line 3), layers 2 and 3 the moves to new heights (lines 6, 9).
+        assert_eq!(layers, vec![0, 0, 1, 1, 1, 2, 2, 2, 3, 3]);
         let from1 = prog(ZFILE, StartAt::Layer(1));
-        // Layer 1 is sent from the Z move on line 6.
-        assert_eq!(from1.first().map(|x| x.0), Some(6));
-        assert_eq!(from1.len(), 5);
-        let from2 = prog(ZFILE, StartAt::Layer(2));
+        assert_eq!(from1.first().map(|x| x.0), Some(3));
+        assert_eq!(from1.len(), 8);
+        let from3 = prog(ZFILE, StartAt::Layer(3));
         assert_eq!(
-            from2.iter().map(|x| x.2.as_str()).collect::<Vec<_>>(),
+            from3.iter().map(|x| x.2.as_str()).collect::<Vec<_>>(),
             vec!["G1 Z0.6", "G1 X5 E1"]
         );
-        assert!(prog(ZFILE, StartAt::Layer(3)).is_empty());
+        assert!(prog(ZFILE, StartAt::Layer(4)).is_empty());
+        assert_eq!(prog(ZFILE, StartAt::Layer(0)), all);
     }
 
     #[test]
     fn comment_layers_and_from_line() {
+        // Markers: ";LAYER:0" (line 2) is layer 1, ";LAYER:1" (line 4)
+        // layer 2; the Z move on line 5 is not a layer.
         let f = "G28\n;LAYER:0\nG1 X1 E1\n;LAYER:1\nG1 Z0.4\nG1 X2 E2\n";
         let from1 = prog(f, StartAt::Layer(1));
         assert_eq!(
             from1.iter().map(|x| (x.0, x.1)).collect::<Vec<_>>(),
-            vec![(5, 1), (6, 1)]
+            vec![(3, 1), (5, 2), (6, 2)]
+        );
+        let from2 = prog(f, StartAt::Layer(2));
+        assert_eq!(
+            from2.iter().map(|x| (x.0, x.1)).collect::<Vec<_>>(),
+            vec![(5, 2), (6, 2)]
         );
         let skip = prog(f, StartAt::Line(3));
         assert_eq!(skip.first().map(|x| x.0), Some(4 + 1));
         assert_eq!(prog(f, StartAt::Line(0)).len(), 4);
+    }
+
+    #[test]
+    fn rule_given_or_probed_past_2_mib() {
+        // The legacy rule of old .gcz files: the lift before the first
+        // marker was layer 1.
+        let f = "G1 Z5\n;LAYER_CHANGE\nG1 X1 E1\n";
+        let raw = lines_from_reader(io::Cursor::new(f.as_bytes().to_vec()));
+        let mut p = Program::with_layer_rule(raw, StartAt::Beginning, Some(LayerRule::LEGACY));
+        let l: Vec<u32> = std::iter::from_fn(|| p.next_line())
+            .map(|l| l.unwrap().layer)
+            .collect();
+        assert_eq!(l, vec![1, 2]);
+        assert_eq!(
+            prog(f, StartAt::Beginning)
+                .iter()
+                .map(|x| x.1)
+                .collect::<Vec<_>>(),
+            vec![0, 1]
+        );
+        // A marker after the first 2 MiB does not make a marker file: Z
+        // moves number the layers, and every held line comes out in order.
+        let mut big = String::from("M83\nG1 Z0.2\n");
+        while big.len() <= PROBE_BYTES {
+            big.push_str("G1 X1 Y1 E1\n");
+        }
+        big.push_str(";LAYER_CHANGE\nG1 Z0.4\nG1 X2 E1\n");
+        let out = prog(&big, StartAt::Beginning);
+        assert_eq!(out.len() as u64, big.lines().count() as u64 - 1);
+        assert!(out.windows(2).all(|w| w[0].0 < w[1].0));
+        assert_eq!(out[1].1, 1);
+        assert_eq!(out.last().map(|x| x.1), Some(2));
+        let from2 = prog(&big, StartAt::Layer(2));
+        assert_eq!(from2.first().map(|x| x.2.as_str()), Some("G1 Z0.4"));
     }
 
     #[test]

@@ -1,5 +1,7 @@
 //! `--from-layer` on real slicer output: starting at layer k sends exactly
 //! the tail of the program from that layer's first line, for every layer.
+//! Layers as FORMAT.md section 6 numbers them: 0 is the start G-code, the
+//! k-th layer change starts layer k.
 
 use gcz_send::{lines_from_reader, GcodeLine, Program, StartAt};
 use std::path::{Path, PathBuf};
@@ -21,16 +23,17 @@ fn check_file(path: &Path, markers: &[&str]) -> u32 {
         .lines()
         .filter(|l| markers.iter().any(|m| l.starts_with(m)))
         .count() as u32;
-    let layers = all.last().map_or(0, |l| l.layer + 1);
+    let layers = all.last().map_or(0, |l| l.layer);
     if marker_count > 0 {
         assert_eq!(layers, marker_count, "{}", path.display());
     }
     assert!(layers >= 1);
+    assert_eq!(all[0].layer, 0, "the start G-code is layer 0");
     // Layer numbers never decrease along the file.
     assert!(all.windows(2).all(|w| w[0].layer <= w[1].layer));
     let step = (layers / 10).max(1);
     let mut k = 0;
-    while k < layers {
+    while k <= layers {
         let tail = program(path, StartAt::Layer(k));
         assert!(!tail.is_empty(), "layer {k} of {}", path.display());
         let start = all.len() - tail.len();
@@ -38,14 +41,12 @@ fn check_file(path: &Path, markers: &[&str]) -> u32 {
         let all_texts: Vec<&[u8]> = all[start..].iter().map(|l| &l.text[..]).collect();
         assert_eq!(tail_texts, all_texts, "layer {k} of {}", path.display());
         assert_eq!(tail[0].file_line, all[start].file_line);
-        // The tail starts at or just before the layer's first line (at the
-        // move that set its Z) and holds every line of layer k.
+        // The tail starts at the layer's first line.
         let first_k = all.iter().position(|l| l.layer >= k).unwrap();
-        assert!(start <= first_k, "layer {k} of {}", path.display());
-        assert!(all[start..first_k].iter().all(|l| l.layer + 1 == k));
+        assert_eq!(start, first_k, "layer {k} of {}", path.display());
         k += step;
     }
-    assert!(program(path, StartAt::Layer(layers)).is_empty());
+    assert!(program(path, StartAt::Layer(layers + 1)).is_empty());
     layers
 }
 
