@@ -23,7 +23,7 @@
 //! assert_eq!(metrics(&g, &w).fast_travels, 0);
 //! ```
 
-use crate::components::{forced_u_turns, plan_by_component};
+use crate::components::plan_by_component;
 use crate::graph::Graph;
 use crate::{Error, Planned, Point, Traversal};
 
@@ -100,12 +100,7 @@ impl Traversal for Hierholzer {
         let walk = plan_by_component(g, start, |s| {
             Ok(vec![circuit(g, s, &mut rem, &mut ptr, None)])
         })?;
-        let forced = forced_u_turns(g, &walk);
-        Ok(Planned {
-            walk,
-            u_turns_before_fallback: 0,
-            forced_u_turns: forced,
-        })
+        Ok(Planned::without_fallback(g, walk))
     }
 }
 

@@ -17,7 +17,7 @@
 //! assert!(metrics(&g, &w).fast_travels < metrics(&g, &naive).fast_travels);
 //! ```
 
-use crate::components::{forced_u_turns, plan_by_component};
+use crate::components::plan_by_component;
 use crate::faces::{faces, next_dart};
 use crate::graph::Graph;
 use crate::{Error, Planned, Point, Traversal};
@@ -98,12 +98,7 @@ impl Traversal for ImprovedNaive {
             }
             Ok(segs)
         })?;
-        let forced = forced_u_turns(g, &walk);
-        Ok(Planned {
-            walk,
-            u_turns_before_fallback: 0,
-            forced_u_turns: forced,
-        })
+        Ok(Planned::without_fallback(g, walk))
     }
 }
 

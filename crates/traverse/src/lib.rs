@@ -135,6 +135,19 @@ pub struct Planned {
     pub forced_u_turns: usize,
 }
 
+impl Planned {
+    /// A walk of `g` from an algorithm without a fallback: the forced
+    /// U-turns counted, none left before a fallback.
+    pub(crate) fn without_fallback(g: &Graph, walk: Walk) -> Planned {
+        let forced_u_turns = components::forced_u_turns(g, &walk);
+        Planned {
+            walk,
+            u_turns_before_fallback: 0,
+            forced_u_turns,
+        }
+    }
+}
+
 /// The thesis's between-layer method: plan layer n+1 by updating the walk
 /// of layer n.
 pub trait LayerUpdater {

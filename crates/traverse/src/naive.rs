@@ -17,7 +17,7 @@
 //! assert!(metrics(&g, &w).fast_travels > 0);
 //! ```
 
-use crate::components::{forced_u_turns, plan_by_component};
+use crate::components::plan_by_component;
 use crate::faces::faces;
 use crate::graph::Graph;
 use crate::{Error, Planned, Point, Traversal};
@@ -67,12 +67,7 @@ impl Traversal for Naive {
             segs.push(seg);
             Ok(segs)
         })?;
-        let forced = forced_u_turns(g, &walk);
-        Ok(Planned {
-            walk,
-            u_turns_before_fallback: 0,
-            forced_u_turns: forced,
-        })
+        Ok(Planned::without_fallback(g, walk))
     }
 }
 

@@ -340,15 +340,7 @@ impl Proposed {
             ..Default::default()
         };
         next.issue(&walk.steps);
-        let forced = forced_u_turns(next, &walk);
-        Ok((
-            Planned {
-                walk,
-                u_turns_before_fallback: 0,
-                forced_u_turns: forced,
-            },
-            stats,
-        ))
+        Ok((Planned::without_fallback(next, walk), stats))
     }
 }
 
@@ -426,15 +418,7 @@ impl ProposedCells {
             let pieces = std::mem::take(&mut by_comp[comp[s as usize] as usize]);
             Ok(vec![finish_pieces(next, pieces, s, &[])])
         })?;
-        let forced = forced_u_turns(next, &walk);
-        Ok((
-            Planned {
-                walk,
-                u_turns_before_fallback: 0,
-                forced_u_turns: forced,
-            },
-            stats,
-        ))
+        Ok((Planned::without_fallback(next, walk), stats))
     }
 }
 

@@ -29,7 +29,7 @@
 //! assert_eq!(metrics(&g, &w).fast_travels, 0);
 //! ```
 
-use crate::components::{forced_u_turns, plan_by_component};
+use crate::components::plan_by_component;
 use crate::faces::faces;
 use crate::graph::{Graph, NIL};
 use crate::{Error, Planned, Point, Traversal};
@@ -93,12 +93,7 @@ impl Traversal for Yaman {
             out.reverse();
             Ok(vec![out])
         })?;
-        let forced = forced_u_turns(g, &walk);
-        Ok(Planned {
-            walk,
-            u_turns_before_fallback: 0,
-            forced_u_turns: forced,
-        })
+        Ok(Planned::without_fallback(g, walk))
     }
 }
 
