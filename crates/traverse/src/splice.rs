@@ -1079,3 +1079,133 @@ fn restart(
     let seq = finish(idx, s, g.node_count(), |v| g.deg(v) == 1);
     out.extend(seq.into_iter().map(|v| Step::Node(g.ids[v as usize])));
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::generate::{disc_grid, grid};
+    use crate::proposed::Proposed;
+    use crate::{by_name, metrics, validate, Graph, LayerUpdater, NodeId, Point, Traversal, Walk};
+
+    fn check(next: &Graph, w: &Walk) {
+        validate(next, w).unwrap();
+        let m = metrics(next, w);
+        assert_eq!(m.fast_travels, next.component_count().saturating_sub(1));
+        assert_eq!(m.u_turns, 0);
+    }
+
+    /// `g` without the edges for which `drop` holds.
+    fn without(g: &Graph, drop: impl Fn(Point, Point) -> bool) -> Graph {
+        let pos = |id: NodeId| g.position(id).unwrap();
+        Graph::new(g.nodes(), g.edges().filter(|&(a, b)| !drop(pos(a), pos(b)))).unwrap()
+    }
+
+    #[test]
+    fn only_the_boundary_ring_changes() {
+        // a sliced sphere's two layers: the square cells inside are the
+        // same, the circle and the cells it cuts change
+        let (l0, l1) = (disc_grid(22, 8.0), disc_grid(22, 7.7));
+        let w0 = Proposed.plan(&l0, None).unwrap();
+        let (p, st) = Proposed
+            .update_report(&l0, &w0, &l1, l0.position(w0.last().unwrap()))
+            .unwrap();
+        check(&l1, &p.walk);
+        assert!(st.trusted && !st.repaired);
+        assert!(
+            st.changed_nodes > 0 && st.changed_nodes * 4 < l1.node_count(),
+            "{st:?} of {}",
+            l1.node_count()
+        );
+        assert!(st.reused_steps * 10 > 2 * l1.edge_count() * 7, "{st:?}");
+        // and back again
+        let (p2, st2) = Proposed.update_report(&l1, &p.walk, &l0, None).unwrap();
+        check(&l0, &p2.walk);
+        assert!(st2.trusted);
+    }
+
+    #[test]
+    fn everything_changes() {
+        // the same drawing under other ids: no node is kept
+        let g = grid(5);
+        let w0 = Proposed.plan(&g, None).unwrap();
+        let other = Graph::new(
+            g.nodes().map(|(id, p)| (id + 1000, p)),
+            g.edges().map(|(a, b)| (a + 1000, b + 1000)),
+        )
+        .unwrap();
+        let (p, st) = Proposed.update_report(&g, &w0, &other, None).unwrap();
+        check(&other, &p.walk);
+        assert_eq!(st.changed_nodes, other.node_count());
+        assert_eq!(st.reused_steps, 0);
+        assert_eq!(st.removed_edges, g.edge_count());
+    }
+
+    #[test]
+    fn an_island_splits_and_merges() {
+        // a 6 x 6 grid cut in two along x = 3 (the edges across x = 2.5..3.5
+        // of the row lines removed), and joined again
+        let whole = grid(6);
+        let cut = without(&whole, |a, b| a.y == b.y && a.x.min(b.x) == 2.0);
+        assert_eq!(cut.component_count(), 2);
+        let w0 = Proposed.plan(&whole, None).unwrap();
+        let (p1, st1) = Proposed.update_report(&whole, &w0, &cut, None).unwrap();
+        check(&cut, &p1.walk);
+        assert!(st1.trusted && st1.reused_steps > 0);
+        assert_eq!(metrics(&cut, &p1.walk).fast_travels, 1);
+        let (p2, st2) = Proposed
+            .update_report(&cut, &p1.walk, &whole, Some(Point::new(6.0, 6.0)))
+            .unwrap();
+        check(&whole, &p2.walk);
+        assert!(st2.trusted);
+        assert_eq!(p2.walk.first(), Some(crate::generate::grid_id(6, 6, 6)));
+    }
+
+    #[test]
+    fn an_island_appears_and_vanishes() {
+        let a = grid(4);
+        let (mut nodes, mut edges): (Vec<_>, Vec<_>) = (a.nodes().collect(), a.edges().collect());
+        nodes.extend([
+            (100, Point::new(10.0, 0.0)),
+            (101, Point::new(11.0, 0.0)),
+            (102, Point::new(10.5, 1.0)),
+        ]);
+        edges.extend([(100, 101), (101, 102), (102, 100)]);
+        let b = Graph::new(nodes, edges).unwrap();
+        let wa = Proposed.plan(&a, None).unwrap();
+        let (pb, stb) = Proposed.update_report(&a, &wa, &b, None).unwrap();
+        check(&b, &pb.walk);
+        assert_eq!(stb.changed_nodes, 3);
+        assert_eq!(stb.reused_steps, 2 * a.edge_count());
+        let (pa, sta) = Proposed.update_report(&b, &pb.walk, &a, None).unwrap();
+        check(&a, &pa.walk);
+        assert!(sta.trusted);
+        assert_eq!(sta.reused_steps, 2 * a.edge_count());
+    }
+
+    #[test]
+    fn other_walks_are_checked() {
+        let (l0, l1) = (disc_grid(12, 5.0), disc_grid(12, 4.8));
+        // Hierholzer's walk has U-turns; the updater did not issue it
+        let h = by_name("hierholzer").unwrap().plan(&l0, None).unwrap();
+        assert!(metrics(&l0, &h).u_turns > 0);
+        let (p, st) = Proposed.update_report(&l0, &h, &l1, None).unwrap();
+        check(&l1, &p.walk);
+        assert!(!st.trusted);
+        // an issued walk changed afterwards is not trusted either
+        let mut w = Proposed.plan(&l0, None).unwrap();
+        let n = w.steps.len();
+        w.steps[..n - 1].reverse(); // the walk backwards, started one step on
+        w.steps[n - 1] = w.steps[0];
+        validate(&l0, &w).unwrap();
+        let (p, st) = Proposed.update_report(&l0, &w, &l1, None).unwrap();
+        check(&l1, &p.walk);
+        assert!(!st.trusted);
+        // a double tracing of one island in two closed pieces joined by a
+        // needless travel is re-joined
+        let sq = grid(1);
+        let two = Walk::from_segments([vec![0, 1, 3, 2, 0], vec![0, 2, 3, 1, 0]]);
+        validate(&sq, &two).unwrap();
+        let w = Proposed.update(&sq, &two, &sq, None).unwrap();
+        check(&sq, &w);
+        assert_eq!(metrics(&sq, &w).fast_travels, 0);
+    }
+}
