@@ -117,6 +117,15 @@ struct Bufs {
     mark: Vec<u32>,
     specials: Vec<(u32, u32)>,
     used: Vec<u8>,
+    added: Vec<[u32; 2]>,
+    /// The splice's circuit entries: node, dart out, links; pending
+    /// entries; a subwalk.
+    enode: Vec<u32>,
+    eout: Vec<u32>,
+    enext: Vec<u32>,
+    eprev: Vec<u32>,
+    pending: Vec<u32>,
+    sub: Vec<u32>,
 }
 
 thread_local! {
@@ -147,12 +156,12 @@ impl<'a> Splice<'a> {
 
     /// Step 1: flags the ends of edges only one layer has; returns the new
     /// edges (node pairs of `g`) and the number of vanished ones.
-    fn diff(&mut self, prev: &Graph) -> (Vec<[u32; 2]>, usize) {
-        let (pk, nk) = (&prev.keys, &self.g.keys);
-        let mut added = Vec::new();
+    fn diff(&mut self, prev: &Graph, added: &mut Vec<[u32; 2]>) -> usize {
+        let (pk, nk) = (&prev.keys[..], &self.g.keys[..]);
+        added.clear();
         let mut removed = 0;
         let (mut i, mut j) = (0, 0);
-        loop {
+        while i < pk.len() && j < nk.len() {
             // skip equal stretches eight keys at a time
             while i + 8 <= pk.len()
                 && j + 8 <= nk.len()
@@ -165,39 +174,47 @@ impl<'a> Splice<'a> {
                 i += 8;
                 j += 8;
             }
-            let (a, b) = (pk.get(i).copied(), nk.get(j).copied());
-            match (a, b) {
-                (None, None) => break,
-                (Some(x), Some(y)) if x == y => {
-                    i += 1;
-                    j += 1;
-                }
-                (Some(x), y) if y.is_none_or(|y| x < y) => {
-                    removed += 1;
-                    for id in [(x >> 32) as NodeId, x as NodeId] {
-                        match self.g.index_of(id) {
-                            Some(v) => self.flag(v),
-                            None => self.b.absent.push(id),
-                        }
-                    }
-                    i += 1;
-                }
-                (_, Some(y)) => {
-                    let (p, q) = (
-                        self.g.index_of((y >> 32) as NodeId),
-                        self.g.index_of(y as NodeId),
-                    );
-                    if let (Some(p), Some(q)) = (p, q) {
-                        self.flag(p);
-                        self.flag(q);
-                        added.push([p, q]);
-                    }
-                    j += 1;
-                }
-                _ => unreachable!("covered above"),
+            let (Some(&x), Some(&y)) = (pk.get(i), nk.get(j)) else {
+                break;
+            };
+            if x == y {
+                i += 1;
+                j += 1;
+            } else if x < y {
+                self.removed_edge(x);
+                removed += 1;
+                i += 1;
+            } else {
+                self.added_edge(y, added);
+                j += 1;
             }
         }
-        (added, removed)
+        for &x in &pk[i..] {
+            self.removed_edge(x);
+            removed += 1;
+        }
+        for &y in &nk[j..] {
+            self.added_edge(y, added);
+        }
+        removed
+    }
+
+    fn removed_edge(&mut self, key: u64) {
+        for id in [(key >> 32) as NodeId, key as NodeId] {
+            match self.g.index_of(id) {
+                Some(v) => self.flag(v),
+                None => self.b.absent.push(id),
+            }
+        }
+    }
+
+    fn added_edge(&mut self, key: u64, added: &mut Vec<[u32; 2]>) {
+        let g = self.g;
+        if let (Some(p), Some(q)) = (g.index_of((key >> 32) as NodeId), g.index_of(key as NodeId)) {
+            self.flag(p);
+            self.flag(q);
+            added.push([p, q]);
+        }
     }
 
     /// Step 2: one pass over the previous walk. Returns false when it cut
@@ -673,11 +690,19 @@ impl<'a> Splice<'a> {
     /// the darts of a closed walk.
     fn circuit(&mut self, s: u32) -> Vec<u32> {
         // entries: node, dart out, links
-        let mut enode: Vec<u32> = vec![s];
-        let mut eout: Vec<u32> = vec![NIL];
-        let mut enext: Vec<u32> = vec![NIL];
-        let mut eprev: Vec<u32> = vec![NIL];
-        let mut sub = Vec::new();
+        let mut enode = std::mem::take(&mut self.b.enode);
+        let mut eout = std::mem::take(&mut self.b.eout);
+        let mut enext = std::mem::take(&mut self.b.enext);
+        let mut eprev = std::mem::take(&mut self.b.eprev);
+        let mut pending = std::mem::take(&mut self.b.pending);
+        let mut sub = std::mem::take(&mut self.b.sub);
+        for v in [&mut enode, &mut eout, &mut enext, &mut eprev, &mut pending] {
+            v.clear();
+        }
+        enode.push(s);
+        eout.push(NIL);
+        enext.push(NIL);
+        eprev.push(NIL);
         self.walk_closed(s, [NIL, NIL], &mut sub);
         for &d in &sub {
             let i = enode.len() as u32;
@@ -688,7 +713,7 @@ impl<'a> Splice<'a> {
             eprev.push(i - 1);
             enext[i as usize - 1] = i;
         }
-        let mut pending: Vec<u32> = (0..enode.len() as u32).collect();
+        pending.extend(0..enode.len() as u32);
         while let Some(ent) = pending.pop() {
             let v = enode[ent as usize];
             if self.b.remdeg[v as usize] == 0 {
@@ -740,6 +765,12 @@ impl<'a> Splice<'a> {
             darts.push(eout[e as usize]);
             e = enext[e as usize];
         }
+        self.b.enode = enode;
+        self.b.eout = eout;
+        self.b.enext = enext;
+        self.b.eprev = eprev;
+        self.b.pending = pending;
+        self.b.sub = sub;
         darts
     }
 
@@ -823,7 +854,8 @@ pub(crate) fn update(
         kept_steps: 0,
         b,
     };
-    let (added, removed) = sp.diff(prev);
+    let mut added = std::mem::take(&mut sp.b.added);
+    let removed = sp.diff(prev, &mut added);
     st.changed_nodes = sp.b.node.len();
     st.added_edges = added.len();
     st.removed_edges = removed;
@@ -935,6 +967,7 @@ pub(crate) fn update(
     let walk = assemble(next, &prev_walk.steps, circuits, start, &mut st);
     st.trusted = sp.trusted;
     sp.b.used = used;
+    sp.b.added = added;
     BUFS.with(|b| *b.borrow_mut() = sp.b);
     (walk, st)
 }
