@@ -68,8 +68,15 @@ impl RepeatPredictor {
     /// The value that followed the current context last time, if any.
     #[inline(always)]
     pub fn predict(&self) -> Option<i64> {
+        let (some, v) = self.guess();
+        some.then_some(v)
+    }
+
+    /// [`predict`](Self::predict) without the `Option`.
+    #[inline(always)]
+    fn guess(&self) -> (bool, i64) {
         let (v, tag) = self.table[self.slot & self.mask];
-        (tag == self.tag).then_some(v)
+        (tag == self.tag, v)
     }
 
     /// Records that `v` followed the current context and moves on.
@@ -218,14 +225,12 @@ impl MatchModel {
     /// finds a longer verified match.
     #[inline(always)]
     pub fn update(&mut self, v: i64) {
-        if self.ptr > 0 {
-            if self.hist.get(self.ptr) == Some(&v) {
-                self.len += 1;
-            } else {
-                self.len = 0;
-            }
-            self.ptr += 1;
-        }
+        // ptr == 0 implies len == 0, and ptr < hist.len() otherwise. The
+        // decisions below are written as few branches as possible (`&` on
+        // bools, selects): whether a guess hit is unpredictable.
+        let hit = (self.ptr > 0) & (self.hist.get(self.ptr) == Some(&v));
+        self.len = (self.len + 1) & (hit as usize).wrapping_neg();
+        self.ptr += (self.ptr > 0) as usize;
         self.hist.push(v);
         let pos = self.hist.len();
         if pos > u32::MAX as usize {
@@ -251,24 +256,30 @@ impl MatchModel {
         if pos >= self.min_len {
             es = std::mem::replace(&mut self.table[is], pos as u64 | (hs as u32 as u64) << 32);
         }
-        if self.len < 2 * LONG_LEN {
-            let cand = el as u32 as usize;
-            if cand > 0 && (el >> 32) as u32 == hl as u32 && cand < pos && cand != self.ptr {
-                let l = self.verify(cand, LONG_LEN);
-                if l >= LONG_LEN && l > self.len {
-                    self.ptr = cand;
-                    self.len = l;
-                }
+        let cand = el as u32 as usize;
+        if (self.len < 2 * LONG_LEN)
+            & (cand > 0)
+            & ((el >> 32) as u32 == hl as u32)
+            & (cand < pos)
+            & (cand != self.ptr)
+        {
+            let l = self.verify(cand, LONG_LEN);
+            if l >= LONG_LEN && l > self.len {
+                self.ptr = cand;
+                self.len = l;
             }
         }
-        if self.len < self.min_len {
-            let cand = es as u32 as usize;
-            if cand > 0 && (es >> 32) as u32 == hs as u32 && cand < pos && cand != self.ptr {
-                let l = self.verify(cand, self.min_len);
-                if l >= self.min_len && l > self.len {
-                    self.ptr = cand;
-                    self.len = l;
-                }
+        let cand = es as u32 as usize;
+        if (self.len < self.min_len)
+            & (cand > 0)
+            & ((es >> 32) as u32 == hs as u32)
+            & (cand < pos)
+            & (cand != self.ptr)
+        {
+            let l = self.verify(cand, self.min_len);
+            if l >= self.min_len && l > self.len {
+                self.ptr = cand;
+                self.len = l;
             }
         }
         if self.ptr >= pos {
@@ -335,16 +346,46 @@ impl Default for IntStreamModel {
     }
 }
 
-#[inline(always)]
-fn len_bucket(len: usize) -> usize {
-    match len {
-        0..=7 => len,
-        8..=11 => 8,
-        12..=15 => 9,
-        16..=23 => 10,
-        24..=31 => 11,
-        _ => 12,
+/// See [`IntStreamModel::guesses`].
+#[derive(Clone, Copy)]
+struct Guesses {
+    has1: bool,
+    p1: i64,
+    len: usize,
+    has2: bool,
+    p2: i64,
+}
+
+/// Match length bucket: 0..=7 as is, then 8..=11, 12..=15, 16..=23,
+/// 24..=31, 32.. (8..=12).
+const LEN_BUCKET: [u8; 33] = {
+    let mut t = [0u8; 33];
+    let mut len = 0;
+    while len <= 32 {
+        t[len] = match len {
+            0..=7 => len as u8,
+            8..=11 => 8,
+            12..=15 => 9,
+            16..=23 => 10,
+            24..=31 => 11,
+            _ => 12,
+        };
+        len += 1;
     }
+    t
+};
+
+/// Context of the first guess's hit flag: match length bucket and the
+/// last two hit outcomes.
+#[inline(always)]
+fn hit1_ctx(len: usize, hits: usize) -> usize {
+    ((LEN_BUCKET[len.min(32)] as usize) << 2 | (hits & 3)) & 63
+}
+
+/// Context of the second guess's hit flag.
+#[inline(always)]
+fn hit2_ctx(has1: bool, hits: usize) -> usize {
+    (has1 as usize) << 1 | (hits & 1)
 }
 
 impl IntStreamModel {
@@ -389,15 +430,25 @@ impl IntStreamModel {
         (bucket(self.prev).min(STREAM_CONTEXTS / 2 - 1) << 1) | (self.prev < 0) as usize
     }
 
+    /// The two guesses: (match model has one, its value, match length,
+    /// repeat predictor has one that differs from the first, its value).
     #[inline(always)]
-    fn guesses(&self) -> (Option<(i64, usize)>, Option<i64>) {
-        let g1 = self.mm.as_ref().and_then(|m| m.predict());
-        let g2 = self
-            .rep
-            .as_ref()
-            .and_then(|r| r.predict())
-            .filter(|&p| !matches!(g1, Some((q, _)) if q == p));
-        (g1, g2)
+    fn guesses(&self) -> Guesses {
+        let (has1, p1, len) = match &self.mm {
+            Some(m) => m.guess(),
+            None => (false, 0, 0),
+        };
+        let (has2, p2) = match &self.rep {
+            Some(r) => r.guess(),
+            None => (false, 0),
+        };
+        Guesses {
+            has1,
+            p1,
+            len,
+            has2: has2 && !(has1 && p1 == p2),
+            p2,
+        }
     }
 
     #[inline(always)]
@@ -414,28 +465,23 @@ impl IntStreamModel {
     /// Codes `v`.
     #[inline]
     pub fn encode(&mut self, enc: &mut RangeEncoder, v: i64) {
-        let (g1, g2) = self.guesses();
-        let mut done = false;
-        if let Some((p, len)) = g1 {
-            let hit = p == v;
-            enc.encode_bit(
-                &mut self.hit1[(len_bucket(len) << 2 | (self.hits & 3)) & 63],
-                hit,
-            );
-            self.hits = (self.hits << 1) | hit as usize;
-            done = hit;
-        }
-        if !done {
-            if let Some(p) = g2 {
-                let hit = p == v;
-                enc.encode_bit(
-                    &mut self.hit2[(g1.is_some() as usize) << 1 | (self.hits & 1)],
-                    hit,
-                );
-                done = hit;
+        let g = self.guesses();
+        'coded: {
+            if g.has1 {
+                let hit = g.p1 == v;
+                enc.encode_bit(&mut self.hit1[hit1_ctx(g.len, self.hits)], hit);
+                self.hits = (self.hits << 1) | hit as usize;
+                if hit {
+                    break 'coded;
+                }
             }
-        }
-        if !done {
+            if g.has2 {
+                let hit = g.p2 == v;
+                enc.encode_bit(&mut self.hit2[hit2_ctx(g.has1, self.hits)], hit);
+                if hit {
+                    break 'coded;
+                }
+            }
             let ctx = self.ctx();
             self.ints.encode(enc, ctx, v);
         }
@@ -445,28 +491,20 @@ impl IntStreamModel {
     /// Decodes a value.
     #[inline]
     pub fn decode(&mut self, dec: &mut RangeDecoder<'_>) -> i64 {
-        let (g1, g2) = self.guesses();
-        let mut v = None;
-        if let Some((p, len)) = g1 {
-            let hit = dec.decode_bit(&mut self.hit1[(len_bucket(len) << 2 | (self.hits & 3)) & 63]);
-            self.hits = (self.hits << 1) | hit as usize;
-            if hit {
-                v = Some(p);
-            }
-        }
-        if v.is_none() {
-            if let Some(p) = g2 {
-                if dec.decode_bit(&mut self.hit2[(g1.is_some() as usize) << 1 | (self.hits & 1)]) {
-                    v = Some(p);
+        let g = self.guesses();
+        let v = 'decoded: {
+            if g.has1 {
+                let hit = dec.decode_bit(&mut self.hit1[hit1_ctx(g.len, self.hits)]);
+                self.hits = (self.hits << 1) | hit as usize;
+                if hit {
+                    break 'decoded g.p1;
                 }
             }
-        }
-        let v = match v {
-            Some(v) => v,
-            None => {
-                let ctx = self.ctx();
-                self.ints.decode(dec, ctx)
+            if g.has2 && dec.decode_bit(&mut self.hit2[hit2_ctx(g.has1, self.hits)]) {
+                break 'decoded g.p2;
             }
+            let ctx = self.ctx();
+            self.ints.decode(dec, ctx)
         };
         self.update(v);
         v
