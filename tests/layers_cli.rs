@@ -62,7 +62,12 @@ fn encode(src: &Path, dst: &Path, block: &str) {
 }
 
 fn cat_from(file: &Path, layer: u64) -> Output {
-    gcz(&["cat", file.to_str().unwrap(), "--from-layer", &layer.to_string()])
+    gcz(&[
+        "cat",
+        file.to_str().unwrap(),
+        "--from-layer",
+        &layer.to_string(),
+    ])
 }
 
 /// What `gcz send --from-layer` made the emulated printer execute.
@@ -118,9 +123,15 @@ fn check_cat(name: &str, hand: &[(u64, usize)], last: u64) -> (PathBuf, tempfile
     for layer in 0..=last {
         let want = cat_from(&src, layer).stdout;
         assert!(!want.is_empty() || layer == 0);
-        assert!(cat_from(&small, layer).stdout == want, "{name}: layer {layer}");
+        assert!(
+            cat_from(&small, layer).stdout == want,
+            "{name}: layer {layer}"
+        );
         if layer % 7 == 0 {
-            assert!(cat_from(&big, layer).stdout == want, "{name}: layer {layer}");
+            assert!(
+                cat_from(&big, layer).stdout == want,
+                "{name}: layer {layer}"
+            );
         }
     }
     for f in [&src, &big] {
@@ -137,7 +148,11 @@ fn prusaslicer_layer_1_is_the_first_marker() {
     let orig = std::fs::read(testdata(name)).unwrap();
     for layer in [1, 49] {
         let want = cleaned(&orig[line_offset(&orig, [24, 4040][(layer > 1) as usize])..]);
-        assert_eq!(send_from(&testdata(name), layer), want, "plain, layer {layer}");
+        assert_eq!(
+            send_from(&testdata(name), layer),
+            want,
+            "plain, layer {layer}"
+        );
         assert_eq!(send_from(&small, layer), want, ".gcz, layer {layer}");
     }
     let o = gcz(&["info", "--no-blocks", small.to_str().unwrap()]);
@@ -159,7 +174,9 @@ fn slic3r_layer_1_is_the_z_move_before_the_first_extrusion() {
     let o = gcz(&["info", "--no-blocks", small.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
-        text.contains("layers:     33 after the start G-code (layer rule: moves to a new highest Z)"),
+        text.contains(
+            "layers:     33 after the start G-code (layer rule: moves to a new highest Z)"
+        ),
         "{text}"
     );
 }
@@ -175,5 +192,56 @@ fn legacy_gcz_keeps_its_numbering_in_cat_and_send() {
     assert!(o.stdout == orig[at..]);
     assert_eq!(send_from(&legacy, 2), cleaned(&orig[at..]));
     let o = gcz(&["info", "--no-blocks", legacy.to_str().unwrap()]);
-    assert!(String::from_utf8_lossy(&o.stdout).contains("layers:     50 after the start G-code (layer rule: legacy"));
+    assert!(String::from_utf8_lossy(&o.stdout)
+        .contains("layers:     50 after the start G-code (layer rule: legacy"));
+}
+
+/// `gcz from-paths` tags each layer twice (`;LAYER_CHANGE`, `;Z:`,
+/// `;HEIGHT:`, then `;LAYER:n`): one layer change, not two. The PrusaSlicer
+/// sample through to-paths and back has 49 `;LAYER_CHANGE` lines (as
+/// `grep -c` says of the original), so 49 layers, each starting at its
+/// `;LAYER_CHANGE`.
+#[test]
+fn from_paths_output_counts_each_layer_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("p");
+    let back = dir.path().join("back.gcode");
+    let src = testdata("prusa_box10_grid.gcode");
+    let o = gcz(&[
+        "to-paths",
+        "-q",
+        "-o",
+        p.to_str().unwrap(),
+        src.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = gcz(&[
+        "from-paths",
+        "-q",
+        p.to_str().unwrap(),
+        "-o",
+        back.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read(&back).unwrap();
+    let changes: Vec<usize> = text
+        .split_inclusive(|c| *c == b'\n')
+        .scan(0usize, |at, l| {
+            let s = *at;
+            *at += l.len();
+            Some((s, l))
+        })
+        .filter(|(_, l)| l.starts_with(b";LAYER_CHANGE"))
+        .map(|(s, _)| s)
+        .collect();
+    assert_eq!(changes.len(), 49);
+    let z = dir.path().join("back.gcz");
+    encode(&back, &z, "4K");
+    for layer in [1u64, 2, 25, 49] {
+        let want = &text[changes[layer as usize - 1]..];
+        assert!(cat_from(&z, layer).stdout == want, "layer {layer}");
+        assert!(cat_from(&back, layer).stdout == want, "layer {layer}");
+    }
+    let o = gcz(&["info", "--no-blocks", z.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("layers:     49 after"));
 }

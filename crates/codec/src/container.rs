@@ -33,6 +33,10 @@ pub const BLOCK_MID_LINE: u32 = 2;
 /// first line (FORMAT.md section 6), so a decoder reading from block 0 knows
 /// it before the first extruding move that places it.
 pub const BLOCK_LAYER1: u32 = 4;
+/// Block flag (marker-mode files): after the block's first line, the lines
+/// since the last layer marker are all comments or blank, so a marker next
+/// is the same layer change (FORMAT.md section 6).
+pub const BLOCK_MARKER_RUN: u32 = 8;
 
 /// File header `flags`, bits 0-1: the layer rule of the block index
 /// (FORMAT.md sections 2 and 6; see [`crate::layers::mode_from_header_flags`]).

@@ -10,7 +10,8 @@ use xxhash_rust::xxh3::{xxh3_64, Xxh3};
 
 use crate::container::{
     frame_block, index_bytes, BlockHeader, FileHeader, Footer, IndexEntry, StreamEntry,
-    BLOCK_LAYER1, BLOCK_LAYER_START, BLOCK_MID_LINE, HEADER_LEN, SIZE_UNKNOWN, VERSION,
+    BLOCK_LAYER1, BLOCK_LAYER_START, BLOCK_MARKER_RUN, BLOCK_MID_LINE, HEADER_LEN, SIZE_UNKNOWN,
+    VERSION,
 };
 use crate::layers::{
     header_flags_for, LayerMode, LayerRule, LayerTracker, MAX_RULE_LINE, PROBE_BYTES,
@@ -85,6 +86,9 @@ pub struct Encoder<W: Write> {
     mid_line: bool,
     /// Z mode: layer 1 started inside the block being cut (`BLOCK_LAYER1`).
     layer1_inside: bool,
+    /// Marker mode: after the first line of the block being cut, the rule
+    /// is inside a marker run (`BLOCK_MARKER_RUN`).
+    run_after_first: bool,
 }
 
 impl<W: Write> Encoder<W> {
@@ -116,6 +120,7 @@ impl<W: Write> Encoder<W> {
             tracker: LayerTracker::new(LayerRule::LEGACY),
             mid_line: false,
             layer1_inside: false,
+            run_after_first: false,
         })
     }
 
@@ -184,6 +189,7 @@ impl<W: Write> Encoder<W> {
                     }
                     first_z = self.tracker.z();
                 }
+                self.run_after_first = self.tracker.in_marker_run();
                 pos = max.min(buf.len());
                 self.mid_line = true;
                 return (pos, first_layer, first_z, layer_start);
@@ -202,6 +208,9 @@ impl<W: Write> Encoder<W> {
             }
             if self.tracker.layer() == first_layer {
                 first_z = self.tracker.z();
+            }
+            if pos == 0 {
+                self.run_after_first = self.tracker.in_marker_run();
             }
             mid = false;
             pos = end;
@@ -332,6 +341,9 @@ impl<W: Write> Encoder<W> {
             let mut flags = 0;
             if std::mem::take(&mut self.layer1_inside) {
                 flags |= BLOCK_LAYER1;
+            }
+            if std::mem::take(&mut self.run_after_first) {
+                flags |= BLOCK_MARKER_RUN;
             }
             if layer_start {
                 flags |= BLOCK_LAYER_START;

@@ -157,7 +157,14 @@ fn layers_from_index(
             layer1_at: None,
         }
     };
-    let (_, t) = scan_block(rule, h.first_layer, h.first_z, h.decoded_offset, &b.data);
+    let (_, t) = scan_block(
+        rule,
+        h.first_layer,
+        h.first_z,
+        h.flags,
+        h.decoded_offset,
+        &b.data,
+    );
     Ok((generator, t.layer()))
 }
 

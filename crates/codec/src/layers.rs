@@ -12,7 +12,9 @@ pub use gcz_gcode::layers::{
     PROBE_BYTES,
 };
 
-use crate::container::{HEADER_LAYERS_MARKERS, HEADER_LAYERS_MASK, HEADER_LAYERS_Z};
+use crate::container::{
+    BLOCK_MARKER_RUN, HEADER_LAYERS_MARKERS, HEADER_LAYERS_MASK, HEADER_LAYERS_Z,
+};
 
 /// The layer mode a file header's `flags` name. Bits 0-1: 0 = a file written
 /// before the layer bits ([`LayerMode::Legacy`]), 1 = markers, 2 = Z moves;
@@ -45,8 +47,9 @@ pub fn mode_name(mode: LayerMode) -> &'static str {
 
 /// Runs the rule over one decoded block of a file in marker or Z mode,
 /// from the state the block's index entry gives (`first_layer`, `first_z`;
-/// exact in these modes, see [`LayerTracker::resume`]). `decoded_offset`
-/// is the block's offset in the decoded file. The block's first line is not
+/// exact in these modes, see [`LayerTracker::resume`]) and its flags
+/// (`MARKER_RUN`). `decoded_offset` is the block's offset in the decoded
+/// file. The block's first line is not
 /// looked at: whether it starts a layer is the block's `LAYER_START` flag,
 /// and it may be the continuation of a line cut by the block before
 /// (`MID_LINE`). Returns the offsets (in the block) of the other lines that
@@ -58,10 +61,12 @@ pub fn scan_block(
     rule: LayerRule,
     first_layer: u64,
     first_z: f64,
+    flags: u32,
     decoded_offset: u64,
     data: &[u8],
 ) -> (Vec<usize>, LayerTracker) {
-    let mut t = LayerTracker::resume(rule, first_layer, first_z);
+    let mut t = LayerTracker::resume(rule, first_layer, first_z)
+        .with_marker_run(flags & BLOCK_MARKER_RUN != 0);
     let mut starts = Vec::new();
     let mut pos = match memchr::memchr(b'\n', data) {
         Some(i) => i + 1,
@@ -96,16 +101,21 @@ mod tests {
         // A block that starts with a marker (its LAYER_START line, counted
         // in first_layer = 4): only the second marker is a start inside it.
         let data = b";LAYER_CHANGE\nG1 Z.4\n;LAYER_CHANGE\nG1 Z.6";
-        let (s, t) = scan_block(LayerRule::MARKERS, 4, 0.4, 1000, data);
+        let (s, t) = scan_block(LayerRule::MARKERS, 4, 0.4, BLOCK_MARKER_RUN, 1000, data);
         assert_eq!(s, vec![21]);
         assert_eq!((t.layer(), t.z()), (5, 0.6));
+        // A block that starts at ";LAYER_CHANGE" (MARKER_RUN after it):
+        // the ";LAYER:4" right after is the same layer change.
+        let data = b";LAYER_CHANGE\n;LAYER:4\nG1 Z.4\n;LAYER:5\n";
+        let (s, _) = scan_block(LayerRule::MARKERS, 5, 0.4, BLOCK_MARKER_RUN, 0, data);
+        assert_eq!(s, vec![30]);
         // Z mode from the block's layer and Z: 0.5 is above 0.4; 0.45 is
         // not above 0.5.
         let z = LayerRule {
             mode: LayerMode::ZMoves,
             layer1_at: Some(3),
         };
-        let (s, t) = scan_block(z, 2, 0.4, 1000, b"G1 X1\nG1 Z0.5\nG1 Z0.45\n");
+        let (s, t) = scan_block(z, 2, 0.4, 0, 1000, b"G1 X1\nG1 Z0.5\nG1 Z0.45\n");
         assert_eq!(s, vec![6]);
         assert_eq!(t.layer(), 3);
         // Layer 0 of a Z-mode file whose layer 1 starts at byte 1009 of the
@@ -115,7 +125,7 @@ mod tests {
             mode: LayerMode::ZMoves,
             layer1_at: Some(1009),
         };
-        let (s, t) = scan_block(z, 0, f64::NAN, 1000, b"G1 Z5\nM1\nG1 Z2\nG1 Z.3\n");
+        let (s, t) = scan_block(z, 0, f64::NAN, 0, 1000, b"G1 Z5\nM1\nG1 Z2\nG1 Z.3\n");
         assert_eq!(s, vec![9]);
         assert_eq!((t.layer(), t.z()), (1, 2.0));
     }

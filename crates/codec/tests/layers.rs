@@ -2,7 +2,9 @@
 //! run over the whole original, at any block size, and the streaming
 //! encoder (any read sizes) writes the same file as the whole-buffer one.
 
-use gcz_codec::container::{FileHeader, BLOCK_LAYER1, BLOCK_LAYER_START, BLOCK_MID_LINE};
+use gcz_codec::container::{
+    FileHeader, BLOCK_LAYER1, BLOCK_LAYER_START, BLOCK_MARKER_RUN, BLOCK_MID_LINE,
+};
 use gcz_codec::layers::{mode_from_header_flags, LayerMode, LayerRule, LayerTracker};
 use gcz_codec::{encode, encode_reader, read_index, EncodeOptions, Limits, ModelChoice};
 use proptest::prelude::*;
@@ -13,15 +15,16 @@ fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// For every line of `data`: (start offset, layer of the line, started a layer).
-fn line_layers(data: &[u8]) -> (LayerRule, Vec<(u64, u64, bool)>) {
+/// For every line of `data`: (start offset, layer of the line, started a
+/// layer, in a marker run after it).
+fn line_layers(data: &[u8]) -> (LayerRule, Vec<(u64, u64, bool, bool)>) {
     let rule = LayerRule::detect(data, true);
     let mut t = LayerTracker::new(rule);
     let mut off = 0u64;
     let mut v = Vec::new();
     for l in data.split_inclusive(|&c| c == b'\n') {
         let s = t.feed(off, l);
-        v.push((off, t.layer(), s));
+        v.push((off, t.layer(), s, t.in_marker_run()));
         off += l.len() as u64;
     }
     (rule, v)
@@ -58,7 +61,12 @@ fn check_index_with(data: &[u8], block_size: usize, model: ModelChoice) {
         );
         // The line holding the block's first byte.
         let i = lines.partition_point(|l| l.0 <= e.decoded_offset) - 1;
-        let (start, layer, started) = lines[i];
+        let (start, layer, started, run) = lines[i];
+        assert_eq!(
+            e.flags & BLOCK_MARKER_RUN != 0,
+            run,
+            "block {n} (block size {block_size})"
+        );
         assert_eq!(
             u64::from(e.first_layer),
             layer,
@@ -227,6 +235,7 @@ fn streaming_encoder_sees_the_probe_window() {
 fn gcode_line() -> impl Strategy<Value = String> {
     prop_oneof![
         Just(";LAYER_CHANGE\n".to_string()),
+        Just(";LAYER:3\n".to_string()),
         Just(";Z:0.4\n".to_string()),
         (0u32..60).prop_map(|z| format!("G1 Z{}\n", z as f64 / 10.0)),
         Just("G1 X1 Y1 E1\n".to_string()),

@@ -6,9 +6,13 @@
 //! * A file is in **marker mode** ([`LayerMode::Markers`]) if one of its
 //!   lines that end within the first [`PROBE_BYTES`] bytes is a slicer layer
 //!   marker ([`is_marker`]: `;LAYER_CHANGE`, `;LAYER:n`, `;LAYER_START`,
-//!   `; layer n`, BambuStudio's `; CHANGE_LAYER`). Then exactly the marker
-//!   lines start layers, anywhere in the file; Z moves never do (so the
-//!   start G-code's Z lift is layer 0, and z-hops are not layers). The
+//!   `; layer n`, BambuStudio's `; CHANGE_LAYER`). Then the marker lines
+//!   start layers, anywhere in the file; Z moves never do (so the start
+//!   G-code's Z lift is layer 0, and z-hops are not layers). A marker that
+//!   follows another one with only comment or blank lines between them is
+//!   the same layer change (gcz's own paths writer tags a layer with
+//!   `;LAYER_CHANGE` ... `;LAYER:n`; user layer-change macros add `; layer
+//!   5 of 40` after the slicer's tag). The
 //!   layer's Z is the first `;Z:z` / `; Z_HEIGHT: z` comment or `G0`/`G1`
 //!   Z word after the marker.
 //! * Otherwise the file is in **Z mode** ([`LayerMode::ZMoves`]). Layer 1
@@ -148,6 +152,12 @@ fn is_old_marker(rest: &[u8]) -> bool {
 
 fn is_legacy_marker(line: &[u8]) -> bool {
     marker_body(line).is_some_and(is_old_marker)
+}
+
+/// A line with nothing but blanks and a `;` comment (or nothing at all).
+fn is_comment_or_blank(line: &[u8]) -> bool {
+    let t = trim_start(line);
+    t.first().is_none_or(|c| matches!(c, b';' | b'\n' | b'\r'))
 }
 
 fn trim_start(s: &[u8]) -> &[u8] {
@@ -351,6 +361,8 @@ pub struct LayerTracker {
     seen_marker: bool,
     /// Markers/Legacy: the layer's Z is still to come.
     z_pending: bool,
+    /// Markers: only comment or blank lines since the last marker.
+    marker_run: bool,
 }
 
 impl LayerTracker {
@@ -363,6 +375,7 @@ impl LayerTracker {
             max_z: f64::NEG_INFINITY,
             seen_marker: false,
             z_pending: false,
+            marker_run: false,
         }
     }
 
@@ -392,6 +405,21 @@ impl LayerTracker {
         t
     }
 
+    /// Marker mode: whether the last lines were a marker and then only
+    /// comment or blank lines (a marker now would not start a layer). A
+    /// `.gcz` block records it (block flag `MARKER_RUN`) for the state after
+    /// its first line.
+    pub fn in_marker_run(&self) -> bool {
+        self.marker_run
+    }
+
+    /// Sets [`LayerTracker::in_marker_run`] (after [`LayerTracker::resume`]
+    /// at a block whose flag says so).
+    pub fn with_marker_run(mut self, in_run: bool) -> Self {
+        self.marker_run = in_run && self.rule.mode == LayerMode::Markers;
+        self
+    }
+
     /// The rule this tracker applies.
     pub fn rule(&self) -> LayerRule {
         self.rule
@@ -419,7 +447,7 @@ impl LayerTracker {
                     && matches!(move_z(line), Some(z) if z > self.max_z + Z_EPS && z.is_finite())
             }
             _ if line.len() > MAX_RULE_LINE => false,
-            LayerMode::Markers => is_marker(line),
+            LayerMode::Markers => !self.marker_run && is_marker(line),
             LayerMode::ZMoves => {
                 if self.layer == 0 {
                     return self.rule.layer1_at == Some(offset);
@@ -437,10 +465,17 @@ impl LayerTracker {
             _ if line.len() > MAX_RULE_LINE => false,
             LayerMode::Markers => {
                 if is_marker(line) {
+                    if self.marker_run {
+                        return false;
+                    }
+                    self.marker_run = true;
                     self.layer += 1;
                     self.z = f64::NAN;
                     self.z_pending = true;
                     return true;
+                }
+                if !is_comment_or_blank(line) {
+                    self.marker_run = false;
                 }
                 if self.z_pending {
                     if let Some(z) = z_comment(line).or_else(|| move_z(line)) {
@@ -628,6 +663,30 @@ mod tests {
     }
 
     #[test]
+    fn doubled_markers_are_one_layer_change() {
+        // gcz from-paths: ";LAYER_CHANGE", ";Z:", ";HEIGHT:", ";LAYER:n".
+        let src = b";LAYER_CHANGE\n;Z:0.2\n\n;LAYER:0\nG1 Z.2\n;LAYER_CHANGE\n;LAYER:1\nG1 Z.4\n;LAYER:2\n";
+        // By hand: 14 + 7 + 1 + 9 + 7 = 38 (second ";LAYER_CHANGE"), then
+        // 38 + 14 + 9 + 7 = 68 (";LAYER:2", after a move).
+        assert_eq!(starts(LayerRule::MARKERS, src), vec![(1, 0), (2, 38), (3, 68)]);
+        let mut t = LayerTracker::new(LayerRule::MARKERS);
+        t.feed(0, b";LAYER_CHANGE\n");
+        assert!(t.in_marker_run());
+        t.feed(14, b"  ; note\r\n");
+        assert!(t.in_marker_run());
+        t.feed(25, b"M117 hi\n");
+        assert!(!t.in_marker_run());
+        let r = LayerTracker::resume(LayerRule::MARKERS, 3, 0.2).with_marker_run(true);
+        assert!(!r.starts_layer(0, b";LAYER:3\n"));
+        // Z mode and legacy have no runs.
+        let z = LayerRule {
+            mode: LayerMode::ZMoves,
+            layer1_at: None,
+        };
+        assert!(!LayerTracker::new(z).with_marker_run(true).in_marker_run());
+    }
+
+    #[test]
     fn legacy_rule_is_the_old_one() {
         // Before the first marker a rising Z move starts a layer.
         let src = b"G1 Z5\n;LAYER_CHANGE\nG1 Z.2\n;LAYER_CHANGE\n; CHANGE_LAYER\n";
@@ -635,10 +694,9 @@ mod tests {
             starts(LayerRule::LEGACY, src),
             vec![(1, 0), (2, 6), (3, 27)]
         );
-        assert_eq!(
-            starts(LayerRule::MARKERS, src),
-            vec![(1, 6), (2, 27), (3, 41)]
-        );
+        // Marker mode: "; CHANGE_LAYER" right after ";LAYER_CHANGE" is the
+        // same layer change (legacy does not know "; CHANGE_LAYER").
+        assert_eq!(starts(LayerRule::MARKERS, src), vec![(1, 6), (2, 27)]);
     }
 
     #[test]
@@ -702,13 +760,14 @@ mod tests {
             prop_assert_eq!(p.finish(true), whole);
         }
 
-        /// Resuming from any line with the layer and Z reached there gives
-        /// the same later starts (marker and Z mode).
+        /// Resuming from any line with the layer, Z and marker run reached
+        /// there gives the same later starts (marker and Z mode).
         #[test]
         fn resume_anywhere(
             lines in proptest::collection::vec(prop_oneof![
                 Just(";LAYER_CHANGE\n".to_string()),
                 Just(";Z:0.4\n".to_string()),
+                Just(";LAYER:7\n".to_string()),
                 (0u32..40).prop_map(|z| format!("G1 Z{}\n", z as f64 / 10.0)),
                 Just("G1 X1 Y1 E1\n".to_string()),
                 Just("G1 X2 Y1\n".to_string()),
@@ -727,7 +786,8 @@ mod tests {
                 off += l.len() as u64;
             }
             let off_at = off;
-            let mut r = LayerTracker::resume(rule, t.layer(), t.z());
+            let mut r =
+                LayerTracker::resume(rule, t.layer(), t.z()).with_marker_run(t.in_marker_run());
             let mut tail = Vec::new();
             for l in &ls[at..] {
                 if r.feed(off, l) {

@@ -50,7 +50,15 @@ impl BlockLayers {
 /// not [`gcz_codec::layers::LayerMode::Legacy`]); exact.
 pub fn exact_block_layers(rule: LayerRule, h: &BlockHeader, data: &[u8]) -> BlockLayers {
     BlockLayers {
-        starts: scan_block(rule, h.first_layer, h.first_z, h.decoded_offset, data).0,
+        starts: scan_block(
+            rule,
+            h.first_layer,
+            h.first_z,
+            h.flags,
+            h.decoded_offset,
+            data,
+        )
+        .0,
     }
 }
 

@@ -4,7 +4,8 @@
 //! The layer rule as written there: the first 2 MiB (the probe) decide the
 //! mode. With a marker comment in it (`;LAYER_CHANGE`, `;LAYER:n`,
 //! `;LAYER_START`, `; CHANGE_LAYER`, `; layer n`), exactly the marker lines
-//! start layers. Without, layer 1 starts at the last G0/G1 line with a Z
+//! start layers (one per run of markers separated only by comment or blank
+//! lines). Without, layer 1 starts at the last G0/G1 line with a Z
 //! word before the first extruding XY move (E rises while X or Y changes),
 //! or at that move if no Z line precedes it (no extruding move in the
 //! probe: layer 0 only); later, a G0/G1 Z above every Z since layer 1
@@ -147,11 +148,21 @@ fn expected_layer_starts(orig: &[u8]) -> Vec<usize> {
     }
     let probe = |p: usize, l: &[u8]| p + l.len() <= PROBE;
     if lines.iter().any(|&(p, l)| probe(p, l) && is_marker(l)) {
-        return lines
-            .iter()
-            .filter(|(_, l)| is_marker(l))
-            .map(|(p, _)| *p)
-            .collect();
+        // A marker after a marker and only comment/blank lines is the same
+        // layer change.
+        let mut starts = Vec::new();
+        let mut run = false;
+        for &(p, l) in &lines {
+            if is_marker(l) {
+                if !run {
+                    starts.push(p);
+                }
+                run = true;
+            } else if !matches!(trim(l).first(), None | Some(b';' | b'\r' | b'\n')) {
+                run = false;
+            }
+        }
+        return starts;
     }
     let mut ex = Extrusion::default();
     let mut last_z = None;
