@@ -119,7 +119,7 @@ pub struct Graph {
     /// same walk comes back as the previous layer's, it is known to be a
     /// valid double tracing of this graph without U-turns but forced ones,
     /// and the updater need not check its steps.
-    issued: Mutex<Option<std::sync::Arc<[crate::Step]>>>,
+    issued: Mutex<Option<std::sync::Arc<[NodeId]>>>,
 }
 
 impl Clone for Graph {
@@ -384,14 +384,29 @@ impl Graph {
     }
 
     /// Records `steps` as a walk the updater may trust for this graph (call
-    /// only with walks that passed every guarantee for it).
+    /// only with walks that passed every guarantee for it), as node ids
+    /// with [`NIL`] for a travel (so a walk through a node with that id is
+    /// not recorded).
     pub(crate) fn issue(&self, steps: &[crate::Step]) {
+        if steps.contains(&crate::Step::Node(NIL)) {
+            if let Ok(mut g) = self.issued.lock() {
+                *g = None;
+            }
+            return;
+        }
+        let ids: std::sync::Arc<[NodeId]> = steps
+            .iter()
+            .map(|s| match *s {
+                crate::Step::Node(id) => id,
+                crate::Step::Travel => NIL,
+            })
+            .collect();
         if let Ok(mut g) = self.issued.lock() {
-            *g = Some(steps.into());
+            *g = Some(ids);
         }
     }
     /// The walk last recorded by [`Graph::issue`].
-    pub(crate) fn issued(&self) -> Option<std::sync::Arc<[crate::Step]>> {
+    pub(crate) fn issued(&self) -> Option<std::sync::Arc<[NodeId]>> {
         self.issued.lock().ok().and_then(|g| g.clone())
     }
 
@@ -423,6 +438,19 @@ impl Graph {
             count += 1;
         }
         (comp, count as usize)
+    }
+
+    /// The node with edges nearest to `p` (ties: lowest index): what
+    /// [`Graph::nearest`] gives when every node is accepted.
+    pub(crate) fn nearest_any(&self, p: Point) -> Option<u32> {
+        let mut best = (f64::INFINITY, NIL);
+        for (v, (q, w)) in self.pos.iter().zip(self.adj_start.windows(2)).enumerate() {
+            let d = q.dist2(p);
+            if d < best.0 && w[1] > w[0] {
+                best = (d, v as u32);
+            }
+        }
+        (best.1 != NIL).then_some(best.1)
     }
 
     /// The node with edges nearest to `p` among those accepted by `ok`

@@ -112,6 +112,9 @@ struct Bufs {
     /// Darts per splice node (CSR), see [`Splice::far`] for the coding.
     dstart: Vec<u32>,
     darts: Vec<u32>,
+    /// Far node id of each entry of `darts`.
+    dfar: Vec<NodeId>,
+    fill: Vec<u32>,
     remdeg: Vec<u32>,
     /// Splice number (or NIL, or ABSENT) by node id, for the trusted cut.
     mark: Vec<u32>,
@@ -140,7 +143,7 @@ struct Splice<'a> {
     /// previous walk: then a step from an unchanged node follows an edge
     /// both layers have, and every such edge is traversed exactly twice
     /// (the trusted cut checks that the steps are the issued ones).
-    cert: Option<std::sync::Arc<[Step]>>,
+    cert: Option<std::sync::Arc<[NodeId]>>,
     trusted: bool,
     kept_steps: usize,
     b: Bufs,
@@ -400,7 +403,7 @@ impl<'a> Splice<'a> {
         r
     }
 
-    fn cut_trusted_scan(&mut self, mark: &[u32], cert: &[Step]) -> Option<u32> {
+    fn cut_trusted_scan(&mut self, mark: &[u32], cert: &[NodeId]) -> Option<u32> {
         self.b.runs.clear();
         self.b.closed.clear();
         self.kept_steps = 0;
@@ -417,7 +420,7 @@ impl<'a> Splice<'a> {
     fn cut_trusted_segments(
         &mut self,
         mark: &[u32],
-        cert: &[Step],
+        cert: &[NodeId],
         specials: &mut Vec<(u32, u32)>,
     ) -> Option<u32> {
         let steps = self.steps;
@@ -427,16 +430,19 @@ impl<'a> Splice<'a> {
             specials.clear();
             // the one pass: positions of changed or vanished nodes, and
             // that the walk is the issued one
-            let mut same = true;
-            while let Some(&Step::Node(id)) = steps.get(p) {
-                same &= cert[p] == Step::Node(id);
+            let mut diff = 0u32;
+            for (s, &c) in steps[p..].iter().zip(&cert[p..]) {
+                let Step::Node(id) = *s else { break };
+                diff |= c ^ id;
                 let m = mark.get(id as usize).copied().unwrap_or(ABSENT);
                 if m != NIL {
                     specials.push((p as u32, m));
                 }
                 p += 1;
             }
-            if !same || cert.get(p).is_some_and(|c| *c != Step::Travel) {
+            // (a travel is NIL in the issued copy, which no id of a walk
+            // of the updater's is)
+            if diff != 0 || cert.get(p).is_some_and(|&c| c != NIL) {
                 return Some(NIL);
             }
             let hi = p as u32;
@@ -596,71 +602,83 @@ impl<'a> Splice<'a> {
 
     fn build_darts(&mut self) {
         let m = self.b.node.len();
-        let mut start = vec![0u32; m + 1];
-        for e in &self.b.h_end {
-            start[e[0] as usize + 1] += 1;
-            start[e[1] as usize + 1] += 1;
+        let b = &mut self.b;
+        b.dstart.clear();
+        b.dstart.resize(m + 1, 0);
+        for e in &b.h_end {
+            b.dstart[e[0] as usize + 1] += 1;
+            b.dstart[e[1] as usize + 1] += 1;
         }
-        for r in &self.b.runs {
-            start[r.s as usize + 1] += 1;
-            start[r.t as usize + 1] += 1;
+        for r in &b.runs {
+            b.dstart[r.s as usize + 1] += 1;
+            b.dstart[r.t as usize + 1] += 1;
         }
         for v in 0..m {
-            start[v + 1] += start[v];
+            b.dstart[v + 1] += b.dstart[v];
         }
-        let mut fill = start.clone();
-        let mut darts = vec![0u32; start[m] as usize];
-        let mut remdeg = vec![0u32; m];
-        for (k, e) in self.b.h_end.iter().enumerate() {
+        b.fill.clear();
+        b.fill.extend_from_slice(&b.dstart[..m]);
+        b.darts.clear();
+        b.darts.resize(b.dstart[m] as usize, 0);
+        b.remdeg.clear();
+        b.remdeg.resize(m, 0);
+        for (k, e) in b.h_end.iter().enumerate() {
             for dir in 0..2u32 {
                 let v = e[dir as usize] as usize;
-                darts[fill[v] as usize] = ((k as u32) << 2) | (dir << 1);
-                fill[v] += 1;
-                remdeg[v] += self.b.h_rem[k] as u32;
+                b.darts[b.fill[v] as usize] = ((k as u32) << 2) | (dir << 1);
+                b.fill[v] += 1;
+                b.remdeg[v] += b.h_rem[k] as u32;
             }
         }
-        for (k, r) in self.b.runs.iter().enumerate() {
+        for (k, r) in b.runs.iter().enumerate() {
             for (dir, v) in [(0u32, r.s), (1, r.t)] {
-                darts[fill[v as usize] as usize] = ((k as u32) << 2) | (dir << 1) | 1;
-                fill[v as usize] += 1;
-                remdeg[v as usize] += 1;
+                b.darts[b.fill[v as usize] as usize] = ((k as u32) << 2) | (dir << 1) | 1;
+                b.fill[v as usize] += 1;
+                b.remdeg[v as usize] += 1;
             }
         }
-        self.b.dstart = start;
-        self.b.darts = darts;
-        self.b.remdeg = remdeg;
-        self.b.run_used = vec![false; self.b.runs.len()];
+        b.run_used.clear();
+        b.run_used.resize(b.runs.len(), false);
+        let mut dfar = std::mem::take(&mut self.b.dfar);
+        dfar.clear();
+        dfar.extend(self.b.darts.iter().map(|&d| self.far(d)));
         // the two traversals of a kept edge at a splice node are two runs'
         // ends there with the same far node
-        let mut twin = vec![NIL; 2 * self.b.runs.len()];
+        let mut twin = std::mem::take(&mut self.b.twin);
+        twin.clear();
+        twin.resize(2 * self.b.runs.len(), NIL);
         for c in 0..m {
-            let ds = &self.b.darts[self.b.dstart[c] as usize..self.b.dstart[c + 1] as usize];
-            for (i, &d) in ds.iter().enumerate() {
+            let (lo, hi) = (self.b.dstart[c] as usize, self.b.dstart[c + 1] as usize);
+            for i in lo..hi {
+                let d = self.b.darts[i];
                 if d & 1 == 0 || twin[(d >> 1) as usize] != NIL {
                     continue;
                 }
-                let f = self.far(d);
-                if let Some(&o) = ds[i + 1..]
-                    .iter()
-                    .find(|&&o| o & 1 == 1 && self.far(o) == f)
+                if let Some(j) =
+                    (i + 1..hi).find(|&j| self.b.darts[j] & 1 == 1 && dfar[j] == dfar[i])
                 {
+                    let o = self.b.darts[j];
                     twin[(d >> 1) as usize] = o;
                     twin[(o >> 1) as usize] = d;
                 }
             }
         }
         self.b.twin = twin;
+        self.b.dfar = dfar;
     }
 
     /// The dart to leave `c` by: not towards `avoid` if possible, then one
     /// that leaves an edge with both copies unused; first in order.
     fn choose(&self, c: u32, avoid: [NodeId; 2]) -> Option<u32> {
         let mut best: Option<(u8, u32)> = None;
-        for &d in &self.b.darts
-            [self.b.dstart[c as usize] as usize..self.b.dstart[c as usize + 1] as usize]
-        {
+        let (lo, hi) = (
+            self.b.dstart[c as usize] as usize,
+            self.b.dstart[c as usize + 1] as usize,
+        );
+        for i in lo..hi {
+            let d = self.b.darts[i];
             let Some(fresh) = self.avail(d) else { continue };
-            let f = self.far(d);
+            let f = self.b.dfar[i];
             let rank = (u8::from(f == avoid[0] || f == avoid[1]) << 1) | u8::from(!fresh);
             if rank == 0 {
                 return Some(d);
@@ -997,7 +1015,11 @@ fn assemble(
     };
     let mut steps: Vec<Step> = Vec::with_capacity(4 * g.edge_count() + circuits.len());
     if circuits.len() == 1 {
-        let Some(s) = first_start(start, &|_| true) else {
+        let s = match start {
+            Some(p) => g.nearest_any(p),
+            None => first_start(None, &|_| true),
+        };
+        let Some(s) = s else {
             return Walk::default();
         };
         let c = circuits.into_iter().next().expect("one circuit");
