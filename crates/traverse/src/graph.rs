@@ -446,7 +446,7 @@ impl Graph {
         let mut best = (f64::INFINITY, NIL);
         for (v, (q, w)) in self.pos.iter().zip(self.adj_start.windows(2)).enumerate() {
             let d = q.dist2(p);
-            if d < best.0 && w[1] > w[0] {
+            if (d < best.0 || best.1 == NIL) && w[1] > w[0] {
                 best = (d, v as u32);
             }
         }

@@ -90,6 +90,10 @@ pub struct UpdateStats {
     /// [`Proposed`]: whether the previous walk was the one it issued for
     /// the previous graph (then its steps need no checking).
     pub trusted: bool,
+    /// [`Proposed`]: more than half of the next layer's nodes changed, so
+    /// it was planned from scratch (modified Hierholzer), which is cheaper
+    /// then and gives the same guarantees.
+    pub replanned: bool,
     /// [`ProposedCells`]: cells of the next layer found unchanged.
     pub unchanged_cells: usize,
     /// [`ProposedCells`]: cells of the next layer in all.
@@ -334,6 +338,7 @@ impl Proposed {
             removed_edges: sp.removed_edges,
             repaired: sp.repaired,
             trusted: sp.trusted,
+            replanned: sp.replanned,
             reused_steps: sp.reused_steps,
             subpaths: sp.runs,
             identical: sp.changed_nodes == 0,

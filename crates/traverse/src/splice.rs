@@ -57,6 +57,9 @@ pub(crate) struct SpliceStats {
     pub repaired: bool,
     /// Whether the previous walk was the one issued for the previous graph.
     pub trusted: bool,
+    /// More than half the nodes changed: planned afresh (modified
+    /// Hierholzer) instead.
+    pub replanned: bool,
     /// Closed walks the splice made, and the U-turns at their joins.
     pub circuits: usize,
     pub join_u_turns: usize,
@@ -877,6 +880,18 @@ pub(crate) fn update(
     st.changed_nodes = sp.b.node.len();
     st.added_edges = added.len();
     st.removed_edges = removed;
+    if 2 * st.changed_nodes > n {
+        // most of the layer changed: splicing would cost more than
+        // planning it afresh, which gives the same guarantees
+        st.replanned = true;
+        sp.b.added = added;
+        BUFS.with(|b| *b.borrow_mut() = sp.b);
+        let w = crate::modified_hierholzer::ModifiedHierholzer
+            .plan_report(next, start)
+            .map(|p| p.walk)
+            .unwrap_or_default();
+        return (w, st);
+    }
     let mut used = std::mem::take(&mut sp.b.used);
     used.clear();
     if !sp.trusted {
@@ -1192,6 +1207,34 @@ mod tests {
         assert_eq!(st.changed_nodes, other.node_count());
         assert_eq!(st.reused_steps, 0);
         assert_eq!(st.removed_edges, g.edge_count());
+        // planned afresh: the walk modified Hierholzer gives
+        assert!(st.replanned);
+        assert_eq!(
+            p.walk,
+            crate::modified_hierholzer::ModifiedHierholzer
+                .plan(&other, None)
+                .unwrap()
+        );
+        // with half the layer changed it is still spliced (12 renamed
+        // nodes and their 6 neighbours of 36)
+        let half = Graph::new(
+            g.nodes()
+                .map(|(id, p)| (if p.x < 1.5 { id + 1000 } else { id }, p)),
+            g.edges().map(|(a, b)| {
+                let f = |id: NodeId| {
+                    if g.position(id).unwrap().x < 1.5 {
+                        id + 1000
+                    } else {
+                        id
+                    }
+                };
+                (f(a), f(b))
+            }),
+        )
+        .unwrap();
+        let (p, st) = Proposed.update_report(&g, &w0, &half, None).unwrap();
+        check(&half, &p.walk);
+        assert!(!st.replanned && st.reused_steps > 0, "{st:?}");
     }
 
     #[test]
