@@ -235,11 +235,28 @@ pub fn run(a: Args) -> CliResult {
         let results = run_parallel(&cases, a.threads, a.layer_height, &algs, gfn, repeats)?;
         let wall = t0.elapsed().as_secs_f64();
         let mut all = Vec::new();
+        let mut ratios = Vec::new();
         for reports in results {
             if !a.json {
                 println!("{}", table(&reports));
             }
+            let t = |alg: &str| reports.iter().find(|r| r.algorithm == alg).map(|r| r.plan_s);
+            if let (Some(p), Some(m), Some(r)) = (t("proposed"), t("modified-hierholzer"), reports.first()) {
+                ratios.push((r.case.clone(), p, m));
+            }
             all.extend(reports);
+        }
+        if !a.json && !ratios.is_empty() {
+            println!("planning time, proposed / modified-hierholzer (thread CPU time, fastest of {repeats}):");
+            for (case, p, m) in &ratios {
+                let ratio = if *m > 0.0 { p / m } else { f64::NAN };
+                println!(
+                    "  {case:<24} {:8.2} ms / {:8.2} ms = {ratio:.2}{}",
+                    p * 1e3,
+                    m * 1e3,
+                    if ratio <= 0.5 { "  (<= 0.5)" } else { "" }
+                );
+            }
         }
         if a.json {
             print_reports(&all, true)?;

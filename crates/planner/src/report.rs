@@ -119,7 +119,7 @@ pub fn table(reports: &[RunReport]) -> String {
     s.push_str(&format!(
         "{:<20} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6} {:>8} {:>10}\n",
         "algorithm",
-        "plan[s]",
+        "plan[ms]",
         "gcode KB",
         "corn KB",
         "path KB",
@@ -132,9 +132,9 @@ pub fn table(reports: &[RunReport]) -> String {
     ));
     for r in reports {
         s.push_str(&format!(
-            "{:<20} {:>9.3} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6} {:>8} {:>10.0}\n",
+            "{:<20} {:>9.2} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6} {:>8} {:>10.0}\n",
             r.algorithm,
-            r.plan_s,
+            r.plan_s * 1e3,
             r.gcode_bytes.map(kb).unwrap_or_else(|| "-".into()),
             kb(r.sizes.corners_no_25d),
             kb(r.sizes.paths_no_25d),

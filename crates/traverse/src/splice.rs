@@ -797,13 +797,16 @@ impl<'a> Splice<'a> {
 
     /// The node ids of a circuit (closed) and its avoidable U-turns at the
     /// joins (runs and the steps of the splice have none inside).
-    fn expand(&self, darts: &[u32], out: &mut Vec<NodeId>) -> usize {
+    fn expand(&self, darts: &[u32], out: &mut Vec<Step>) -> usize {
         let Some(&d0) = darts.first() else {
             return 0;
         };
-        out.push(self.g.ids[self.b.node[self.from(d0) as usize] as usize]);
+        out.push(Step::Node(
+            self.g.ids[self.b.node[self.from(d0) as usize] as usize],
+        ));
         let mut uturns = 0;
         let mut prev: Option<u32> = None;
+        let steps = self.steps;
         for &d in darts {
             if let Some(p) = prev {
                 if self.last(p) == self.far(d) && self.g.deg(self.b.node[self.from(d) as usize]) > 1
@@ -814,23 +817,27 @@ impl<'a> Splice<'a> {
             prev = Some(d);
             let k = (d >> 2) as usize;
             if d & 1 == 0 {
-                out.push(self.g.ids[self.b.node[self.to(d) as usize] as usize]);
+                out.push(Step::Node(
+                    self.g.ids[self.b.node[self.to(d) as usize] as usize],
+                ));
                 continue;
             }
             let r = &self.b.runs[k];
-            let seq = |x: (u32, u32)| (x.0..=x.1).map(|q| id_at(self.steps, q));
+            // positions x.0 + 1 ..= x.1, forwards or backwards
+            let part = |x: (u32, u32)| &steps[x.0 as usize + 1..=x.1 as usize];
+            let back = |x: (u32, u32)| &steps[x.0 as usize..x.1 as usize];
             if d & 2 == 0 {
-                out.extend(seq(r.a).skip(1));
+                out.extend_from_slice(part(r.a));
                 if let Some(b) = r.b {
-                    out.extend(seq(b).skip(1));
+                    out.extend_from_slice(part(b));
                 }
             } else {
                 match r.b {
                     Some(b) => {
-                        out.extend(seq(b).rev().skip(1));
-                        out.extend(seq(r.a).rev().skip(1));
+                        out.extend(back(b).iter().rev());
+                        out.extend(back(r.a).iter().rev());
                     }
-                    None => out.extend(seq(r.a).rev().skip(1)),
+                    None => out.extend(back(r.a).iter().rev()),
                 }
             }
         }
@@ -988,7 +995,7 @@ pub(crate) fn update(
             continue;
         }
         let darts = sp.circuit(s);
-        let mut ids = Vec::new();
+        let mut ids = Vec::with_capacity(2 * next.edge_count() + 1);
         let u = sp.expand(&darts, &mut ids);
         st.circuits += 1;
         st.join_u_turns += u;
@@ -1007,8 +1014,9 @@ pub(crate) fn update(
 
 /// A closed walk of one island, before it is re-started.
 enum Circuit {
-    /// Node ids, and the avoidable U-turns at the splice's joins.
-    Ids(Vec<NodeId>, usize),
+    /// Its steps (nodes only), and the avoidable U-turns at the splice's
+    /// joins.
+    Ids(Vec<Step>, usize),
     /// Positions `[lo, hi)` of the previous walk, kept whole.
     Kept(u32, u32),
 }
@@ -1047,7 +1055,10 @@ fn assemble(
     by_comp.resize_with(ncomp, Vec::new);
     for c in circuits {
         let first = match &c {
-            Circuit::Ids(ids, _) => ids.first().copied(),
+            Circuit::Ids(ids, _) => match ids.first() {
+                Some(&Step::Node(id)) => Some(id),
+                _ => None,
+            },
             Circuit::Kept(lo, _) => Some(id_at(steps_prev, *lo)),
         };
         let Some(v) = first.and_then(|id| g.index_of(id)) else {
@@ -1094,15 +1105,20 @@ fn assemble(
     Walk { steps }
 }
 
-fn circuit_ids(steps_prev: &[Step], c: Circuit) -> (Vec<NodeId>, usize) {
+fn circuit_ids(steps_prev: &[Step], c: Circuit) -> (Vec<Step>, usize) {
     match c {
         Circuit::Ids(ids, u) => (ids, u),
-        Circuit::Kept(lo, hi) => ((lo..hi).map(|q| id_at(steps_prev, q)).collect(), 0),
+        Circuit::Kept(lo, hi) => (steps_prev[lo as usize..hi as usize].to_vec(), 0),
     }
 }
 
-fn to_idx(g: &Graph, c: &[NodeId]) -> Vec<u32> {
-    c.iter().map(|&id| g.index_of(id).unwrap_or(0)).collect()
+fn to_idx(g: &Graph, c: &[Step]) -> Vec<u32> {
+    c.iter()
+        .map(|s| match *s {
+            Step::Node(id) => g.index_of(id).unwrap_or(0),
+            Step::Travel => 0,
+        })
+        .collect()
 }
 
 /// Appends one island's circuit re-started at node `s` (internal index),
@@ -1138,9 +1154,10 @@ fn restart(
     }
     let (mut ids, uturns) = circuit_ids(steps_prev, c);
     if uturns == 0 {
-        if let Some(i) = rotation_point(&mut ids, sid, leaf) {
-            out.extend(ids[i..].iter().map(|&id| Step::Node(id)));
-            out.extend(ids[1..=i].iter().map(|&id| Step::Node(id)));
+        let leaf_step = |x: Step| matches!(x, Step::Node(id) if leaf(id));
+        if let Some(i) = rotation_point(&mut ids, Step::Node(sid), leaf_step) {
+            out.extend_from_slice(&ids[i..]);
+            out.extend_from_slice(&ids[1..=i]);
             return;
         }
     }

@@ -324,7 +324,11 @@ pub(crate) fn rotate_closed(
 /// new U-turn (the walk may first be changed in place so that its
 /// end-to-start join is no U-turn); None when `s` is absent or the join
 /// cannot be fixed.
-pub(crate) fn rotation_point(seq: &mut [u32], s: u32, leaf: impl Fn(u32) -> bool) -> Option<usize> {
+pub(crate) fn rotation_point<T: Copy + PartialEq>(
+    seq: &mut [T],
+    s: T,
+    leaf: impl Fn(T) -> bool,
+) -> Option<usize> {
     let n = seq.len();
     if n < 3 || seq[0] != seq[n - 1] {
         return None;
