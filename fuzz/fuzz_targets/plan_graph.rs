@@ -1,10 +1,12 @@
 //! Fuzz `gcz plan-graph`'s path: arbitrary bytes as graph JSON, then every
-//! algorithm, and the proposed updater from each walk to the same graph.
-//! Nothing may panic, and every walk must validate.
+//! algorithm, and the proposed updaters (incremental and cell test) from
+//! each walk to the same graph, and once more from the incremental one's
+//! own walk (the trusted path). Nothing may panic, and every walk must
+//! validate.
 #![no_main]
 
 use gcz_traverse::json::parse_graph;
-use gcz_traverse::proposed::Proposed;
+use gcz_traverse::proposed::{Proposed, ProposedCells};
 use gcz_traverse::{by_name, validate, LayerUpdater, ALGORITHMS};
 use libfuzzer_sys::fuzz_target;
 
@@ -18,5 +20,9 @@ fuzz_target!(|data: &[u8]| {
         validate(&g, &w).unwrap();
         let w2 = Proposed.update(&g, &w, &g, None).unwrap();
         validate(&g, &w2).unwrap();
+        let w3 = Proposed.update(&g, &w2, &g, None).unwrap();
+        validate(&g, &w3).unwrap();
+        let w4 = ProposedCells.update(&g, &w, &g, None).unwrap();
+        validate(&g, &w4).unwrap();
     }
 });

@@ -79,7 +79,8 @@ pub struct ProposedCells;
 /// What an update reused.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct UpdateStats {
-    /// [`Proposed`]: nodes at an edge only one of the layers has.
+    /// [`Proposed`]: nodes at an edge only one of the layers has (counted
+    /// until more than half the nodes are, when the layer is replanned).
     pub changed_nodes: usize,
     /// [`Proposed`]: edges of the next layer the previous lacks, and the
     /// other way round.
@@ -522,8 +523,10 @@ mod tests {
         validate(&l1, &p.walk).unwrap();
         assert_eq!(metrics(&l1, &p.walk).u_turns, 0);
         assert_eq!(metrics(&l1, &p.walk).fast_travels, 0);
-        assert_eq!(st.changed_nodes, 5);
-        assert_eq!((st.added_edges, st.removed_edges), (5, 2));
+        // (the diff stops counting once more than half the nodes changed;
+        // the layer is then planned afresh)
+        assert!(st.replanned);
+        assert!(st.changed_nodes > 3);
     }
 
     #[test]

@@ -186,6 +186,7 @@ impl<'a> Splice<'a> {
             if x == y {
                 i += 1;
                 j += 1;
+                continue;
             } else if x < y {
                 self.removed_edge(x);
                 removed += 1;
@@ -193,6 +194,10 @@ impl<'a> Splice<'a> {
             } else {
                 self.added_edge(y, added);
                 j += 1;
+            }
+            if 2 * self.b.node.len() > self.g.node_count() {
+                // the layer will be planned afresh: the rest does not matter
+                return removed;
             }
         }
         for &x in &pk[i..] {
@@ -1221,9 +1226,8 @@ mod tests {
         .unwrap();
         let (p, st) = Proposed.update_report(&g, &w0, &other, None).unwrap();
         check(&other, &p.walk);
-        assert_eq!(st.changed_nodes, other.node_count());
+        assert!(2 * st.changed_nodes > other.node_count());
         assert_eq!(st.reused_steps, 0);
-        assert_eq!(st.removed_edges, g.edge_count());
         // planned afresh: the walk modified Hierholzer gives
         assert!(st.replanned);
         assert_eq!(
