@@ -63,12 +63,14 @@ pub struct EncodeStats {
     pub encoded_size: u64,
     pub blocks: u64,
     pub lines: u64,
+    /// The last layer's number (FORMAT.md section 6: layers after the start
+    /// G-code).
     pub layers: u64,
 }
 
-/// A streaming encoder writing a `.gcz` to `W`. Feed it whole blocks with
-/// [`Encoder::push_block`] (or let [`encode_reader`] cut them), then call
-/// [`Encoder::finish`].
+/// A streaming encoder writing a `.gcz` to `W`, driven by [`encode_to`] (a
+/// whole buffer) and [`encode_reader`] (a stream), which cut the input into
+/// blocks; [`Encoder::finish`] writes the index and footer.
 pub struct Encoder<W: Write> {
     w: W,
     opts: EncodeOptions,
