@@ -293,6 +293,13 @@ pub struct Layer {
 /// when an **extruding move in X/Y** happens at a Z different from the
 /// current layer's Z. Travel moves (z-hops) and extrude-only moves
 /// (unretracts at a hopped Z) never start a layer.
+///
+/// This reports the heights at which a file prints (geometry, as the paths
+/// converter needs it), one event per extruding move at a new height. The
+/// layer *numbering* every gcz tool shares (`.gcz` index, `gcz cat`/`gcz
+/// send --from-layer`, `gcz info`) is [`crate::layers`]: it starts layers
+/// at lines a resuming printer can start from, with layer 0 for the start
+/// G-code.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LayerTracker {
     current: Option<Layer>,
