@@ -668,7 +668,10 @@ mod tests {
         let src = b";LAYER_CHANGE\n;Z:0.2\n\n;LAYER:0\nG1 Z.2\n;LAYER_CHANGE\n;LAYER:1\nG1 Z.4\n;LAYER:2\n";
         // By hand: 14 + 7 + 1 + 9 + 7 = 38 (second ";LAYER_CHANGE"), then
         // 38 + 14 + 9 + 7 = 68 (";LAYER:2", after a move).
-        assert_eq!(starts(LayerRule::MARKERS, src), vec![(1, 0), (2, 38), (3, 68)]);
+        assert_eq!(
+            starts(LayerRule::MARKERS, src),
+            vec![(1, 0), (2, 38), (3, 68)]
+        );
         let mut t = LayerTracker::new(LayerRule::MARKERS);
         t.feed(0, b";LAYER_CHANGE\n");
         assert!(t.in_marker_run());
@@ -732,6 +735,25 @@ mod tests {
     }
 
     proptest! {
+        /// Arbitrary bytes: no panic, layers never go down, and
+        /// `starts_layer` predicts `feed` (all modes).
+        #[test]
+        fn any_bytes(data in proptest::collection::vec(any::<u8>(), 0..3000)) {
+            let rule = LayerRule::detect(&data, true);
+            for r in [rule, LayerRule::LEGACY, LayerRule::MARKERS] {
+                let mut t = LayerTracker::new(r);
+                let mut off = 0u64;
+                let mut last = 0;
+                for l in data.split_inclusive(|&c| c == b'\n') {
+                    let peek = t.starts_layer(off, l);
+                    prop_assert_eq!(peek, t.feed(off, l));
+                    prop_assert!(t.layer() >= last);
+                    last = t.layer();
+                    off += l.len() as u64;
+                }
+            }
+        }
+
         /// The probe gives the same rule however the bytes are split.
         #[test]
         fn probe_is_split_invariant(
