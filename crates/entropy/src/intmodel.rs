@@ -77,11 +77,20 @@ impl Ctx {
             k = (31 + dec.decode_direct(6) as u32).min(63);
         }
         let mut mag = 1u64;
+        // Both candidates for the second mantissa bit's model are read
+        // before the first bit is decided.
+        let ku = k as usize & 63;
+        let (p1, p2_0, p2_1) = (
+            self.m1[ku].p0(),
+            self.m2[(2 * ku) & 127].p0(),
+            self.m2[(2 * ku + 1) & 127].p0(),
+        );
         if k >= 1 {
-            let b1 = dec.decode_bit(&mut self.m1[k as usize & 63]);
+            let b1 = dec.decode_bit_p0(&mut self.m1[ku], p1);
             mag = (mag << 1) | b1 as u64;
             if k >= 2 {
-                let b2 = dec.decode_bit(&mut self.m2[(2 * k as usize + b1 as usize) & 127]);
+                let p2 = if b1 { p2_1 } else { p2_0 };
+                let b2 = dec.decode_bit_p0(&mut self.m2[(2 * ku + b1 as usize) & 127], p2);
                 mag = (mag << 1) | b2 as u64;
                 if k > CODED_MANTISSA_BITS {
                     let n = k - CODED_MANTISSA_BITS;

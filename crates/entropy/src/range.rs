@@ -310,6 +310,28 @@ impl<'a> RangeDecoder<'a> {
         }
     }
 
+    /// Normalisation without a data-dependent branch (used after raw bits,
+    /// where whether one or two bytes are needed is unpredictable; measured
+    /// slower than the branch after binary decisions): shifts in 0, 1 or 2
+    /// bytes as the leading zeros of `range` say. Needs `range >= 2^8`
+    /// (true after any decision or raw chunk of at most 16 bits).
+    #[inline(always)]
+    fn normalize_unpredictable(&mut self) {
+        if let Some(&[b0, b1]) = self.buf.get(self.pos..self.pos + 2) {
+            let nbytes = self.range.leading_zeros() / 8;
+            let sh = nbytes * 8;
+            let w = (b0 as u32) << 8 | b1 as u32;
+            self.range <<= sh;
+            self.code = (self.code << sh) | (w >> (16 - sh));
+            self.pos += nbytes as usize;
+        } else {
+            while self.range < TOP {
+                self.range <<= 8;
+                self.code = (self.code << 8) | self.next_byte();
+            }
+        }
+    }
+
     /// Decides one bit of probability `p0` (of a 0, scaled to `2^15`) and
     /// normalises. The model update is the caller's.
     #[inline(always)]
@@ -320,6 +342,16 @@ impl<'a> RangeDecoder<'a> {
         self.code = self.code.wrapping_sub(bound & mask);
         self.range = select_unpredictable(bit, self.range - bound, bound);
         self.normalize();
+        bit
+    }
+
+    /// [`decode_bit`](Self::decode_bit) with `m.p0()` read earlier by the
+    /// caller (to keep that load off the dependency chain).
+    #[inline(always)]
+    pub(crate) fn decode_bit_p0(&mut self, m: &mut BitModel, p0: u32) -> bool {
+        debug_assert_eq!(p0, m.p0());
+        let bit = self.decide(p0);
+        m.update(bit);
         bit
     }
 
@@ -374,7 +406,7 @@ impl<'a> RangeDecoder<'a> {
             }
             self.code = self.code.wrapping_sub(c.wrapping_mul(self.range));
             v = (v << n) | c as u64;
-            self.normalize();
+            self.normalize_unpredictable();
         }
         v
     }

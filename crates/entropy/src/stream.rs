@@ -407,6 +407,14 @@ impl IntStreamModel {
         }
     }
 
+    /// Reserves match history for `n` more values (8 bytes each), so that
+    /// coding a stream of known length does not reallocate it. Optional.
+    pub fn reserve(&mut self, n: usize) {
+        if let Some(m) = self.mm.as_mut() {
+            m.reserve(n);
+        }
+    }
+
     /// Forgets everything learned (as if new) but keeps the allocations, for
     /// reuse across blocks.
     pub fn reset(&mut self) {
@@ -516,6 +524,7 @@ impl IntStreamModel {
 pub fn encode_ints_adaptive_with(values: &[i64], c: StreamConfig) -> Vec<u8> {
     let mut enc = RangeEncoder::with_capacity(values.len() + 16);
     let mut model = IntStreamModel::with_config(c);
+    model.reserve(values.len());
     for &v in values {
         model.encode(&mut enc, v);
     }
@@ -536,6 +545,8 @@ pub fn encode_ints_adaptive(values: &[i64]) -> Vec<u8> {
 pub fn decode_ints_adaptive(buf: &[u8], n: usize, out: &mut Vec<i64>) -> Result<(), crate::Error> {
     let mut dec = RangeDecoder::new(buf)?;
     let mut model = IntStreamModel::new();
+    // Bounded by the caller's `n`, like `out`.
+    model.reserve(n);
     let start = out.len();
     out.reserve(n);
     for _ in 0..n {
