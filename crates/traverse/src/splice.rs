@@ -124,6 +124,9 @@ struct Bufs {
     specials: Vec<(u32, u32)>,
     used: Vec<u8>,
     added: Vec<[u32; 2]>,
+    /// The diff's keys only the previous / the next layer has.
+    gone: Vec<u64>,
+    new: Vec<u64>,
     /// The splice's circuit entries: node, dart out, links; pending
     /// entries; a subwalk.
     enode: Vec<u32>,
@@ -165,48 +168,42 @@ impl<'a> Splice<'a> {
     fn diff(&mut self, prev: &Graph, added: &mut Vec<[u32; 2]>) -> usize {
         let (pk, nk) = (&prev.keys[..], &self.g.keys[..]);
         added.clear();
-        let mut removed = 0;
-        let (mut i, mut j) = (0, 0);
+        // the merge, without branches on the keys: each step writes both
+        // keys and keeps the one that is missing on the other side
+        let mut gone = std::mem::take(&mut self.b.gone);
+        let mut new = std::mem::take(&mut self.b.new);
+        gone.clear();
+        gone.resize(pk.len() + 1, 0);
+        new.clear();
+        new.resize(nk.len() + 1, 0);
+        let (mut i, mut j, mut ng, mut nn) = (0, 0, 0, 0);
         while i < pk.len() && j < nk.len() {
-            // skip equal stretches eight keys at a time
-            while i + 8 <= pk.len()
-                && j + 8 <= nk.len()
-                && pk[i..i + 8]
-                    .iter()
-                    .zip(&nk[j..j + 8])
-                    .fold(0, |acc, (a, b)| acc | (a ^ b))
-                    == 0
-            {
-                i += 8;
-                j += 8;
-            }
-            let (Some(&x), Some(&y)) = (pk.get(i), nk.get(j)) else {
-                break;
-            };
-            if x == y {
-                i += 1;
-                j += 1;
-                continue;
-            } else if x < y {
-                self.removed_edge(x);
-                removed += 1;
-                i += 1;
-            } else {
-                self.added_edge(y, added);
-                j += 1;
-            }
-            if 2 * self.b.node.len() > self.g.node_count() {
-                // the layer will be planned afresh: the rest does not matter
-                return removed;
-            }
+            let (x, y) = (pk[i], nk[j]);
+            gone[ng] = x;
+            new[nn] = y;
+            ng += usize::from(x < y);
+            nn += usize::from(y < x);
+            i += usize::from(x <= y);
+            j += usize::from(y <= x);
         }
-        for &x in &pk[i..] {
+        let half = self.g.node_count() / 2;
+        let mut removed = 0;
+        for &x in gone[..ng].iter().chain(&pk[i..]) {
             self.removed_edge(x);
             removed += 1;
+            if self.b.node.len() > half {
+                break;
+            }
         }
-        for &y in &nk[j..] {
+        for &y in new[..nn].iter().chain(&nk[j..]) {
+            if self.b.node.len() > half {
+                // the layer will be planned afresh: the rest does not matter
+                break;
+            }
             self.added_edge(y, added);
         }
+        self.b.gone = gone;
+        self.b.new = new;
         removed
     }
 
@@ -439,15 +436,19 @@ impl<'a> Splice<'a> {
             // the one pass: positions of changed or vanished nodes, and
             // that the walk is the issued one
             let mut diff = 0u32;
+            // room for every position of the segment, so that the marks
+            // are kept without a branch on them
+            specials.resize(steps.len() - p + 1, (0, 0));
+            let mut ns = 0;
             for (s, &c) in steps[p..].iter().zip(&cert[p..]) {
                 let Step::Node(id) = *s else { break };
                 diff |= c ^ id;
                 let m = mark.get(id as usize).copied().unwrap_or(ABSENT);
-                if m != NIL {
-                    specials.push((p as u32, m));
-                }
+                specials[ns] = (p as u32, m);
+                ns += usize::from(m != NIL);
                 p += 1;
             }
+            specials.truncate(ns);
             // (a travel is NIL in the issued copy, which no id of a walk
             // of the updater's is)
             if diff != 0 || cert.get(p).is_some_and(|&c| c != NIL) {
