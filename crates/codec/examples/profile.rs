@@ -45,6 +45,7 @@ fn main() {
         out.clear();
         gcz_codec::model::columnar::decode(
             &streams,
+            true,
             data.len(),
             gcz_codec::Place::Header,
             &gcz_codec::Limits::DEFAULT,

@@ -16,7 +16,7 @@ use crate::container::{
 use crate::layers::{
     header_flags_for, LayerMode, LayerRule, LayerTracker, MAX_RULE_LINE, PROBE_BYTES,
 };
-use crate::model::{self, RawStream, MODEL_COLUMNAR, MODEL_VERBATIM};
+use crate::model::{self, RawStream, MODEL_VERBATIM};
 use crate::streams::{encode_stream, StreamOptions};
 use crate::{Error, Result};
 
@@ -245,7 +245,7 @@ impl<W: Write> Encoder<W> {
         let (model_id, streams): (u8, Vec<RawStream>) = match self.opts.model {
             ModelChoice::Verbatim => (MODEL_VERBATIM, verbatim()),
             ModelChoice::Auto => match model::columnar_encode(data) {
-                Some(s) => (MODEL_COLUMNAR, s),
+                Some(ms) => ms,
                 None => (MODEL_VERBATIM, verbatim()),
             },
         };

@@ -65,6 +65,7 @@ pub fn encode_stream(raw: &[u8], kind: Kind, opt: &StreamOptions) -> (Coding, Ve
     };
     match kind {
         Kind::Bytes => consider(Coding::Zstd, zstd_compress(raw, opt.zstd_level)),
+        Kind::Coded => {}
         Kind::Ints => {
             if let Some(vals) = parse_ints(raw) {
                 let mut head = Vec::new();

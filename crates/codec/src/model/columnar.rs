@@ -26,7 +26,9 @@ use std::collections::HashMap;
 use gcz_entropy::bucket;
 use gcz_gcode::{lines, Ending, Number, Parser, TokenKind};
 
+use super::numcoder::NumModels;
 use super::{Kind, RawStream};
+use gcz_entropy::{RangeDecoder, RangeEncoder};
 use crate::bytes::{put_varint, zigzag, Cursor};
 use crate::{Error, Limits, Place, Result};
 
@@ -40,6 +42,9 @@ pub const S_COMMENTS: u8 = 2;
 pub const S_TEXT: u8 = 3;
 /// Number formats per letter.
 pub const S_FORMATS: u8 = 4;
+/// Every number residual of the block, context-coded in one range coder
+/// (FORMAT.md 7.2); when present, the per-letter streams are absent.
+pub const S_NUMBERS: u8 = 5;
 /// Residuals of letter `A` on lines with an E number (`A + i` for the i-th letter).
 pub const S_LETTER0: u8 = 16;
 /// Residuals of letter `A` on lines without an E number (travel, setup).
@@ -59,6 +64,9 @@ const OP_MODE: u8 = 8;
 const FMT_Y_SLOPE: u8 = 4;
 /// Number format flag of letter X: the block uses the X move predictors.
 const FMT_X_PRED: u8 = 4;
+/// Number format flag of letter X or Y: the block uses that letter's
+/// follow predictors (the previous layer's path).
+const FMT_FOLLOW: u8 = 8;
 
 const MODE_G90: u8 = 0;
 const MODE_G91: u8 = 1;
@@ -285,10 +293,79 @@ fn best_score(s: &[u32]) -> usize {
     b
 }
 
+/// Number slots: the letters `A`..`Z` (0..26), then (model 2) the numbers
+/// of the comment keys in [`COMMENT_KEYS`] (26..32).
+const NL: usize = 32;
+
+/// Comment keys whose number model 2 codes as a number (`;WIDTH:0.45`,
+/// `; LINE_WIDTH: 0.42`), in pseudo-letter order, and what the extrusion
+/// predictor takes from them (1 width, 2 height, 0 nothing).
+const COMMENT_KEYS: [(&[u8], u8); 6] = [
+    (b"WIDTH", 1),
+    (b"HEIGHT", 2),
+    (b"LINE_WIDTH", 1),
+    (b"LAYER_HEIGHT", 2),
+    (b"Z", 0),
+    (b"Z_HEIGHT", 0),
+];
+
+/// The comment key index and the offset of the number's text, if comment
+/// `c` is `;`, an optional space, a key of [`COMMENT_KEYS`], `:`, an
+/// optional space and one number that ends the comment.
+fn comment_number(c: &[u8]) -> Option<(usize, usize)> {
+    let mut i = 1;
+    if c.get(i) == Some(&b' ') {
+        i += 1;
+    }
+    let colon = i + memchr::memchr(b':', c.get(i..)?)?;
+    let key = &c[i..colon];
+    let ki = COMMENT_KEYS.iter().position(|(k, _)| *k == key)?;
+    let mut at = colon + 1;
+    if c.get(at) == Some(&b' ') {
+        at += 1;
+    }
+    let (_, used) = Number::parse(c.get(at..)?)?;
+    (c.first() == Some(&b';') && used > 0 && at + used == c.len()).then_some((ki, at))
+}
+
+/// The byte naming number slot `li` in the number format stream: `A`..`Z`,
+/// then `a`.. for the comment keys.
+fn letter_byte(li: usize) -> u8 {
+    if li < 26 {
+        b'A' + li as u8
+    } else {
+        b'a' + (li - 26) as u8
+    }
+}
+
+/// Relative change of a feature's extrusion rate that restarts its
+/// average (model 2).
+const RATE_CHANGE: f64 = 0.02;
+
+/// Most points a layer's path keeps for the follow predictor.
+const MAX_PATH_POINTS: usize = 1 << 18;
+/// Buckets of the follow predictor's hash grid.
+const GRID_BUCKETS: usize = 1 << 12;
+
+/// log2 of the follow grid's cell size for a letter with `decimals`
+/// fraction digits: the largest power of two not above one mm's units.
+fn cell_shift(decimals: u8) -> u32 {
+    POW10[decimals.min(18) as usize].ilog2()
+}
+
+/// Hash bucket of grid cell `(cx, cy)`.
+#[inline(always)]
+fn bucket_of(cx: i64, cy: i64) -> usize {
+    let h = (cx as u64)
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add((cy as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F));
+    (h >> 52) as usize & (GRID_BUCKETS - 1)
+}
+
 /// Prediction state shared by encoder and decoder (FORMAT.md 7.1).
 #[derive(Clone)]
 struct Predictor {
-    prev: [i64; 26],
+    prev: [i64; NL],
     rel_xyz: bool,
     rel_e: bool,
     /// Absolute X, Y (in their fixed-point units).
@@ -309,15 +386,46 @@ struct Predictor {
     score: [u32; 3],
     /// A Y number was already read on this line.
     y_seen: bool,
-    /// The block uses the Y slope predictors (format flag bit 2 of Y).
-    y_slope: bool,
     /// Decayed costs of the X predictors (no change, `hist[0].x`,
     /// `-hist[1].x`, `hist[1].x`).
     x_score: [u32; 4],
     /// An X number was already read on this line.
     x_seen: bool,
-    /// The block uses the X move predictors (format flag bit 2 of X).
-    x_pred: bool,
+    /// Model 2 rules (FORMAT.md 7.2): averaged extrusion rates.
+    v2: bool,
+    /// `10^D` of each comment key's number format.
+    key_unit: [f64; NL - 26],
+    /// Per feature: sums of rate x length and of length since the rate last
+    /// changed by more than [`RATE_CHANGE`] (model 2).
+    esum: [[f64; 2]; FEATURES],
+    /// Decayed costs of the follow-mode X predictors (the four above, then
+    /// the follow move) and Y predictors (no change, the two slopes, the
+    /// follow move).
+    xf_score: [u32; 5],
+    yf_score: [u32; 4],
+    /// Active X / Y predictor variant: 0 plain, 1 move/slope, 2 follow.
+    xv: u8,
+    yv: u8,
+    /// Keep the previous-layer path (a block with X_FOLLOW or Y_FOLLOW; the
+    /// encoder always does).
+    follow_on: bool,
+    /// The follow move of this line (`[0, 0]` if none).
+    fol: [i64; 2],
+    /// Absolute Z in Z units.
+    zpos: i64,
+    /// Extrusion path of the current and of the reference layer.
+    cur_pts: Vec<[i64; 2]>,
+    ref_pts: Vec<[i64; 2]>,
+    /// Z of `cur_pts`, once set.
+    cur_z: Option<i64>,
+    /// Index into `ref_pts` expected next (`usize::MAX`: none).
+    ptr: usize,
+    /// Hash grid over `ref_pts`: bucket heads and chain links (`u32::MAX` ends).
+    grid_head: Vec<u32>,
+    grid_next: Vec<u32>,
+    /// log2 of the grid cell size in X and Y units.
+    sx: u32,
+    sy: u32,
     /// Last `;WIDTH:` and `;HEIGHT:` comment values (0 = none yet).
     width: f64,
     height: f64,
@@ -327,10 +435,10 @@ struct Predictor {
 }
 
 impl Predictor {
-    fn new(fmts: &[NumFmt; 26]) -> Self {
+    fn new(fmts: &[NumFmt; NL], v2: bool) -> Self {
         let unit = |li: usize| 1.0 / POW10[fmts[li].decimals as usize] as f64;
         Predictor {
-            prev: [0; 26],
+            prev: [0; NL],
             rel_xyz: false,
             rel_e: false,
             pos: [0; 2],
@@ -343,25 +451,60 @@ impl Predictor {
             hist: [[0; 2]; 2],
             score: [0; 3],
             y_seen: false,
-            y_slope: false,
             x_score: [0; 4],
             x_seen: false,
-            x_pred: false,
             width: 0.0,
             height: 0.0,
             area: 1.0,
+            v2,
+            key_unit: std::array::from_fn(|k| POW10[fmts[26 + k].decimals as usize] as f64),
+            xf_score: [0; 5],
+            esum: [[0.0; 2]; FEATURES],
+            yf_score: [0; 4],
+            xv: 0,
+            yv: 0,
+            follow_on: false,
+            fol: [0; 2],
+            zpos: 0,
+            cur_pts: Vec::new(),
+            ref_pts: Vec::new(),
+            cur_z: None,
+            ptr: usize::MAX,
+            grid_head: Vec::new(),
+            grid_next: Vec::new(),
+            sx: cell_shift(fmts[LX].decimals),
+            sy: cell_shift(fmts[LY].decimals),
+        }
+    }
+
+    /// Sets the active X / Y predictor variants from the block's format
+    /// flags.
+    fn set_variants(&mut self, xv: u8, yv: u8) {
+        self.xv = xv;
+        self.yv = yv;
+        self.follow_on = xv == 2 || yv == 2;
+    }
+
+    /// Start of a line; `has_e`: the line has an E number (its shape has
+    /// an E slot).
+    #[inline]
+    fn line_start(&mut self, has_e: bool) {
+        self.start = self.pos;
+        self.y_seen = false;
+        self.x_seen = false;
+        if self.follow_on {
+            if has_e && self.cur_z != Some(self.zpos) {
+                if !self.cur_pts.is_empty() {
+                    self.new_reference();
+                }
+                self.cur_z = Some(self.zpos);
+            }
+            self.fol = self.follow_move();
         }
     }
 
     #[inline]
-    fn line_start(&mut self) {
-        self.start = self.pos;
-        self.y_seen = false;
-        self.x_seen = false;
-    }
-
-    #[inline]
-    fn line_end(&mut self) {
+    fn line_end(&mut self, has_e: bool) {
         let d = [
             self.pos[0].wrapping_sub(self.start[0]),
             self.pos[1].wrapping_sub(self.start[1]),
@@ -369,20 +512,94 @@ impl Predictor {
         if d != [0, 0] {
             self.hist[1] = self.hist[0];
             self.hist[0] = d;
+            if self.follow_on && has_e && self.cur_pts.len() + 2 <= MAX_PATH_POINTS {
+                if self.cur_pts.last() != Some(&self.start) {
+                    self.cur_pts.push(self.start);
+                }
+                self.cur_pts.push(self.pos);
+            }
         }
     }
 
-    /// Candidate Y moves for a Y number after a non-zero X move on this
-    /// line: `[0, dx * h0.y / h0.x, dx * h1.y / h1.x]` (rounded half away
-    /// from zero; 0 where `h.x == 0`). `None` if the Y predictors do not apply.
-    #[inline]
-    fn y_cands(&self) -> Option<[i64; 3]> {
-        let dx = self.pos[0].wrapping_sub(self.start[0]);
-        if self.y_seen || dx == 0 {
-            return None;
+    /// Grid bucket of a point.
+    #[inline(always)]
+    fn cell(&self, x: i64, y: i64) -> usize {
+        bucket_of(x >> self.sx, y >> self.sy)
+    }
+
+    /// The current layer's path becomes the reference.
+    fn new_reference(&mut self) {
+        std::mem::swap(&mut self.ref_pts, &mut self.cur_pts);
+        self.cur_pts.clear();
+        self.ptr = usize::MAX;
+        self.grid_head.clear();
+        self.grid_head.resize(GRID_BUCKETS, u32::MAX);
+        self.grid_next.clear();
+        for i in 0..self.ref_pts.len() {
+            let [x, y] = self.ref_pts[i];
+            let c = self.cell(x, y);
+            self.grid_next.push(self.grid_head[c]);
+            self.grid_head[c] = i as u32;
         }
+    }
+
+    /// The follow move for a line starting at `start`: the step after the
+    /// reference point that continues the expected one (or, failing that,
+    /// the nearest in the 3 x 3 grid cells around `start`).
+    #[inline]
+    fn follow_move(&mut self) -> [i64; 2] {
+        let n = self.ref_pts.len();
+        if n == 0 {
+            return [0, 0];
+        }
+        let [x, y] = self.start;
+        let near = |p: [i64; 2]| {
+            (p[0].wrapping_sub(x).unsigned_abs() >> self.sx) == 0
+                && (p[1].wrapping_sub(y).unsigned_abs() >> self.sy) == 0
+        };
+        let k = if self.ptr < n && near(self.ref_pts[self.ptr]) {
+            self.ptr
+        } else {
+            let (cx, cy) = (x >> self.sx, y >> self.sy);
+            let mut best = usize::MAX;
+            let mut best_d = u64::MAX;
+            for dy in [-1i64, 0, 1] {
+                for dx in [-1i64, 0, 1] {
+                    let mut i = self.grid_head[bucket_of(cx.wrapping_add(dx), cy.wrapping_add(dy))];
+                    while i != u32::MAX {
+                        let k = i as usize;
+                        let p = self.ref_pts[k];
+                        let d = p[0]
+                            .wrapping_sub(x)
+                            .unsigned_abs()
+                            .saturating_add(p[1].wrapping_sub(y).unsigned_abs());
+                        if d < best_d || (d == best_d && k < best) {
+                            best_d = d;
+                            best = k;
+                        }
+                        i = self.grid_next[k];
+                    }
+                }
+            }
+            best
+        };
+        if k < n && k + 1 < n {
+            self.ptr = k + 1;
+            let (a, b) = (self.ref_pts[k], self.ref_pts[k + 1]);
+            [b[0].wrapping_sub(a[0]), b[1].wrapping_sub(a[1])]
+        } else {
+            self.ptr = usize::MAX;
+            [0, 0]
+        }
+    }
+
+    /// The slope predictions `[dx * h0.y / h0.x, dx * h1.y / h1.x]` of a
+    /// Y after an X move of `dx` on this line (rounded half away from zero;
+    /// 0 where `h.x == 0` or `dx == 0`).
+    #[inline]
+    fn slopes(&self, dx: i64) -> [i64; 2] {
         let slope = |h: [i64; 2]| -> i64 {
-            if h[0] == 0 {
+            if h[0] == 0 || dx == 0 {
                 return 0;
             }
             // The same exact result in i64 when nothing can overflow
@@ -407,19 +624,37 @@ impl Predictor {
             }
             q.clamp(i128::from(i64::MIN), i128::from(i64::MAX)) as i64
         };
-        Some([0, slope(self.hist[0]), slope(self.hist[1])])
+        [slope(self.hist[0]), slope(self.hist[1])]
+    }
+
+    /// Candidate Y moves of the slope variant (after a non-zero X move on
+    /// this line, first Y of the line): `[0, slope0, slope1]`.
+    #[inline]
+    fn y_cands(&self) -> Option<[i64; 3]> {
+        let dx = self.pos[0].wrapping_sub(self.start[0]);
+        if self.y_seen || dx == 0 {
+            return None;
+        }
+        let [a, b] = self.slopes(dx);
+        Some([0, a, b])
+    }
+
+    /// Candidate Y moves of the follow variant (first Y of the line):
+    /// `[0, slope0, slope1, follow.y]`.
+    #[inline]
+    fn yf_cands(&self) -> Option<[i64; 4]> {
+        if self.y_seen {
+            return None;
+        }
+        let dx = self.pos[0].wrapping_sub(self.start[0]);
+        let [a, b] = self.slopes(dx);
+        Some([0, a, b, self.fol[1]])
     }
 
     /// Index of the Y predictor with the lowest score (ties: lowest index).
     #[inline]
     fn y_choice(&self) -> usize {
-        let mut b = 0;
-        for i in 1..3 {
-            if self.score[i] < self.score[b] {
-                b = i;
-            }
-        }
-        b
+        best_score(&self.score)
     }
 
     /// XY length moved so far on this line, in mm.
@@ -438,6 +673,16 @@ impl Predictor {
         }
         let [h0, h1] = self.hist;
         Some([0, h0[0], h1[0].wrapping_neg(), h1[0]])
+    }
+
+    /// Candidate X moves of the follow variant.
+    #[inline]
+    fn xf_cands(&self) -> Option<[i64; 5]> {
+        if self.x_seen {
+            return None;
+        }
+        let [h0, h1] = self.hist;
+        Some([0, h0[0], h1[0].wrapping_neg(), h1[0], self.fol[0]])
     }
 
     /// The X prediction without the move predictors.
@@ -462,6 +707,63 @@ impl Predictor {
 
     #[inline]
     fn predict(&self, li: usize) -> i64 {
+        self.predict_ext(li).0
+    }
+
+    /// The prediction of an X (`li = LX`) or Y number by predictor variant
+    /// `var` (0 plain, 1 move/slope, 2 follow), and its external context
+    /// (FORMAT.md 7.2): X: the index of the chosen candidate (0 if none
+    /// applies); Y: 1 + that index, 0 if none applies.
+    #[inline]
+    fn predict_xy(&self, li: usize, var: u8) -> (i64, usize) {
+        if li == LX {
+            let base = self.plain_x();
+            match var {
+                1 => match self.x_cands() {
+                    Some(c) => {
+                        let j = best_score(&self.x_score);
+                        (base.wrapping_add(c[j]), j)
+                    }
+                    None => (base, 0),
+                },
+                2 => match self.xf_cands() {
+                    Some(c) => {
+                        let j = best_score(&self.xf_score);
+                        (base.wrapping_add(c[j]), j)
+                    }
+                    None => (base, 0),
+                },
+                _ => (base, 0),
+            }
+        } else {
+            let base = self.plain_y();
+            match var {
+                1 => match self.y_cands() {
+                    Some(c) => {
+                        let j = self.y_choice();
+                        (base.wrapping_add(c[j]), 1 + j)
+                    }
+                    None => (base, 0),
+                },
+                2 => match self.yf_cands() {
+                    Some(c) => {
+                        let j = best_score(&self.yf_score);
+                        (base.wrapping_add(c[j]), 1 + j)
+                    }
+                    None => (base, 0),
+                },
+                _ => (base, 0),
+            }
+        }
+    }
+
+    /// The prediction for a number of letter `li`, and the external context
+    /// of its residual for the context-coded numbers (FORMAT.md 7.2):
+    /// X, Y: see [`Self::predict_xy`] (the block's variants); E: 0 without
+    /// an XY move on this line, else 1..=3 by the size of the predicted
+    /// extrusion; other letters 0.
+    #[inline]
+    fn predict_ext(&self, li: usize) -> (i64, usize) {
         match li {
             LE => {
                 let base = if self.rel_e { 0 } else { self.prev[LE] };
@@ -469,27 +771,24 @@ impl Predictor {
                 if len > 0.0 {
                     let d =
                         (len * self.rate[self.feature] * self.area * self.e_per_mm_unit).round();
-                    base.wrapping_add(d as i64)
+                    let d = d as i64;
+                    let b = bucket(d);
+                    let ext = if b < 8 {
+                        1
+                    } else if b < 11 {
+                        2
+                    } else {
+                        3
+                    };
+                    (base.wrapping_add(d), ext)
                 } else {
-                    base
+                    (base, 0)
                 }
             }
-            LX => {
-                let base = self.plain_x();
-                match self.x_cands().filter(|_| self.x_pred) {
-                    Some(c) => base.wrapping_add(c[best_score(&self.x_score)]),
-                    None => base,
-                }
-            }
-            LY => {
-                let base = self.plain_y();
-                match self.y_cands().filter(|_| self.y_slope) {
-                    Some(c) => base.wrapping_add(c[self.y_choice()]),
-                    None => base,
-                }
-            }
-            LX..=LZ if self.rel_xyz => 0,
-            _ => self.prev[li],
+            LX => self.predict_xy(LX, self.xv),
+            LY => self.predict_xy(LY, self.yv),
+            LZ if self.rel_xyz => (0, 0),
+            _ => (self.prev[li], 0),
         }
     }
 
@@ -497,31 +796,43 @@ impl Predictor {
     fn update(&mut self, li: usize, v: i64) {
         let p = self.prev[li];
         self.prev[li] = v;
-        if li == LX {
-            if let Some(c) = self.x_cands().filter(|_| self.x_pred) {
-                let dx = if self.rel_xyz { v } else { v.wrapping_sub(p) };
-                for (s, c) in self.x_score.iter_mut().zip(c) {
-                    let e = bucket(dx.wrapping_sub(c)) as u32 * 16;
-                    *s = *s - (*s >> 3) + e;
-                }
+        #[inline(always)]
+        fn decay<const N: usize>(s: &mut [u32; N], c: [i64; N], d: i64) {
+            for (s, c) in s.iter_mut().zip(c) {
+                let e = bucket(d.wrapping_sub(c)) as u32 * 16;
+                *s = *s - (*s >> 3) + e;
             }
-            self.x_seen = true;
-        }
-        if li == LY {
-            if let Some(c) = self.y_cands().filter(|_| self.y_slope) {
-                let dy = if self.rel_xyz { v } else { v.wrapping_sub(p) };
-                for (s, c) in self.score.iter_mut().zip(c) {
-                    let e = bucket(dy.wrapping_sub(c)) as u32 * 16;
-                    *s = *s - (*s >> 3) + e;
-                }
-            }
-            self.y_seen = true;
         }
         match li {
             LX | LY => {
+                let d = if self.rel_xyz { v } else { v.wrapping_sub(p) };
+                if li == LX {
+                    if let Some(c) = self.x_cands() {
+                        decay(&mut self.x_score, c, d);
+                    }
+                    if let Some(c) = self.xf_cands() {
+                        decay(&mut self.xf_score, c, d);
+                    }
+                    self.x_seen = true;
+                } else {
+                    if let Some(c) = self.y_cands() {
+                        decay(&mut self.score, c, d);
+                    }
+                    if let Some(c) = self.yf_cands() {
+                        decay(&mut self.yf_score, c, d);
+                    }
+                    self.y_seen = true;
+                }
                 let k = li - LX;
                 self.pos[k] = if self.rel_xyz {
                     self.pos[k].wrapping_add(v)
+                } else {
+                    v
+                };
+            }
+            LZ => {
+                self.zpos = if self.rel_xyz {
+                    self.zpos.wrapping_add(v)
                 } else {
                     v
                 };
@@ -532,10 +843,25 @@ impl Predictor {
                 if len > 1e-3 && de > 0 {
                     let r = de as f64 / self.e_per_mm_unit / len / self.area;
                     if r.is_finite() {
-                        self.rate[self.feature] = r;
+                        let f = self.feature;
+                        if !self.v2 {
+                            self.rate[f] = r;
+                        } else {
+                            // The slicer's rate is constant along a feature;
+                            // averaging over the moves cancels the rounding
+                            // of each E value.
+                            let old = self.rate[f];
+                            if !(old > 0.0 && ((r - old) / old).abs() <= RATE_CHANGE) {
+                                self.esum[f] = [0.0, 0.0];
+                            }
+                            self.esum[f][0] += r * len;
+                            self.esum[f][1] += len;
+                            self.rate[f] = self.esum[f][0] / self.esum[f][1];
+                        }
                     }
                 }
             }
+            li if li >= 26 => self.comment_value(li - 26, v),
             _ => {}
         }
     }
@@ -555,7 +881,27 @@ impl Predictor {
         } else if let Some(v) = body.strip_prefix(b"HEIGHT:") {
             self.height = parse_f64(v);
             self.set_area();
+        } else if self.v2 {
+            if let Some(v) = body.strip_prefix(b"LINE_WIDTH:") {
+                self.width = parse_f64(v.strip_prefix(b" ").unwrap_or(v));
+                self.set_area();
+            } else if let Some(v) = body.strip_prefix(b"LAYER_HEIGHT:") {
+                self.height = parse_f64(v.strip_prefix(b" ").unwrap_or(v));
+                self.set_area();
+            }
         }
+    }
+
+    /// A number `v` of comment key `ki` (model 2).
+    #[inline]
+    fn comment_value(&mut self, ki: usize, v: i64) {
+        let x = v as f64 / self.key_unit[ki];
+        match COMMENT_KEYS[ki].1 {
+            1 => self.width = if x.is_finite() { x } else { 0.0 },
+            2 => self.height = if x.is_finite() { x } else { 0.0 },
+            _ => return,
+        }
+        self.set_area();
     }
 
     #[inline]
@@ -585,9 +931,18 @@ impl Predictor {
 /// Encodes a block with the columnar model; `None` if it does not fit the
 /// model's limits (too many distinct shapes).
 pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
+    encode_with(data, true)
+}
+
+/// [`encode`] as model 2 (`v2 = true`: numbers in one context-coded
+/// stream, [`S_NUMBERS`], what the encoder writes) or as model 1 (`false`:
+/// per-letter streams, the layout of files written before model 2; kept so
+/// that decoding them stays tested).
+pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
+    let context = v2;
     let mut parser = Parser::new();
     // Pass 1: number formats.
-    let mut stats: Vec<FmtStats> = vec![FmtStats::default(); 26];
+    let mut stats: Vec<FmtStats> = vec![FmtStats::default(); NL];
     for line in lines(data) {
         let toks = parser.parse(line.text);
         for t in toks {
@@ -595,15 +950,21 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
                 if let (Some(li), Some(n)) = (letter_index(t.letter), t.number.as_ref()) {
                     stats[li].add(n);
                 }
+            } else if v2 && t.kind == TokenKind::Comment {
+                if let Some((ki, at)) = comment_number(t.bytes(line.text)) {
+                    if let Some((n, _)) = Number::parse(&t.bytes(line.text)[at..]) {
+                        stats[26 + ki].add(&n);
+                    }
+                }
             }
         }
     }
-    let mut fmts = [NumFmt::default(); 26];
+    let mut fmts = [NumFmt::default(); NL];
     let mut fmt_bytes = Vec::new();
     for (i, s) in stats.iter().enumerate() {
         if s.any {
             fmts[i] = s.best();
-            fmt_bytes.push(b'A' + i as u8);
+            fmt_bytes.push(letter_byte(i));
             fmt_bytes.push(fmts[i].decimals);
             fmt_bytes.push(u8::from(fmts[i].fixed) | (u8::from(fmts[i].omit_zero) << 1));
         }
@@ -615,17 +976,26 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
     let mut comments: Vec<u8> = Vec::new();
     let mut text: Vec<u8> = Vec::new();
     let mut nums: Vec<Vec<u8>> = vec![Vec::new(); 52];
-    // (letter, residual, residual without the Y slope predictors)
-    let mut line_res: Vec<(usize, i64, i64)> = Vec::with_capacity(8);
-    // For X (k = 0) and Y (k = 1): the residuals without the move/slope
-    // predictors per class (with E, without E); the residuals as values
-    // [class][with, without]; estimated bits [with, without].
-    let mut xy_plain: [[Vec<u8>; 2]; 2] = Default::default();
-    let mut xy_vals: [[[Vec<i64>; 2]; 2]; 2] = Default::default();
-    let mut est = [[0u64; 2]; 2];
-    let mut pred = Predictor::new(&fmts);
-    pred.y_slope = true;
-    pred.x_pred = true;
+    // The numbers of the current line: (letter, residual and external
+    // context under each X/Y predictor variant: plain, move/slope, follow).
+    let mut line_res: Vec<(usize, [i64; 3], [u8; 3])> = Vec::with_capacity(8);
+    // Every number of the block in order: (key, residuals, contexts).
+    let mut all: Vec<(u8, [i64; 3], [u8; 3])> = Vec::new();
+    // For X (k = 0) and Y (k = 1), per class (with E, without E) and
+    // variant: the first TRIAL residuals, to choose the variant.
+    let mut xy_vals: [[[Vec<i64>; 3]; 2]; 2] = Default::default();
+    let mut pred = Predictor::new(&fmts, v2);
+    // The encoder keeps the state of every variant.
+    pred.follow_on = true;
+    // The value of number `n` (text `text`, without its letter) if the
+    // format of `li` writes it back exactly.
+    let is_exact = |scratch: &mut Vec<u8>, li: usize, n: &Number, text: &[u8]| -> Option<i64> {
+        let f = fmts[li];
+        let v = scaled(n, f.decimals)?;
+        scratch.clear();
+        write_num(scratch, v, f);
+        (scratch[..] == *text).then_some(v)
+    };
     let mut tpl: Vec<u8> = Vec::with_capacity(64);
     let mut lit: Vec<u8> = Vec::with_capacity(64);
     let mut scratch: Vec<u8> = Vec::with_capacity(32);
@@ -643,7 +1013,14 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
         let toks = parser.parse(line.text);
         let lt = line.text;
         let mut seen_cmd = false;
-        pred.line_start();
+        let has_e = toks.iter().any(|t| {
+            t.kind == TokenKind::Word
+                && letter_index(t.letter) == Some(LE)
+                && t.number
+                    .as_ref()
+                    .is_some_and(|n| is_exact(&mut scratch, LE, n, &t.bytes(lt)[1..]).is_some())
+        });
+        pred.line_start(has_e);
         line_res.clear();
         for t in toks {
             let bytes = t.bytes(lt);
@@ -687,26 +1064,28 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
                         seen_cmd = true;
                     }
                     let li = letter_index(t.letter);
-                    let exact = li.and_then(|li| {
-                        let f = fmts[li];
-                        let v = scaled(&n, f.decimals)?;
-                        scratch.clear();
-                        write_num(&mut scratch, v, f);
-                        (scratch[..] == bytes[1..]).then_some((li, v))
-                    });
+                    let exact =
+                        li.and_then(|li| Some((li, is_exact(&mut scratch, li, &n, &bytes[1..])?)));
                     match exact {
                         Some((li, v)) => {
                             lit.push(bytes[0]);
                             flush(&mut tpl, &mut lit);
                             tpl.push(OP_NUM);
                             tpl.push(li as u8);
-                            let r = v.wrapping_sub(pred.predict(li));
-                            let alt = match li {
-                                LX => v.wrapping_sub(pred.plain_x()),
-                                LY => v.wrapping_sub(pred.plain_y()),
-                                _ => r,
+                            let (r, ext) = if li == LX || li == LY {
+                                let mut r = [0; 3];
+                                let mut ext = [0; 3];
+                                for var in 0..3 {
+                                    let (p, e) = pred.predict_xy(li, var as u8);
+                                    r[var] = v.wrapping_sub(p);
+                                    ext[var] = e as u8;
+                                }
+                                (r, ext)
+                            } else {
+                                let (p, e) = pred.predict_ext(li);
+                                ([v.wrapping_sub(p); 3], [e as u8; 3])
                             };
-                            line_res.push((li, r, alt));
+                            line_res.push((li, r, ext));
                             pred.update(li, v);
                         }
                         None => {
@@ -734,6 +1113,27 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
                     }
                 }
                 TokenKind::Comment | TokenKind::ParenComment => {
+                    // Model 2: `;WIDTH:0.45` and the like become a literal
+                    // and a number of the comment key's pseudo-letter.
+                    let num = if v2 && t.kind == TokenKind::Comment {
+                        comment_number(bytes).and_then(|(ki, at)| {
+                            let (n, _) = Number::parse(&bytes[at..])?;
+                            Some((ki, at, is_exact(&mut scratch, 26 + ki, &n, &bytes[at..])?))
+                        })
+                    } else {
+                        None
+                    };
+                    if let Some((ki, at, v)) = num {
+                        let li = 26 + ki;
+                        lit.extend_from_slice(&bytes[..at]);
+                        flush(&mut tpl, &mut lit);
+                        tpl.push(OP_NUM);
+                        tpl.push(li as u8);
+                        let (p, e) = pred.predict_ext(li);
+                        line_res.push((li, [v.wrapping_sub(p); 3], [e as u8; 3]));
+                        pred.update(li, v);
+                        continue;
+                    }
                     flush(&mut tpl, &mut lit);
                     tpl.push(OP_COMMENT);
                     pred.comment(bytes);
@@ -748,27 +1148,24 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
                 }
             }
         }
-        pred.line_end();
+        pred.line_end(has_e);
         flush(&mut tpl, &mut lit);
         tpl.push(match line.ending {
             Ending::Lf => OP_END_LF,
             Ending::CrLf => OP_END_CRLF,
             Ending::None => OP_END_NONE,
         });
-        let class = if line_res.iter().any(|&(li, _, _)| li == LE) {
-            0
-        } else {
-            26
-        };
-        for &(li, r, alt) in &line_res {
-            put_varint(&mut nums[class + li], zigzag(r));
+        debug_assert_eq!(has_e, line_res.iter().any(|&(li, _, _)| li == LE));
+        let class = usize::from(!has_e);
+        for &(li, r, ext) in &line_res {
+            all.push(((class * NL + li) as u8, r, ext));
             if li == LX || li == LY {
-                let k = li - LX;
-                put_varint(&mut xy_plain[k][class / 26], zigzag(alt));
-                xy_vals[k][class / 26][0].push(r);
-                xy_vals[k][class / 26][1].push(alt);
-                est[k][0] += 1 + bucket(r) as u64;
-                est[k][1] += 1 + bucket(alt) as u64;
+                let t = &mut xy_vals[li - LX][class];
+                if t[0].len() < TRIAL {
+                    for (t, r) in t.iter_mut().zip(r) {
+                        t.push(r);
+                    }
+                }
             }
         }
         let id = match shapes.get(&tpl) {
@@ -785,31 +1182,56 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
         };
         put_varint(&mut line_ids, u64::from(id));
     }
-    // Keep the Y slope predictors only if they make the coded Y streams
-    // smaller (a cheap estimate first, then the real coders: the slope
-    // predictors can break repeats the adaptive coder's match model finds).
-    // The same for the X move predictors.
-    for (k, plain) in xy_plain.into_iter().enumerate() {
+    // Choose the X and Y predictor variants by trial-coding the first
+    // TRIAL residuals of each class with gcz-entropy's adaptive coder (the
+    // predictors can break repeats the match model finds, so a cheap
+    // estimate is not enough). Ties go to the simpler variant. Files in the
+    // per-letter layout keep to the variants older decoders know (0, 1).
+    let mut var = [0u8; 2];
+    for k in 0..2 {
         let vals = &xy_vals[k];
-        // Trial-code at most TRIAL values per class (encode speed).
         let coded = |w: usize| -> usize {
             vals.iter()
-                .map(|c| gcz_entropy::encode_ints_adaptive(&c[w][..c[w].len().min(TRIAL)]).len())
+                .map(|c| gcz_entropy::encode_ints_adaptive(&c[w]).len())
                 .sum()
         };
-        let (letter, flag) = if k == 0 {
-            (b'X', FMT_X_PRED)
-        } else {
-            (b'Y', FMT_Y_SLOPE)
+        let nvar = if v2 { 3 } else { 2 };
+        let sizes: Vec<usize> = (0..nvar).map(coded).collect();
+        let best = (0..nvar).fold(0, |b, w| if sizes[w] < sizes[b] { w } else { b });
+        var[k] = best as u8;
+        let (letter, flag) = match (k, best) {
+            (_, 0) => continue,
+            (0, 1) => (b'X', FMT_X_PRED),
+            (0, _) => (b'X', FMT_FOLLOW),
+            (_, 1) => (b'Y', FMT_Y_SLOPE),
+            _ => (b'Y', FMT_FOLLOW),
         };
-        if est[k][0] < est[k][1] && coded(0) < coded(1) {
-            if let Some(f) = fmt_bytes.chunks_exact_mut(3).find(|c| c[0] == letter) {
-                f[2] |= flag;
+        if let Some(f) = fmt_bytes.chunks_exact_mut(3).find(|c| c[0] == letter) {
+            f[2] |= flag;
+        }
+    }
+    let pick = |key: u8| -> usize {
+        match key as usize % NL {
+            LX => var[0] as usize,
+            LY => var[1] as usize,
+            _ => 0,
+        }
+    };
+    let mut numbers = Vec::new();
+    if context {
+        if !all.is_empty() {
+            let mut enc = RangeEncoder::with_capacity(all.len() + 16);
+            let mut models = NumModels::new();
+            for &(key, r, ext) in &all {
+                let w = pick(key);
+                models.encode(&mut enc, key as usize, ext[w] as usize, r[w]);
             }
-        } else {
-            let [a, b] = plain;
-            nums[LX + k] = a;
-            nums[26 + LX + k] = b;
+            numbers = enc.finish();
+        }
+    } else {
+        for &(key, r, _) in &all {
+            let (class, li) = (key as usize / NL, key as usize % NL);
+            put_varint(&mut nums[class * 26 + li], zigzag(r[pick(key)]));
         }
     }
     let mut table = Vec::new();
@@ -844,6 +1266,11 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
             kind: Kind::Bytes,
             data: fmt_bytes,
         },
+        RawStream {
+            id: S_NUMBERS,
+            kind: Kind::Coded,
+            data: numbers,
+        },
     ];
     for (i, n) in nums.into_iter().enumerate() {
         out.push(RawStream {
@@ -864,8 +1291,9 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
 #[derive(Debug, Clone, Copy)]
 enum Elem {
     Lit(u32, u32),
-    /// Letter index, plus 26 on a line without an E number.
-    Num(u8),
+    /// Number slot (letter index, or 26.. for a comment key), and whether
+    /// the line has no E number.
+    Num(u8, bool),
     Comment,
     Text,
     Chk,
@@ -914,6 +1342,7 @@ pub fn stream_name(id: u8) -> &'static str {
         S_COMMENTS => "comments",
         S_TEXT => "other text",
         S_FORMATS => "number formats",
+        S_NUMBERS => "numbers (context-coded)",
         i if (S_LETTER0..S_LETTER0 + 26).contains(&i) => LETTERS[(i - S_LETTER0) as usize],
         i if (S_LETTER1..S_LETTER1 + 26).contains(&i) => LETTERS1[(i - S_LETTER1) as usize],
         _ => "unknown",
@@ -934,6 +1363,7 @@ fn take_text<'a>(s: &'a [u8], pos: &mut usize, place: Place, what: &str) -> Resu
 /// Rebuilds a block from its streams.
 pub fn decode(
     streams: &[(u8, Vec<u8>)],
+    v2: bool,
     decoded_size: usize,
     place: Place,
     limits: &Limits,
@@ -955,23 +1385,30 @@ pub fn decode(
         }
     }
     // Formats.
-    let mut fmts: [Option<NumFmt>; 26] = [None; 26];
-    let mut y_slope = false;
-    let mut x_pred = false;
+    let mut fmts: [Option<NumFmt>; NL] = [None; NL];
+    let mut var = [0u8; 2];
     let fb = get(S_FORMATS);
     if fb.len() % 3 != 0 {
         return Err(Error::corrupt(place, "number format table size"));
     }
     for c in fb.chunks_exact(3) {
-        let li = letter_index(c[0])
-            .filter(|_| c[0].is_ascii_uppercase())
-            .ok_or_else(|| Error::corrupt(place, "bad letter in number formats"))?;
-        let max_flags = if matches!(c[0], b'X' | b'Y') { 7 } else { 3 };
-        if c[1] > MAX_DECIMALS || c[2] > max_flags {
+        let li = match c[0] {
+            b'A'..=b'Z' => (c[0] - b'A') as usize,
+            b'a'..=b'f' if v2 => 26 + (c[0] - b'a') as usize,
+            _ => return Err(Error::corrupt(place, "bad letter in number formats")),
+        };
+        let max_flags = if matches!(c[0], b'X' | b'Y') { 15 } else { 3 };
+        if c[1] > MAX_DECIMALS || c[2] > max_flags || c[2] & 12 == 12 {
             return Err(Error::corrupt(place, "bad number format"));
         }
-        y_slope |= c[0] == b'Y' && c[2] & FMT_Y_SLOPE != 0;
-        x_pred |= c[0] == b'X' && c[2] & FMT_X_PRED != 0;
+        if matches!(c[0], b'X' | b'Y') {
+            // FMT_X_PRED == FMT_Y_SLOPE: variant 1; FMT_FOLLOW: variant 2.
+            var[(c[0] - b'X') as usize] = if c[2] & FMT_FOLLOW != 0 {
+                2
+            } else {
+                u8::from(c[2] & FMT_X_PRED != 0)
+            };
+        }
         fmts[li] = Some(NumFmt {
             decimals: c[1],
             fixed: c[2] & 1 != 0,
@@ -990,7 +1427,7 @@ pub fn decode(
         )?
     };
     let mut elems: Vec<Elem> = Vec::new();
-    let mut shape_at: Vec<(u32, u32)> = Vec::with_capacity(nshapes);
+    let mut shape_at: Vec<(u32, u32, bool)> = Vec::with_capacity(nshapes);
     for _ in 0..nshapes {
         let len = c.len(tb.len() as u64, "shape size")?;
         let start_elems = elems.len() as u32;
@@ -1021,10 +1458,10 @@ pub fn decode(
                 }
                 OP_NUM => {
                     let li = c.u8()?;
-                    if li >= 26 || fmts[li as usize].is_none() {
+                    if li as usize >= NL || fmts[li as usize].is_none() {
                         return Err(Error::corrupt(place, "number slot without a format"));
                     }
-                    Elem::Num(li)
+                    Elem::Num(li, false)
                 }
                 OP_COMMENT => Elem::Comment,
                 OP_TEXT => Elem::Text,
@@ -1045,15 +1482,15 @@ pub fn decode(
         }
         let has_e = elems[start_elems as usize..]
             .iter()
-            .any(|e| matches!(e, Elem::Num(l) if *l as usize == LE));
+            .any(|e| matches!(e, Elem::Num(l, _) if *l as usize == LE));
         if !has_e {
             for e in &mut elems[start_elems as usize..] {
-                if let Elem::Num(l) = e {
-                    *l += 26;
+                if let Elem::Num(_, noe) = e {
+                    *noe = true;
                 }
             }
         }
-        shape_at.push((start_elems, elems.len() as u32));
+        shape_at.push((start_elems, elems.len() as u32, has_e));
     }
     if !c.is_empty() {
         return Err(Error::corrupt(place, "shape table has trailing bytes"));
@@ -1069,17 +1506,40 @@ pub fn decode(
         .map(|i| Cursor::new(get(S_LETTER0 + i), place))
         .chain((0..26u8).map(|i| Cursor::new(get(S_LETTER1 + i), place)))
         .collect();
-    let fmts: [NumFmt; 26] = fmts.map(|f| f.unwrap_or_default());
-    let mut pred = Predictor::new(&fmts);
-    pred.y_slope = y_slope;
-    pred.x_pred = x_pred;
+    let fmts: [NumFmt; NL] = fmts.map(|f| f.unwrap_or_default());
+    let mut pred = Predictor::new(&fmts, v2);
+    pred.set_variants(var[0], var[1]);
+    if !v2 && var.contains(&2) {
+        return Err(Error::corrupt(place, "follow predictor flag in a model 1 block"));
+    }
+    // Context-coded numbers (7.2) replace the per-letter streams.
+    let mut ctx_nums = match streams.iter().find(|(i, _)| *i == S_NUMBERS) {
+        Some(_) if !v2 => {
+            return Err(Error::corrupt(place, "numbers stream in a model 1 block"));
+        }
+        Some((_, b)) => {
+            if streams
+                .iter()
+                .any(|(i, _)| (S_LETTER0..S_LETTER1 + 26).contains(i))
+            {
+                return Err(Error::corrupt(
+                    place,
+                    "context-coded numbers and per-letter number streams in one block",
+                ));
+            }
+            let dec = RangeDecoder::new(b)
+                .map_err(|e| Error::corrupt(place, format!("numbers stream: {e}")))?;
+            Some((dec, NumModels::new()))
+        }
+        None => None,
+    };
     while !ic.is_empty() {
         let id = ic.varint()? as usize;
-        let &(a, b) = shape_at
+        let &(a, b, has_e) = shape_at
             .get(id)
             .ok_or_else(|| Error::corrupt(place, "shape id out of range"))?;
         let line_start = out.len();
-        pred.line_start();
+        pred.line_start(has_e);
         for e in &elems[a as usize..b as usize] {
             match *e {
                 Elem::Lit(at, n) => {
@@ -1088,10 +1548,20 @@ pub fn decode(
                         return Err(Error::corrupt(place, "decoded lines exceed the block size"));
                     }
                 }
-                Elem::Num(slot) => {
-                    let r = ncur[slot as usize].svarint()?;
-                    let li = slot as usize % 26;
-                    let v = pred.predict(li).wrapping_add(r);
+                Elem::Num(li, noe) => {
+                    let li = li as usize;
+                    let v = match ctx_nums.as_mut() {
+                        Some((dec, models)) => {
+                            let (p, ext) = pred.predict_ext(li);
+                            let key = li + NL * usize::from(noe);
+                            p.wrapping_add(models.decode(dec, key, ext))
+                        }
+                        None => {
+                            // Model 1: letters only (checked with the formats).
+                            let r = ncur[li + 26 * usize::from(noe)].svarint()?;
+                            pred.predict(li).wrapping_add(r)
+                        }
+                    };
                     pred.update(li, v);
                     write_num(out, v, fmts[li]);
                     if out.len() > decoded_size {
@@ -1117,10 +1587,14 @@ pub fn decode(
                 },
             }
         }
-        pred.line_end();
+        pred.line_end(has_e);
         if out.len() > decoded_size {
             return Err(Error::corrupt(place, "decoded lines exceed the block size"));
         }
+    }
+    if let Some((dec, _)) = ctx_nums {
+        dec.finish()
+            .map_err(|e| Error::corrupt(place, format!("numbers stream: {e}")))?;
     }
     if cpos != comments.len() || tpos != text.len() || ncur.iter().any(|c| !c.is_empty()) {
         return Err(Error::corrupt(
@@ -1136,20 +1610,40 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    /// Round trip through both models.
     fn rt(data: &[u8]) {
-        let s = encode(data).expect("encodes");
-        let streams: Vec<(u8, Vec<u8>)> = s.into_iter().map(|s| (s.id, s.data)).collect();
-        let mut out = Vec::new();
-        decode(
-            &streams,
-            data.len(),
-            Place::Block { n: 0, offset: 0 },
-            &Limits::DEFAULT,
-            &mut out,
-        )
-        .unwrap();
-        assert_eq!(String::from_utf8_lossy(&out), String::from_utf8_lossy(data));
-        assert!(out == data);
+        for v2 in [false, true] {
+            let s = encode_with(data, v2).expect("encodes");
+            let streams: Vec<(u8, Vec<u8>)> = s.into_iter().map(|s| (s.id, s.data)).collect();
+            let mut out = Vec::new();
+            decode(
+                &streams,
+                v2,
+                data.len(),
+                Place::Block { n: 0, offset: 0 },
+                &Limits::DEFAULT,
+                &mut out,
+            )
+            .unwrap();
+            assert_eq!(String::from_utf8_lossy(&out), String::from_utf8_lossy(data));
+            assert!(out == data);
+            // A block of one model is refused as the other when it uses a
+            // model-2-only stream.
+            if v2 && streams.iter().any(|s| s.0 == S_NUMBERS) {
+                let mut o = Vec::new();
+                let p = Place::Block { n: 0, offset: 0 };
+                assert!(decode(&streams, false, data.len(), p, &Limits::DEFAULT, &mut o).is_err());
+            }
+        }
+    }
+
+    /// Size of stream `id` of `data` encoded as model 1 (0 if absent).
+    fn stream_len(data: &[u8], id: u8) -> usize {
+        encode_with(data, false)
+            .unwrap()
+            .iter()
+            .find(|s| s.id == id)
+            .map_or(0, |s| s.data.len())
     }
 
     #[test]
@@ -1209,7 +1703,7 @@ mod tests {
                 y % 1000
             ));
         }
-        let st = encode(s.as_bytes()).unwrap();
+        let st = encode_with(s.as_bytes(), false).unwrap();
         let f = &st.iter().find(|s| s.id == S_FORMATS).unwrap().data;
         let yf = f.chunks_exact(3).find(|c| c[0] == b'Y').unwrap();
         assert_ne!(yf[2] & FMT_Y_SLOPE, 0, "slope predictors chosen");
@@ -1221,7 +1715,7 @@ mod tests {
         fs.1[xi * 3 + 2] |= FMT_Y_SLOPE;
         let mut out = Vec::new();
         let p = Place::Block { n: 0, offset: 0 };
-        assert!(decode(&streams, s.len(), p, &Limits::DEFAULT, &mut out).is_err());
+        assert!(decode(&streams, false, s.len(), p, &Limits::DEFAULT, &mut out).is_err());
     }
 
     #[test]
@@ -1240,7 +1734,7 @@ mod tests {
             }
             s.push_str(&format!("G1 X{x} Y{y} E1\n"));
         }
-        let st = encode(s.as_bytes()).unwrap();
+        let st = encode_with(s.as_bytes(), false).unwrap();
         let f = &st.iter().find(|s| s.id == S_FORMATS).unwrap().data;
         let xf = f.chunks_exact(3).find(|c| c[0] == b'X').unwrap();
         assert_ne!(xf[2] & FMT_X_PRED, 0, "X move predictors chosen");
@@ -1267,7 +1761,7 @@ mod tests {
             s.push_str(&format!(";WIDTH:{w}\nG1 X{x} E{e:.5}\n"));
         }
         rt(s.as_bytes());
-        let st = encode(s.as_bytes()).unwrap();
+        let st = encode_with(s.as_bytes(), false).unwrap();
         let e = &st
             .iter()
             .find(|s| s.id == S_LETTER0 + LE as u8)
@@ -1284,7 +1778,8 @@ mod tests {
     #[test]
     fn damaged_streams_are_errors() {
         let data = b"G1 X10.5 Y20 E.0312\nG1 X10 Y20.25 E.0624 ; c\n";
-        let s = encode(data).unwrap();
+        let mut s = encode(data).unwrap();
+        s.extend(encode_with(data, false).unwrap());
         let p = Place::Block { n: 0, offset: 0 };
         for i in 0..s.len() {
             for cut in [0usize, 1] {
@@ -1293,9 +1788,95 @@ mod tests {
                 let l = streams[i].1.len();
                 streams[i].1.truncate(l.saturating_sub(1 + cut));
                 let mut out = Vec::new();
-                let _ = decode(&streams, data.len(), p, &Limits::DEFAULT, &mut out);
+                let _ = decode(&streams, true, data.len(), p, &Limits::DEFAULT, &mut out);
+                let _ = decode(&streams, false, data.len(), p, &Limits::DEFAULT, &mut out);
             }
         }
+    }
+
+    /// `n` layers of a closed 64-gon (an ellipse) whose radii grow by
+    /// `grow` units per layer (a cone: every move differs a little from the
+    /// one below it, so exact repeats do not help), with extrusion.
+    fn cone_walls(n: i64, grow: i64) -> String {
+        let mut s = String::from("G90\nM83\n;TYPE:External perimeter\n");
+        for layer in 0..n {
+            s.push_str(&format!("G1 Z{:.2}\n", 0.2 * (layer + 1) as f64));
+            let r = (20_000 + layer * grow) as f64;
+            let pts: Vec<(i64, i64)> = (0..65)
+                .map(|i| {
+                    let a = f64::from(i % 64) * std::f64::consts::TAU / 64.0;
+                    ((r * a.cos()) as i64 + 50_000, (0.75 * r * a.sin()) as i64 + 50_000)
+                })
+                .collect();
+            for &(x, y) in &pts {
+                s.push_str(&format!(
+                    "G1 X{}.{:03} Y{}.{:03} E.03\n",
+                    x / 1000,
+                    x % 1000,
+                    y / 1000,
+                    y % 1000
+                ));
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn follow_predictor_follows_the_previous_layer() {
+        let s = cone_walls(30, 37);
+        rt(s.as_bytes());
+        let st = encode(s.as_bytes()).unwrap();
+        let f = &st.iter().find(|s| s.id == S_FORMATS).unwrap().data;
+        for l in [b'X', b'Y'] {
+            let c = f.chunks_exact(3).find(|c| c[0] == l).unwrap();
+            assert_ne!(c[2] & FMT_FOLLOW, 0, "{} follow chosen", l as char);
+        }
+        // Model 1 has to code every move of the shifted layers; model 2
+        // follows the previous layer (only the first layer and the layer
+        // changes cost much).
+        let n2 = st.iter().find(|s| s.id == S_NUMBERS).unwrap().data.len();
+        let n1 = stream_len(s.as_bytes(), S_LETTER0 + LX as u8)
+            + stream_len(s.as_bytes(), S_LETTER0 + LY as u8);
+        assert!(n2 * 2 < n1, "model 2 numbers {n2} bytes, model 1 X+Y {n1}");
+    }
+
+    #[test]
+    fn follow_state_is_bounded() {
+        // One huge layer: the path stops growing at MAX_PATH_POINTS.
+        let mut p = Predictor::new(&[NumFmt::default(); NL], true);
+        p.set_variants(2, 2);
+        for i in 0..(MAX_PATH_POINTS as i64 + 10) {
+            p.line_start(true);
+            p.update(LX, i);
+            p.update(LY, i * 3);
+            p.line_end(true);
+        }
+        assert!(p.cur_pts.len() <= MAX_PATH_POINTS);
+    }
+
+    #[test]
+    fn averaged_e_rate() {
+        // A constant extrusion rate, E rounded to 5 decimals on moves of
+        // varying length: model 2's averaged rate predicts the rounding
+        // better than the rate of the last move alone.
+        let mut s = String::from("G90\nM83\n;TYPE:Perimeter\nG1 X0 Y0\n");
+        let mut x = 0.0f64;
+        for i in 0..3000 {
+            let l = 0.1 + f64::from((i * 7919) % 97) / 20.0;
+            x += l;
+            s.push_str(&format!("G1 X{x:.3} E{:.5}\n", l * 0.033_263_1));
+        }
+        rt(s.as_bytes());
+        let n2 = encode(s.as_bytes())
+            .unwrap()
+            .iter()
+            .find(|s| s.id == S_NUMBERS)
+            .unwrap()
+            .data
+            .len();
+        let n1 = stream_len(s.as_bytes(), S_LETTER0 + LX as u8)
+            + stream_len(s.as_bytes(), S_LETTER0 + LE as u8);
+        assert!(n2 * 10 < n1 * 9, "model 2 numbers {n2} bytes, model 1 X+E {n1}");
     }
 
     proptest! {

@@ -1,17 +1,25 @@
 //! Models: how a block's bytes become streams and back.
 //!
 //! * [`MODEL_VERBATIM`] (0): one stream holding the block's bytes.
-//! * [`MODEL_COLUMNAR`] (1): the G-code model (lines -> tokens -> columnar streams).
+//! * [`MODEL_COLUMNAR`] (1): the first G-code model (lines -> tokens ->
+//!   columnar streams, one stream per letter); decoded, no longer written.
+//! * [`MODEL_COLUMNAR2`] (2): the G-code model as written now: the same
+//!   lines and streams, numbers context-coded in one stream.
 
 pub mod columnar;
+pub mod numcoder;
 pub mod verbatim;
 
 use crate::{Limits, Place, Result};
 
 /// Model id of the verbatim model.
 pub const MODEL_VERBATIM: u8 = 0;
-/// Model id of the columnar G-code model.
+/// Model id of the first columnar G-code model (per-letter number streams;
+/// still decoded, no longer written).
 pub const MODEL_COLUMNAR: u8 = 1;
+/// Model id of the columnar G-code model with context-coded numbers, the
+/// follow predictor and averaged extrusion rates (FORMAT.md 7.2).
+pub const MODEL_COLUMNAR2: u8 = 2;
 
 /// What a stream holds, which decides which codings the encoder tries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -20,6 +28,8 @@ pub enum Kind {
     Bytes,
     /// LEB128 varints (zigzag for signed values): stored, zstd or an entropy coder.
     Ints,
+    /// Already entropy-coded by the model: always stored.
+    Coded,
 }
 
 /// A stream produced by a model, before stream coding.
@@ -30,16 +40,17 @@ pub struct RawStream {
     pub data: Vec<u8>,
 }
 
-/// Runs the columnar model over a block; `None` if it does not apply.
-pub fn columnar_encode(data: &[u8]) -> Option<Vec<RawStream>> {
-    columnar::encode(data)
+/// Runs the columnar model over a block: the model id and its streams;
+/// `None` if it does not apply.
+pub fn columnar_encode(data: &[u8]) -> Option<(u8, Vec<RawStream>)> {
+    columnar::encode(data).map(|s| (MODEL_COLUMNAR2, s))
 }
 
 /// Human name of a stream id of a model (for `gcz info`).
 pub fn stream_name(model: u8, id: u8) -> &'static str {
     match model {
         MODEL_VERBATIM => "bytes",
-        MODEL_COLUMNAR => columnar::stream_name(id),
+        MODEL_COLUMNAR | MODEL_COLUMNAR2 => columnar::stream_name(id),
         _ => "unknown",
     }
 }
@@ -55,7 +66,8 @@ pub fn decode(
 ) -> Result<()> {
     match model {
         MODEL_VERBATIM => verbatim::decode(streams, decoded_size, place, out),
-        MODEL_COLUMNAR => columnar::decode(streams, decoded_size, place, limits, out),
+        MODEL_COLUMNAR => columnar::decode(streams, false, decoded_size, place, limits, out),
+        MODEL_COLUMNAR2 => columnar::decode(streams, true, decoded_size, place, limits, out),
         _ => Err(crate::Error::corrupt(
             place,
             format!("unknown model {model}"),
