@@ -260,6 +260,7 @@ const LX: usize = 23;
 const LY: usize = 24;
 const LZ: usize = 25;
 const LE: usize = 4;
+const LF: usize = 5;
 /// Extrusion-rate slots (one per feature type, selected by a hash of the
 /// `;TYPE:`/`;FEATURE:` comment).
 const FEATURES: usize = 16;
@@ -280,6 +281,8 @@ fn parse_f64(b: &[u8]) -> f64 {
 
 /// Values per stream the encoder trial-codes to choose the X/Y predictors.
 const TRIAL: usize = 8192;
+/// Runs the trial values are taken from.
+const TRIAL_CHUNKS: usize = 4;
 
 /// Index of the lowest score (ties: the lowest index).
 #[inline]
@@ -353,6 +356,21 @@ fn cell_shift(decimals: u8) -> u32 {
     POW10[decimals.min(18) as usize].ilog2()
 }
 
+/// `h0` rotated by the angle from `h1` to `h0` (`[0, 0]` if either is
+/// zero), in f64.
+#[inline]
+fn turn(h0: [i64; 2], h1: [i64; 2]) -> [f64; 2] {
+    let (a, b) = (h0[0] as f64, h0[1] as f64);
+    let (c, d) = (h1[0] as f64, h1[1] as f64);
+    let n = (a * a + b * b).sqrt() * (c * c + d * d).sqrt();
+    if !(n > 0.0 && n.is_finite()) {
+        return [0.0, 0.0];
+    }
+    let re = (a * c + b * d) / n;
+    let im = (b * c - a * d) / n;
+    [a * re - b * im, a * im + b * re]
+}
+
 /// Hash bucket of grid cell `(cx, cy)`.
 #[inline(always)]
 fn bucket_of(cx: i64, cy: i64) -> usize {
@@ -393,6 +411,11 @@ struct Predictor {
     x_seen: bool,
     /// Model 2 rules (FORMAT.md 7.2): averaged extrusion rates.
     v2: bool,
+    /// The first X of this line was predicted exactly (model 2; set by the
+    /// caller, which knows the residual).
+    x_hit: bool,
+    /// A `;TYPE:`/`;FEATURE:` comment was seen in this block.
+    typed: bool,
     /// `10^D` of each comment key's number format.
     key_unit: [f64; NL - 26],
     /// Per feature: sums of rate x length and of length since the rate last
@@ -403,6 +426,13 @@ struct Predictor {
     /// follow move).
     xf_score: [u32; 5],
     yf_score: [u32; 4],
+    /// The same with the turn predictor (variant 3): X and Y candidates as
+    /// above plus the turned move.
+    xt_score: [u32; 6],
+    yt_score: [u32; 5],
+    /// The next move if it turns like the last one did (`hist[0]` rotated
+    /// by the angle from `hist[1]` to `hist[0]`), in X and Y units.
+    rot: [f64; 2],
     /// Active X / Y predictor variant: 0 plain, 1 move/slope, 2 follow.
     xv: u8,
     yv: u8,
@@ -457,8 +487,13 @@ impl Predictor {
             height: 0.0,
             area: 1.0,
             v2,
+            typed: false,
+            x_hit: false,
             key_unit: std::array::from_fn(|k| POW10[fmts[26 + k].decimals as usize] as f64),
             xf_score: [0; 5],
+            xt_score: [0; 6],
+            yt_score: [0; 5],
+            rot: [0.0; 2],
             esum: [[0.0; 2]; FEATURES],
             yf_score: [0; 4],
             xv: 0,
@@ -482,7 +517,7 @@ impl Predictor {
     fn set_variants(&mut self, xv: u8, yv: u8) {
         self.xv = xv;
         self.yv = yv;
-        self.follow_on = xv == 2 || yv == 2;
+        self.follow_on = xv >= 2 || yv >= 2;
     }
 
     /// Start of a line; `has_e`: the line has an E number (its shape has
@@ -492,6 +527,7 @@ impl Predictor {
         self.start = self.pos;
         self.y_seen = false;
         self.x_seen = false;
+        self.x_hit = false;
         if self.follow_on {
             if has_e && self.cur_z != Some(self.zpos) {
                 if !self.cur_pts.is_empty() {
@@ -512,6 +548,9 @@ impl Predictor {
         if d != [0, 0] {
             self.hist[1] = self.hist[0];
             self.hist[0] = d;
+            if self.follow_on {
+                self.rot = turn(self.hist[0], self.hist[1]);
+            }
             if self.follow_on && has_e && self.cur_pts.len() + 2 <= MAX_PATH_POINTS {
                 if self.cur_pts.last() != Some(&self.start) {
                     self.cur_pts.push(self.start);
@@ -642,13 +681,19 @@ impl Predictor {
     /// Candidate Y moves of the follow variant (first Y of the line):
     /// `[0, slope0, slope1, follow.y]`.
     #[inline]
-    fn yf_cands(&self) -> Option<[i64; 4]> {
+    fn yf_cands(&self) -> Option<[i64; 5]> {
         if self.y_seen {
             return None;
         }
         let dx = self.pos[0].wrapping_sub(self.start[0]);
         let [a, b] = self.slopes(dx);
-        Some([0, a, b, self.fol[1]])
+        let [px, py] = self.rot;
+        let r = if dx != 0 && px.abs() > 0.5 {
+            (dx as f64 * py / px).round()
+        } else {
+            py.round()
+        };
+        Some([0, a, b, self.fol[1], r as i64])
     }
 
     /// Index of the Y predictor with the lowest score (ties: lowest index).
@@ -677,12 +722,12 @@ impl Predictor {
 
     /// Candidate X moves of the follow variant.
     #[inline]
-    fn xf_cands(&self) -> Option<[i64; 5]> {
+    fn xf_cands(&self) -> Option<[i64; 6]> {
         if self.x_seen {
             return None;
         }
         let [h0, h1] = self.hist;
-        Some([0, h0[0], h1[0].wrapping_neg(), h1[0], self.fol[0]])
+        Some([0, h0[0], h1[0].wrapping_neg(), h1[0], self.fol[0], self.rot[0].round() as i64])
     }
 
     /// The X prediction without the move predictors.
@@ -733,6 +778,13 @@ impl Predictor {
                     }
                     None => (base, 0),
                 },
+                3 => match self.xf_cands() {
+                    Some(c) => {
+                        let j = best_score(&self.xt_score);
+                        (base.wrapping_add(c[j]), j)
+                    }
+                    None => (base, 0),
+                },
                 _ => (base, 0),
             }
         } else {
@@ -748,6 +800,13 @@ impl Predictor {
                 2 => match self.yf_cands() {
                     Some(c) => {
                         let j = best_score(&self.yf_score);
+                        (base.wrapping_add(c[j]), 1 + j)
+                    }
+                    None => (base, 0),
+                },
+                3 => match self.yf_cands() {
+                    Some(c) => {
+                        let j = best_score(&self.yt_score);
                         (base.wrapping_add(c[j]), 1 + j)
                     }
                     None => (base, 0),
@@ -770,7 +829,7 @@ impl Predictor {
                 let len = self.seg_len();
                 if len > 0.0 {
                     let d =
-                        (len * self.rate[self.feature] * self.area * self.e_per_mm_unit).round();
+                        (len * self.rate[self.rate_slot()] * self.area * self.e_per_mm_unit).round();
                     let d = d as i64;
                     let b = bucket(d);
                     let ext = if b < 8 {
@@ -786,7 +845,10 @@ impl Predictor {
                 }
             }
             LX => self.predict_xy(LX, self.xv),
-            LY => self.predict_xy(LY, self.yv),
+            LY => {
+                let (p, e) = self.predict_xy(LY, self.yv);
+                (p, e + 6 * usize::from(self.x_hit))
+            }
             LZ if self.rel_xyz => (0, 0),
             _ => (self.prev[li], 0),
         }
@@ -797,9 +859,9 @@ impl Predictor {
         let p = self.prev[li];
         self.prev[li] = v;
         #[inline(always)]
-        fn decay<const N: usize>(s: &mut [u32; N], c: [i64; N], d: i64) {
+        fn decay(s: &mut [u32], c: &[i64], d: i64) {
             for (s, c) in s.iter_mut().zip(c) {
-                let e = bucket(d.wrapping_sub(c)) as u32 * 16;
+                let e = bucket(d.wrapping_sub(*c)) as u32 * 16;
                 *s = *s - (*s >> 3) + e;
             }
         }
@@ -808,18 +870,20 @@ impl Predictor {
                 let d = if self.rel_xyz { v } else { v.wrapping_sub(p) };
                 if li == LX {
                     if let Some(c) = self.x_cands() {
-                        decay(&mut self.x_score, c, d);
+                        decay(&mut self.x_score, &c, d);
                     }
                     if let Some(c) = self.xf_cands() {
-                        decay(&mut self.xf_score, c, d);
+                        decay(&mut self.xf_score, &c[..5], d);
+                        decay(&mut self.xt_score, &c, d);
                     }
                     self.x_seen = true;
                 } else {
                     if let Some(c) = self.y_cands() {
-                        decay(&mut self.score, c, d);
+                        decay(&mut self.score, &c, d);
                     }
                     if let Some(c) = self.yf_cands() {
-                        decay(&mut self.yf_score, c, d);
+                        decay(&mut self.yf_score, &c[..4], d);
+                        decay(&mut self.yt_score, &c, d);
                     }
                     self.y_seen = true;
                 }
@@ -843,7 +907,7 @@ impl Predictor {
                 if len > 1e-3 && de > 0 {
                     let r = de as f64 / self.e_per_mm_unit / len / self.area;
                     if r.is_finite() {
-                        let f = self.feature;
+                        let f = self.rate_slot();
                         if !self.v2 {
                             self.rate[f] = r;
                         } else {
@@ -866,6 +930,20 @@ impl Predictor {
         }
     }
 
+    /// The extrusion-rate slot: the feature of the last `;TYPE:` comment;
+    /// in model 2, before any such comment, a hash of the last F value
+    /// (slicers without feature comments print each feature at its own
+    /// speed).
+    #[inline(always)]
+    fn rate_slot(&self) -> usize {
+        if self.typed || !self.v2 {
+            self.feature
+        } else {
+            (self.prev[LF] as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15).rotate_left(17) as usize
+                % FEATURES
+        }
+    }
+
     #[inline]
     fn comment(&mut self, c: &[u8]) {
         let body = c.strip_prefix(b";").unwrap_or(c);
@@ -875,6 +953,7 @@ impl Predictor {
                 .iter()
                 .fold(0u32, |h, &b| h.wrapping_mul(31).wrapping_add(u32::from(b)));
             self.feature = (h as usize) % FEATURES;
+            self.typed = true;
         } else if let Some(v) = body.strip_prefix(b"WIDTH:") {
             self.width = parse_f64(v);
             self.set_area();
@@ -978,12 +1057,14 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
     let mut nums: Vec<Vec<u8>> = vec![Vec::new(); 52];
     // The numbers of the current line: (letter, residual and external
     // context under each X/Y predictor variant: plain, move/slope, follow).
-    let mut line_res: Vec<(usize, [i64; 3], [u8; 3])> = Vec::with_capacity(8);
-    // Every number of the block in order: (key, residuals, contexts).
-    let mut all: Vec<(u8, [i64; 3], [u8; 3])> = Vec::new();
+    // For a Y: bit w is set if the line's first X had residual 0 under X
+    // variant w.
+    let mut line_res: Vec<(usize, [i64; 4], [u8; 4], u8)> = Vec::with_capacity(8);
+    // Every number of the block in order: (key, residuals, contexts, X hits).
+    let mut all: Vec<(u8, [i64; 4], [u8; 4], u8)> = Vec::new();
     // For X (k = 0) and Y (k = 1), per class (with E, without E) and
     // variant: the first TRIAL residuals, to choose the variant.
-    let mut xy_vals: [[[Vec<i64>; 3]; 2]; 2] = Default::default();
+    let mut xy_vals: [[[Vec<(i64, u8)>; 4]; 2]; 2] = Default::default();
     let mut pred = Predictor::new(&fmts, v2);
     // The encoder keeps the state of every variant.
     pred.follow_on = true;
@@ -1022,6 +1103,8 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
         });
         pred.line_start(has_e);
         line_res.clear();
+        // The residuals of the line's first X under each variant.
+        let mut first_x: Option<[i64; 4]> = None;
         for t in toks {
             let bytes = t.bytes(lt);
             match t.kind {
@@ -1073,19 +1156,26 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
                             tpl.push(OP_NUM);
                             tpl.push(li as u8);
                             let (r, ext) = if li == LX || li == LY {
-                                let mut r = [0; 3];
-                                let mut ext = [0; 3];
-                                for var in 0..3 {
+                                let mut r = [0; 4];
+                                let mut ext = [0; 4];
+                                for var in 0..4 {
                                     let (p, e) = pred.predict_xy(li, var as u8);
                                     r[var] = v.wrapping_sub(p);
                                     ext[var] = e as u8;
                                 }
+                                if li == LX && first_x.is_none() {
+                                    first_x = Some(r);
+                                }
                                 (r, ext)
                             } else {
                                 let (p, e) = pred.predict_ext(li);
-                                ([v.wrapping_sub(p); 3], [e as u8; 3])
+                                ([v.wrapping_sub(p); 4], [e as u8; 4])
                             };
-                            line_res.push((li, r, ext));
+                            let hits = match (li, first_x) {
+                                (LY, Some(xr)) => (0..4).fold(0u8, |m, w| m | u8::from(xr[w] == 0) << w),
+                                _ => 0,
+                            };
+                            line_res.push((li, r, ext, hits));
                             pred.update(li, v);
                         }
                         None => {
@@ -1130,7 +1220,7 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
                         tpl.push(OP_NUM);
                         tpl.push(li as u8);
                         let (p, e) = pred.predict_ext(li);
-                        line_res.push((li, [v.wrapping_sub(p); 3], [e as u8; 3]));
+                        line_res.push((li, [v.wrapping_sub(p); 4], [e as u8; 4], 0));
                         pred.update(li, v);
                         continue;
                     }
@@ -1155,16 +1245,14 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
             Ending::CrLf => OP_END_CRLF,
             Ending::None => OP_END_NONE,
         });
-        debug_assert_eq!(has_e, line_res.iter().any(|&(li, _, _)| li == LE));
+        debug_assert_eq!(has_e, line_res.iter().any(|&(li, _, _, _)| li == LE));
         let class = usize::from(!has_e);
-        for &(li, r, ext) in &line_res {
-            all.push(((class * NL + li) as u8, r, ext));
+        for &(li, r, ext, hits) in &line_res {
+            all.push(((class * NL + li) as u8, r, ext, hits));
             if li == LX || li == LY {
                 let t = &mut xy_vals[li - LX][class];
-                if t[0].len() < TRIAL {
-                    for (t, r) in t.iter_mut().zip(r) {
-                        t.push(r);
-                    }
+                for ((t, r), e) in t.iter_mut().zip(r).zip(ext) {
+                    t.push((r, e));
                 }
             }
         }
@@ -1192,22 +1280,37 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
         let vals = &xy_vals[k];
         let coded = |w: usize| -> usize {
             vals.iter()
-                .map(|c| gcz_entropy::encode_ints_adaptive(&c[w]).len())
+                .map(|c| {
+                    // TRIAL values: all if there are few, else
+                    // TRIAL_CHUNKS evenly spread runs (the predictors'
+                    // merit changes along a block).
+                    let c = &c[w];
+                    let run = TRIAL / TRIAL_CHUNKS;
+                    if c.len() <= TRIAL {
+                        let v: Vec<i64> = c.iter().map(|&(r, _)| r).collect();
+                        gcz_entropy::encode_ints_adaptive(&v).len()
+                    } else {
+                        (0..TRIAL_CHUNKS)
+                            .map(|i| {
+                                let at = (c.len() - run) * i / (TRIAL_CHUNKS - 1);
+                                let v: Vec<i64> = c[at..at + run].iter().map(|&(r, _)| r).collect();
+                                gcz_entropy::encode_ints_adaptive(&v).len()
+                            })
+                            .sum()
+                    }
+                })
                 .sum()
         };
-        let nvar = if v2 { 3 } else { 2 };
+        let nvar = if v2 { 4 } else { 2 };
         let sizes: Vec<usize> = (0..nvar).map(coded).collect();
         let best = (0..nvar).fold(0, |b, w| if sizes[w] < sizes[b] { w } else { b });
+        if std::env::var_os("GCZ_KEYSTATS").is_some() {
+            eprintln!("VARIANT axis {k} sizes {sizes:?} -> {best}");
+        }
         var[k] = best as u8;
-        let (letter, flag) = match (k, best) {
-            (_, 0) => continue,
-            (0, 1) => (b'X', FMT_X_PRED),
-            (0, _) => (b'X', FMT_FOLLOW),
-            (_, 1) => (b'Y', FMT_Y_SLOPE),
-            _ => (b'Y', FMT_FOLLOW),
-        };
+        let letter = [b'X', b'Y'][k];
         if let Some(f) = fmt_bytes.chunks_exact_mut(3).find(|c| c[0] == letter) {
-            f[2] |= flag;
+            f[2] |= (best as u8) << 2;
         }
     }
     let pick = |key: u8| -> usize {
@@ -1222,14 +1325,30 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
         if !all.is_empty() {
             let mut enc = RangeEncoder::with_capacity(all.len() + 16);
             let mut models = NumModels::new();
-            for &(key, r, ext) in &all {
+            let stats = std::env::var_os("GCZ_KEYSTATS").is_some();
+            let mut per = [(0usize, 0usize); 64];
+            for &(key, r, ext, hits) in &all {
                 let w = pick(key);
-                models.encode(&mut enc, key as usize, ext[w] as usize, r[w]);
+                let mut e = ext[w] as usize;
+                if key as usize % NL == LY {
+                    e += 6 * usize::from(hits >> var[0] & 1);
+                }
+                let b = enc.len();
+                models.encode(&mut enc, key as usize, e, r[w]);
+                per[key as usize].0 += 1;
+                per[key as usize].1 += enc.len() - b;
+            }
+            if stats {
+                for (k, (n, b)) in per.iter().enumerate() {
+                    if *n > 0 {
+                        eprintln!("KEY {}{} n={n} bytes={b}", letter_byte(k % NL) as char, if k >= NL { "(noE)" } else { "" });
+                    }
+                }
             }
             numbers = enc.finish();
         }
     } else {
-        for &(key, r, _) in &all {
+        for &(key, r, _, _) in &all {
             let (class, li) = (key as usize / NL, key as usize % NL);
             put_varint(&mut nums[class * 26 + li], zigzag(r[pick(key)]));
         }
@@ -1397,17 +1516,17 @@ pub fn decode(
             b'a'..=b'f' if v2 => 26 + (c[0] - b'a') as usize,
             _ => return Err(Error::corrupt(place, "bad letter in number formats")),
         };
-        let max_flags = if matches!(c[0], b'X' | b'Y') { 15 } else { 3 };
-        if c[1] > MAX_DECIMALS || c[2] > max_flags || c[2] & 12 == 12 {
+        let max_flags = match c[0] {
+            b'X' | b'Y' if v2 => 15,
+            b'X' | b'Y' => 7,
+            _ => 3,
+        };
+        if c[1] > MAX_DECIMALS || c[2] > max_flags {
             return Err(Error::corrupt(place, "bad number format"));
         }
         if matches!(c[0], b'X' | b'Y') {
-            // FMT_X_PRED == FMT_Y_SLOPE: variant 1; FMT_FOLLOW: variant 2.
-            var[(c[0] - b'X') as usize] = if c[2] & FMT_FOLLOW != 0 {
-                2
-            } else {
-                u8::from(c[2] & FMT_X_PRED != 0)
-            };
+            // Bits 2-3: the predictor variant.
+            var[(c[0] - b'X') as usize] = c[2] >> 2;
         }
         fmts[li] = Some(NumFmt {
             decimals: c[1],
@@ -1509,9 +1628,6 @@ pub fn decode(
     let fmts: [NumFmt; NL] = fmts.map(|f| f.unwrap_or_default());
     let mut pred = Predictor::new(&fmts, v2);
     pred.set_variants(var[0], var[1]);
-    if !v2 && var.contains(&2) {
-        return Err(Error::corrupt(place, "follow predictor flag in a model 1 block"));
-    }
     // Context-coded numbers (7.2) replace the per-letter streams.
     let mut ctx_nums = match streams.iter().find(|(i, _)| *i == S_NUMBERS) {
         Some(_) if !v2 => {
@@ -1554,7 +1670,11 @@ pub fn decode(
                         Some((dec, models)) => {
                             let (p, ext) = pred.predict_ext(li);
                             let key = li + NL * usize::from(noe);
-                            p.wrapping_add(models.decode(dec, key, ext))
+                            let r = models.decode(dec, key, ext);
+                            if li == LX && !pred.x_seen {
+                                pred.x_hit = r == 0;
+                            }
+                            p.wrapping_add(r)
                         }
                         None => {
                             // Model 1: letters only (checked with the formats).
