@@ -429,7 +429,7 @@ struct Predictor {
     /// The same with the turn predictor (variant 3): X and Y candidates as
     /// above plus the turned move.
     xt_score: [u32; 6],
-    yt_score: [u32; 5],
+    yt_score: [u32; 8],
     /// The next move if it turns like the last one did (`hist[0]` rotated
     /// by the angle from `hist[1]` to `hist[0]`), in X and Y units.
     rot: [f64; 2],
@@ -492,7 +492,7 @@ impl Predictor {
             key_unit: std::array::from_fn(|k| POW10[fmts[26 + k].decimals as usize] as f64),
             xf_score: [0; 5],
             xt_score: [0; 6],
-            yt_score: [0; 5],
+            yt_score: [0; 8],
             rot: [0.0; 2],
             esum: [[0.0; 2]; FEATURES],
             yf_score: [0; 4],
@@ -681,7 +681,7 @@ impl Predictor {
     /// Candidate Y moves of the follow variant (first Y of the line):
     /// `[0, slope0, slope1, follow.y]`.
     #[inline]
-    fn yf_cands(&self) -> Option<[i64; 5]> {
+    fn yf_cands(&self) -> Option<[i64; 8]> {
         if self.y_seen {
             return None;
         }
@@ -693,7 +693,8 @@ impl Predictor {
         } else {
             py.round()
         };
-        Some([0, a, b, self.fol[1], r as i64])
+        let [h0, h1] = self.hist;
+        Some([0, a, b, self.fol[1], r as i64, h0[1], h1[1].wrapping_neg(), h1[1]])
     }
 
     /// Index of the Y predictor with the lowest score (ties: lowest index).
@@ -847,7 +848,7 @@ impl Predictor {
             LX => self.predict_xy(LX, self.xv),
             LY => {
                 let (p, e) = self.predict_xy(LY, self.yv);
-                (p, e + 6 * usize::from(self.x_hit))
+                (p, e + 9 * usize::from(self.x_hit))
             }
             LZ if self.rel_xyz => (0, 0),
             _ => (self.prev[li], 0),
@@ -1331,7 +1332,7 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
                 let w = pick(key);
                 let mut e = ext[w] as usize;
                 if key as usize % NL == LY {
-                    e += 6 * usize::from(hits >> var[0] & 1);
+                    e += 9 * usize::from(hits >> var[0] & 1);
                 }
                 let b = enc.len();
                 models.encode(&mut enc, key as usize, e, r[w]);

@@ -17,7 +17,7 @@ use gcz_entropy::{bucket, BitModel, IntModel, MatchModel, RangeDecoder, RangeEnc
 /// with E, 32 on lines without.
 pub const KEYS: usize = 64;
 /// External contexts per key.
-pub const EXT: usize = 12;
+pub const EXT: usize = 18;
 const EXT_ON: usize = 1;
 /// Contexts from the previous value of the key: bucket (capped) x sign.
 const PREV_CTX: usize = 32;
