@@ -7,8 +7,11 @@ use crate::{Error, Limits, Place, Result};
 
 /// First 8 bytes of every `.gcz` file (PNG-style: catches 7-bit and CR/LF mangling).
 pub const MAGIC: [u8; 8] = *b"\x89GCZ\r\n\x1a\n";
-/// The format version this crate writes and reads.
-pub const VERSION: u16 = 1;
+/// The format version this crate writes (2: model 2 exists).
+pub const VERSION: u16 = 2;
+/// The oldest format version this crate reads (version 1 files have
+/// models 0 and 1 only; everything else is the same).
+pub const MIN_VERSION: u16 = 1;
 /// Size of the fixed file header.
 pub const HEADER_LEN: usize = 32;
 /// Tag that starts every block.
@@ -89,7 +92,7 @@ impl FileHeader {
             });
         }
         let version = u16::from_le_bytes([b[8], b[9]]);
-        if version != VERSION {
+        if !(MIN_VERSION..=VERSION).contains(&version) {
             return Err(Error::UnsupportedVersion {
                 found: version,
                 supported: VERSION,

@@ -76,7 +76,8 @@ pub struct FileInfo {
 fn model_name(m: u8) -> &'static str {
     match m {
         crate::model::MODEL_VERBATIM => "verbatim",
-        crate::model::MODEL_COLUMNAR => "columnar",
+        crate::model::MODEL_COLUMNAR => "columnar-v1",
+        crate::model::MODEL_COLUMNAR2 => "columnar",
         _ => "unknown",
     }
 }

@@ -60,13 +60,10 @@ const OP_TEXT: u8 = 6;
 const OP_CHK: u8 = 7;
 const OP_MODE: u8 = 8;
 
-/// Number format flag of letter Y: the block uses the Y slope predictors.
-const FMT_Y_SLOPE: u8 = 4;
-/// Number format flag of letter X: the block uses the X move predictors.
-const FMT_X_PRED: u8 = 4;
-/// Number format flag of letter X or Y: the block uses that letter's
-/// follow predictors (the previous layer's path).
-const FMT_FOLLOW: u8 = 8;
+/// Number format flags of X and Y: bits 2-3 (`flags >> VARIANT_SHIFT`)
+/// name the predictor variant of the letter: 0 plain, 1 move (X) / slope
+/// (Y), 2 follow, 3 follow + turn (2 and 3: model 2 only).
+const VARIANT_SHIFT: u8 = 2;
 
 const MODE_G90: u8 = 0;
 const MODE_G91: u8 = 1;
@@ -1311,7 +1308,7 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
         var[k] = best as u8;
         let letter = [b'X', b'Y'][k];
         if let Some(f) = fmt_bytes.chunks_exact_mut(3).find(|c| c[0] == letter) {
-            f[2] |= (best as u8) << 2;
+            f[2] |= (best as u8) << VARIANT_SHIFT;
         }
     }
     let pick = |key: u8| -> usize {
@@ -1527,7 +1524,7 @@ pub fn decode(
         }
         if matches!(c[0], b'X' | b'Y') {
             // Bits 2-3: the predictor variant.
-            var[(c[0] - b'X') as usize] = c[2] >> 2;
+            var[(c[0] - b'X') as usize] = c[2] >> VARIANT_SHIFT;
         }
         fmts[li] = Some(NumFmt {
             decimals: c[1],
@@ -1629,21 +1626,18 @@ pub fn decode(
     let fmts: [NumFmt; NL] = fmts.map(|f| f.unwrap_or_default());
     let mut pred = Predictor::new(&fmts, v2);
     pred.set_variants(var[0], var[1]);
-    // Context-coded numbers (7.2) replace the per-letter streams.
+    // Model 2's context-coded numbers (7.2) replace the per-letter streams.
+    let per_letter = streams
+        .iter()
+        .any(|(i, _)| (S_LETTER0..S_LETTER1 + 26).contains(i));
+    if v2 && per_letter {
+        return Err(Error::corrupt(place, "per-letter number streams in a model 2 block"));
+    }
     let mut ctx_nums = match streams.iter().find(|(i, _)| *i == S_NUMBERS) {
         Some(_) if !v2 => {
             return Err(Error::corrupt(place, "numbers stream in a model 1 block"));
         }
         Some((_, b)) => {
-            if streams
-                .iter()
-                .any(|(i, _)| (S_LETTER0..S_LETTER1 + 26).contains(i))
-            {
-                return Err(Error::corrupt(
-                    place,
-                    "context-coded numbers and per-letter number streams in one block",
-                ));
-            }
             let dec = RangeDecoder::new(b)
                 .map_err(|e| Error::corrupt(place, format!("numbers stream: {e}")))?;
             Some((dec, NumModels::new()))
@@ -1827,13 +1821,13 @@ mod tests {
         let st = encode_with(s.as_bytes(), false).unwrap();
         let f = &st.iter().find(|s| s.id == S_FORMATS).unwrap().data;
         let yf = f.chunks_exact(3).find(|c| c[0] == b'Y').unwrap();
-        assert_ne!(yf[2] & FMT_Y_SLOPE, 0, "slope predictors chosen");
+        assert_eq!(yf[2] >> VARIANT_SHIFT, 1, "slope predictors chosen");
         rt(s.as_bytes());
         // The flag is refused on other letters.
         let mut streams: Vec<(u8, Vec<u8>)> = st.into_iter().map(|s| (s.id, s.data)).collect();
         let fs = streams.iter_mut().find(|s| s.0 == S_FORMATS).unwrap();
         let xi = fs.1.chunks_exact(3).position(|c| c[0] == b'E').unwrap();
-        fs.1[xi * 3 + 2] |= FMT_Y_SLOPE;
+        fs.1[xi * 3 + 2] |= 1 << VARIANT_SHIFT;
         let mut out = Vec::new();
         let p = Place::Block { n: 0, offset: 0 };
         assert!(decode(&streams, false, s.len(), p, &Limits::DEFAULT, &mut out).is_err());
@@ -1858,7 +1852,7 @@ mod tests {
         let st = encode_with(s.as_bytes(), false).unwrap();
         let f = &st.iter().find(|s| s.id == S_FORMATS).unwrap().data;
         let xf = f.chunks_exact(3).find(|c| c[0] == b'X').unwrap();
-        assert_ne!(xf[2] & FMT_X_PRED, 0, "X move predictors chosen");
+        assert_eq!(xf[2] >> VARIANT_SHIFT, 1, "X move predictors chosen");
         let x = &st
             .iter()
             .find(|s| s.id == S_LETTER0 + LX as u8)
@@ -1950,7 +1944,7 @@ mod tests {
         let f = &st.iter().find(|s| s.id == S_FORMATS).unwrap().data;
         for l in [b'X', b'Y'] {
             let c = f.chunks_exact(3).find(|c| c[0] == l).unwrap();
-            assert_ne!(c[2] & FMT_FOLLOW, 0, "{} follow chosen", l as char);
+            assert!(c[2] >> VARIANT_SHIFT >= 2, "{} follow chosen", l as char);
         }
         // Model 1 has to code every move of the shifted layers; model 2
         // follows the previous layer (only the first layer and the layer
