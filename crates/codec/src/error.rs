@@ -35,7 +35,9 @@ pub enum Error {
     #[error("not a .gcz file (the first bytes are not the .gcz magic)")]
     NotGcz,
     /// The file was written by a newer (or unknown) format version.
-    #[error("unsupported .gcz format version {found} (this decoder reads versions 1 to {supported})")]
+    #[error(
+        "unsupported .gcz format version {found} (this decoder reads versions 1 to {supported})"
+    )]
     UnsupportedVersion { found: u16, supported: u16 },
     /// The file ends early.
     #[error("truncated .gcz file: {place} is cut off")]

@@ -46,9 +46,9 @@ pub mod meatpack;
 mod reply;
 mod source;
 
+pub use gcz_gcode::layers::LayerRule;
 pub use host::{send, Config, Host, Observer, Quiet, Report, SendError};
 pub use line::{checksum, clean_line, frame};
 pub use reply::{parse_reply, Reply};
 pub use serialport;
-pub use gcz_gcode::layers::LayerRule;
 pub use source::{lines_from_reader, GcodeLine, Program, RawLines, StartAt, MAX_LINE};

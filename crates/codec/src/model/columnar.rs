@@ -28,9 +28,9 @@ use gcz_gcode::{lines, Ending, Number, Parser, TokenKind};
 
 use super::numcoder::NumModels;
 use super::{Kind, RawStream};
-use gcz_entropy::{RangeDecoder, RangeEncoder};
 use crate::bytes::{put_varint, zigzag, Cursor};
 use crate::{Error, Limits, Place, Result};
+use gcz_entropy::{RangeDecoder, RangeEncoder};
 
 /// Shape table.
 pub const S_SHAPES: u8 = 0;
@@ -276,10 +276,13 @@ fn parse_f64(b: &[u8]) -> f64 {
         .unwrap_or(0.0)
 }
 
+/// One letter's residuals under each X/Y predictor variant.
+type VariantValues = [Vec<i64>; 4];
+
 /// Values per stream the encoder trial-codes to choose the X/Y predictors.
-const TRIAL: usize = 8192;
+const TRIAL: usize = 16384;
 /// Runs the trial values are taken from.
-const TRIAL_CHUNKS: usize = 4;
+const TRIAL_CHUNKS: usize = 2;
 
 /// Index of the lowest score (ties: the lowest index).
 #[inline]
@@ -691,7 +694,16 @@ impl Predictor {
             py.round()
         };
         let [h0, h1] = self.hist;
-        Some([0, a, b, self.fol[1], r as i64, h0[1], h1[1].wrapping_neg(), h1[1]])
+        Some([
+            0,
+            a,
+            b,
+            self.fol[1],
+            r as i64,
+            h0[1],
+            h1[1].wrapping_neg(),
+            h1[1],
+        ])
     }
 
     /// Index of the Y predictor with the lowest score (ties: lowest index).
@@ -725,7 +737,14 @@ impl Predictor {
             return None;
         }
         let [h0, h1] = self.hist;
-        Some([0, h0[0], h1[0].wrapping_neg(), h1[0], self.fol[0], self.rot[0].round() as i64])
+        Some([
+            0,
+            h0[0],
+            h1[0].wrapping_neg(),
+            h1[0],
+            self.fol[0],
+            self.rot[0].round() as i64,
+        ])
     }
 
     /// The X prediction without the move predictors.
@@ -826,8 +845,8 @@ impl Predictor {
                 let base = if self.rel_e { 0 } else { self.prev[LE] };
                 let len = self.seg_len();
                 if len > 0.0 {
-                    let d =
-                        (len * self.rate[self.rate_slot()] * self.area * self.e_per_mm_unit).round();
+                    let d = (len * self.rate[self.rate_slot()] * self.area * self.e_per_mm_unit)
+                        .round();
                     let d = d as i64;
                     let b = bucket(d);
                     let ext = if b < 8 {
@@ -937,7 +956,9 @@ impl Predictor {
         if self.typed || !self.v2 {
             self.feature
         } else {
-            (self.prev[LF] as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15).rotate_left(17) as usize
+            (self.prev[LF] as u64)
+                .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                .rotate_left(17) as usize
                 % FEATURES
         }
     }
@@ -1061,8 +1082,8 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
     // Every number of the block in order: (key, residuals, contexts, X hits).
     let mut all: Vec<(u8, [i64; 4], [u8; 4], u8)> = Vec::new();
     // For X (k = 0) and Y (k = 1), per class (with E, without E) and
-    // variant: the first TRIAL residuals, to choose the variant.
-    let mut xy_vals: [[[Vec<(i64, u8)>; 4]; 2]; 2] = Default::default();
+    // variant: the residuals, to choose the variant by trial coding.
+    let mut xy_vals: [[VariantValues; 2]; 2] = Default::default();
     let mut pred = Predictor::new(&fmts, v2);
     // The encoder keeps the state of every variant.
     pred.follow_on = true;
@@ -1170,7 +1191,9 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
                                 ([v.wrapping_sub(p); 4], [e as u8; 4])
                             };
                             let hits = match (li, first_x) {
-                                (LY, Some(xr)) => (0..4).fold(0u8, |m, w| m | u8::from(xr[w] == 0) << w),
+                                (LY, Some(xr)) => {
+                                    (0..4).fold(0u8, |m, w| m | u8::from(xr[w] == 0) << w)
+                                }
                                 _ => 0,
                             };
                             line_res.push((li, r, ext, hits));
@@ -1249,8 +1272,8 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
             all.push(((class * NL + li) as u8, r, ext, hits));
             if li == LX || li == LY {
                 let t = &mut xy_vals[li - LX][class];
-                for ((t, r), e) in t.iter_mut().zip(r).zip(ext) {
-                    t.push((r, e));
+                for (t, r) in t.iter_mut().zip(r) {
+                    t.push(r);
                 }
             }
         }
@@ -1285,14 +1308,12 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
                     let c = &c[w];
                     let run = TRIAL / TRIAL_CHUNKS;
                     if c.len() <= TRIAL {
-                        let v: Vec<i64> = c.iter().map(|&(r, _)| r).collect();
-                        gcz_entropy::encode_ints_adaptive(&v).len()
+                        gcz_entropy::encode_ints_adaptive(c).len()
                     } else {
                         (0..TRIAL_CHUNKS)
                             .map(|i| {
                                 let at = (c.len() - run) * i / (TRIAL_CHUNKS - 1);
-                                let v: Vec<i64> = c[at..at + run].iter().map(|&(r, _)| r).collect();
-                                gcz_entropy::encode_ints_adaptive(&v).len()
+                                gcz_entropy::encode_ints_adaptive(&c[at..at + run]).len()
                             })
                             .sum()
                     }
@@ -1302,9 +1323,6 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
         let nvar = if v2 { 4 } else { 2 };
         let sizes: Vec<usize> = (0..nvar).map(coded).collect();
         let best = (0..nvar).fold(0, |b, w| if sizes[w] < sizes[b] { w } else { b });
-        if std::env::var_os("GCZ_KEYSTATS").is_some() {
-            eprintln!("VARIANT axis {k} sizes {sizes:?} -> {best}");
-        }
         var[k] = best as u8;
         let letter = [b'X', b'Y'][k];
         if let Some(f) = fmt_bytes.chunks_exact_mut(3).find(|c| c[0] == letter) {
@@ -1323,25 +1341,13 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
         if !all.is_empty() {
             let mut enc = RangeEncoder::with_capacity(all.len() + 16);
             let mut models = NumModels::new();
-            let stats = std::env::var_os("GCZ_KEYSTATS").is_some();
-            let mut per = [(0usize, 0usize); 64];
             for &(key, r, ext, hits) in &all {
                 let w = pick(key);
                 let mut e = ext[w] as usize;
                 if key as usize % NL == LY {
                     e += 9 * usize::from(hits >> var[0] & 1);
                 }
-                let b = enc.len();
                 models.encode(&mut enc, key as usize, e, r[w]);
-                per[key as usize].0 += 1;
-                per[key as usize].1 += enc.len() - b;
-            }
-            if stats {
-                for (k, (n, b)) in per.iter().enumerate() {
-                    if *n > 0 {
-                        eprintln!("KEY {}{} n={n} bytes={b}", letter_byte(k % NL) as char, if k >= NL { "(noE)" } else { "" });
-                    }
-                }
             }
             numbers = enc.finish();
         }
@@ -1631,7 +1637,10 @@ pub fn decode(
         .iter()
         .any(|(i, _)| (S_LETTER0..S_LETTER1 + 26).contains(i));
     if v2 && per_letter {
-        return Err(Error::corrupt(place, "per-letter number streams in a model 2 block"));
+        return Err(Error::corrupt(
+            place,
+            "per-letter number streams in a model 2 block",
+        ));
     }
     let mut ctx_nums = match streams.iter().find(|(i, _)| *i == S_NUMBERS) {
         Some(_) if !v2 => {
@@ -1920,7 +1929,10 @@ mod tests {
             let pts: Vec<(i64, i64)> = (0..65)
                 .map(|i| {
                     let a = f64::from(i % 64) * std::f64::consts::TAU / 64.0;
-                    ((r * a.cos()) as i64 + 50_000, (0.75 * r * a.sin()) as i64 + 50_000)
+                    (
+                        (r * a.cos()) as i64 + 50_000,
+                        (0.75 * r * a.sin()) as i64 + 50_000,
+                    )
                 })
                 .collect();
             for &(x, y) in &pts {
@@ -1991,7 +2003,10 @@ mod tests {
             .len();
         let n1 = stream_len(s.as_bytes(), S_LETTER0 + LX as u8)
             + stream_len(s.as_bytes(), S_LETTER0 + LE as u8);
-        assert!(n2 * 10 < n1 * 9, "model 2 numbers {n2} bytes, model 1 X+E {n1}");
+        assert!(
+            n2 * 10 < n1 * 9,
+            "model 2 numbers {n2} bytes, model 1 X+E {n1}"
+        );
     }
 
     proptest! {

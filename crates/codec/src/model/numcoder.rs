@@ -11,7 +11,9 @@
 //! before the Y, how large the predicted extrusion is. That joint view is
 //! what separate per-letter streams cannot have.
 
-use gcz_entropy::{bucket, BitModel, IntModel, MatchModel, RangeDecoder, RangeEncoder, RepeatPredictor};
+use gcz_entropy::{
+    bucket, BitModel, IntModel, MatchModel, RangeDecoder, RangeEncoder, RepeatPredictor,
+};
 
 /// Number of keys: 32 number slots (26 letters, 6 comment keys) on lines
 /// with E, 32 on lines without.
@@ -186,7 +188,13 @@ mod tests {
     #[test]
     fn roundtrip_keys_and_contexts() {
         let vals: Vec<(usize, usize, i64)> = (0..5000i64)
-            .map(|i| ((i % 7) as usize * 5 % KEYS, (i % 3) as usize, (i * 37 % 101) - 50 + if i % 11 == 0 { i64::MIN } else { 0 }))
+            .map(|i| {
+                (
+                    (i % 7) as usize * 5 % KEYS,
+                    (i % 3) as usize,
+                    ((i * 37 % 101) - 50).wrapping_add(if i % 11 == 0 { i64::MIN } else { 0 }),
+                )
+            })
             .collect();
         let mut enc = RangeEncoder::new();
         let mut m = NumModels::new();
