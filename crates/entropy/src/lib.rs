@@ -21,7 +21,7 @@
 //!    stream (stored compactly in the stream header) and 4 interleaved
 //!    32-bit rANS states: [`encode_ints_static`] / [`decode_ints_static`],
 //!    [`encode_uints_static`], [`encode_bytes_static`] and their decoders.
-//!    About 10x faster to decode than the adaptive coder, order-0 only.
+//!    About 5x faster to decode than the adaptive coder, order-0 only.
 //!
 //! See the crate README for measured sizes and speeds.
 //!

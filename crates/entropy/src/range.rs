@@ -149,22 +149,19 @@ impl RangeEncoder {
     fn shift_low(&mut self) {
         if (self.low as u32) < 0xFF00_0000 || (self.low >> 32) != 0 {
             let carry = (self.low >> 32) as u8;
-            let mut temp = self.cache;
-            loop {
-                if self.skip_first {
-                    // The very first byte is the initial cache (0) and can
-                    // never receive a carry: low + range <= 2^32 at start.
-                    debug_assert_eq!(temp.wrapping_add(carry), 0);
-                    self.skip_first = false;
-                } else {
-                    self.out.push(temp.wrapping_add(carry));
-                }
-                temp = 0xFF;
-                self.cache_size -= 1;
-                if self.cache_size == 0 {
-                    break;
-                }
+            if self.skip_first {
+                // The very first byte is the initial cache (0) and can
+                // never receive a carry: low + range <= 2^32 at start.
+                debug_assert_eq!(self.cache.wrapping_add(carry), 0);
+                self.skip_first = false;
+            } else {
+                self.out.push(self.cache.wrapping_add(carry));
             }
+            // The pending 0xFF bytes (cache_size >= 1 counts the cache byte).
+            for _ in 1..self.cache_size {
+                self.out.push(0xFFu8.wrapping_add(carry));
+            }
+            self.cache_size = 0;
             self.cache = (self.low >> 24) as u8;
         }
         self.cache_size += 1;
@@ -192,7 +189,7 @@ impl RangeEncoder {
 
     /// Codes the low `nbits` bits of `value` (MSB first) at probability 1/2
     /// each. `nbits` may be 0..=64; higher bits of `value` are ignored.
-    #[inline]
+    #[inline(always)]
     pub fn encode_direct(&mut self, value: u64, nbits: u32) {
         debug_assert!(nbits <= 64);
         let mut left = nbits.min(64);
@@ -373,17 +370,36 @@ impl<'a> RangeDecoder<'a> {
         debug_assert_eq!(probs.len(), 1 << levels);
         let mask = probs.len() - 1;
         let mut m = 1usize;
-        let mut p = probs[1 & mask].p0();
-        for _ in 1..levels {
-            let (p_0, p_1) = (probs[(2 * m) & mask].p0(), probs[(2 * m + 1) & mask].p0());
-            let bit = self.decide(p);
+        let mut bound = (self.range >> PROB_BITS) * probs[1 & mask].p0();
+        for level in 0..levels {
+            // The same arithmetic as `decide`, but the next level's bound
+            // is computed for both outcomes before this bit is known, so
+            // the multiply is off the dependency chain (unless the range
+            // needs normalising, when it is recomputed).
+            let bit = self.code >= bound;
+            let r1 = self.range - bound;
+            let c1 = self.code.wrapping_sub(bound);
+            let last = level + 1 == levels;
+            let (nb0, nb1) = if last {
+                (0, 0)
+            } else {
+                (
+                    (bound >> PROB_BITS) * probs[(2 * m) & mask].p0(),
+                    (r1 >> PROB_BITS) * probs[(2 * m + 1) & mask].p0(),
+                )
+            };
+            self.range = select_unpredictable(bit, r1, bound);
+            self.code = select_unpredictable(bit, c1, self.code);
             probs[m & mask].update(bit);
-            p = select_unpredictable(bit, p_1, p_0);
             m = 2 * m + bit as usize;
+            bound = select_unpredictable(bit, nb1, nb0);
+            if self.range < TOP {
+                self.refill();
+                if !last {
+                    bound = (self.range >> PROB_BITS) * probs[m & mask].p0();
+                }
+            }
         }
-        let bit = self.decide(p);
-        probs[m & mask].update(bit);
-        m = 2 * m + bit as usize;
         (m - (1 << levels)) as u32
     }
 
