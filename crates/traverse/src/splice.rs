@@ -178,6 +178,19 @@ impl<'a> Splice<'a> {
         new.resize(nk.len() + 1, 0);
         let (mut i, mut j, mut ng, mut nn) = (0, 0, 0, 0);
         while i < pk.len() && j < nk.len() {
+            // equal stretches eight keys at a time
+            if i + 8 <= pk.len()
+                && j + 8 <= nk.len()
+                && pk[i..i + 8]
+                    .iter()
+                    .zip(&nk[j..j + 8])
+                    .fold(0, |acc, (a, b)| acc | (a ^ b))
+                    == 0
+            {
+                i += 8;
+                j += 8;
+                continue;
+            }
             let (x, y) = (pk[i], nk[j]);
             gone[ng] = x;
             new[nn] = y;
@@ -429,6 +442,8 @@ impl<'a> Splice<'a> {
         specials: &mut Vec<(u32, u32)>,
     ) -> Option<u32> {
         let steps = self.steps;
+        // many changed nodes: the marks are kept without branching on them
+        let dense = 16 * self.b.node.len() > self.g.node_count();
         let mut p = 0usize;
         while p < steps.len() {
             let lo = p;
@@ -436,19 +451,31 @@ impl<'a> Splice<'a> {
             // the one pass: positions of changed or vanished nodes, and
             // that the walk is the issued one
             let mut diff = 0u32;
-            // room for every position of the segment, so that the marks
-            // are kept without a branch on them
-            specials.resize(steps.len() - p + 1, (0, 0));
-            let mut ns = 0;
-            for (s, &c) in steps[p..].iter().zip(&cert[p..]) {
-                let Step::Node(id) = *s else { break };
-                diff |= c ^ id;
-                let m = mark.get(id as usize).copied().unwrap_or(ABSENT);
-                specials[ns] = (p as u32, m);
-                ns += usize::from(m != NIL);
-                p += 1;
+            if dense {
+                // room for every position of the segment, so that the
+                // marks are kept without a branch on them
+                specials.resize(steps.len() - p + 1, (0, 0));
+                let mut ns = 0;
+                for (s, &c) in steps[p..].iter().zip(&cert[p..]) {
+                    let Step::Node(id) = *s else { break };
+                    diff |= c ^ id;
+                    let m = mark.get(id as usize).copied().unwrap_or(ABSENT);
+                    specials[ns] = (p as u32, m);
+                    ns += usize::from(m != NIL);
+                    p += 1;
+                }
+                specials.truncate(ns);
+            } else {
+                for (s, &c) in steps[p..].iter().zip(&cert[p..]) {
+                    let Step::Node(id) = *s else { break };
+                    diff |= c ^ id;
+                    let m = mark.get(id as usize).copied().unwrap_or(ABSENT);
+                    if m != NIL {
+                        specials.push((p as u32, m));
+                    }
+                    p += 1;
+                }
             }
-            specials.truncate(ns);
             // (a travel is NIL in the issued copy, which no id of a walk
             // of the updater's is)
             if diff != 0 || cert.get(p).is_some_and(|&c| c != NIL) {
