@@ -240,8 +240,15 @@ pub fn run(a: Args) -> CliResult {
             if !a.json {
                 println!("{}", table(&reports));
             }
-            let t = |alg: &str| reports.iter().find(|r| r.algorithm == alg).map(|r| r.plan_s);
-            if let (Some(p), Some(m), Some(r)) = (t("proposed"), t("modified-hierholzer"), reports.first()) {
+            let t = |alg: &str| {
+                reports
+                    .iter()
+                    .find(|r| r.algorithm == alg)
+                    .map(|r| r.plan_s)
+            };
+            if let (Some(p), Some(m), Some(r)) =
+                (t("proposed"), t("modified-hierholzer"), reports.first())
+            {
                 ratios.push((r.case.clone(), p, m));
             }
             all.extend(reports);
