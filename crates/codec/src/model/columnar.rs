@@ -345,6 +345,10 @@ fn letter_byte(li: usize) -> u8 {
 /// average (model 2).
 const RATE_CHANGE: f64 = 0.02;
 
+/// The follow predictor trusts its expected point within
+/// `2^(cell shift - NEAR_SHIFT)` units.
+const NEAR_SHIFT: u32 = 4;
+
 /// Most points a layer's path keeps for the follow predictor.
 const MAX_PATH_POINTS: usize = 1 << 18;
 /// Buckets of the follow predictor's hash grid.
@@ -592,9 +596,11 @@ impl Predictor {
             return [0, 0];
         }
         let [x, y] = self.start;
+        // The expected point counts only if it is within 1/16 of a cell
+        // (otherwise the nearest point predicts better).
         let near = |p: [i64; 2]| {
-            (p[0].wrapping_sub(x).unsigned_abs() >> self.sx) == 0
-                && (p[1].wrapping_sub(y).unsigned_abs() >> self.sy) == 0
+            (p[0].wrapping_sub(x).unsigned_abs() >> self.sx.saturating_sub(NEAR_SHIFT)) == 0
+                && (p[1].wrapping_sub(y).unsigned_abs() >> self.sy.saturating_sub(NEAR_SHIFT)) == 0
         };
         let k = if self.ptr < n && near(self.ref_pts[self.ptr]) {
             self.ptr
@@ -882,6 +888,7 @@ impl Predictor {
                 *s = *s - (*s >> 3) + e;
             }
         }
+
         match li {
             LX | LY => {
                 let d = if self.rel_xyz { v } else { v.wrapping_sub(p) };

@@ -30,6 +30,8 @@ const MATCH_LOG2: u32 = 14;
 const MATCH_MIN: usize = 2;
 /// log2 of the repeat predictor's slots.
 const REP_LOG2: u32 = 12;
+/// Values the repeat predictor's context hashes.
+const REP_ORDER: usize = 2;
 
 #[inline(always)]
 fn len_bucket(len: usize) -> usize {
@@ -60,7 +62,7 @@ impl KeyModel {
         KeyModel {
             ints: IntModel::with_contexts(PREV_CTX * EXT),
             mm: MatchModel::new(MATCH_LOG2, MATCH_MIN),
-            rep: RepeatPredictor::new(REP_LOG2, 1),
+            rep: RepeatPredictor::new(REP_LOG2, REP_ORDER),
             hit1: [BitModel::new(); 64 * EXT],
             hit2: [BitModel::new(); 4 * EXT],
             hits: 0,
