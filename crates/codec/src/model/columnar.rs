@@ -2022,6 +2022,42 @@ mod tests {
             rt(&data);
         }
 
+        /// Layered moves with extrusion, mode switches, comment numbers and
+        /// extreme values: exercises model 2's follow, turn and averaged
+        /// rates (overflow would panic in a debug build).
+        #[test]
+        fn layered_moves(
+            moves in prop::collection::vec(
+                (0u8..10, any::<i64>(), any::<i64>(), 0u32..2_000_000, 0u8..6, any::<bool>()),
+                0..300,
+            ),
+            big in any::<bool>(),
+        ) {
+            let mut s = String::from(";TYPE:Perimeter\n");
+            let mut z = 0i64;
+            for (kind, x, y, e, d, neg) in moves {
+                let (x, y) = if big { (x, y) } else { (x % 200_000, y % 200_000) };
+                let num = |v: i64| {
+                    let n = Number { mantissa: v.unsigned_abs(), decimals: d, negative: v < 0, ..Number::default() };
+                    let mut b = Vec::new();
+                    n.write(&mut b);
+                    String::from_utf8(b).unwrap()
+                };
+                match kind {
+                    0 => {
+                        z += 200;
+                        s.push_str(&format!("G1 Z{}\n", num(z)));
+                    }
+                    1 => s.push_str(["G91\n", "G90\n", "M83\n", "M82\n"][(x & 3) as usize]),
+                    2 => s.push_str(&format!(";WIDTH:{}\n", num(i64::from(e))) ),
+                    3 => s.push_str(&format!("G0 X{} Y{}\n", num(x), num(y))),
+                    4 if neg => s.push_str(&format!("G1 Y{} E{}\n", num(y), num(i64::from(e)))),
+                    _ => s.push_str(&format!("G1 X{} Y{} E{}\n", num(x), num(y), num(i64::from(e)))),
+                }
+            }
+            rt(s.as_bytes());
+        }
+
         #[test]
         fn numbers(vals in prop::collection::vec((any::<bool>(), 0u64..10_000_000, 0u8..7, "[ XYZEFxyz]"), 0..200)) {
             let mut s = String::new();
