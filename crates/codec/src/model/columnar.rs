@@ -418,6 +418,9 @@ struct Predictor {
     /// The first X of this line was predicted exactly (model 2; set by the
     /// caller, which knows the residual).
     x_hit: bool,
+    /// Keep the scores of every X/Y variant (the encoder), not only the
+    /// block's (a decoder).
+    all_variants: bool,
     /// A `;TYPE:`/`;FEATURE:` comment was seen in this block.
     typed: bool,
     /// `10^D` of each comment key's number format.
@@ -492,6 +495,7 @@ impl Predictor {
             area: 1.0,
             v2,
             typed: false,
+            all_variants: true,
             x_hit: false,
             key_unit: std::array::from_fn(|k| POW10[fmts[26 + k].decimals as usize] as f64),
             xf_score: [0; 5],
@@ -521,6 +525,7 @@ impl Predictor {
     fn set_variants(&mut self, xv: u8, yv: u8) {
         self.xv = xv;
         self.yv = yv;
+        self.all_variants = false;
         self.follow_on = xv >= 2 || yv >= 2;
     }
 
@@ -892,22 +897,35 @@ impl Predictor {
         match li {
             LX | LY => {
                 let d = if self.rel_xyz { v } else { v.wrapping_sub(p) };
+                // The encoder keeps every variant's scores; a decoder only
+                // needs its block's variant (FORMAT.md 7.2).
+                let all = self.all_variants;
                 if li == LX {
-                    if let Some(c) = self.x_cands() {
-                        decay(&mut self.x_score, &c, d);
+                    let xv = self.xv;
+                    if all || xv == 1 {
+                        if let Some(c) = self.x_cands() {
+                            decay(&mut self.x_score, &c, d);
+                        }
                     }
-                    if let Some(c) = self.xf_cands() {
-                        decay(&mut self.xf_score, &c[..5], d);
-                        decay(&mut self.xt_score, &c, d);
+                    if all || xv >= 2 {
+                        if let Some(c) = self.xf_cands() {
+                            decay(&mut self.xf_score, &c[..5], d);
+                            decay(&mut self.xt_score, &c, d);
+                        }
                     }
                     self.x_seen = true;
                 } else {
-                    if let Some(c) = self.y_cands() {
-                        decay(&mut self.score, &c, d);
+                    let yv = self.yv;
+                    if all || yv == 1 {
+                        if let Some(c) = self.y_cands() {
+                            decay(&mut self.score, &c, d);
+                        }
                     }
-                    if let Some(c) = self.yf_cands() {
-                        decay(&mut self.yf_score, &c[..4], d);
-                        decay(&mut self.yt_score, &c, d);
+                    if all || yv >= 2 {
+                        if let Some(c) = self.yf_cands() {
+                            decay(&mut self.yf_score, &c[..4], d);
+                            decay(&mut self.yt_score, &c, d);
+                        }
                     }
                     self.y_seen = true;
                 }
