@@ -7,9 +7,9 @@
 //! history, second-guess repeat predictor, integer model conditioned on the
 //! previous value of the key), plus an *external context* the columnar
 //! model computes from what the decoder already knows when it reaches the
-//! number: which X/Y move predictor is active, how far X moved on this line
-//! before the Y, how large the predicted extrusion is. That joint view is
-//! what separate per-letter streams cannot have.
+//! number: which X/Y candidate is active, whether this line's X was
+//! predicted exactly (for its Y), how large the predicted extrusion is.
+//! That joint view is what separate per-letter streams cannot have.
 
 use gcz_entropy::{
     bucket, BitModel, IntModel, MatchModel, RangeDecoder, RangeEncoder, RepeatPredictor,
@@ -20,7 +20,6 @@ use gcz_entropy::{
 pub const KEYS: usize = 64;
 /// External contexts per key.
 pub const EXT: usize = 18;
-const EXT_ON: usize = 1;
 /// Contexts from the previous value of the key: bucket (capped) x sign.
 const PREV_CTX: usize = 32;
 
@@ -173,13 +172,13 @@ impl NumModels {
     /// Codes residual `v` of `key` (0..KEYS) in external context `ext` (0..EXT).
     #[inline]
     pub fn encode(&mut self, enc: &mut RangeEncoder, key: usize, ext: usize, v: i64) {
-        self.key(key).encode(enc, ext.min(EXT - 1) * EXT_ON, v)
+        self.key(key).encode(enc, ext.min(EXT - 1), v)
     }
 
     /// Decodes a residual of `key` in external context `ext`.
     #[inline]
     pub fn decode(&mut self, dec: &mut RangeDecoder<'_>, key: usize, ext: usize) -> i64 {
-        self.key(key).decode(dec, ext.min(EXT - 1) * EXT_ON)
+        self.key(key).decode(dec, ext.min(EXT - 1))
     }
 }
 
