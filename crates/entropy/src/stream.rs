@@ -334,8 +334,15 @@ pub struct IntStreamModel {
     ints: IntModel,
     mm: Option<MatchModel>,
     rep: Option<RepeatPredictor>,
-    hit1: [BitModel; 64],
-    hit2: [BitModel; 4],
+    /// Hit flag models, 64 (first guess) and 4 (second guess) per external
+    /// context.
+    hit1: Vec<BitModel>,
+    hit2: Vec<BitModel>,
+    /// External contexts (see [`IntStreamModel::with_contexts`]).
+    ext: usize,
+    /// Buckets of the previous value that select the integer model's
+    /// context (the last one takes every larger bucket).
+    prev_buckets: usize,
     hits: usize,
     prev: i64,
 }
@@ -396,12 +403,27 @@ impl IntStreamModel {
 
     /// A model with the given predictors.
     pub fn with_config(c: StreamConfig) -> Self {
+        Self::with_contexts(c, 1, STREAM_CONTEXTS / 2)
+    }
+
+    /// A model with the given predictors and `ext` external contexts (at
+    /// least 1), which the caller passes with each value
+    /// ([`Self::encode_ext`], [`Self::decode_ext`]): each external context
+    /// has its own hit flags and integer-model contexts. The integer
+    /// model's context within one is the previous value's bucket, capped
+    /// at `prev_buckets - 1`, and its sign. `with_config(c)` is
+    /// `with_contexts(c, 1, 20)`.
+    pub fn with_contexts(c: StreamConfig, ext: usize, prev_buckets: usize) -> Self {
+        let ext = ext.max(1);
+        let prev_buckets = prev_buckets.clamp(1, 65);
         IntStreamModel {
-            ints: IntModel::with_contexts(STREAM_CONTEXTS),
+            ints: IntModel::with_contexts(ext * 2 * prev_buckets),
             mm: (c.match_min_len > 0).then(|| MatchModel::new(c.match_log2, c.match_min_len)),
             rep: (c.rep_order > 0).then(|| RepeatPredictor::new(c.rep_log2, c.rep_order)),
-            hit1: [BitModel::new(); 64],
-            hit2: [BitModel::new(); 4],
+            hit1: vec![BitModel::new(); 64 * ext],
+            hit2: vec![BitModel::new(); 4 * ext],
+            ext,
+            prev_buckets,
             hits: 0,
             prev: 0,
         }
@@ -427,15 +449,17 @@ impl IntStreamModel {
             r.hist = [0; 4];
             r.rehash();
         }
-        self.hit1 = [BitModel::new(); 64];
-        self.hit2 = [BitModel::new(); 4];
+        self.hit1.fill(BitModel::new());
+        self.hit2.fill(BitModel::new());
         self.hits = 0;
         self.prev = 0;
     }
 
+    /// Integer-model context in external context `e`.
     #[inline(always)]
-    fn ctx(&self) -> usize {
-        (bucket(self.prev).min(STREAM_CONTEXTS / 2 - 1) << 1) | (self.prev < 0) as usize
+    fn ctx(&self, e: usize) -> usize {
+        e * 2 * self.prev_buckets
+            + ((bucket(self.prev).min(self.prev_buckets - 1) << 1) | (self.prev < 0) as usize)
     }
 
     /// The two guesses: (match model has one, its value, match length,
@@ -473,11 +497,18 @@ impl IntStreamModel {
     /// Codes `v`.
     #[inline]
     pub fn encode(&mut self, enc: &mut RangeEncoder, v: i64) {
+        self.encode_ext(enc, 0, v)
+    }
+
+    /// Codes `v` in external context `e` (clamped to the last one).
+    #[inline]
+    pub fn encode_ext(&mut self, enc: &mut RangeEncoder, e: usize, v: i64) {
+        let e = e.min(self.ext - 1);
         let g = self.guesses();
         'coded: {
             if g.has1 {
                 let hit = g.p1 == v;
-                enc.encode_bit(&mut self.hit1[hit1_ctx(g.len, self.hits)], hit);
+                enc.encode_bit(&mut self.hit1[e * 64 + hit1_ctx(g.len, self.hits)], hit);
                 self.hits = (self.hits << 1) | hit as usize;
                 if hit {
                     break 'coded;
@@ -485,12 +516,12 @@ impl IntStreamModel {
             }
             if g.has2 {
                 let hit = g.p2 == v;
-                enc.encode_bit(&mut self.hit2[hit2_ctx(g.has1, self.hits)], hit);
+                enc.encode_bit(&mut self.hit2[e * 4 + hit2_ctx(g.has1, self.hits)], hit);
                 if hit {
                     break 'coded;
                 }
             }
-            let ctx = self.ctx();
+            let ctx = self.ctx(e);
             self.ints.encode(enc, ctx, v);
         }
         self.update(v);
@@ -499,19 +530,26 @@ impl IntStreamModel {
     /// Decodes a value.
     #[inline]
     pub fn decode(&mut self, dec: &mut RangeDecoder<'_>) -> i64 {
+        self.decode_ext(dec, 0)
+    }
+
+    /// Decodes a value coded in external context `e`.
+    #[inline]
+    pub fn decode_ext(&mut self, dec: &mut RangeDecoder<'_>, e: usize) -> i64 {
+        let e = e.min(self.ext - 1);
         let g = self.guesses();
         let v = 'decoded: {
             if g.has1 {
-                let hit = dec.decode_bit(&mut self.hit1[hit1_ctx(g.len, self.hits)]);
+                let hit = dec.decode_bit(&mut self.hit1[e * 64 + hit1_ctx(g.len, self.hits)]);
                 self.hits = (self.hits << 1) | hit as usize;
                 if hit {
                     break 'decoded g.p1;
                 }
             }
-            if g.has2 && dec.decode_bit(&mut self.hit2[hit2_ctx(g.has1, self.hits)]) {
+            if g.has2 && dec.decode_bit(&mut self.hit2[e * 4 + hit2_ctx(g.has1, self.hits)]) {
                 break 'decoded g.p2;
             }
-            let ctx = self.ctx();
+            let ctx = self.ctx(e);
             self.ints.decode(dec, ctx)
         };
         self.update(v);
