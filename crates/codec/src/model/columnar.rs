@@ -717,12 +717,6 @@ impl Predictor {
         ])
     }
 
-    /// Index of the Y predictor with the lowest score (ties: lowest index).
-    #[inline]
-    fn y_choice(&self) -> usize {
-        best_score(&self.score)
-    }
-
     /// XY length moved so far on this line, in mm.
     #[inline]
     fn seg_len(&self) -> f64 {
@@ -789,56 +783,62 @@ impl Predictor {
     /// applies); Y: 1 + that index, 0 if none applies.
     #[inline]
     fn predict_xy(&self, li: usize, var: u8) -> (i64, usize) {
+        /// `base` plus the candidate with the lowest score, and its index
+        /// plus `off`; `base` and 0 without candidates.
+        #[inline(always)]
+        fn pick(base: i64, c: Option<&[i64]>, score: &[u32], off: usize) -> (i64, usize) {
+            match c {
+                Some(c) => {
+                    let j = best_score(score);
+                    (base.wrapping_add(c[j]), j + off)
+                }
+                None => (base, 0),
+            }
+        }
         if li == LX {
             let base = self.plain_x();
             match var {
-                1 => match self.x_cands() {
-                    Some(c) => {
-                        let j = best_score(&self.x_score);
-                        (base.wrapping_add(c[j]), j)
-                    }
-                    None => (base, 0),
-                },
-                2 => match self.xf_cands() {
-                    Some(c) => {
-                        let j = best_score(&self.xf_score);
-                        (base.wrapping_add(c[j]), j)
-                    }
-                    None => (base, 0),
-                },
-                3 => match self.xf_cands() {
-                    Some(c) => {
-                        let j = best_score(&self.xt_score);
-                        (base.wrapping_add(c[j]), j)
-                    }
-                    None => (base, 0),
-                },
+                1 => pick(
+                    base,
+                    self.x_cands().as_ref().map(|c| &c[..]),
+                    &self.x_score,
+                    0,
+                ),
+                2 => pick(
+                    base,
+                    self.xf_cands().as_ref().map(|c| &c[..5]),
+                    &self.xf_score,
+                    0,
+                ),
+                3 => pick(
+                    base,
+                    self.xf_cands().as_ref().map(|c| &c[..]),
+                    &self.xt_score,
+                    0,
+                ),
                 _ => (base, 0),
             }
         } else {
             let base = self.plain_y();
             match var {
-                1 => match self.y_cands() {
-                    Some(c) => {
-                        let j = self.y_choice();
-                        (base.wrapping_add(c[j]), 1 + j)
-                    }
-                    None => (base, 0),
-                },
-                2 => match self.yf_cands() {
-                    Some(c) => {
-                        let j = best_score(&self.yf_score);
-                        (base.wrapping_add(c[j]), 1 + j)
-                    }
-                    None => (base, 0),
-                },
-                3 => match self.yf_cands() {
-                    Some(c) => {
-                        let j = best_score(&self.yt_score);
-                        (base.wrapping_add(c[j]), 1 + j)
-                    }
-                    None => (base, 0),
-                },
+                1 => pick(
+                    base,
+                    self.y_cands().as_ref().map(|c| &c[..]),
+                    &self.score,
+                    1,
+                ),
+                2 => pick(
+                    base,
+                    self.yf_cands().as_ref().map(|c| &c[..4]),
+                    &self.yf_score,
+                    1,
+                ),
+                3 => pick(
+                    base,
+                    self.yf_cands().as_ref().map(|c| &c[..]),
+                    &self.yt_score,
+                    1,
+                ),
                 _ => (base, 0),
             }
         }
