@@ -64,6 +64,12 @@ const OP_MODE: u8 = 8;
 /// name the predictor variant of the letter: 0 plain, 1 move (X) / slope
 /// (Y), 2 follow, 3 follow + turn (2 and 3: model 2 only).
 const VARIANT_SHIFT: u8 = 2;
+/// Format flag of the F letter (model 2): an F is predicted by the last F
+/// of a line of the same shape (FORMAT.md 7.2).
+const F_BY_SHAPE: u8 = 4;
+/// Format flag of a comment key (model 2): its values are predicted by
+/// the last value or the last step repeated, whichever scored better.
+const KEY_STEP: u8 = 4;
 
 const MODE_G90: u8 = 0;
 const MODE_G91: u8 = 1;
@@ -463,6 +469,11 @@ struct Predictor {
     /// log2 of the grid cell size in X and Y units.
     sx: u32,
     sy: u32,
+    /// Comment keys with `KEY_STEP`: the value before `prev`, and the
+    /// decayed costs of the two candidates (no change, the last step).
+    key_lin: [bool; NL - 26],
+    key_prev2: [i64; NL - 26],
+    key_score: [[u32; 2]; NL - 26],
     /// Last `;WIDTH:` and `;HEIGHT:` comment values (0 = none yet).
     width: f64,
     height: f64,
@@ -493,6 +504,9 @@ impl Predictor {
             width: 0.0,
             height: 0.0,
             area: 1.0,
+            key_lin: [false; NL - 26],
+            key_prev2: [0; NL - 26],
+            key_score: [[0; 2]; NL - 26],
             v2,
             typed: false,
             all_variants: true,
@@ -878,6 +892,16 @@ impl Predictor {
                 (p, e + 9 * usize::from(self.x_hit))
             }
             LZ if self.rel_xyz => (0, 0),
+            li if li >= 26 && self.key_lin[li - 26] => {
+                let k = li - 26;
+                let p = self.prev[li];
+                let sc = self.key_score[k];
+                if sc[1] < sc[0] {
+                    (p.wrapping_add(p.wrapping_sub(self.key_prev2[k])), 1)
+                } else {
+                    (p, 0)
+                }
+            }
             _ => (self.prev[li], 0),
         }
     }
@@ -967,7 +991,20 @@ impl Predictor {
                     }
                 }
             }
-            li if li >= 26 => self.comment_value(li - 26, v),
+            li if li >= 26 => {
+                let k = li - 26;
+                if self.key_lin[k] {
+                    let step = p.wrapping_sub(self.key_prev2[k]);
+                    let d = v.wrapping_sub(p);
+                    let sc = &mut self.key_score[k];
+                    for (s, c) in sc.iter_mut().zip([0, step]) {
+                        let e = bucket(d.wrapping_sub(c)) as u32 * 16;
+                        *s = *s - (*s >> 3) + e;
+                    }
+                    self.key_prev2[k] = p;
+                }
+                self.comment_value(k, v)
+            }
             _ => {}
         }
     }
@@ -1062,6 +1099,28 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
 /// per-letter streams, the layout of files written before model 2; kept so
 /// that decoding them stays tested).
 pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
+    encode_tweaked(data, v2, Tweaks::ALL)
+}
+
+/// Model 2 steps that a block's format flags switch on or off (all on in
+/// what the encoder writes; tests measure each one's gain).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Tweaks {
+    /// `F_BY_SHAPE`: an F is predicted by the last F of its shape.
+    pub f_by_shape: bool,
+    /// `KEY_STEP`: comment key values may repeat their last step.
+    pub key_step: bool,
+}
+
+impl Tweaks {
+    pub(crate) const ALL: Tweaks = Tweaks {
+        f_by_shape: true,
+        key_step: true,
+    };
+}
+
+/// [`encode_with`] with model 2's optional steps chosen by `tw`.
+pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<RawStream>> {
     let context = v2;
     let mut parser = Parser::new();
     // Pass 1: number formats.
@@ -1092,6 +1151,30 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
             fmt_bytes.push(u8::from(fmts[i].fixed) | (u8::from(fmts[i].omit_zero) << 1));
         }
     }
+    // F by shape: travels, feature starts and slow-downs each keep their
+    // own feedrate, which the last F of the file mixes up.
+    let f_by_shape = v2 && tw.f_by_shape;
+    if f_by_shape {
+        if let Some(f) = fmt_bytes.chunks_exact_mut(3).find(|c| c[0] == b'F') {
+            f[2] |= F_BY_SHAPE;
+        }
+    }
+    // Comment keys: ramps of widths (variable-width perimeters) and
+    // heights repeat their step.
+    let mut key_lin = [false; NL - 26];
+    if v2 && tw.key_step {
+        for c in fmt_bytes.chunks_exact_mut(3) {
+            if let b'a'..=b'f' = c[0] {
+                c[2] |= KEY_STEP;
+                key_lin[(c[0] - b'a') as usize] = true;
+            }
+        }
+    }
+    // The last F of a line of each shape (F_BY_SHAPE).
+    let mut shape_f: Vec<Option<i64>> = Vec::new();
+    // The F numbers of the current line: (index into `line_res`, value,
+    // prediction without F_BY_SHAPE).
+    let mut line_f: Vec<(usize, i64, i64)> = Vec::new();
     // Pass 2: shapes and values.
     let mut shapes: HashMap<Vec<u8>, u32> = HashMap::new();
     let mut shape_list: Vec<Vec<u8>> = Vec::new();
@@ -1110,6 +1193,7 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
     // variant: the residuals, to choose the variant by trial coding.
     let mut xy_vals: [[VariantValues; 2]; 2] = Default::default();
     let mut pred = Predictor::new(&fmts, v2);
+    pred.key_lin = key_lin;
     // The encoder keeps the state of every variant.
     pred.follow_on = true;
     // The value of number `n` (text `text`, without its letter) if the
@@ -1147,6 +1231,7 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
         });
         pred.line_start(has_e);
         line_res.clear();
+        line_f.clear();
         // The residuals of the line's first X under each variant.
         let mut first_x: Option<[i64; 4]> = None;
         for t in toks {
@@ -1213,6 +1298,9 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
                                 (r, ext)
                             } else {
                                 let (p, e) = pred.predict_ext(li);
+                                if li == LF {
+                                    line_f.push((line_res.len(), v, p));
+                                }
                                 ([v.wrapping_sub(p); 4], [e as u8; 4])
                             };
                             let hits = match (li, first_x) {
@@ -1292,6 +1380,30 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
             Ending::None => OP_END_NONE,
         });
         debug_assert_eq!(has_e, line_res.iter().any(|&(li, _, _, _)| li == LE));
+        let id = match shapes.get(&tpl) {
+            Some(&id) => id,
+            None => {
+                if shape_list.len() >= MAX_SHAPES {
+                    return None;
+                }
+                let id = shape_list.len() as u32;
+                shapes.insert(tpl.clone(), id);
+                shape_list.push(tpl.clone());
+                shape_f.push(None);
+                id
+            }
+        };
+        if f_by_shape && !line_f.is_empty() {
+            // Every F of the line is predicted by the shape's last F (if
+            // the shape had one), which then becomes the line's last F.
+            let slot = &mut shape_f[id as usize];
+            if let Some(p) = *slot {
+                for &(i, v, _) in &line_f {
+                    line_res[i].1 = [v.wrapping_sub(p); 4];
+                }
+            }
+            *slot = line_f.last().map(|&(_, v, _)| v);
+        }
         let class = usize::from(!has_e);
         for &(li, r, ext, hits) in &line_res {
             all.push(((class * NL + li) as u8, r, ext, hits));
@@ -1302,18 +1414,6 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
                 }
             }
         }
-        let id = match shapes.get(&tpl) {
-            Some(&id) => id,
-            None => {
-                if shape_list.len() >= MAX_SHAPES {
-                    return None;
-                }
-                let id = shape_list.len() as u32;
-                shapes.insert(tpl.clone(), id);
-                shape_list.push(tpl.clone());
-                id
-            }
-        };
         put_varint(&mut line_ids, u64::from(id));
     }
     // Choose the X and Y predictor variants by trial-coding the first
@@ -1535,6 +1635,8 @@ pub fn decode(
     // Formats.
     let mut fmts: [Option<NumFmt>; NL] = [None; NL];
     let mut var = [0u8; 2];
+    let mut f_by_shape = false;
+    let mut key_lin = [false; NL - 26];
     let fb = get(S_FORMATS);
     if fb.len() % 3 != 0 {
         return Err(Error::corrupt(place, "number format table size"));
@@ -1547,6 +1649,7 @@ pub fn decode(
         };
         let max_flags = match c[0] {
             b'X' | b'Y' if v2 => 15,
+            b'F' | b'a'..=b'f' if v2 => 7,
             b'X' | b'Y' => 7,
             _ => 3,
         };
@@ -1556,6 +1659,12 @@ pub fn decode(
         if matches!(c[0], b'X' | b'Y') {
             // Bits 2-3: the predictor variant.
             var[(c[0] - b'X') as usize] = c[2] >> VARIANT_SHIFT;
+        }
+        if c[0] == b'F' {
+            f_by_shape = c[2] & F_BY_SHAPE != 0;
+        }
+        if li >= 26 {
+            key_lin[li - 26] = c[2] & KEY_STEP != 0;
         }
         fmts[li] = Some(NumFmt {
             decimals: c[1],
@@ -1657,6 +1766,7 @@ pub fn decode(
     let fmts: [NumFmt; NL] = fmts.map(|f| f.unwrap_or_default());
     let mut pred = Predictor::new(&fmts, v2);
     pred.set_variants(var[0], var[1]);
+    pred.key_lin = key_lin;
     // Model 2's context-coded numbers (7.2) replace the per-letter streams.
     let per_letter = streams
         .iter()
@@ -1678,6 +1788,7 @@ pub fn decode(
         }
         None => None,
     };
+    let mut shape_f: Vec<Option<i64>> = vec![None; if f_by_shape { shape_at.len() } else { 0 }];
     while !ic.is_empty() {
         let id = ic.varint()? as usize;
         let &(a, b, has_e) = shape_at
@@ -1685,6 +1796,8 @@ pub fn decode(
             .ok_or_else(|| Error::corrupt(place, "shape id out of range"))?;
         let line_start = out.len();
         pred.line_start(has_e);
+        let f_pred = shape_f.get(id).copied().flatten();
+        let mut last_f = None;
         for e in &elems[a as usize..b as usize] {
             match *e {
                 Elem::Lit(at, n) => {
@@ -1697,7 +1810,12 @@ pub fn decode(
                     let li = li as usize;
                     let v = match ctx_nums.as_mut() {
                         Some((dec, models)) => {
-                            let (p, ext) = pred.predict_ext(li);
+                            let (mut p, ext) = pred.predict_ext(li);
+                            if li == LF {
+                                if let Some(f) = f_pred {
+                                    p = f;
+                                }
+                            }
                             let key = li + NL * usize::from(noe);
                             let r = models.decode(dec, key, ext);
                             if li == LX && !pred.x_seen {
@@ -1712,6 +1830,9 @@ pub fn decode(
                         }
                     };
                     pred.update(li, v);
+                    if li == LF {
+                        last_f = Some(v);
+                    }
                     write_num(out, v, fmts[li]);
                     if out.len() > decoded_size {
                         return Err(Error::corrupt(place, "decoded lines exceed the block size"));
@@ -1737,6 +1858,11 @@ pub fn decode(
             }
         }
         pred.line_end(has_e);
+        if last_f.is_some() {
+            if let Some(slot) = shape_f.get_mut(id) {
+                *slot = last_f;
+            }
+        }
         if out.len() > decoded_size {
             return Err(Error::corrupt(place, "decoded lines exceed the block size"));
         }
@@ -2004,6 +2130,91 @@ mod tests {
             p.line_end(true);
         }
         assert!(p.cur_pts.len() <= MAX_PATH_POINTS);
+    }
+
+    /// Size of the model 2 numbers stream with the given steps.
+    fn numbers_len(data: &[u8], tw: Tweaks) -> usize {
+        encode_tweaked(data, true, tw)
+            .unwrap()
+            .iter()
+            .find(|s| s.id == S_NUMBERS)
+            .map_or(0, |s| s.data.len())
+    }
+
+    #[test]
+    fn f_by_shape() {
+        // Travels at one feedrate, each feature started by `G1 F` at a
+        // slow-down speed that changes every few features: by shape, the
+        // travel F costs nothing and the feature F only its changes.
+        let mut s = String::from("G90\nM82\nG1 X0 Y0 F6600\n");
+        let mut e = 0.0f64;
+        for i in 0..2000u32 {
+            let slow = 900.0 + f64::from((i / 5 * 7919) % 613) * 1.7;
+            let (x, y) = (f64::from(i % 50) * 1.3, f64::from(i % 37) * 0.7);
+            s.push_str(&format!("G1 X{x:.3} Y{y:.3} F6600.000\nG1 F{slow:.3}\n"));
+            e += 0.1;
+            s.push_str(&format!("G1 X{:.3} Y{y:.3} E{e:.5}\n", x + 2.0));
+        }
+        rt(s.as_bytes());
+        let streams = encode(s.as_bytes()).unwrap();
+        let f = streams.iter().find(|s| s.id == S_FORMATS).unwrap();
+        let ff = f.data.chunks_exact(3).find(|c| c[0] == b'F').unwrap();
+        assert_ne!(ff[2] & F_BY_SHAPE, 0, "F_BY_SHAPE set");
+        let on = numbers_len(s.as_bytes(), Tweaks::ALL);
+        let off = numbers_len(
+            s.as_bytes(),
+            Tweaks {
+                f_by_shape: false,
+                ..Tweaks::ALL
+            },
+        );
+        assert!(on * 20 < off * 19, "by shape {on} bytes, without {off}");
+    }
+
+    #[test]
+    fn comment_key_ramps() {
+        // PrusaSlicer's variable-width perimeters: `;WIDTH:` ramps with a
+        // constant step between the moves.
+        let mut s = String::from("G90\nM83\n;TYPE:Perimeter\nG1 X0 Y0\n");
+        // Ramps of 3-10 values from a pseudo-random start with a
+        // pseudo-random step, as the widths between two perimeter corners
+        // (demo_gcodes_benchy.gcode: 0.650444 0.61209 0.573736 0.535382).
+        let mut r = 12345u64;
+        let mut next = |m: u64| {
+            r = r
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (r >> 33) % m
+        };
+        let mut i = 0u32;
+        while i < 3000 {
+            // The step is not a whole number of units: its rounding moves
+            // by one now and then, which breaks exact repeats.
+            let (len, w0, step) = (
+                3 + next(8),
+                400_000 + next(250_000),
+                next(60_000_000) as f64 / 1000.0,
+            );
+            for k in 0..len {
+                let w = (w0 as f64 + k as f64 * step) / 1e6;
+                s.push_str(&format!(
+                    ";WIDTH:{w:.6}\nG1 X{:.3} Y1 E.0{}\n",
+                    f64::from(i) * 0.2,
+                    1000 + k
+                ));
+                i += 1;
+            }
+        }
+        rt(s.as_bytes());
+        let on = numbers_len(s.as_bytes(), Tweaks::ALL);
+        let off = numbers_len(
+            s.as_bytes(),
+            Tweaks {
+                key_step: false,
+                ..Tweaks::ALL
+            },
+        );
+        assert!(on * 10 < off * 9, "linear {on} bytes, without {off}");
     }
 
     #[test]
