@@ -64,9 +64,15 @@ const OP_MODE: u8 = 8;
 /// name the predictor variant of the letter: 0 plain, 1 move (X) / slope
 /// (Y), 2 follow, 3 follow + turn (2 and 3: model 2 only).
 const VARIANT_SHIFT: u8 = 2;
-/// Format flag of the F letter (model 2): an F is predicted by the last F
-/// of a line of the same shape (FORMAT.md 7.2).
-const F_BY_SHAPE: u8 = 4;
+/// Format flag of a letter other than E, X, Y (model 2): its numbers are
+/// predicted by the last value of the letter on a line of the same shape
+/// (FORMAT.md 7.2).
+const BY_SHAPE: u8 = 4;
+/// The letters the encoder codes by shape: feedrates (travel, feature
+/// start, slow-down), temperatures and fan speeds (`M104 S`, `M106 S`),
+/// laser power, dwell and progress (`M73 P R`) each keep their own value
+/// per kind of line. Not the axes or arc centres.
+const BY_SHAPE_LETTERS: &[u8] = b"ABCDFGHLMNOPQRSTUVW";
 /// Format flag of a comment key (model 2): its values are predicted by
 /// the last value or the last step repeated, whichever scored better.
 const KEY_STEP: u8 = 4;
@@ -1088,6 +1094,19 @@ impl Predictor {
     }
 }
 
+/// The index of each BY_SHAPE letter among them (in letter order).
+fn by_shape_index(by_shape: &[bool; 26]) -> [u8; 26] {
+    let mut idx = [0u8; 26];
+    let mut n = 0;
+    for (i, &b) in by_shape.iter().enumerate() {
+        if b {
+            idx[i] = n;
+            n += 1;
+        }
+    }
+    idx
+}
+
 /// Encodes a block with the columnar model; `None` if it does not fit the
 /// model's limits (too many distinct shapes).
 pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
@@ -1106,15 +1125,16 @@ pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
 /// what the encoder writes; tests measure each one's gain).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Tweaks {
-    /// `F_BY_SHAPE`: an F is predicted by the last F of its shape.
-    pub f_by_shape: bool,
+    /// `BY_SHAPE`: F, S, P... are predicted by their last value on a line
+    /// of the same shape.
+    pub by_shape: bool,
     /// `KEY_STEP`: comment key values may repeat their last step.
     pub key_step: bool,
 }
 
 impl Tweaks {
     pub(crate) const ALL: Tweaks = Tweaks {
-        f_by_shape: true,
+        by_shape: true,
         key_step: true,
     };
 }
@@ -1151,14 +1171,20 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
             fmt_bytes.push(u8::from(fmts[i].fixed) | (u8::from(fmts[i].omit_zero) << 1));
         }
     }
-    // F by shape: travels, feature starts and slow-downs each keep their
-    // own feedrate, which the last F of the file mixes up.
-    let f_by_shape = v2 && tw.f_by_shape;
-    if f_by_shape {
-        if let Some(f) = fmt_bytes.chunks_exact_mut(3).find(|c| c[0] == b'F') {
-            f[2] |= F_BY_SHAPE;
+    // By shape: travels, feature starts and slow-downs each keep their own
+    // feedrate (and M104/M106 their own S), which the last value of the
+    // letter mixes up.
+    let mut by_shape = [false; 26];
+    if v2 && tw.by_shape {
+        for c in fmt_bytes.chunks_exact_mut(3) {
+            if BY_SHAPE_LETTERS.contains(&c[0]) {
+                c[2] |= BY_SHAPE;
+                by_shape[(c[0] - b'A') as usize] = true;
+            }
         }
     }
+    let bs_idx = by_shape_index(&by_shape);
+    let nbs = by_shape.iter().filter(|&&b| b).count();
     // Comment keys: ramps of widths (variable-width perimeters) and
     // heights repeat their step.
     let mut key_lin = [false; NL - 26];
@@ -1170,11 +1196,12 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
             }
         }
     }
-    // The last F of a line of each shape (F_BY_SHAPE).
-    let mut shape_f: Vec<Option<i64>> = Vec::new();
-    // The F numbers of the current line: (index into `line_res`, value,
-    // prediction without F_BY_SHAPE).
-    let mut line_f: Vec<(usize, i64, i64)> = Vec::new();
+    // The last value of each BY_SHAPE letter on a line of each shape
+    // (`nbs` per shape).
+    let mut shape_mem: Vec<Option<i64>> = Vec::new();
+    // The BY_SHAPE numbers of the current line: (index into `line_res`,
+    // letter index among them, value).
+    let mut line_bs: Vec<(usize, usize, i64)> = Vec::new();
     // Pass 2: shapes and values.
     let mut shapes: HashMap<Vec<u8>, u32> = HashMap::new();
     let mut shape_list: Vec<Vec<u8>> = Vec::new();
@@ -1231,7 +1258,7 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
         });
         pred.line_start(has_e);
         line_res.clear();
-        line_f.clear();
+        line_bs.clear();
         // The residuals of the line's first X under each variant.
         let mut first_x: Option<[i64; 4]> = None;
         for t in toks {
@@ -1298,8 +1325,8 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
                                 (r, ext)
                             } else {
                                 let (p, e) = pred.predict_ext(li);
-                                if li == LF {
-                                    line_f.push((line_res.len(), v, p));
+                                if li < 26 && by_shape[li] {
+                                    line_bs.push((line_res.len(), bs_idx[li] as usize, v));
                                 }
                                 ([v.wrapping_sub(p); 4], [e as u8; 4])
                             };
@@ -1389,20 +1416,23 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
                 let id = shape_list.len() as u32;
                 shapes.insert(tpl.clone(), id);
                 shape_list.push(tpl.clone());
-                shape_f.push(None);
+                shape_mem.extend(std::iter::repeat_n(None, nbs));
                 id
             }
         };
-        if f_by_shape && !line_f.is_empty() {
-            // Every F of the line is predicted by the shape's last F (if
-            // the shape had one), which then becomes the line's last F.
-            let slot = &mut shape_f[id as usize];
-            if let Some(p) = *slot {
-                for &(i, v, _) in &line_f {
+        if !line_bs.is_empty() {
+            // Every such number of the line is predicted by the shape's
+            // last value of its letter (if the shape had one); the line's
+            // last value of each letter then takes its place.
+            let mem = &mut shape_mem[id as usize * nbs..(id as usize + 1) * nbs];
+            for &(i, k, v) in &line_bs {
+                if let Some(p) = mem[k] {
                     line_res[i].1 = [v.wrapping_sub(p); 4];
                 }
             }
-            *slot = line_f.last().map(|&(_, v, _)| v);
+            for &(_, k, v) in &line_bs {
+                mem[k] = Some(v);
+            }
         }
         let class = usize::from(!has_e);
         for &(li, r, ext, hits) in &line_res {
@@ -1635,7 +1665,7 @@ pub fn decode(
     // Formats.
     let mut fmts: [Option<NumFmt>; NL] = [None; NL];
     let mut var = [0u8; 2];
-    let mut f_by_shape = false;
+    let mut by_shape = [false; 26];
     let mut key_lin = [false; NL - 26];
     let fb = get(S_FORMATS);
     if fb.len() % 3 != 0 {
@@ -1649,7 +1679,7 @@ pub fn decode(
         };
         let max_flags = match c[0] {
             b'X' | b'Y' if v2 => 15,
-            b'F' | b'a'..=b'f' if v2 => 7,
+            b'A'..=b'Z' | b'a'..=b'f' if v2 && c[0] != b'E' => 7,
             b'X' | b'Y' => 7,
             _ => 3,
         };
@@ -1660,8 +1690,8 @@ pub fn decode(
             // Bits 2-3: the predictor variant.
             var[(c[0] - b'X') as usize] = c[2] >> VARIANT_SHIFT;
         }
-        if c[0] == b'F' {
-            f_by_shape = c[2] & F_BY_SHAPE != 0;
+        if li < 26 && c[0] != b'X' && c[0] != b'Y' {
+            by_shape[li] = c[2] & BY_SHAPE != 0;
         }
         if li >= 26 {
             key_lin[li - 26] = c[2] & KEY_STEP != 0;
@@ -1788,7 +1818,10 @@ pub fn decode(
         }
         None => None,
     };
-    let mut shape_f: Vec<Option<i64>> = vec![None; if f_by_shape { shape_at.len() } else { 0 }];
+    let bs_idx = by_shape_index(&by_shape);
+    let nbs = by_shape.iter().filter(|&&b| b).count();
+    let mut shape_mem: Vec<Option<i64>> = vec![None; shape_at.len() * nbs];
+    let mut line_last: Vec<Option<i64>> = vec![None; nbs];
     while !ic.is_empty() {
         let id = ic.varint()? as usize;
         let &(a, b, has_e) = shape_at
@@ -1796,8 +1829,7 @@ pub fn decode(
             .ok_or_else(|| Error::corrupt(place, "shape id out of range"))?;
         let line_start = out.len();
         pred.line_start(has_e);
-        let f_pred = shape_f.get(id).copied().flatten();
-        let mut last_f = None;
+        let mem_at = id * nbs;
         for e in &elems[a as usize..b as usize] {
             match *e {
                 Elem::Lit(at, n) => {
@@ -1811,9 +1843,9 @@ pub fn decode(
                     let v = match ctx_nums.as_mut() {
                         Some((dec, models)) => {
                             let (mut p, ext) = pred.predict_ext(li);
-                            if li == LF {
-                                if let Some(f) = f_pred {
-                                    p = f;
+                            if li < 26 && by_shape[li] {
+                                if let Some(m) = shape_mem[mem_at + bs_idx[li] as usize] {
+                                    p = m;
                                 }
                             }
                             let key = li + NL * usize::from(noe);
@@ -1830,8 +1862,8 @@ pub fn decode(
                         }
                     };
                     pred.update(li, v);
-                    if li == LF {
-                        last_f = Some(v);
+                    if li < 26 && by_shape[li] {
+                        line_last[bs_idx[li] as usize] = Some(v);
                     }
                     write_num(out, v, fmts[li]);
                     if out.len() > decoded_size {
@@ -1858,9 +1890,9 @@ pub fn decode(
             }
         }
         pred.line_end(has_e);
-        if last_f.is_some() {
-            if let Some(slot) = shape_f.get_mut(id) {
-                *slot = last_f;
+        for (k, v) in line_last.iter_mut().enumerate() {
+            if let Some(v) = v.take() {
+                shape_mem[mem_at + k] = Some(v);
             }
         }
         if out.len() > decoded_size {
@@ -2142,16 +2174,23 @@ mod tests {
     }
 
     #[test]
-    fn f_by_shape() {
+    fn by_shape() {
         // Travels at one feedrate, each feature started by `G1 F` at a
         // slow-down speed that changes every few features: by shape, the
-        // travel F costs nothing and the feature F only its changes.
+        // travel F costs nothing and the feature F only its changes (the
+        // same for the S of M106 and M104).
         let mut s = String::from("G90\nM82\nG1 X0 Y0 F6600\n");
         let mut e = 0.0f64;
         for i in 0..2000u32 {
             let slow = 900.0 + f64::from((i / 5 * 7919) % 613) * 1.7;
             let (x, y) = (f64::from(i % 50) * 1.3, f64::from(i % 37) * 0.7);
             s.push_str(&format!("G1 X{x:.3} Y{y:.3} F6600.000\nG1 F{slow:.3}\n"));
+            if i % 10 == 0 {
+                // Fan and hotend: one S each, set independently.
+                let fan = (i / 10 * 37) % 256;
+                let temp = 200 + (i / 30) % 5;
+                s.push_str(&format!("M106 S{fan}\nM104 S{temp}\n"));
+            }
             e += 0.1;
             s.push_str(&format!("G1 X{:.3} Y{y:.3} E{e:.5}\n", x + 2.0));
         }
@@ -2159,12 +2198,12 @@ mod tests {
         let streams = encode(s.as_bytes()).unwrap();
         let f = streams.iter().find(|s| s.id == S_FORMATS).unwrap();
         let ff = f.data.chunks_exact(3).find(|c| c[0] == b'F').unwrap();
-        assert_ne!(ff[2] & F_BY_SHAPE, 0, "F_BY_SHAPE set");
+        assert_ne!(ff[2] & BY_SHAPE, 0, "BY_SHAPE set");
         let on = numbers_len(s.as_bytes(), Tweaks::ALL);
         let off = numbers_len(
             s.as_bytes(),
             Tweaks {
-                f_by_shape: false,
+                by_shape: false,
                 ..Tweaks::ALL
             },
         );
