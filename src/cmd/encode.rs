@@ -24,9 +24,15 @@ pub struct Args {
     /// Overwrite existing output files.
     #[arg(short, long)]
     pub force: bool,
-    /// Nominal block size (decoded bytes), e.g. 512K, 2M; max 16M.
-    #[arg(long, default_value = "2M", value_parser = parse_size)]
-    pub block_size: usize,
+    /// Nominal block size (decoded bytes), e.g. 512K, 2M; max 16M. Default:
+    /// 2M, or 4K with `--profile embedded`.
+    #[arg(long, value_parser = parse_size)]
+    pub block_size: Option<usize>,
+    /// `default`: the best ratio (model 2, zstd text). `embedded`: files a
+    /// small board decodes with gcz-core in a fixed ~33 KiB of RAM
+    /// (model 3, 4 KiB blocks, no zstd; FORMAT.md 7.3).
+    #[arg(long, value_enum, default_value_t = Profile::Default, conflicts_with = "verbatim")]
+    pub profile: Profile,
     /// zstd level for the text streams (1..=22); 19 is ~3% smaller and ~4x slower.
     #[arg(short = 'l', long, default_value_t = 3, value_parser = clap::value_parser!(i32).range(1..=22))]
     pub level: i32,
@@ -42,6 +48,15 @@ pub struct Args {
     /// No progress bar.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// Encoder profile (`--profile`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Profile {
+    /// Model 2 and zstd: the best ratio, for hosts.
+    Default,
+    /// Model 3 only: decodable by gcz-core on a small board.
+    Embedded,
 }
 
 /// Parses `123`, `64K`, `2M` (binary units).
@@ -200,13 +215,21 @@ pub fn run(a: Args) -> CliResult {
     if a.inputs.iter().filter(|p| *p == Path::new("-")).count() > 1 {
         return Err(CliError::other("standard input can be read only once"));
     }
-    let opts = EncodeOptions {
-        block_size: a.block_size,
-        zstd_level: a.level,
-        model: if a.verbatim {
-            ModelChoice::Verbatim
-        } else {
-            ModelChoice::Auto
+    let opts = match a.profile {
+        Profile::Embedded => EncodeOptions {
+            block_size: a
+                .block_size
+                .unwrap_or(gcz_codec::encoder::EMBEDDED_BLOCK_SIZE),
+            ..EncodeOptions::embedded()
+        },
+        Profile::Default => EncodeOptions {
+            block_size: a.block_size.unwrap_or(EncodeOptions::default().block_size),
+            zstd_level: a.level,
+            model: if a.verbatim {
+                ModelChoice::Verbatim
+            } else {
+                ModelChoice::Auto
+            },
         },
     };
     let jobs: Vec<(PathBuf, PathBuf)> = a

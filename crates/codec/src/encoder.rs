@@ -33,6 +33,12 @@ pub enum ModelChoice {
     Auto,
     /// Every block verbatim (zstd of the block): the baseline.
     Verbatim,
+    /// The embedded profile (FORMAT.md 7.3): model 3, or model 0 with a
+    /// stored stream where that is smaller; no zstd, no entropy-coded
+    /// streams, so `gcz-core` (`no_std`, fixed memory) decodes every block.
+    /// Use with [`EncodeOptions::embedded`]'s block size so that every
+    /// stored block fits [`gcz_core::compact::EMBEDDED_MAX_STORED`].
+    Compact,
 }
 
 /// Encoder settings. Same input + same options = same output bytes.
@@ -55,6 +61,23 @@ impl Default for EncodeOptions {
         }
     }
 }
+
+impl EncodeOptions {
+    /// The embedded profile (`gcz encode --profile embedded`): model 3 and
+    /// blocks of [`EMBEDDED_BLOCK_SIZE`] nominal bytes (at most twice that),
+    /// so that every stored block, even a verbatim one, fits the
+    /// [`gcz_core::Limits::EMBEDDED`] input buffer.
+    pub fn embedded() -> Self {
+        EncodeOptions {
+            block_size: EMBEDDED_BLOCK_SIZE,
+            zstd_level: 3,
+            model: ModelChoice::Compact,
+        }
+    }
+}
+
+/// Nominal block size of the embedded profile.
+pub const EMBEDDED_BLOCK_SIZE: usize = 4 << 10;
 
 /// What an encode produced.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -91,6 +114,8 @@ pub struct Encoder<W: Write> {
     /// Marker mode: after the first line of the block being cut, the rule
     /// is inside a marker run (`BLOCK_MARKER_RUN`).
     run_after_first: bool,
+    /// Model 3's tables, reused from block to block.
+    compact: gcz_core::compact::Model,
 }
 
 impl<W: Write> Encoder<W> {
@@ -123,6 +148,7 @@ impl<W: Write> Encoder<W> {
             mid_line: false,
             layer1_inside: false,
             run_after_first: false,
+            compact: gcz_core::compact::Model::new(),
         })
     }
 
@@ -242,7 +268,30 @@ impl<W: Write> Encoder<W> {
             zstd_level_ints: self.opts.zstd_level,
         };
         let verbatim = || model::verbatim::encode(data);
+        if self.opts.model == ModelChoice::Compact {
+            let s = model::compact::encode_with(&mut self.compact, data);
+            let coded = if s.len() < data.len() {
+                (model::MODEL_COMPACT, s)
+            } else {
+                (MODEL_VERBATIM, data.to_vec())
+            };
+            let entry = StreamEntry {
+                id: 0,
+                coding: 0,
+                raw_len: coded.1.len() as u64,
+                coded_len: coded.1.len() as u64,
+            };
+            return self.write_coded(
+                data,
+                first_layer,
+                first_z,
+                flags,
+                coded.0,
+                vec![(entry, coded.1)],
+            );
+        }
         let (model_id, streams): (u8, Vec<RawStream>) = match self.opts.model {
+            ModelChoice::Compact => unreachable!("handled above"),
             ModelChoice::Verbatim => (MODEL_VERBATIM, verbatim()),
             ModelChoice::Auto => match model::columnar_encode(data) {
                 Some(ms) => ms,
@@ -273,6 +322,19 @@ impl<W: Write> Encoder<W> {
         } else {
             (model_id, coded)
         };
+        self.write_coded(data, first_layer, first_z, flags, model_id, coded)
+    }
+
+    /// Frames and writes a block whose streams are coded.
+    fn write_coded(
+        &mut self,
+        data: &[u8],
+        first_layer: u64,
+        first_z: f64,
+        flags: u32,
+        model_id: u8,
+        coded: Vec<(StreamEntry, Vec<u8>)>,
+    ) -> Result<()> {
         let lines = memchr::memchr_iter(b'\n', data).count() as u64;
         let h = BlockHeader {
             n: self.index.len() as u64,

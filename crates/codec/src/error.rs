@@ -4,29 +4,7 @@
 
 use thiserror::Error;
 
-/// Where in a `.gcz` file a problem was found.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Place {
-    /// The fixed file header at offset 0.
-    Header,
-    /// Block number `n` (0-based) starting at byte `offset` of the `.gcz` file.
-    Block { n: u64, offset: u64 },
-    /// The block index near the end of the file.
-    Index { offset: u64 },
-    /// The fixed 40-byte footer at the end of the file.
-    Footer,
-}
-
-impl std::fmt::Display for Place {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Place::Header => write!(f, "file header"),
-            Place::Block { n, offset } => write!(f, "block {n} (at byte {offset})"),
-            Place::Index { offset } => write!(f, "block index (at byte {offset})"),
-            Place::Footer => write!(f, "footer"),
-        }
-    }
-}
+pub use gcz_core::Place;
 
 /// A failure to encode or decode.
 #[derive(Debug, Error)]
@@ -88,6 +66,40 @@ impl Error {
         Error::Corrupt {
             place,
             what: what.into(),
+        }
+    }
+}
+
+impl From<gcz_core::Error> for Error {
+    fn from(e: gcz_core::Error) -> Self {
+        use gcz_core::Error as C;
+        match e {
+            C::NotGcz => Error::NotGcz,
+            C::UnsupportedVersion { found, supported } => {
+                Error::UnsupportedVersion { found, supported }
+            }
+            C::Truncated { place } => Error::Truncated { place },
+            C::Checksum { place, what } => Error::Checksum { place, what },
+            C::Corrupt { place, what } => Error::Corrupt {
+                place,
+                what: what.to_string(),
+            },
+            C::Limit {
+                place,
+                what,
+                value,
+                limit,
+            } => Error::Limit {
+                place,
+                what,
+                value,
+                limit,
+            },
+            e @ C::Unsupported { place, .. } => Error::Corrupt {
+                place,
+                what: e.to_string(),
+            },
+            C::ContentChecksum => Error::ContentChecksum,
         }
     }
 }

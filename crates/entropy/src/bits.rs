@@ -2,6 +2,7 @@
 //! coder.
 
 use crate::Error;
+use alloc::vec::Vec;
 
 #[derive(Debug, Default, Clone)]
 pub(crate) struct BitWriter {

@@ -15,6 +15,7 @@
 //! ([`bucket`] computes it). The full `i64` / `u64` range is supported.
 
 use crate::range::{BitModel, RangeDecoder, RangeEncoder};
+use alloc::{vec, vec::Vec};
 
 /// Number of context-coded mantissa bits right below the leading one.
 const CODED_MANTISSA_BITS: u32 = 2;

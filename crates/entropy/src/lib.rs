@@ -63,19 +63,26 @@
 //! allocate more than that. Reading past the end of a buffer feeds zeros and
 //! is reported as [`Error::Truncated`] by `check`/`finish`.
 
+#![cfg_attr(not(feature = "std"), no_std)]
+
+extern crate alloc;
+
 /// The README's examples, compiled and run as doctests.
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;
 
+#[cfg(feature = "std")]
 mod bits;
 mod intmodel;
 mod range;
+#[cfg(feature = "std")]
 mod rans;
 mod stream;
 
 pub use intmodel::{bucket, bucket_unsigned, decode_ints_order0, encode_ints_order0, IntModel};
 pub use range::{BitModel, BitTree, RangeDecoder, RangeEncoder};
+#[cfg(feature = "std")]
 pub use rans::{
     decode_bytes_static, decode_ints_static, decode_uints_static, encode_bytes_static,
     encode_ints_static, encode_uints_static, RANS_PROB_BITS,

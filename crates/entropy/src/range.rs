@@ -11,6 +11,7 @@
 //!   trailing garbage (bytes left over) apart from a good stream.
 
 use crate::Error;
+use alloc::{boxed::Box, vec, vec::Vec};
 
 /// `if c { a } else { b }` for a `c` that is a freshly coded bit, i.e.
 /// unpredictable: written with a mask so that it compiles to arithmetic or
@@ -101,6 +102,8 @@ impl BitModel {
 
     /// Estimated cost in bits of coding `bit` with this model now (for
     /// callers that want to choose between models; not used by the coder).
+    /// Needs the `std` feature (floating-point `log2`).
+    #[cfg(feature = "std")]
     pub fn cost(&self, bit: bool) -> f64 {
         let p0 = self.p0() as f64 / PROB_ONE as f64;
         let p = if bit { 1.0 - p0 } else { p0 };

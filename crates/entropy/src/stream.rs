@@ -16,6 +16,7 @@
 
 use crate::intmodel::{bucket, IntModel};
 use crate::range::{BitModel, RangeDecoder, RangeEncoder};
+use alloc::{vec, vec::Vec};
 
 /// Remembers which value followed each recent context (hash of the last
 /// `order` values) and predicts it.
@@ -250,11 +251,11 @@ impl MatchModel {
         let (il, is) = (self.slot(hl), self.slot(hs));
         let mut el = 0u64;
         if pos >= LONG_LEN {
-            el = std::mem::replace(&mut self.long[il], pos as u64 | (hl as u32 as u64) << 32);
+            el = core::mem::replace(&mut self.long[il], pos as u64 | (hl as u32 as u64) << 32);
         }
         let mut es = 0u64;
         if pos >= self.min_len {
-            es = std::mem::replace(&mut self.table[is], pos as u64 | (hs as u32 as u64) << 32);
+            es = core::mem::replace(&mut self.table[is], pos as u64 | (hs as u32 as u64) << 32);
         }
         let cand = el as u32 as usize;
         if (self.len < 2 * LONG_LEN)

@@ -74,3 +74,9 @@ impl Error {
 
 /// Result alias of this crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl From<gcz_core::Error> for Error {
+    fn from(e: gcz_core::Error) -> Self {
+        Error::Codec(e.into())
+    }
+}

@@ -52,3 +52,7 @@ pub mod layers;
 pub use decoder::{Decoder, Position, DEFAULT_MAX_LINE};
 pub use error::{Error, Result};
 pub use gcz_codec::Limits;
+/// The `no_std` decoding core (container parsing, model 3 of the embedded
+/// profile), for callers that want its slice-based API without a
+/// dependency of their own.
+pub use gcz_core;

@@ -5,8 +5,12 @@
 //!   columnar streams, one stream per letter); decoded, no longer written.
 //! * [`MODEL_COLUMNAR2`] (2): the G-code model as written now: the same
 //!   lines and streams, numbers context-coded in one stream.
+//! * [`MODEL_COMPACT`] (3): the embedded profile's model (FORMAT.md 7.3):
+//!   one range-coded stream read line by line with fixed-size state; its
+//!   decoder is `gcz_core::compact` (`no_std`), its tokenizer [`compact`].
 
 pub mod columnar;
+pub mod compact;
 pub mod numcoder;
 pub mod verbatim;
 
@@ -20,6 +24,8 @@ pub const MODEL_COLUMNAR: u8 = 1;
 /// Model id of the columnar G-code model with context-coded numbers, the
 /// follow predictor and averaged extrusion rates (FORMAT.md 7.2).
 pub const MODEL_COLUMNAR2: u8 = 2;
+/// Model id of the compact model of the embedded profile (FORMAT.md 7.3).
+pub const MODEL_COMPACT: u8 = gcz_core::compact::MODEL_COMPACT;
 
 /// What a stream holds, which decides which codings the encoder tries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -51,6 +57,7 @@ pub fn stream_name(model: u8, id: u8) -> &'static str {
     match model {
         MODEL_VERBATIM => "bytes",
         MODEL_COLUMNAR | MODEL_COLUMNAR2 => columnar::stream_name(id),
+        MODEL_COMPACT => "compact",
         _ => "unknown",
     }
 }
@@ -68,6 +75,7 @@ pub fn decode(
         MODEL_VERBATIM => verbatim::decode(streams, decoded_size, place, out),
         MODEL_COLUMNAR => columnar::decode(streams, false, decoded_size, place, limits, out),
         MODEL_COLUMNAR2 => columnar::decode(streams, true, decoded_size, place, limits, out),
+        MODEL_COMPACT => compact::decode(streams, decoded_size, place, limits, out),
         _ => Err(crate::Error::corrupt(
             place,
             format!("unknown model {model}"),

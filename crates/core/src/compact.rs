@@ -1,0 +1,928 @@
+//! Model 3, "compact" (FORMAT.md 7.3): the G-code model of the embedded
+//! profile. One range-coded stream per block, read line by line with a
+//! fixed amount of state ([`Model`], about 25 KiB, allocated once and reset
+//! per block), so a decoder needs no memory that grows with the block or
+//! line size.
+//!
+//! The model is written once, generic over a [`Coder`]: the encoder (in
+//! `gcz-codec`, `model/compact.rs`) passes the values it wants to code and
+//! gets them back; the decoder ([`BlockReader`]) passes placeholders and
+//! gets the decoded values. Both therefore see the same contexts, by
+//! construction.
+
+use alloc::{boxed::Box, vec, vec::Vec};
+
+use gcz_entropy::{bucket, BitModel, IntModel, RangeDecoder, RangeEncoder};
+use xxhash_rust::xxh3::Xxh3;
+
+use crate::{Error, Place, Result};
+
+/// Model id of the compact model in a block header.
+pub const MODEL_COMPACT: u8 = 3;
+
+/// Largest stored block (magic to CRC) `gcz encode --profile embedded`
+/// writes: what a board reading blocks from a file must be able to hold.
+pub const EMBEDDED_MAX_STORED: usize = (8 << 10) + 256;
+/// Largest decoded block size accepted by [`crate::Limits::EMBEDDED`]
+/// (decoded bytes are streamed, so this costs no memory; it only bounds
+/// the work a hostile header can ask for).
+pub const EMBEDDED_MAX_DECODED: usize = 1 << 20;
+
+/// Line symbols (FORMAT.md 7.3).
+pub const SYM_LF: u8 = 0;
+/// End of line `\r\n`.
+pub const SYM_CRLF: u8 = 1;
+/// End of the block's last line, which has no line ending.
+pub const SYM_END: u8 = 2;
+/// `;` and a string.
+pub const SYM_COMMENT: u8 = 3;
+/// ` ;` and a string.
+pub const SYM_SP_COMMENT: u8 = 4;
+/// A string.
+pub const SYM_TEXT: u8 = 5;
+/// ` ` letter number: `SYM_FIELD_SP + letter` (letter 0..26 = `A`..`Z`).
+pub const SYM_FIELD_SP: u8 = 6;
+/// letter number: `SYM_FIELD + letter`.
+pub const SYM_FIELD: u8 = 32;
+const SYM_LIMIT: u8 = 58;
+/// The "previous symbol" at the start of a line.
+const SYM_START: u8 = 63;
+/// Symbols remembered of the previous line.
+const LINE_SYMS: usize = 32;
+
+const X: usize = 23;
+const Y: usize = 24;
+const Z: usize = 25;
+const E: usize = 4;
+const F: usize = 5;
+const G: usize = 6;
+const M: usize = 12;
+
+/// Integer-model contexts: X 0..2, Y 2..5, E 5..8, Z, F, G and M, others.
+const CTX_X: usize = 0;
+const CTX_Y: usize = 2;
+const CTX_E: usize = 5;
+const CTX_Z: usize = 8;
+const CTX_F: usize = 9;
+const CTX_G: usize = 10;
+const CTX_M: usize = 10;
+const CTX_OTHER: usize = 11;
+const INT_CONTEXTS: usize = 12;
+
+/// Text model: ring of the last `HIST` string bytes, hash table of
+/// `1 << TBITS` positions, order-1 trees over `CLASSES` classes of the
+/// previous byte.
+const HIST: usize = 2048;
+const TBITS: u32 = 9;
+const CLASSES: usize = 6;
+
+/// Largest number of decimals of a number format.
+pub const MAX_DECIMALS: u8 = 15;
+/// Longest text a field (` `, letter, number) writes.
+pub const MAX_FIELD_LEN: usize = 40;
+
+/// What the model codes through: a range encoder (returns the values it is
+/// given) or a range decoder (ignores them and returns what it decodes).
+pub trait Coder {
+    /// One binary decision with an adaptive model.
+    fn bit(&mut self, m: &mut BitModel, bit: bool) -> bool;
+    /// `n` raw bits (n <= 16 here).
+    fn direct(&mut self, v: u64, n: u32) -> u64;
+    /// A signed integer with `gcz_entropy::IntModel` in context `ctx`.
+    fn int(&mut self, m: &mut IntModel, ctx: usize, v: i64) -> i64;
+}
+
+impl Coder for RangeEncoder {
+    #[inline(always)]
+    fn bit(&mut self, m: &mut BitModel, bit: bool) -> bool {
+        self.encode_bit(m, bit);
+        bit
+    }
+    #[inline(always)]
+    fn direct(&mut self, v: u64, n: u32) -> u64 {
+        self.encode_direct(v, n);
+        v & ((1u64 << n) - 1)
+    }
+    #[inline(always)]
+    fn int(&mut self, m: &mut IntModel, ctx: usize, v: i64) -> i64 {
+        m.encode(self, ctx, v);
+        v
+    }
+}
+
+impl Coder for RangeDecoder<'_> {
+    #[inline(always)]
+    fn bit(&mut self, m: &mut BitModel, _: bool) -> bool {
+        self.decode_bit(m)
+    }
+    #[inline(always)]
+    fn direct(&mut self, _: u64, n: u32) -> u64 {
+        self.decode_direct(n)
+    }
+    #[inline(always)]
+    fn int(&mut self, m: &mut IntModel, ctx: usize, _: i64) -> i64 {
+        m.decode(self, ctx)
+    }
+}
+
+/// How a letter's numbers are written (FORMAT.md 7.1 number writing).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Format {
+    /// Fixed-point decimals `D` (0..=15): values are in units of `10^-D`.
+    pub decimals: u8,
+    /// Always write `D` decimals (else trailing zeros are dropped).
+    pub fixed: bool,
+    /// Write `.5` instead of `0.5`.
+    pub omit_zero: bool,
+}
+
+const POW10: [u64; 16] = [
+    1,
+    10,
+    100,
+    1_000,
+    10_000,
+    100_000,
+    1_000_000,
+    10_000_000,
+    100_000_000,
+    1_000_000_000,
+    10_000_000_000,
+    100_000_000_000,
+    1_000_000_000_000,
+    10_000_000_000_000,
+    100_000_000_000_000,
+    1_000_000_000_000_000,
+];
+
+/// Writes `v` in format `f` (FORMAT.md 7.1) into `out`, returns the length
+/// (at most 37 bytes).
+pub fn write_number(v: i64, f: Format, out: &mut [u8; MAX_FIELD_LEN]) -> usize {
+    let d = f.decimals.min(MAX_DECIMALS) as usize;
+    let mut n = 0;
+    if v < 0 {
+        out[0] = b'-';
+        n = 1;
+    }
+    let a = v.unsigned_abs();
+    let ip = a / POW10[d];
+    let mut fp = a % POW10[d];
+    let mut nd = d;
+    if !f.fixed {
+        while nd > 0 && fp.is_multiple_of(10) {
+            fp /= 10;
+            nd -= 1;
+        }
+    }
+    if !(ip == 0 && nd > 0 && f.omit_zero) {
+        let mut digits = [0u8; 20];
+        let mut k = 0;
+        let mut x = ip;
+        loop {
+            digits[k] = b'0' + (x % 10) as u8;
+            k += 1;
+            x /= 10;
+            if x == 0 {
+                break;
+            }
+        }
+        for i in (0..k).rev() {
+            out[n] = digits[i];
+            n += 1;
+        }
+    }
+    if nd > 0 {
+        out[n] = b'.';
+        n += 1;
+        for i in (0..nd).rev() {
+            out[n + i] = b'0' + (fp % 10) as u8;
+            fp /= 10;
+        }
+        n += nd;
+    }
+    n
+}
+
+fn rescale(v: i64, from: u8, to: u8) -> i64 {
+    if to > from {
+        v.wrapping_mul(POW10[(to - from) as usize] as i64)
+    } else if to < from {
+        v / POW10[(from - to) as usize] as i64
+    } else {
+        v
+    }
+}
+
+#[inline]
+fn text_class(b: u8) -> usize {
+    match b {
+        b'\n' => 0,
+        b'0'..=b'9' | b'.' | b'-' => 1,
+        b'A'..=b'Z' => 2,
+        b'a'..=b'z' => 3,
+        b' ' => 4,
+        _ => 5,
+    }
+}
+
+/// The fixed-size part of the model state (no heap).
+#[derive(Clone)]
+struct St {
+    // Symbols.
+    follow: [u8; 64],
+    line: [u8; LINE_SYMS],
+    line_len: usize,
+    last: [u8; LINE_SYMS],
+    last_len: usize,
+    prev_sym: u8,
+    h1: [BitModel; 64],
+    h2: [BitModel; 64],
+    sym_tree: [BitModel; 64],
+    // Numbers.
+    fmt: [Format; 26],
+    prev: [i64; 26],
+    alt: [i64; 26],
+    last_res: [i64; 26],
+    fmt_bit: [BitModel; 26],
+    alt_bit: [BitModel; 26],
+    xyz_rel: bool,
+    e_rel: bool,
+    pos: [i64; 2],
+    start: [i64; 2],
+    x_res: Option<i64>,
+    rate: [(i64, u64); 16],
+    // Text.
+    n: u32,
+    mlen: u32,
+    mptr: u32,
+    mhit: [BitModel; 16],
+    tprev: u8,
+}
+
+impl St {
+    fn new() -> Self {
+        St {
+            follow: [SYM_LF; 64],
+            line: [0; LINE_SYMS],
+            line_len: 0,
+            last: [0; LINE_SYMS],
+            last_len: 0,
+            prev_sym: SYM_START,
+            h1: [BitModel::new(); 64],
+            h2: [BitModel::new(); 64],
+            sym_tree: [BitModel::new(); 64],
+            fmt: [Format {
+                decimals: 0,
+                fixed: false,
+                omit_zero: false,
+            }; 26],
+            prev: [0; 26],
+            alt: [0; 26],
+            last_res: [0; 26],
+            fmt_bit: [BitModel::new(); 26],
+            alt_bit: [BitModel::new(); 26],
+            xyz_rel: false,
+            e_rel: false,
+            pos: [0; 2],
+            start: [0; 2],
+            x_res: None,
+            rate: [(0, 0); 16],
+            n: 0,
+            mlen: 0,
+            mptr: 0,
+            mhit: [BitModel::new(); 16],
+            tprev: b'\n',
+        }
+    }
+}
+
+/// The state of model 3 (FORMAT.md 7.3): symbol, number and text models.
+/// Everything is allocated by [`Model::new`]; nothing is allocated after.
+pub struct Model {
+    st: Box<St>,
+    ints: IntModel,
+    hist: Box<[u8]>,
+    table: Box<[u16]>,
+    order1: Box<[BitModel]>,
+}
+
+impl Default for Model {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Model {
+    /// A model in its block-start state.
+    pub fn new() -> Self {
+        Model {
+            st: Box::new(St::new()),
+            ints: IntModel::with_contexts(INT_CONTEXTS),
+            hist: vec![0u8; HIST].into_boxed_slice(),
+            table: vec![0u16; 1 << TBITS].into_boxed_slice(),
+            order1: vec![BitModel::new(); CLASSES * 256].into_boxed_slice(),
+        }
+    }
+
+    /// Back to the block-start state, keeping the allocations.
+    pub fn reset(&mut self) {
+        *self.st = St::new();
+        self.ints.reset();
+        self.hist.fill(0);
+        self.table.fill(0);
+        self.order1.fill(BitModel::new());
+    }
+
+    /// Bytes of heap a model holds (its tables), for budgets and reports.
+    pub const HEAP_BYTES: usize =
+        core::mem::size_of::<St>() + INT_CONTEXTS * 904 + HIST + (2 << TBITS) + CLASSES * 256 * 4;
+
+    /// The current number format of letter `l` (0..26).
+    pub fn format(&self, l: usize) -> Format {
+        self.st.fmt[l % 26]
+    }
+
+    /// Codes a line symbol.
+    #[inline]
+    pub fn symbol<C: Coder>(&mut self, c: &mut C, s_in: u8) -> u8 {
+        let p = (self.st.prev_sym & 63) as usize;
+        let p1 = self.st.follow[p];
+        let i = self.st.line_len;
+        let s = if c.bit(&mut self.st.h1[p], s_in == p1) {
+            p1
+        } else {
+            let p2 = if i < self.st.last_len {
+                self.st.last[i]
+            } else {
+                p1
+            };
+            if p2 != p1 && c.bit(&mut self.st.h2[p], s_in == p2) {
+                p2
+            } else {
+                let mut m = 1usize;
+                for k in (0..6).rev() {
+                    let b = c.bit(&mut self.st.sym_tree[m & 63], (s_in >> k) & 1 != 0);
+                    m = (m << 1) | b as usize;
+                }
+                (m - 64) as u8
+            }
+        };
+        self.st.follow[p] = s;
+        if i < LINE_SYMS {
+            self.st.line[i] = s;
+        }
+        self.st.line_len = i + 1;
+        self.st.prev_sym = s;
+        if s <= SYM_END {
+            self.st.last = self.st.line;
+            self.st.last_len = self.st.line_len.min(LINE_SYMS);
+            self.st.line_len = 0;
+            self.st.prev_sym = SYM_START;
+            self.st.start = self.st.pos;
+            self.st.x_res = None;
+        }
+        s
+    }
+
+    /// Codes one byte of a string (a string ends with `\n`).
+    #[inline]
+    pub fn text_byte<C: Coder>(&mut self, c: &mut C, b_in: u8) -> u8 {
+        const HM: u32 = HIST as u32 - 1;
+        let mut b = 0u8;
+        let mut hit = false;
+        if self.st.mlen > 0 {
+            let pb = self.hist[(self.st.mptr & HM) as usize];
+            if c.bit(&mut self.st.mhit[self.st.mlen.min(15) as usize], b_in == pb) {
+                b = pb;
+                hit = true;
+            }
+        }
+        if !hit {
+            let base = text_class(self.st.tprev) * 256;
+            let tree = &mut self.order1[base..base + 256];
+            let mut m = 1usize;
+            for k in (0..8).rev() {
+                let bit = c.bit(&mut tree[m & 255], (b_in >> k) & 1 != 0);
+                m = (m << 1) | bit as usize;
+            }
+            b = (m - 256) as u8;
+            self.st.mlen = 0;
+        }
+        self.hist[(self.st.n & HM) as usize] = b;
+        self.st.n = self.st.n.wrapping_add(1);
+        self.st.tprev = b;
+        if hit {
+            self.st.mlen += 1;
+            self.st.mptr = self.st.mptr.wrapping_add(1);
+        }
+        if self.st.n >= 3 {
+            let at = |k: u32| self.hist[(self.st.n.wrapping_sub(k) & HM) as usize];
+            let (b1, b2, b3) = (at(1), at(2), at(3));
+            let key = (u32::from(b3) << 16 | u32::from(b2) << 8 | u32::from(b1))
+                .wrapping_mul(0x9E37_79B1)
+                >> (32 - TBITS);
+            if self.st.mlen == 0 {
+                let cand = self.table[key as usize];
+                let dist = u32::from((self.st.n as u16).wrapping_sub(cand));
+                if dist >= 1 && dist <= HIST as u32 - 4 {
+                    let cp = self.st.n.wrapping_sub(dist);
+                    let bt = |k: u32| self.hist[(cp.wrapping_sub(k) & HM) as usize];
+                    if cp >= 3 && bt(1) == b1 && bt(2) == b2 && bt(3) == b3 {
+                        self.st.mptr = cp;
+                        self.st.mlen = 1;
+                    }
+                }
+            }
+            self.table[key as usize] = self.st.n as u16;
+        }
+        b
+    }
+
+    /// Codes a number of letter `l` (0..26) whose value is `v_in` in format
+    /// `f_in`; returns the value and its format.
+    #[inline]
+    pub fn number<C: Coder>(
+        &mut self,
+        c: &mut C,
+        l: usize,
+        v_in: i64,
+        f_in: Format,
+    ) -> (i64, Format) {
+        let l = l % 26;
+        let mut f = self.st.fmt[l];
+        if c.bit(&mut self.st.fmt_bit[l], f_in != f) {
+            let d = c.direct(u64::from(f_in.decimals), 4) as u8;
+            let fixed = c.direct(u64::from(f_in.fixed), 1) != 0;
+            let omit_zero = c.direct(u64::from(f_in.omit_zero), 1) != 0;
+            let nf = Format {
+                decimals: d,
+                fixed,
+                omit_zero,
+            };
+            self.st.prev[l] = rescale(self.st.prev[l], f.decimals, d);
+            self.st.alt[l] = rescale(self.st.alt[l], f.decimals, d);
+            self.st.fmt[l] = nf;
+            f = nf;
+        }
+        let old = self.st.prev[l];
+        let rel = match l {
+            X | Y | Z => self.st.xyz_rel,
+            E => self.st.e_rel,
+            _ => false,
+        };
+        let base = if rel { 0 } else { old };
+        let mut pred = base;
+        let mut len = 0u64;
+        let mut slot = 0usize;
+        let ctx = match l {
+            X => CTX_X + usize::from(bucket(self.st.last_res[X]) >= 10),
+            Y => {
+                CTX_Y
+                    + match self.st.x_res {
+                        None => 0,
+                        Some(0) => 1,
+                        Some(_) => 2,
+                    }
+            }
+            E => {
+                let dx = self.st.pos[0].wrapping_sub(self.st.start[0]) as i128;
+                let dy = self.st.pos[1].wrapping_sub(self.st.start[1]) as i128;
+                len = ((dx * dx + dy * dy) as u128).isqrt() as u64;
+                slot =
+                    ((self.st.prev[F] as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 60) as usize;
+                let (rde, rlen) = self.st.rate[slot];
+                let dp = if len > 0 && rlen > 0 {
+                    let num = len as u128 * rde as u128 + u128::from(rlen / 2);
+                    (num / u128::from(rlen)).min(i64::MAX as u128) as i64
+                } else {
+                    0
+                };
+                pred = base.wrapping_add(dp);
+                CTX_E
+                    + if len == 0 {
+                        0
+                    } else {
+                        1 + usize::from(bucket(dp) >= 10)
+                    }
+            }
+            Z => CTX_Z,
+            F => CTX_F,
+            G => CTX_G,
+            M => CTX_M,
+            _ => CTX_OTHER,
+        };
+        let alt = self.st.alt[l];
+        let v = if l != E && !rel && alt != old && c.bit(&mut self.st.alt_bit[l], v_in == alt) {
+            alt
+        } else {
+            let r = c.int(&mut self.ints, ctx, v_in.wrapping_sub(pred));
+            pred.wrapping_add(r)
+        };
+        self.st.last_res[l] = v.wrapping_sub(pred);
+        if v != old {
+            self.st.alt[l] = old;
+        }
+        self.st.prev[l] = v;
+        let unit = POW10[f.decimals.min(MAX_DECIMALS) as usize] as i64;
+        match l {
+            X => {
+                self.st.pos[0] = if rel {
+                    self.st.pos[0].wrapping_add(v)
+                } else {
+                    v
+                };
+                if self.st.x_res.is_none() {
+                    self.st.x_res = Some(self.st.last_res[X]);
+                }
+            }
+            Y => {
+                self.st.pos[1] = if rel {
+                    self.st.pos[1].wrapping_add(v)
+                } else {
+                    v
+                }
+            }
+            E => {
+                let de = if rel { v } else { v.wrapping_sub(old) };
+                if len > 0 && de > 0 {
+                    self.st.rate[slot] = (de, len);
+                }
+            }
+            G => {
+                if v == 90i64.wrapping_mul(unit) {
+                    self.st.xyz_rel = false;
+                    self.st.e_rel = false;
+                } else if v == 91i64.wrapping_mul(unit) {
+                    self.st.xyz_rel = true;
+                    self.st.e_rel = true;
+                }
+            }
+            M => {
+                if v == 82i64.wrapping_mul(unit) {
+                    self.st.e_rel = false;
+                } else if v == 83i64.wrapping_mul(unit) {
+                    self.st.e_rel = true;
+                }
+            }
+            _ => {}
+        }
+        (v, f)
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    /// Between items of a line (the next thing is a symbol).
+    Items,
+    /// Inside a string.
+    Text,
+    /// Inside a string, no byte of it written yet.
+    TextFirst,
+    /// A verbatim (model 0, stored) block: bytes copied from the stream.
+    Raw,
+    /// The block is complete.
+    Done,
+}
+
+/// Decodes one model-3 block, a chunk at a time, into caller buffers of any
+/// size (so neither the block nor a line needs to fit anywhere). Created by
+/// [`BlockReader::new`] over the block's stream and a [`Model`]; it checks
+/// the block's size and xxh3 and that the stream ends exactly where the
+/// block does.
+pub struct BlockReader<'a, 'm> {
+    dec: RangeDecoder<'a>,
+    model: &'m mut Model,
+    mode: Mode,
+    /// Decoded bytes not handed out yet (all but the last item of a chunk).
+    pend: [u8; MAX_FIELD_LEN],
+    pend_at: u8,
+    pend_len: u8,
+    /// Bytes of the block still to be produced.
+    left: u64,
+    hasher: Xxh3,
+    xxh3: Option<u64>,
+    place: Place,
+    /// Model 0: the block's bytes; `raw_at` the next one.
+    raw: &'a [u8],
+    raw_at: usize,
+}
+
+impl<'a, 'm> BlockReader<'a, 'm> {
+    /// Starts decoding a block from its header and payload, as the core can:
+    /// model 3, or model 0 with a stored stream (both have exactly one
+    /// stream, id 0, coding 0). Anything else is [`Error::Unsupported`].
+    pub fn open(
+        model: &'m mut Model,
+        header: &crate::container::BlockHeader,
+        payload: &'a [u8],
+        place: Place,
+    ) -> Result<Self> {
+        let s = match header.streams.as_slice() {
+            [s] => *s,
+            [] if header.decoded_size == 0 && header.model == 0 => crate::container::StreamEntry {
+                id: 0,
+                coding: 0,
+                raw_len: 0,
+                coded_len: 0,
+            },
+            _ => {
+                return Err(Error::Unsupported {
+                    place,
+                    model: header.model,
+                    coding: header.streams.first().map_or(0, |s| s.coding),
+                })
+            }
+        };
+        if s.coding != 0 || !(header.model == 0 || header.model == MODEL_COMPACT) {
+            return Err(Error::Unsupported {
+                place,
+                model: header.model,
+                coding: s.coding,
+            });
+        }
+        if s.id != 0 || s.raw_len != s.coded_len || s.coded_len != payload.len() as u64 {
+            return Err(Error::corrupt(
+                place,
+                "stream table does not match the payload",
+            ));
+        }
+        if header.model == 0 {
+            if s.raw_len != header.decoded_size {
+                return Err(Error::corrupt(
+                    place,
+                    "verbatim stream size differs from the block size",
+                ));
+            }
+            Ok(BlockReader {
+                dec: RangeDecoder::new(&[0, 0, 0, 0]).map_err(|_| Error::corrupt(place, "?"))?,
+                model,
+                mode: Mode::Raw,
+                pend: [0; MAX_FIELD_LEN],
+                pend_at: 0,
+                pend_len: 0,
+                left: 0,
+                hasher: Xxh3::new(),
+                xxh3: Some(header.xxh3),
+                place,
+                raw: payload,
+                raw_at: 0,
+            })
+        } else {
+            Self::new(
+                model,
+                payload,
+                header.decoded_size,
+                Some(header.xxh3),
+                place,
+            )
+        }
+    }
+
+    /// Gives the model back (to decode the next block with it).
+    pub fn into_model(self) -> &'m mut Model {
+        self.model
+    }
+
+    /// Starts decoding a block of `decoded_size` bytes whose xxh3 is
+    /// `xxh3` (`None`: not checked here) from its one stream `stream`;
+    /// resets `model`.
+    pub fn new(
+        model: &'m mut Model,
+        stream: &'a [u8],
+        decoded_size: u64,
+        xxh3: Option<u64>,
+        place: Place,
+    ) -> Result<Self> {
+        model.reset();
+        let dec = RangeDecoder::new(stream)
+            .map_err(|_| Error::corrupt(place, "model 3 stream shorter than 4 bytes"))?;
+        Ok(BlockReader {
+            dec,
+            model,
+            // An empty block has no lines, so no symbols.
+            mode: if decoded_size == 0 {
+                Mode::Done
+            } else {
+                Mode::Items
+            },
+            pend: [0; MAX_FIELD_LEN],
+            pend_at: 0,
+            pend_len: 0,
+            left: decoded_size,
+            hasher: Xxh3::new(),
+            xxh3,
+            place,
+            raw: &[],
+            raw_at: 0,
+        })
+    }
+
+    /// Bytes of the block not yet handed out.
+    pub fn remaining(&self) -> u64 {
+        self.left + u64::from(self.pend_len - self.pend_at) + (self.raw.len() - self.raw_at) as u64
+    }
+
+    fn take(&mut self, n: usize) -> Result<()> {
+        if (n as u64) > self.left {
+            return Err(Error::corrupt(
+                self.place,
+                "model 3 stream decodes past the block's size",
+            ));
+        }
+        self.left -= n as u64;
+        Ok(())
+    }
+
+    /// Fills `out` with the next bytes of the block; returns how many (0
+    /// only at the end of the block, or for an empty `out`). The end is
+    /// reported once the whole block has been checked (stream consumed
+    /// exactly, xxh3); an error names the block.
+    pub fn read(&mut self, out: &mut [u8]) -> Result<usize> {
+        let mut w = 0;
+        let r = self.fill(out, &mut w);
+        if self.xxh3.is_some() {
+            self.hasher.update(&out[..w]);
+        }
+        r?;
+        if w == 0 && !out.is_empty() {
+            self.finish_check()?;
+        }
+        Ok(w)
+    }
+
+    fn finish_check(&mut self) -> Result<()> {
+        let place = self.place;
+        if self.mode == Mode::Raw {
+            return self.check_xxh3();
+        }
+        if self.mode != Mode::Done {
+            return Ok(());
+        }
+        self.dec.clone().finish().map_err(|e| match e {
+            gcz_entropy::Error::Truncated { .. } => Error::Truncated { place },
+            _ => Error::corrupt(place, "model 3 stream does not end where the block does"),
+        })?;
+        self.check_xxh3()
+    }
+
+    fn check_xxh3(&self) -> Result<()> {
+        match self.xxh3 {
+            Some(x) if self.hasher.digest() != x => Err(Error::Checksum {
+                place: self.place,
+                what: "decoded-content xxh3",
+            }),
+            _ => Ok(()),
+        }
+    }
+
+    #[inline]
+    fn fill(&mut self, out: &mut [u8], w: &mut usize) -> Result<()> {
+        while *w < out.len() {
+            if self.pend_at < self.pend_len {
+                let p = &self.pend[self.pend_at as usize..self.pend_len as usize];
+                let n = p.len().min(out.len() - *w);
+                out[*w..*w + n].copy_from_slice(&p[..n]);
+                *w += n;
+                self.pend_at += n as u8;
+                continue;
+            }
+            match self.mode {
+                Mode::Done => break,
+                Mode::Raw => {
+                    let n = (self.raw.len() - self.raw_at).min(out.len() - *w);
+                    if n == 0 {
+                        break;
+                    }
+                    out[*w..*w + n].copy_from_slice(&self.raw[self.raw_at..self.raw_at + n]);
+                    self.raw_at += n;
+                    *w += n;
+                }
+                Mode::Text | Mode::TextFirst => {
+                    let b = self.model.text_byte(&mut self.dec, 0);
+                    if b == b'\n' {
+                        if self.mode == Mode::TextFirst {
+                            return Err(Error::corrupt(
+                                self.place,
+                                "model 3 stream has an empty text item",
+                            ));
+                        }
+                        self.mode = Mode::Items;
+                    } else {
+                        self.take(1)?;
+                        out[*w] = b;
+                        *w += 1;
+                        self.mode = Mode::Text;
+                    }
+                }
+                Mode::Items => {
+                    let s = self.model.symbol(&mut self.dec, 0);
+                    self.item(s)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    #[inline]
+    fn item(&mut self, s: u8) -> Result<()> {
+        let place = self.place;
+        let mut n = 0usize;
+        match s {
+            SYM_LF => {
+                self.pend[0] = b'\n';
+                n = 1;
+            }
+            SYM_CRLF => {
+                self.pend[..2].copy_from_slice(b"\r\n");
+                n = 2;
+            }
+            SYM_END => {
+                if self.left != 0 {
+                    return Err(Error::corrupt(place, "model 3 block ends early"));
+                }
+                self.mode = Mode::Done;
+            }
+            SYM_COMMENT => {
+                self.pend[0] = b';';
+                n = 1;
+                self.mode = Mode::Text;
+            }
+            SYM_SP_COMMENT => {
+                self.pend[..2].copy_from_slice(b" ;");
+                n = 2;
+                self.mode = Mode::Text;
+            }
+            SYM_TEXT => self.mode = Mode::TextFirst,
+            SYM_FIELD_SP..SYM_LIMIT => {
+                let (l, sp) = if s >= SYM_FIELD {
+                    (s - SYM_FIELD, false)
+                } else {
+                    (s - SYM_FIELD_SP, true)
+                };
+                if sp {
+                    self.pend[0] = b' ';
+                    n = 1;
+                }
+                self.pend[n] = b'A' + l;
+                n += 1;
+                let (v, f) = self
+                    .model
+                    .number(&mut self.dec, l as usize, 0, Format::default());
+                let mut num = [0u8; MAX_FIELD_LEN];
+                let k = write_number(v, f, &mut num);
+                self.pend[n..n + k].copy_from_slice(&num[..k]);
+                n += k;
+            }
+            _ => {
+                return Err(Error::corrupt(
+                    place,
+                    "model 3 stream has an unknown line symbol",
+                ))
+            }
+        }
+        self.take(n)?;
+        self.pend_at = 0;
+        self.pend_len = n as u8;
+        if s <= SYM_CRLF && self.left == 0 {
+            self.mode = Mode::Done;
+        }
+        Ok(())
+    }
+}
+
+/// Decodes a whole model-3 block into `out` (appending), checking it
+/// (the xxh3 only if given).
+pub fn decode_block(
+    model: &mut Model,
+    stream: &[u8],
+    decoded_size: u64,
+    xxh3: Option<u64>,
+    place: Place,
+    out: &mut Vec<u8>,
+) -> Result<()> {
+    let size = usize::try_from(decoded_size)
+        .map_err(|_| Error::corrupt(place, "block size out of range"))?;
+    let start = out.len();
+    out.resize(start + size, 0);
+    let mut r = BlockReader::new(model, stream, decoded_size, xxh3, place)?;
+    let mut at = start;
+    loop {
+        let n = r.read(&mut out[at..])?;
+        at += n;
+        if at == out.len() {
+            // Reads the end (and runs the checks).
+            let mut one = [0u8; 1];
+            if r.read(&mut one)? != 0 {
+                return Err(Error::corrupt(
+                    place,
+                    "model 3 stream decodes past the block's size",
+                ));
+            }
+            return Ok(());
+        }
+        if n == 0 {
+            out.truncate(at);
+            return Err(Error::corrupt(place, "model 3 block ends early"));
+        }
+    }
+}

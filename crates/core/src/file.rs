@@ -1,0 +1,332 @@
+//! A `.gcz` held in memory (a slice: RAM, memory-mapped flash, or a whole
+//! file read by a host): header, footer and index checked at open without
+//! allocating, index entries read on demand (binary search for seeking),
+//! blocks checked (CRC32, number) and decoded by the core ([`FileReader`]).
+
+use xxhash_rust::xxh3::Xxh3;
+
+use crate::compact::{BlockReader, Model};
+use crate::container::{
+    BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_LAYER_START, BLOCK_MAGIC, FOOTER_LEN,
+    HEADER_LEN, INDEX_ENTRY_LEN, INDEX_MAGIC, SIZE_UNKNOWN,
+};
+use crate::{Error, Limits, Place, Result};
+
+/// A checked view of a whole `.gcz` in memory.
+#[derive(Debug, Clone)]
+pub struct GczFile<'a> {
+    data: &'a [u8],
+    /// The file header.
+    pub header: FileHeader,
+    /// The footer.
+    pub footer: Footer,
+    entries: &'a [u8],
+    limits: Limits,
+}
+
+/// One block of a [`GczFile`], checked (CRC32) but not decoded.
+#[derive(Debug, Clone)]
+pub struct RawBlock<'a> {
+    pub header: BlockHeader,
+    /// The stored streams.
+    pub payload: &'a [u8],
+    /// Where the block is (for errors).
+    pub place: Place,
+    /// Stored size, magic to CRC inclusive.
+    pub stored_size: u64,
+}
+
+impl<'a> GczFile<'a> {
+    /// Checks header, footer and index (CRC, count, position).
+    pub fn open(data: &'a [u8], limits: Limits) -> Result<Self> {
+        let header = FileHeader::parse(&data[..data.len().min(HEADER_LEN)])?;
+        if data.len() < HEADER_LEN + FOOTER_LEN {
+            return Err(Error::Truncated {
+                place: Place::Footer,
+            });
+        }
+        let end = data.len() - FOOTER_LEN;
+        let footer = Footer::parse(&data[end..])?;
+        let io = usize::try_from(footer.index_offset).unwrap_or(usize::MAX);
+        if io < HEADER_LEN || io > end || end - io < 12 {
+            return Err(Error::corrupt(Place::Footer, "index offset out of range"));
+        }
+        let place = Place::Index {
+            offset: footer.index_offset,
+        };
+        let ix = &data[io..end];
+        if ix[..4] != INDEX_MAGIC {
+            return Err(Error::corrupt(place, "index magic missing"));
+        }
+        let count = u64::from(u32::from_le_bytes([ix[4], ix[5], ix[6], ix[7]]));
+        Limits::check(count, limits.max_blocks, "block count", place)?;
+        if count != u64::from(footer.blocks)
+            || 12 + count * INDEX_ENTRY_LEN as u64 != ix.len() as u64
+        {
+            return Err(Error::corrupt(
+                place,
+                "index size does not match the footer",
+            ));
+        }
+        let body = ix.len() - 4;
+        let crc = u32::from_le_bytes([ix[body], ix[body + 1], ix[body + 2], ix[body + 3]]);
+        if crc32fast::hash(&ix[..body]) != crc {
+            return Err(Error::Checksum {
+                place,
+                what: "index CRC32",
+            });
+        }
+        if header.original_size != SIZE_UNKNOWN && header.original_size != footer.original_size {
+            return Err(Error::corrupt(
+                Place::Footer,
+                "original size differs from the file header's",
+            ));
+        }
+        Ok(GczFile {
+            data,
+            header,
+            footer,
+            entries: &ix[8..body],
+            limits,
+        })
+    }
+
+    /// Number of blocks.
+    pub fn block_count(&self) -> usize {
+        self.entries.len() / INDEX_ENTRY_LEN
+    }
+
+    /// Index entry `i` (`None` past the end).
+    pub fn entry(&self, i: usize) -> Option<IndexEntry> {
+        let b = self
+            .entries
+            .get(i * INDEX_ENTRY_LEN..(i + 1) * INDEX_ENTRY_LEN)?;
+        let mut a = [0u8; INDEX_ENTRY_LEN];
+        a.copy_from_slice(b);
+        Some(IndexEntry::parse_bytes(&a))
+    }
+
+    /// The last block whose first value of `key` is `<= target` (binary
+    /// search; `key` must be non-decreasing over the blocks).
+    fn last_at_or_before(&self, target: u64, key: impl Fn(&IndexEntry) -> u64) -> Option<usize> {
+        let (mut lo, mut hi) = (0usize, self.block_count());
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            match self.entry(mid) {
+                Some(e) if key(&e) <= target => lo = mid + 1,
+                _ => hi = mid,
+            }
+        }
+        lo.checked_sub(1)
+    }
+
+    /// The block holding byte `offset` of the decoded G-code.
+    pub fn block_for_offset(&self, offset: u64) -> Option<usize> {
+        if offset >= self.footer.original_size {
+            return None;
+        }
+        self.last_at_or_before(offset, |e| e.decoded_offset)
+    }
+
+    /// The block holding the first byte of line `line` (0-based).
+    pub fn block_for_line(&self, line: u64) -> Option<usize> {
+        let i = self.last_at_or_before(line, |e| e.first_line)?;
+        // A block may start inside the line before (MID_LINE) or hold no
+        // line end: step back to the block whose range has the line start.
+        let mut j = i;
+        while j > 0
+            && self
+                .entry(j)
+                .is_some_and(|e| e.first_line == line && e.flags & 2 != 0)
+        {
+            j -= 1;
+        }
+        Some(j)
+    }
+
+    /// The block in which layer `layer` begins (FORMAT.md section 6): the
+    /// block with `first_layer == layer` and `LAYER_START`, else the last
+    /// block with a lower `first_layer`.
+    pub fn block_for_layer(&self, layer: u64) -> Option<usize> {
+        let i = self.last_at_or_before(layer, |e| u64::from(e.first_layer))?;
+        let e = self.entry(i)?;
+        if u64::from(e.first_layer) == layer {
+            // The first block of that layer number.
+            let first = self
+                .last_at_or_before(layer.wrapping_sub(1), |e| u64::from(e.first_layer))
+                .map_or(0, |k| k + 1);
+            let f = self.entry(first)?;
+            if f.flags & BLOCK_LAYER_START != 0 {
+                return Some(first);
+            }
+            return first.checked_sub(1).or(Some(first));
+        }
+        Some(i)
+    }
+
+    /// Reads and checks block `i` (magic, header, CRC32, number), without
+    /// decoding it.
+    pub fn block(&self, i: usize) -> Result<RawBlock<'a>> {
+        let e = self
+            .entry(i)
+            .ok_or(Error::corrupt(Place::Footer, "no such block"))?;
+        let place = Place::Block {
+            n: i as u64,
+            offset: e.block_offset,
+        };
+        let at = usize::try_from(e.block_offset).map_err(|_| Error::Truncated { place })?;
+        let s = self.data.get(at..).ok_or(Error::Truncated { place })?;
+        let b = RawBlock::parse(s, i as u64, e.block_offset, &self.limits)?;
+        if b.header.decoded_offset != e.decoded_offset
+            || b.header.first_line != e.first_line
+            || b.header.decoded_size != u64::from(e.decoded_size)
+        {
+            return Err(Error::corrupt(
+                place,
+                "block header does not match its index entry",
+            ));
+        }
+        Ok(b)
+    }
+
+    /// Stored size of block `i` (from the index: up to the next block, or
+    /// to the index for the last one), for a reader that loads blocks into
+    /// a buffer of [`Limits::max_block_stored`] bytes.
+    pub fn stored_size(&self, i: usize) -> Option<u64> {
+        let e = self.entry(i)?;
+        let end = match self.entry(i + 1) {
+            Some(n) => n.block_offset,
+            None => self.footer.index_offset,
+        };
+        end.checked_sub(e.block_offset)
+    }
+}
+
+impl<'a> RawBlock<'a> {
+    /// Parses and checks (magic, header against `limits`, CRC32, number
+    /// `n`) the block at the start of `s`, stored at file offset `offset`;
+    /// `s` may extend past the block. The board's path: read the stored
+    /// block into a buffer, parse it here, decode it with
+    /// [`crate::compact::BlockReader::open`].
+    pub fn parse(s: &'a [u8], n: u64, offset: u64, limits: &Limits) -> Result<Self> {
+        let place = Place::Block { n, offset };
+        if s.len() < 8 {
+            return Err(Error::Truncated { place });
+        }
+        if s[..4] != BLOCK_MAGIC {
+            return Err(Error::corrupt(place, "block magic missing"));
+        }
+        let hlen = u32::from_le_bytes([s[4], s[5], s[6], s[7]]) as usize;
+        Limits::check(
+            hlen as u64,
+            limits.max_block_header,
+            "block header size",
+            place,
+        )?;
+        let hb = s.get(8..8 + hlen).ok_or(Error::Truncated { place })?;
+        let header = BlockHeader::parse(hb, place, limits)?;
+        let plen = usize::try_from(header.payload_len()).map_err(|_| Error::Truncated { place })?;
+        let end = 8 + hlen + plen;
+        Limits::check(
+            end as u64 + 4,
+            limits.max_block_stored,
+            "block stored size",
+            place,
+        )?;
+        let stored = s.get(..end + 4).ok_or(Error::Truncated { place })?;
+        let crc = u32::from_le_bytes([s[end], s[end + 1], s[end + 2], s[end + 3]]);
+        if crc32fast::hash(&stored[..end]) != crc {
+            return Err(Error::Checksum {
+                place,
+                what: "block CRC32",
+            });
+        }
+        if header.n != n {
+            return Err(Error::corrupt(place, "block number differs from its place"));
+        }
+        Ok(RawBlock {
+            header,
+            payload: &s[8 + hlen..end],
+            place,
+            stored_size: end as u64 + 4,
+        })
+    }
+}
+
+/// Streams the decoded G-code of a [`GczFile`] from a block on, through a
+/// [`Model`] the caller owns (so the caller decides where its ~25 KiB live).
+/// Read from block 0 to the end, it also checks the footer's whole-content
+/// xxh3.
+pub struct FileReader<'a, 'm> {
+    file: GczFile<'a>,
+    next: usize,
+    idle: Option<&'m mut Model>,
+    cur: Option<BlockReader<'a, 'm>>,
+    whole: Option<Xxh3>,
+    decoded: u64,
+}
+
+impl<'a, 'm> FileReader<'a, 'm> {
+    /// Starts at the first byte of block `block`.
+    pub fn new(file: GczFile<'a>, model: &'m mut Model, block: usize) -> Self {
+        FileReader {
+            file,
+            next: block,
+            idle: Some(model),
+            cur: None,
+            whole: (block == 0).then(Xxh3::new),
+            decoded: 0,
+        }
+    }
+
+    /// The block the next byte comes from (the block count at the end).
+    pub fn block(&self) -> usize {
+        if self.cur.is_some() {
+            self.next - 1
+        } else {
+            self.next
+        }
+    }
+
+    /// Fills `out` with the next bytes; 0 at the end of the file (after the
+    /// checks). Errors name the block.
+    pub fn read(&mut self, out: &mut [u8]) -> Result<usize> {
+        if out.is_empty() {
+            return Ok(0);
+        }
+        loop {
+            if let Some(r) = self.cur.as_mut() {
+                let n = r.read(out)?;
+                if n > 0 {
+                    if let Some(h) = self.whole.as_mut() {
+                        h.update(&out[..n]);
+                    }
+                    self.decoded += n as u64;
+                    return Ok(n);
+                }
+                let r = self.cur.take().map(BlockReader::into_model);
+                self.idle = r;
+            }
+            if self.next >= self.file.block_count() {
+                if let Some(h) = self.whole.take() {
+                    if self.decoded != self.file.footer.original_size {
+                        return Err(Error::corrupt(
+                            Place::Footer,
+                            "original size differs from the bytes decoded",
+                        ));
+                    }
+                    if h.digest() != self.file.footer.content_xxh3 {
+                        return Err(Error::ContentChecksum);
+                    }
+                }
+                return Ok(0);
+            }
+            let b = self.file.block(self.next)?;
+            let Some(model) = self.idle.take() else {
+                return Ok(0);
+            };
+            self.next += 1;
+            self.cur = Some(BlockReader::open(model, &b.header, b.payload, b.place)?);
+        }
+    }
+}

@@ -1,0 +1,112 @@
+//! The embedded decoder's memory budget, measured with a counting global
+//! allocator: decoding a multi-MB file written with the embedded profile
+//! the way a board does (each stored block read into one fixed buffer of
+//! `Limits::EMBEDDED.max_block_stored` bytes, one `Model`, a 96-byte output
+//! buffer) never holds more than 32 KiB of heap, whatever the file's size.
+//! (One test in this file: the allocator counts the whole process.)
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use gcz_stream::gcz_core::compact::{BlockReader, Model};
+use gcz_stream::gcz_core::{GczFile, Limits, RawBlock};
+
+struct Counting;
+static NOW: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let n = NOW.fetch_add(l.size(), Ordering::Relaxed) + l.size();
+        PEAK.fetch_max(n, Ordering::Relaxed);
+        // SAFETY: forwarding to the system allocator.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        NOW.fetch_sub(l.size(), Ordering::Relaxed);
+        // SAFETY: forwarding to the system allocator.
+        unsafe { System.dealloc(p, l) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+/// A deterministic G-code-like file of about `n` bytes: layers of
+/// perimeters and infill with comments, a long comment line, junk bytes.
+fn generated(n: usize) -> Vec<u8> {
+    let mut s = String::from("; generated\nG90\nM82\nM104 S210\nG28\n");
+    let mut e = 0.0f64;
+    let mut layer = 0;
+    let mut seed = 12345u64;
+    while s.len() < n {
+        layer += 1;
+        s.push_str(&format!(
+            ";LAYER_CHANGE\n;Z:{:.2}\nG1 Z{:.2} F7800\n",
+            layer as f64 * 0.2,
+            layer as f64 * 0.2
+        ));
+        s.push_str(";TYPE:Perimeter\n;WIDTH:0.45\nG1 F1800\n");
+        for i in 0..400 {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let x = 100.0 + 30.0 * (i as f64 * 0.05).cos() + (seed >> 60) as f64 * 0.001;
+            let y = 100.0 + 30.0 * (i as f64 * 0.05).sin();
+            e += 0.05123;
+            s.push_str(&format!("G1 X{x:.3} Y{y:.3} E{e:.5}\n"));
+        }
+        if layer % 7 == 0 {
+            s.push_str("; a long comment ");
+            s.push_str(&"abcdefghij".repeat(1500));
+            s.push('\n');
+            s.push_str("\u{0}\u{1}binary\u{7f}junk\r\n");
+        }
+    }
+    s.into_bytes()
+}
+
+#[test]
+fn board_style_decode_stays_within_32k() {
+    let gcode = generated(6_000_000);
+    let gcz = gcz_codec::encode(&gcode, &gcz_codec::EncodeOptions::embedded()).unwrap();
+    let limits = Limits::EMBEDDED;
+    let file = GczFile::open(&gcz, limits).unwrap();
+    let mut total = 0usize;
+
+    let base = NOW.load(Ordering::Relaxed);
+    PEAK.store(base, Ordering::Relaxed);
+    // What the board holds: its input buffer, one model, an output buffer
+    // (on the stack here, and not counted: the "line buffer").
+    let mut input = vec![0u8; limits.max_block_stored as usize];
+    let mut model = Model::new();
+    let mut out = [0u8; 96];
+    for i in 0..file.block_count() {
+        let e = file.entry(i).unwrap();
+        let n = file.stored_size(i).unwrap() as usize;
+        assert!(n <= input.len(), "block {i}: {n} stored bytes");
+        // "read(fd, input, n)": copy the stored block into the buffer.
+        let at = e.block_offset as usize;
+        input[..n].copy_from_slice(&gcz[at..at + n]);
+        let b = RawBlock::parse(&input[..n], i as u64, e.block_offset, &limits).unwrap();
+        let mut r = BlockReader::open(&mut model, &b.header, b.payload, b.place).unwrap();
+        loop {
+            let k = r.read(&mut out).unwrap();
+            if k == 0 {
+                break;
+            }
+            assert_eq!(&out[..k], &gcode[total..total + k], "block {i}");
+            total += k;
+        }
+    }
+    let peak = PEAK.load(Ordering::Relaxed) - base;
+    drop(model);
+    drop(input);
+    assert_eq!(total, gcode.len());
+    eprintln!(
+        "peak heap {peak} bytes (model {} + input buffer {})",
+        Model::HEAP_BYTES,
+        limits.max_block_stored
+    );
+    assert!(peak <= 32 << 10, "peak heap {peak} bytes");
+}

@@ -1,0 +1,186 @@
+//! `gcz encode --profile embedded`: model-3 files that `gcz decode`, `gcz
+//! cat` (with seeks) and `gcz info` handle through the codec's normal
+//! dispatch, that gcz-core alone decodes (slice API, small output buffer),
+//! whose every stored block fits the embedded input buffer, and whose
+//! damage is reported with the block named.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use gcz_stream::gcz_core::compact::{Model, EMBEDDED_MAX_STORED};
+use gcz_stream::gcz_core::{self, FileReader, GczFile, Limits};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gcz"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn inputs() -> Vec<PathBuf> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let mut v: Vec<PathBuf> = std::fs::read_dir(root.join("testdata"))
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "gcode"))
+        .collect();
+    v.sort();
+    let corpus = root.join("../shared/corpus");
+    if corpus.is_dir() {
+        for f in [
+            "generated/prusaslicer/benchy_0.2_rectilinear.gcode",
+            "generated/curaengine/benchy_0.3_cubic20_relE.gcode",
+        ] {
+            let p = corpus.join(f);
+            if p.is_file() {
+                v.push(p);
+            }
+        }
+    } else {
+        eprintln!("corpus not found; testdata only");
+    }
+    v
+}
+
+fn encode_embedded(src: &Path, dst: &Path) {
+    let o = run(&[
+        "encode",
+        "-q",
+        "-f",
+        "--profile",
+        "embedded",
+        src.to_str().unwrap(),
+        "-o",
+        dst.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// Decodes with gcz-core only, through a 7-byte output buffer.
+fn core_decode(gcz: &[u8]) -> Result<Vec<u8>, gcz_core::Error> {
+    let f = GczFile::open(gcz, Limits::EMBEDDED)?;
+    let mut m = Model::new();
+    let mut r = FileReader::new(f, &mut m, 0);
+    let mut out = Vec::new();
+    let mut buf = [0u8; 7];
+    loop {
+        let n = r.read(&mut buf)?;
+        if n == 0 {
+            return Ok(out);
+        }
+        out.extend_from_slice(&buf[..n]);
+    }
+}
+
+#[test]
+fn embedded_profile_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    for src in inputs() {
+        let orig = std::fs::read(&src).unwrap();
+        let gz = dir.path().join("e.gcz");
+        encode_embedded(&src, &gz);
+        let bytes = std::fs::read(&gz).unwrap();
+        // Every block is model 3 or stored model 0, and fits the budget.
+        let f = GczFile::open(&bytes, Limits::EMBEDDED).unwrap();
+        let mut compact = 0;
+        for i in 0..f.block_count() {
+            let b = f.block(i).unwrap();
+            assert!(
+                b.stored_size as usize <= EMBEDDED_MAX_STORED,
+                "{src:?} block {i}"
+            );
+            assert!(matches!(b.header.model, 0 | 3));
+            assert!(b.header.streams.iter().all(|s| s.coding == 0));
+            compact += usize::from(b.header.model == 3);
+        }
+        assert!(compact > 0 || orig.is_empty());
+        assert_eq!(core_decode(&bytes).unwrap(), orig, "{src:?}: gcz-core");
+        // The CLI paths: decode, cat, cat with seeks, info.
+        let out = dir.path().join("out.gcode");
+        let o = run(&[
+            "decode",
+            "-f",
+            gz.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(std::fs::read(&out).unwrap(), orig, "{src:?}: gcz decode");
+        let o = run(&["cat", gz.to_str().unwrap()]);
+        assert!(o.status.success());
+        assert_eq!(o.stdout, orig, "{src:?}: gcz cat");
+        let lines: Vec<usize> = std::iter::once(0)
+            .chain(
+                orig.iter()
+                    .enumerate()
+                    .filter(|(_, &b)| b == b'\n')
+                    .map(|(i, _)| i + 1),
+            )
+            .collect();
+        for k in [1usize, lines.len() / 3, lines.len() - 1] {
+            let o = run(&["cat", gz.to_str().unwrap(), "--from-line", &k.to_string()]);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            assert_eq!(
+                o.stdout,
+                orig[lines[k].min(orig.len())..],
+                "{src:?} from line {k}"
+            );
+        }
+        let off = orig.len() / 2;
+        let o = run(&[
+            "cat",
+            gz.to_str().unwrap(),
+            "--from-offset",
+            &off.to_string(),
+        ]);
+        assert!(o.status.success());
+        assert_eq!(o.stdout, orig[off..]);
+        let o = run(&["cat", gz.to_str().unwrap(), "--from-layer", "2"]);
+        assert!(o.status.success() || o.status.code() == Some(2));
+        let o = run(&["info", gz.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+}
+
+#[test]
+fn damaged_embedded_file_names_the_block() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = inputs().into_iter().next().unwrap();
+    let gz = dir.path().join("e.gcz");
+    encode_embedded(&src, &gz);
+    let good = std::fs::read(&gz).unwrap();
+    let f = GczFile::open(&good, Limits::EMBEDDED).unwrap();
+    assert!(f.block_count() > 2);
+    let e = f.entry(2).unwrap();
+    // A flipped byte inside block 2's payload.
+    let mut bad = good.clone();
+    bad[e.block_offset as usize + 40] ^= 0x20;
+    let err = core_decode(&bad).unwrap_err();
+    assert_eq!(err.block(), Some(2), "{err}");
+    let p = dir.path().join("bad.gcz");
+    std::fs::write(&p, &bad).unwrap();
+    let o = run(&[
+        "decode",
+        "-f",
+        p.to_str().unwrap(),
+        "-o",
+        dir.path().join("x").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert!(msg.contains("block 2"), "{msg}");
+    // Truncated inside block 2.
+    let cut = &good[..e.block_offset as usize + 30];
+    std::fs::write(&p, cut).unwrap();
+    let o = run(&[
+        "decode",
+        "-f",
+        p.to_str().unwrap(),
+        "-o",
+        dir.path().join("x").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert!(msg.contains("block 2"), "{msg}");
+    assert!(core_decode(cut).is_err());
+}
