@@ -365,6 +365,12 @@ const NEAR_SHIFT: u32 = 4;
 const MAX_PATH_POINTS: usize = 1 << 18;
 /// Buckets of the follow predictor's hash grid.
 const GRID_BUCKETS: usize = 1 << 12;
+/// Format flag of X (model 2, bit 4): on lines without E, the follow move
+/// is the previous layer's travel that started nearest (FORMAT.md 7.2).
+const TRAVEL_FOLLOW: u8 = 16;
+/// Travels kept per layer, and the buckets of their grid.
+const MAX_TRAVELS: usize = 1 << 16;
+const TRAVEL_BUCKETS: usize = 1 << 10;
 
 /// log2 of the follow grid's cell size for a letter with `decimals`
 /// fraction digits: the largest power of two not above one mm's units.
@@ -460,6 +466,18 @@ struct Predictor {
     follow_on: bool,
     /// The follow move of this line (`[0, 0]` if none).
     fol: [i64; 2],
+    /// TRAVEL_FOLLOW: the travels (start x, y, end x, y) of the current
+    /// and of the reference layer, and a hash grid over the reference's
+    /// starts.
+    travel_on: bool,
+    /// The follow-mode scores (xf, yf, xt, yt) of the other kind of line
+    /// (travels / lines with E), swapped in when the kind changes.
+    alt_scores: ([u32; 5], [u32; 4], [u32; 6], [u32; 8]),
+    on_travel: bool,
+    cur_trv: Vec<[i64; 4]>,
+    ref_trv: Vec<[i64; 4]>,
+    trv_head: Vec<u32>,
+    trv_next: Vec<u32>,
     /// Absolute Z in Z units.
     zpos: i64,
     /// Extrusion path of the current and of the reference layer.
@@ -528,6 +546,13 @@ impl Predictor {
             yv: 0,
             follow_on: false,
             fol: [0; 2],
+            travel_on: false,
+            alt_scores: ([0; 5], [0; 4], [0; 6], [0; 8]),
+            on_travel: false,
+            cur_trv: Vec::new(),
+            ref_trv: Vec::new(),
+            trv_head: Vec::new(),
+            trv_next: Vec::new(),
             zpos: 0,
             cur_pts: Vec::new(),
             ref_pts: Vec::new(),
@@ -564,7 +589,19 @@ impl Predictor {
                 }
                 self.cur_z = Some(self.zpos);
             }
-            self.fol = self.follow_move();
+            if self.travel_on && self.on_travel == has_e {
+                // Travels and extrusions keep their own follow scores.
+                self.on_travel = !has_e;
+                std::mem::swap(&mut self.xf_score, &mut self.alt_scores.0);
+                std::mem::swap(&mut self.yf_score, &mut self.alt_scores.1);
+                std::mem::swap(&mut self.xt_score, &mut self.alt_scores.2);
+                std::mem::swap(&mut self.yt_score, &mut self.alt_scores.3);
+            }
+            self.fol = if self.travel_on && !has_e {
+                self.travel_move()
+            } else {
+                self.follow_move()
+            };
         }
     }
 
@@ -579,6 +616,10 @@ impl Predictor {
             self.hist[0] = d;
             if self.follow_on {
                 self.rot = turn(self.hist[0], self.hist[1]);
+            }
+            if self.travel_on && !has_e && self.cur_trv.len() < MAX_TRAVELS {
+                let (a, b) = (self.start, self.pos);
+                self.cur_trv.push([a[0], a[1], b[0], b[1]]);
             }
             if self.follow_on && has_e && self.cur_pts.len() + 2 <= MAX_PATH_POINTS {
                 if self.cur_pts.last() != Some(&self.start) {
@@ -608,6 +649,62 @@ impl Predictor {
             let c = self.cell(x, y);
             self.grid_next.push(self.grid_head[c]);
             self.grid_head[c] = i as u32;
+        }
+        if self.travel_on {
+            std::mem::swap(&mut self.ref_trv, &mut self.cur_trv);
+            self.cur_trv.clear();
+            self.trv_head.clear();
+            self.trv_head.resize(TRAVEL_BUCKETS, u32::MAX);
+            self.trv_next.clear();
+            for i in 0..self.ref_trv.len() {
+                let [x, y, _, _] = self.ref_trv[i];
+                let c = self.travel_cell(x, y);
+                self.trv_next.push(self.trv_head[c]);
+                self.trv_head[c] = i as u32;
+            }
+        }
+    }
+
+    /// Bucket of a point in the travel grid.
+    #[inline(always)]
+    fn travel_cell(&self, x: i64, y: i64) -> usize {
+        bucket_of(x >> self.sx, y >> self.sy) & (TRAVEL_BUCKETS - 1)
+    }
+
+    /// The follow move of a line without E (TRAVEL_FOLLOW): the move of the
+    /// reference layer's travel whose start is nearest to `start` among
+    /// those in the 3 x 3 grid cells around it (ties: the lowest index);
+    /// `[0, 0]` if none.
+    fn travel_move(&self) -> [i64; 2] {
+        if self.ref_trv.is_empty() {
+            return [0, 0];
+        }
+        let [x, y] = self.start;
+        let (cx, cy) = (x >> self.sx, y >> self.sy);
+        let mut best = usize::MAX;
+        let mut best_d = u64::MAX;
+        for dy in [-1i64, 0, 1] {
+            for dx in [-1i64, 0, 1] {
+                let mut i = self.trv_head
+                    [bucket_of(cx.wrapping_add(dx), cy.wrapping_add(dy)) & (TRAVEL_BUCKETS - 1)];
+                while i != u32::MAX {
+                    let k = i as usize;
+                    let t = self.ref_trv[k];
+                    let d = t[0]
+                        .wrapping_sub(x)
+                        .unsigned_abs()
+                        .saturating_add(t[1].wrapping_sub(y).unsigned_abs());
+                    if d < best_d || (d == best_d && k < best) {
+                        best_d = d;
+                        best = k;
+                    }
+                    i = self.trv_next[k];
+                }
+            }
+        }
+        match self.ref_trv.get(best) {
+            Some(t) => [t[2].wrapping_sub(t[0]), t[3].wrapping_sub(t[1])],
+            None => [0, 0],
         }
     }
 
@@ -1130,12 +1227,15 @@ pub(crate) struct Tweaks {
     pub by_shape: bool,
     /// `KEY_STEP`: comment key values may repeat their last step.
     pub key_step: bool,
+    /// `TRAVEL_FOLLOW`: travels follow the previous layer's travels.
+    pub travel: bool,
 }
 
 impl Tweaks {
     pub(crate) const ALL: Tweaks = Tweaks {
         by_shape: true,
         key_step: true,
+        travel: true,
     };
 }
 
@@ -1223,6 +1323,12 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
     pred.key_lin = key_lin;
     // The encoder keeps the state of every variant.
     pred.follow_on = true;
+    pred.travel_on = v2 && tw.travel;
+    if pred.travel_on {
+        if let Some(f) = fmt_bytes.chunks_exact_mut(3).find(|c| c[0] == b'X') {
+            f[2] |= TRAVEL_FOLLOW;
+        }
+    }
     // The value of number `n` (text `text`, without its letter) if the
     // format of `li` writes it back exactly.
     let is_exact = |scratch: &mut Vec<u8>, li: usize, n: &Number, text: &[u8]| -> Option<i64> {
@@ -1666,6 +1772,7 @@ pub fn decode(
     let mut fmts: [Option<NumFmt>; NL] = [None; NL];
     let mut var = [0u8; 2];
     let mut by_shape = [false; 26];
+    let mut travel_on = false;
     let mut key_lin = [false; NL - 26];
     let fb = get(S_FORMATS);
     if fb.len() % 3 != 0 {
@@ -1678,7 +1785,8 @@ pub fn decode(
             _ => return Err(Error::corrupt(place, "bad letter in number formats")),
         };
         let max_flags = match c[0] {
-            b'X' | b'Y' if v2 => 15,
+            b'X' if v2 => 31,
+            b'Y' if v2 => 15,
             b'A'..=b'Z' | b'a'..=b'f' if v2 && c[0] != b'E' => 7,
             b'X' | b'Y' => 7,
             _ => 3,
@@ -1688,7 +1796,10 @@ pub fn decode(
         }
         if matches!(c[0], b'X' | b'Y') {
             // Bits 2-3: the predictor variant.
-            var[(c[0] - b'X') as usize] = c[2] >> VARIANT_SHIFT;
+            var[(c[0] - b'X') as usize] = (c[2] >> VARIANT_SHIFT) & 3;
+        }
+        if c[0] == b'X' {
+            travel_on = c[2] & TRAVEL_FOLLOW != 0;
         }
         if li < 26 && c[0] != b'X' && c[0] != b'Y' {
             by_shape[li] = c[2] & BY_SHAPE != 0;
@@ -1797,6 +1908,7 @@ pub fn decode(
     let mut pred = Predictor::new(&fmts, v2);
     pred.set_variants(var[0], var[1]);
     pred.key_lin = key_lin;
+    pred.travel_on = travel_on && pred.follow_on;
     // Model 2's context-coded numbers (7.2) replace the per-letter streams.
     let per_letter = streams
         .iter()
@@ -2104,6 +2216,44 @@ mod tests {
     /// `n` layers of a closed 64-gon (an ellipse) whose radii grow by
     /// `grow` units per layer (a cone: every move differs a little from the
     /// one below it, so exact repeats do not help), with extrusion.
+    #[test]
+    fn travels_follow_the_previous_layer() {
+        // 40 islands at pseudo-random places, printed in the same order on
+        // every layer, each a small square whose seam wanders a little:
+        // the travel from one island to the next repeats the previous
+        // layer's travel from the island nearest to it.
+        let mut r = 99u64;
+        let mut next = |m: u64| {
+            r = r
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((r >> 33) % m) as i64
+        };
+        let isl: Vec<(i64, i64)> = (0..40).map(|_| (next(150_000), next(150_000))).collect();
+        let mut s = String::from("G90\nM83\n;TYPE:Perimeter\n");
+        let mm = |v: i64| format!("{}.{:03}", v / 1000, v % 1000);
+        for layer in 0..30 {
+            s.push_str(&format!("G1 Z{:.2}\n", 0.2 * f64::from(layer + 1)));
+            for &(x0, y0) in &isl {
+                let (x, y) = (x0 + next(40), y0 + next(40));
+                s.push_str(&format!("G0 X{} Y{} F9000\n", mm(x), mm(y)));
+                for (dx, dy) in [(3000, 0), (3000, 3000), (0, 3000), (0, 0)] {
+                    s.push_str(&format!("G1 X{} Y{} E.1\n", mm(x + dx), mm(y + dy)));
+                }
+            }
+        }
+        rt(s.as_bytes());
+        let on = numbers_len(s.as_bytes(), Tweaks::ALL);
+        let off = numbers_len(
+            s.as_bytes(),
+            Tweaks {
+                travel: false,
+                ..Tweaks::ALL
+            },
+        );
+        assert!(on * 10 < off * 9, "travel follow {on} bytes, without {off}");
+    }
+
     fn cone_walls(n: i64, grow: i64) -> String {
         let mut s = String::from("G90\nM83\n;TYPE:External perimeter\n");
         for layer in 0..n {
