@@ -101,6 +101,9 @@ pub struct UpdateStats {
     pub cells: usize,
     /// Edge traversals taken over from the previous walk.
     pub reused_steps: usize,
+    /// [`Proposed`]: chains of changed nodes with two neighbours each (the
+    /// outline between two wall crossings) that were spliced as one node.
+    pub chains: usize,
     /// Subpaths the breaker produced (runs, for [`Proposed`]).
     pub subpaths: usize,
     /// [`ProposedCells`]: subpaths started from left-over connections.
@@ -341,6 +344,7 @@ impl Proposed {
             trusted: sp.trusted,
             replanned: sp.replanned,
             reused_steps: sp.reused_steps,
+            chains: sp.chains,
             subpaths: sp.runs,
             identical: sp.changed_nodes == 0,
             ..Default::default()

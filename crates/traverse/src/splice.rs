@@ -63,6 +63,8 @@ pub(crate) struct SpliceStats {
     /// Closed walks the splice made, and the U-turns at their joins.
     pub circuits: usize,
     pub join_u_turns: usize,
+    /// Chains of changed two-neighbour nodes spliced as one node each.
+    pub chains: usize,
 }
 
 /// A run: positions `a.0..=a.1` of the previous walk's steps, then (for a
@@ -106,7 +108,21 @@ struct Bufs {
     closed: Vec<(u32, u32)>,
     /// Edges of `g` to re-plan: ends (splice nodes) and copies left.
     h_end: Vec<[u32; 2]>,
+    /// Their ends as nodes of `g` (a chain's splice node has two).
+    h_phys: Vec<[u32; 2]>,
     h_rem: Vec<u8>,
+    /// Chains of changed two-neighbour nodes, each one splice node: their
+    /// nodes of `g` in order (CSR: chain c is `chain_nodes[chain_start[c]..
+    /// chain_start[c + 1]]`), the chain of each splice node (NIL: a single
+    /// node), and each chain node's position in its chain (by node of `g`,
+    /// valid for the nodes of this update's chains only).
+    chain_nodes: Vec<u32>,
+    chain_start: Vec<u32>,
+    chain_of: Vec<u32>,
+    cpos: Vec<u32>,
+    /// New splice number of each splice node while chains are merged.
+    remap: Vec<u32>,
+    node2: Vec<u32>,
     run_used: Vec<bool>,
     /// For the dart of run k leaving by direction dir (index 2k + dir): the
     /// run dart leaving the same node along the other copy of the same
@@ -172,32 +188,26 @@ impl<'a> Splice<'a> {
         // keys and keeps the one that is missing on the other side
         let mut gone = std::mem::take(&mut self.b.gone);
         let mut new = std::mem::take(&mut self.b.new);
-        gone.clear();
-        gone.resize(pk.len() + 1, 0);
-        new.clear();
-        new.resize(nk.len() + 1, 0);
+        // (every slot is written before it is read: no clearing)
+        if gone.len() <= pk.len() {
+            gone.resize(pk.len() + 1, 0);
+        }
+        if new.len() <= nk.len() {
+            new.resize(nk.len() + 1, 0);
+        }
         let (mut i, mut j, mut ng, mut nn) = (0, 0, 0, 0);
-        while i < pk.len() && j < nk.len() {
-            // equal stretches eight keys at a time
-            if i + 8 <= pk.len()
-                && j + 8 <= nk.len()
-                && pk[i..i + 8]
-                    .iter()
-                    .zip(&nk[j..j + 8])
-                    .fold(0, |acc, (a, b)| acc | (a ^ b))
-                    == 0
-            {
-                i += 8;
-                j += 8;
-                continue;
+        {
+            let (gone, new) = (&mut gone[..=pk.len()], &mut new[..=nk.len()]);
+            while i < pk.len() && j < nk.len() {
+                let (x, y) = (pk[i], nk[j]);
+                // ng <= i and nn <= j: in bounds
+                gone[ng] = x;
+                new[nn] = y;
+                ng += usize::from(x < y);
+                nn += usize::from(y < x);
+                i += usize::from(x <= y);
+                j += usize::from(y <= x);
             }
-            let (x, y) = (pk[i], nk[j]);
-            gone[ng] = x;
-            new[nn] = y;
-            ng += usize::from(x < y);
-            nn += usize::from(y < x);
-            i += usize::from(x <= y);
-            j += usize::from(y <= x);
         }
         let half = self.g.node_count() / 2;
         let mut removed = 0;
@@ -581,7 +591,23 @@ impl<'a> Splice<'a> {
                 r.penult
             }
         } else {
-            self.g.ids[self.b.node[self.b.h_end[k][(dir ^ 1) as usize] as usize] as usize]
+            self.g.ids[self.b.h_phys[k][(dir ^ 1) as usize] as usize]
+        }
+    }
+    /// Id of the node of `g` the dart leaves from (for a chain's splice
+    /// node: the chain end it leaves by).
+    #[inline]
+    fn start_id(&self, d: u32) -> NodeId {
+        let (k, dir) = ((d >> 2) as usize, (d >> 1) & 1);
+        if d & 1 == 1 {
+            let r = &self.b.runs[k];
+            if dir == 0 {
+                id_at(self.steps, r.a.0)
+            } else {
+                id_at(self.steps, r.b.map_or(r.a.1, |b| b.1))
+            }
+        } else {
+            self.g.ids[self.b.h_phys[k][dir as usize] as usize]
         }
     }
     /// Id of the node the dart arrives from at its far end.
@@ -634,6 +660,197 @@ impl<'a> Splice<'a> {
         let (a, b) = (self.from(d), self.to(d));
         self.b.remdeg[a as usize] -= 1;
         self.b.remdeg[b as usize] -= 1;
+    }
+
+    /// Merges every chain of two or more splice nodes that have exactly two
+    /// neighbours in `g` (the outline between two wall crossings, for
+    /// instance) into one splice node. A walk without U-turns goes straight
+    /// through such a node, so each of its two passes through the chain
+    /// enters at one end and leaves at the other: the chain behaves like
+    /// one node with two neighbours, its inner edges (new ones, and the
+    /// single steps the cut left between two of its nodes) need no
+    /// planning, and [`Splice::expand`] writes them when a pass goes
+    /// through. Only the chain's ends keep darts (towards the two outside
+    /// neighbours, which must differ so that the far node still tells the
+    /// sides apart). Cycles made of such nodes only (a whole island) are
+    /// left as they are.
+    fn contract_chains(&mut self) {
+        let g = self.g;
+        let m = self.b.node.len();
+        let b = &mut self.b;
+        b.chain_nodes.clear();
+        b.chain_start.clear();
+        b.chain_start.push(0);
+        b.chain_of.clear();
+        b.remap.clear();
+        b.remap.resize(m, NIL);
+        if b.cpos.len() < g.node_count() {
+            b.cpos.resize(g.node_count(), 0);
+        }
+        let mut node2 = std::mem::take(&mut b.node2);
+        node2.clear();
+        let mut loc = std::mem::take(&mut b.loc);
+        let l = &loc;
+        // a splice node with two neighbours
+        let link = |v: u32| l[v as usize] != NIL && g.deg(v) == 2;
+        // the neighbour of two-neighbour node `v` that is not `p`
+        let other = |v: u32, p: u32| {
+            let nb = g.nbrs(v);
+            if nb[0].0 == p {
+                nb[1].0
+            } else {
+                nb[0].0
+            }
+        };
+        let mut merged = 0usize;
+        for s in 0..m {
+            if b.remap[s] != NIL {
+                continue;
+            }
+            let v = b.node[s];
+            let single = |b: &mut Bufs, node2: &mut Vec<u32>, v: u32| {
+                b.remap[l[v as usize] as usize] = node2.len() as u32;
+                node2.push(v);
+                b.chain_of.push(NIL);
+            };
+            if g.deg(v) != 2 || !(link(g.nbrs(v)[0].0) || link(g.nbrs(v)[1].0)) {
+                single(b, &mut node2, v);
+                continue;
+            }
+            // to one end: from v away from its second neighbour
+            let (mut p, mut c) = (g.nbrs(v)[1].0, v);
+            let mut cycle = false;
+            for _ in 0..m {
+                let x = other(c, p);
+                if !link(x) {
+                    break;
+                }
+                if x == v {
+                    cycle = true;
+                    break;
+                }
+                (p, c) = (c, x);
+            }
+            if cycle {
+                // an island of such nodes only: no end to keep darts at
+                let mut c = v;
+                let mut p = g.nbrs(v)[1].0;
+                for _ in 0..m {
+                    single(b, &mut node2, c);
+                    (p, c) = (c, other(c, p));
+                    if c == v {
+                        break;
+                    }
+                }
+                continue;
+            }
+            // from that end to the other, collecting
+            let first = b.chain_nodes.len();
+            let outer0 = other(c, p);
+            let mut prev = outer0;
+            let mut outer1 = outer0;
+            for _ in 0..m {
+                b.chain_nodes.push(c);
+                let x = other(c, prev);
+                if !link(x) {
+                    outer1 = x;
+                    break;
+                }
+                (prev, c) = (c, x);
+            }
+            if outer0 == outer1 {
+                // both ends at one node: the far node would not tell the
+                // sides apart
+                let nodes: Vec<u32> = b.chain_nodes.drain(first..).collect();
+                for c in nodes {
+                    single(b, &mut node2, c);
+                }
+                continue;
+            }
+            let x = node2.len() as u32;
+            node2.push(b.chain_nodes[first]);
+            b.chain_of.push((b.chain_start.len() - 1) as u32);
+            for (i, &c) in b.chain_nodes[first..].iter().enumerate() {
+                b.remap[l[c as usize] as usize] = x;
+                b.cpos[c as usize] = i as u32;
+            }
+            merged += b.chain_nodes.len() - first;
+            b.chain_start.push(b.chain_nodes.len() as u32);
+        }
+        if merged == 0 {
+            b.node2 = node2;
+            b.loc = loc;
+            return;
+        }
+        // relabel; drop what lies inside one chain
+        let remap = &b.remap;
+        let chain_of = &b.chain_of;
+        let inner = |s: u32, t: u32| s == t && chain_of[s as usize] != NIL;
+        let mut dropped = 0usize;
+        b.runs.retain_mut(|r| {
+            (r.s, r.t) = (remap[r.s as usize], remap[r.t as usize]);
+            let len = (r.a.1 - r.a.0) + r.b.map_or(0, |b| b.1 - b.0);
+            let keep = !(len == 1 && inner(r.s, r.t));
+            dropped += usize::from(!keep);
+            keep
+        });
+        self.kept_steps -= dropped;
+        let mut k = 0;
+        for i in 0..b.h_end.len() {
+            let [s, t] = b.h_end[i];
+            let (s, t) = (remap[s as usize], remap[t as usize]);
+            if inner(s, t) {
+                continue;
+            }
+            b.h_end[k] = [s, t];
+            b.h_phys[k] = b.h_phys[i];
+            b.h_rem[k] = b.h_rem[i];
+            k += 1;
+        }
+        b.h_end.truncate(k);
+        b.h_phys.truncate(k);
+        b.h_rem.truncate(k);
+        for (&v, &x) in b.node.iter().zip(remap.iter()) {
+            loc[v as usize] = x;
+        }
+        b.loc = loc;
+        std::mem::swap(&mut b.node, &mut node2);
+        b.node2 = node2;
+    }
+
+    /// Appends the ids of chain `x`'s nodes after `a` up to `b` (both
+    /// nodes of the chain).
+    fn interior(&self, x: u32, a: NodeId, b: NodeId, out: &mut Vec<Step>) {
+        let c = self.b.chain_of.get(x as usize).copied().unwrap_or(NIL);
+        let (Some(va), Some(vb)) = (self.g.index_of(a), self.g.index_of(b)) else {
+            debug_assert!(false, "chain ends not in the graph");
+            return;
+        };
+        if c == NIL {
+            debug_assert!(false, "a pass through a single node changed node");
+            return;
+        }
+        let nodes = &self.b.chain_nodes
+            [self.b.chain_start[c as usize] as usize..self.b.chain_start[c as usize + 1] as usize];
+        let (pa, pb) = (
+            self.b.cpos[va as usize] as usize,
+            self.b.cpos[vb as usize] as usize,
+        );
+        let ids = &self.g.ids;
+        if pa < pb {
+            out.extend(
+                nodes[pa + 1..=pb]
+                    .iter()
+                    .map(|&v| Step::Node(ids[v as usize])),
+            );
+        } else {
+            out.extend(
+                nodes[pb..pa]
+                    .iter()
+                    .rev()
+                    .map(|&v| Step::Node(ids[v as usize])),
+            );
+        }
     }
 
     fn build_darts(&mut self) {
@@ -834,9 +1051,8 @@ impl<'a> Splice<'a> {
         let Some(&d0) = darts.first() else {
             return 0;
         };
-        out.push(Step::Node(
-            self.g.ids[self.b.node[self.from(d0) as usize] as usize],
-        ));
+        let start = self.start_id(d0);
+        out.push(Step::Node(start));
         let mut uturns = 0;
         let mut prev: Option<u32> = None;
         let steps = self.steps;
@@ -848,11 +1064,18 @@ impl<'a> Splice<'a> {
                 }
             }
             prev = Some(d);
+            // through a chain: from the end the walk arrived at to the one
+            // it leaves by
+            let s = self.start_id(d);
+            if let Some(&Step::Node(a)) = out.last() {
+                if a != s {
+                    self.interior(self.from(d), a, s, out);
+                }
+            }
             let k = (d >> 2) as usize;
             if d & 1 == 0 {
-                out.push(Step::Node(
-                    self.g.ids[self.b.node[self.to(d) as usize] as usize],
-                ));
+                // an edge: to its far end (a chain end for a chain's node)
+                out.push(Step::Node(self.far(d)));
                 continue;
             }
             let r = &self.b.runs[k];
@@ -872,6 +1095,12 @@ impl<'a> Splice<'a> {
                     }
                     None => out.extend(back(r.a).iter().rev()),
                 }
+            }
+        }
+        // closed through the chain the circuit started at
+        if let Some(&Step::Node(a)) = out.last() {
+            if a != start {
+                self.interior(self.from(d0), a, start, out);
             }
         }
         uturns
@@ -905,6 +1134,7 @@ pub(crate) fn update(
     b.runs.clear();
     b.closed.clear();
     b.h_end.clear();
+    b.h_phys.clear();
     b.h_rem.clear();
     b.run_used.clear();
     let mut sp = Splice {
@@ -1008,6 +1238,7 @@ pub(crate) fn update(
             if used[e] < 2 {
                 sp.b.h_end
                     .push([sp.b.loc[a as usize], sp.b.loc[b as usize]]);
+                sp.b.h_phys.push([a, b]);
                 sp.b.h_rem.push(2 - used[e]);
             }
         }
@@ -1015,10 +1246,13 @@ pub(crate) fn update(
         for &[a, b] in &added {
             sp.b.h_end
                 .push([sp.b.loc[a as usize], sp.b.loc[b as usize]]);
+            sp.b.h_phys.push([a, b]);
             sp.b.h_rem.push(2);
         }
     }
     st.runs = sp.b.runs.len() + sp.b.closed.len();
+    sp.contract_chains();
+    st.chains = sp.b.chain_start.len() - 1;
     st.reused_steps = sp.kept_steps;
     sp.build_darts();
     // circuits: the splice's, then the kept closed segments

@@ -335,3 +335,88 @@ proptest! {
         }
     }
 }
+
+/// Layer `layer` of a print-like sequence: the edges of `base` subdivided
+/// into chains of two-neighbour nodes (the outline between two wall
+/// crossings). Each chain has two versions with their own node ids and
+/// lengths; which one a layer shows is drawn per layer and chain (about one
+/// chain in `1 / p_change` changes from one layer to the next), so a layer
+/// differs from the previous one in whole chains of new nodes, as the
+/// bunny's outline does. The ids of the base's nodes never change.
+fn chained(base: &Parts, layer: u64, seed: u64, p_change: usize) -> (Graph, Vec<bool>) {
+    let (bn, be) = base;
+    let pos = |id: NodeId| bn.iter().find(|n| n.0 == id).map(|n| n.1).unwrap();
+    let mut nodes = bn.clone();
+    let mut edges = Vec::new();
+    let mut version = Vec::new();
+    for (k, &(a, b)) in be.iter().enumerate() {
+        // the version shown at layer L: flips with probability 1/p_change
+        let mut v = false;
+        for l in 1..=layer {
+            let mut r = generate::Rng::new(seed ^ (l * 0x9E37) ^ ((k as u64) << 20));
+            if r.below(p_change) == 0 {
+                v = !v;
+            }
+        }
+        version.push(v);
+        let len = 2 + (k * 7 + usize::from(v) * 3 + seed as usize) % 5;
+        let first = 100 + (k as NodeId) * 20 + if v { 10 } else { 0 };
+        let (pa, pb) = (pos(a), pos(b));
+        let mut prev = a;
+        for i in 0..len {
+            let t = (i + 1) as f64 / (len + 1) as f64;
+            let id = first + i as NodeId;
+            // a little bulge, so that chains do not overlap
+            let off = if v { 0.3 } else { 0.2 } * (t * (1.0 - t));
+            nodes.push((
+                id,
+                Point::new(
+                    pa.x + t * (pb.x - pa.x) + off,
+                    pa.y + t * (pb.y - pa.y) - off,
+                ),
+            ));
+            edges.push((prev, id));
+            prev = id;
+        }
+        edges.push((prev, b));
+    }
+    (Graph::new(nodes, edges).unwrap(), version)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(120))]
+
+    /// proposed over layers whose changes are chains of two-neighbour nodes:
+    /// every update is a valid walk of its layer, without U-turns where
+    /// modified Hierholzer has none (all but forced ones), with the minimum
+    /// of travels, taken over from the issued walk, and reusing every
+    /// traversal of an edge both layers have unless it re-planned.
+    #[test]
+    fn proposed_updates_changing_chains(n in 2usize..7, seed in 0u64..1000, p_change in 2usize..8) {
+        let base = parts(&generate::random_planar(n, seed));
+        let (mut prev, _) = chained(&base, 0, seed, p_change);
+        let mut walk = Proposed.plan(&prev, None).unwrap();
+        for layer in 1..6u64 {
+            let (next, _) = chained(&base, layer, seed, p_change);
+            let start = walk.last().and_then(|id| prev.position(id));
+            let (p, st) = Proposed.update_report(&prev, &walk, &next, start).unwrap();
+            prop_assert!(validate(&next, &p.walk).is_ok(), "{:?}", validate(&next, &p.walk));
+            let m = metrics(&next, &p.walk);
+            prop_assert_eq!(m.fast_travels, next.component_count().saturating_sub(1));
+            let mh = by_name("modified-hierholzer").unwrap().plan(&next, None).unwrap();
+            prop_assert!(m.u_turns <= metrics(&next, &mh).u_turns);
+            prop_assert_eq!(m.u_turns, p.forced_u_turns);
+            let common = next.edges().filter(|&(a, b)| prev.has_edge(a, b)).count();
+            if !st.replanned {
+                prop_assert!(st.trusted, "{:?}", st);
+                prop_assert_eq!(st.reused_steps, 2 * common, "{:?}", st);
+            }
+            if !st.replanned && st.changed_nodes > 0 {
+                // every changed chain has two nodes or more
+                prop_assert!(st.chains > 0, "{:?}", st);
+            }
+            prev = next;
+            walk = p.walk;
+        }
+    }
+}
