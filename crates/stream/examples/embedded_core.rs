@@ -1,0 +1,103 @@
+//! Measures the embedded profile's decoder (gcz-core, `no_std` code) the
+//! way a board runs it: each stored block read into one buffer of
+//! `Limits::EMBEDDED.max_block_stored` bytes, one `Model`, a small output
+//! buffer. Prints the peak heap (counting global allocator), decode speed
+//! and the largest stored block.
+//!
+//! ```text
+//! gcz encode --profile embedded FILE.gcode -o FILE.e.gcz
+//! cargo run --release -p gcz-stream --example embedded_core -- FILE.e.gcz [OUT_BUF_BYTES] [REPEAT]
+//! ```
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use gcz_core::compact::{BlockReader, Model};
+use gcz_core::{GczFile, Limits, RawBlock};
+
+struct Counting;
+static NOW: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let n = NOW.fetch_add(l.size(), Ordering::Relaxed) + l.size();
+        PEAK.fetch_max(n, Ordering::Relaxed);
+        // SAFETY: forwarding to the system allocator.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        NOW.fetch_sub(l.size(), Ordering::Relaxed);
+        // SAFETY: forwarding to the system allocator.
+        unsafe { System.dealloc(p, l) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let path = args
+        .next()
+        .expect("usage: embedded_core FILE.gcz [OUT_BUF_BYTES] [REPEAT]");
+    let obuf: usize = args.next().map_or(256, |s| s.parse().expect("OUT_BUF_BYTES"));
+    let repeat: usize = args.next().map_or(1, |s| s.parse().expect("REPEAT"));
+    let gcz = std::fs::read(&path).expect("read");
+    let limits = Limits::EMBEDDED;
+    let file = GczFile::open(&gcz, limits).expect("open");
+    let mut best = f64::INFINITY;
+    let mut peak = 0;
+    let (mut bytes, mut lines, mut max_stored, mut compact) = (0u64, 0u64, 0usize, 0usize);
+    for _ in 0..repeat {
+        bytes = 0;
+        lines = 0;
+        let base = NOW.load(Ordering::Relaxed);
+        PEAK.store(base, Ordering::Relaxed);
+        let t = Instant::now();
+        let mut input = vec![0u8; limits.max_block_stored as usize];
+        let mut model = Model::new();
+        let mut out = vec![0u8; obuf];
+        let out_heap = obuf;
+        for i in 0..file.block_count() {
+            let e = file.entry(i).expect("entry");
+            let n = file.stored_size(i).expect("size") as usize;
+            max_stored = max_stored.max(n);
+            let at = e.block_offset as usize;
+            input[..n].copy_from_slice(&gcz[at..at + n]);
+            let b = RawBlock::parse(&input[..n], i as u64, e.block_offset, &limits)
+                .unwrap_or_else(|e| panic!("{e}"));
+            compact += usize::from(b.header.model == 3);
+            let mut r = BlockReader::open(&mut model, &b.header, b.payload, b.place)
+                .unwrap_or_else(|e| panic!("{e}"));
+            loop {
+                let k = r.read(&mut out).unwrap_or_else(|e| panic!("{e}"));
+                if k == 0 {
+                    break;
+                }
+                lines += memchr::memchr_iter(b'\n', &out[..k]).count() as u64;
+                bytes += k as u64;
+            }
+        }
+        let secs = t.elapsed().as_secs_f64();
+        best = best.min(secs);
+        peak = PEAK.load(Ordering::Relaxed) - base - out_heap;
+    }
+    assert_eq!(bytes, file.footer.original_size);
+    println!(
+        "{path}: {bytes} bytes, {lines} lines, {} blocks ({} model 3), largest stored block {max_stored} B",
+        file.block_count(),
+        compact / repeat
+    );
+    println!(
+        "peak heap besides the {obuf}-byte output buffer: {peak} B (model {} B + input buffer {} B + block header)",
+        Model::HEAP_BYTES,
+        limits.max_block_stored
+    );
+    println!(
+        "decode: {:.1} MB/s, {:.2} M lines/s (best of {repeat})",
+        bytes as f64 / best / 1e6,
+        lines as f64 / best / 1e6
+    );
+}
