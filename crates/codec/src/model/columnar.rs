@@ -138,8 +138,13 @@ fn write_u64(out: &mut Vec<u8>, mut v: u64) {
 /// Writes `v / 10^decimals` in format `f`.
 #[inline]
 pub fn write_num(out: &mut Vec<u8>, v: i64, f: NumFmt) {
+    // One fixed-size copy per number (sign, at most 19 integer digits,
+    // point, at most MAX_DECIMALS digits fit in 40 bytes).
+    let mut buf = [0u8; 40];
+    let mut n = 0;
     if v < 0 {
-        out.push(b'-');
+        buf[0] = b'-';
+        n = 1;
     }
     let a = v.unsigned_abs();
     let p = POW10[f.decimals as usize];
@@ -153,17 +158,50 @@ pub fn write_num(out: &mut Vec<u8>, v: i64, f: NumFmt) {
         }
     }
     if ip != 0 || nd == 0 || !f.omit_zero {
-        write_u64(out, ip);
-    }
-    if nd > 0 {
-        out.push(b'.');
-        let mut buf = [b'0'; 20];
-        let mut x = fp;
-        for k in (0..nd).rev() {
-            buf[k] = b'0' + (x % 10) as u8;
+        let mut k = 1;
+        while k < POW10.len() && ip >= POW10[k] {
+            k += 1;
+        }
+        let mut x = ip;
+        for d in buf[n..n + k].iter_mut().rev() {
+            *d = b'0' + (x % 10) as u8;
             x /= 10;
         }
-        out.extend_from_slice(&buf[..nd]);
+        n += k;
+    }
+    if nd > 0 {
+        buf[n] = b'.';
+        n += 1;
+        let mut x = fp;
+        for d in buf[n..n + nd].iter_mut().rev() {
+            *d = b'0' + (x % 10) as u8;
+            x /= 10;
+        }
+        n += nd;
+    }
+    let len = out.len();
+    out.extend_from_slice(&buf);
+    out.truncate(len + n);
+}
+
+/// `x.round() as i64` (half away from zero, saturating, NaN -> 0) without
+/// the libm call.
+#[inline(always)]
+fn round_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if x.abs() < 4_503_599_627_370_496.0 {
+        // Below 2^52 both `t` and `x - t` are exact.
+        let f = x - t as f64;
+        if f >= 0.5 {
+            t + 1
+        } else if f <= -0.5 {
+            t - 1
+        } else {
+            t
+        }
+    } else {
+        // Integral, infinite or NaN: truncation is rounding.
+        t
     }
 }
 
@@ -817,9 +855,9 @@ impl Predictor {
         let [a, b] = self.slopes(dx);
         let [px, py] = self.rot;
         let r = if dx != 0 && px.abs() > 0.5 {
-            (dx as f64 * py / px).round()
+            round_i64(dx as f64 * py / px)
         } else {
-            py.round()
+            round_i64(py)
         };
         let [h0, h1] = self.hist;
         Some([
@@ -865,7 +903,7 @@ impl Predictor {
             h1[0].wrapping_neg(),
             h1[0],
             self.fol[0],
-            self.rot[0].round() as i64,
+            round_i64(self.rot[0]),
         ])
     }
 
@@ -973,9 +1011,9 @@ impl Predictor {
                 let base = if self.rel_e { 0 } else { self.prev[LE] };
                 let len = self.seg_len();
                 if len > 0.0 {
-                    let d = (len * self.rate[self.rate_slot()] * self.area * self.e_per_mm_unit)
-                        .round();
-                    let d = d as i64;
+                    let d = round_i64(
+                        len * self.rate[self.rate_slot()] * self.area * self.e_per_mm_unit,
+                    );
                     let b = bucket(d);
                     let ext = if b < 8 {
                         1
@@ -2065,6 +2103,99 @@ mod tests {
             .map_or(0, |s| s.data.len())
     }
 
+    /// The number writer before it was made one copy per number.
+    fn write_num_ref(out: &mut Vec<u8>, v: i64, f: NumFmt) {
+        if v < 0 {
+            out.push(b'-');
+        }
+        let a = v.unsigned_abs();
+        let p = POW10[f.decimals as usize];
+        let ip = a / p;
+        let mut fp = a % p;
+        let mut nd = f.decimals as usize;
+        if !f.fixed {
+            while nd > 0 && fp.is_multiple_of(10) {
+                fp /= 10;
+                nd -= 1;
+            }
+        }
+        if ip != 0 || nd == 0 || !f.omit_zero {
+            write_u64(out, ip);
+        }
+        if nd > 0 {
+            out.push(b'.');
+            let mut buf = [b'0'; 20];
+            let mut x = fp;
+            for k in (0..nd).rev() {
+                buf[k] = b'0' + (x % 10) as u8;
+                x /= 10;
+            }
+            out.extend_from_slice(&buf[..nd]);
+        }
+    }
+
+    #[test]
+    fn write_num_edges() {
+        for v in [
+            0,
+            1,
+            -1,
+            9,
+            10,
+            99,
+            100,
+            i64::MAX,
+            i64::MIN,
+            i64::MIN + 1,
+            10i64.pow(18),
+            -(10i64.pow(18)),
+        ] {
+            for decimals in 0..=MAX_DECIMALS {
+                for (fixed, omit_zero) in
+                    [(false, false), (true, false), (false, true), (true, true)]
+                {
+                    let f = NumFmt {
+                        decimals,
+                        fixed,
+                        omit_zero,
+                    };
+                    let (mut a, mut b) = (b"x".to_vec(), b"x".to_vec());
+                    write_num(&mut a, v, f);
+                    write_num_ref(&mut b, v, f);
+                    assert_eq!(a, b, "{v} {f:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn round_i64_edges() {
+        for x in [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+            4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            9.3e18,
+            -9.3e18,
+            1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MIN_POSITIVE,
+            123456.5,
+            -123456.5,
+        ] {
+            assert_eq!(round_i64(x), x.round() as i64, "{x}");
+        }
+    }
+
     #[test]
     fn formats() {
         let f = |d, fixed, omit_zero, v| {
@@ -2435,6 +2566,21 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn write_num_matches(v in any::<i64>(), decimals in 0..=MAX_DECIMALS, fixed: bool, omit_zero: bool) {
+            let f = NumFmt { decimals, fixed, omit_zero };
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            write_num(&mut a, v, f);
+            write_num_ref(&mut b, v, f);
+            prop_assert_eq!(a, b);
+        }
+
+        #[test]
+        fn round_i64_matches(x in any::<f64>(), y in -1e7f64..1e7) {
+            prop_assert_eq!(round_i64(x), x.round() as i64);
+            prop_assert_eq!(round_i64(y), y.round() as i64);
+        }
+
         #[test]
         fn any_bytes(data in prop::collection::vec(any::<u8>(), 0..2000)) {
             rt(&data);
