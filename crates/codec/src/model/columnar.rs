@@ -865,7 +865,7 @@ impl Predictor {
             a,
             b,
             self.fol[1],
-            r as i64,
+            r,
             h0[1],
             h1[1].wrapping_neg(),
             h1[1],
