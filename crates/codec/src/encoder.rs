@@ -76,8 +76,9 @@ impl EncodeOptions {
     }
 }
 
-/// Nominal block size of the embedded profile.
-pub const EMBEDDED_BLOCK_SIZE: usize = 4 << 10;
+/// Nominal block size of the embedded profile (6 KiB: measured, 8 KiB
+/// blocks would not fit 32 KiB with the input buffer, 4 KiB cost 6% in size).
+pub const EMBEDDED_BLOCK_SIZE: usize = gcz_core::compact::EMBEDDED_BLOCK_SIZE;
 
 /// What an encode produced.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]

@@ -12,7 +12,7 @@
 
 use alloc::{boxed::Box, vec, vec::Vec};
 
-use gcz_entropy::{bucket, BitModel, IntModel, RangeDecoder, RangeEncoder};
+use gcz_entropy::{bucket, BitModel, RangeDecoder, RangeEncoder};
 use xxhash_rust::xxh3::Xxh3;
 
 use crate::{Error, Place, Result};
@@ -20,9 +20,14 @@ use crate::{Error, Place, Result};
 /// Model id of the compact model in a block header.
 pub const MODEL_COMPACT: u8 = 3;
 
+/// Nominal block size of the embedded profile (`gcz encode --profile
+/// embedded`; blocks hold up to twice this).
+pub const EMBEDDED_BLOCK_SIZE: usize = 6 << 10;
 /// Largest stored block (magic to CRC) `gcz encode --profile embedded`
-/// writes: what a board reading blocks from a file must be able to hold.
-pub const EMBEDDED_MAX_STORED: usize = (8 << 10) + 256;
+/// writes, even for a block the G-code model does not fit (then stored
+/// verbatim): twice the block size plus framing and header. What a board
+/// reading blocks from a file must be able to hold.
+pub const EMBEDDED_MAX_STORED: usize = 2 * EMBEDDED_BLOCK_SIZE + 256;
 /// Largest decoded block size accepted by [`crate::Limits::EMBEDDED`]
 /// (decoded bytes are streamed, so this costs no memory; it only bounds
 /// the work a hostile header can ask for).
@@ -58,16 +63,16 @@ const F: usize = 5;
 const G: usize = 6;
 const M: usize = 12;
 
-/// Integer-model contexts: X 0..2, Y 2..5, E 5..8, Z, F, G and M, others.
+/// Residual contexts: X 0..4, Y 4..8, E 8..12, Z, F, G, M, others.
 const CTX_X: usize = 0;
-const CTX_Y: usize = 2;
-const CTX_E: usize = 5;
-const CTX_Z: usize = 8;
-const CTX_F: usize = 9;
-const CTX_G: usize = 10;
-const CTX_M: usize = 10;
-const CTX_OTHER: usize = 11;
-const INT_CONTEXTS: usize = 12;
+const CTX_Y: usize = 4;
+const CTX_E: usize = 8;
+const CTX_Z: usize = 12;
+const CTX_F: usize = 13;
+const CTX_G: usize = 14;
+const CTX_M: usize = 15;
+const CTX_OTHER: usize = 16;
+const INT_CONTEXTS: usize = 17;
 
 /// Text model: ring of the last `HIST` string bytes, hash table of
 /// `1 << TBITS` positions, order-1 trees over `CLASSES` classes of the
@@ -88,8 +93,6 @@ pub trait Coder {
     fn bit(&mut self, m: &mut BitModel, bit: bool) -> bool;
     /// `n` raw bits (n <= 16 here).
     fn direct(&mut self, v: u64, n: u32) -> u64;
-    /// A signed integer with `gcz_entropy::IntModel` in context `ctx`.
-    fn int(&mut self, m: &mut IntModel, ctx: usize, v: i64) -> i64;
 }
 
 impl Coder for RangeEncoder {
@@ -103,11 +106,6 @@ impl Coder for RangeEncoder {
         self.encode_direct(v, n);
         v & ((1u64 << n) - 1)
     }
-    #[inline(always)]
-    fn int(&mut self, m: &mut IntModel, ctx: usize, v: i64) -> i64 {
-        m.encode(self, ctx, v);
-        v
-    }
 }
 
 impl Coder for RangeDecoder<'_> {
@@ -119,9 +117,70 @@ impl Coder for RangeDecoder<'_> {
     fn direct(&mut self, _: u64, n: u32) -> u64 {
         self.decode_direct(n)
     }
-    #[inline(always)]
-    fn int(&mut self, m: &mut IntModel, ctx: usize, _: i64) -> i64 {
-        m.decode(self, ctx)
+}
+
+/// One context of the residual coder (FORMAT.md 7.3): zero flag, sign,
+/// bucket `k = floor(log2 |v|)` (5-bit tree over `min(k, 31)`, 6 raw bits
+/// of `k - 31` above), the two mantissa bits below the leading one with
+/// models indexed by `min(k, 23)`, the rest raw. 424 bytes.
+#[derive(Clone, Copy)]
+struct IntCtx {
+    nz: BitModel,
+    sign: BitModel,
+    bucket: [BitModel; 32],
+    m1: [BitModel; 24],
+    m2: [BitModel; 48],
+}
+
+impl IntCtx {
+    const NEW: IntCtx = IntCtx {
+        nz: BitModel::new(),
+        sign: BitModel::new(),
+        bucket: [BitModel::new(); 32],
+        m1: [BitModel::new(); 24],
+        m2: [BitModel::new(); 48],
+    };
+
+    #[inline]
+    fn code<C: Coder>(&mut self, c: &mut C, v_in: i64) -> i64 {
+        if !c.bit(&mut self.nz, v_in != 0) {
+            return 0;
+        }
+        let neg = c.bit(&mut self.sign, v_in < 0);
+        let mag_in = v_in.unsigned_abs();
+        let k_in = 63 - (mag_in | 1).leading_zeros();
+        let kk_in = k_in.min(31);
+        let mut m = 1usize;
+        for i in (0..5).rev() {
+            let b = c.bit(&mut self.bucket[m & 31], (kk_in >> i) & 1 != 0);
+            m = (m << 1) | b as usize;
+        }
+        let mut k = (m - 32) as u32;
+        if k == 31 {
+            k = (31 + c.direct(u64::from(k_in.saturating_sub(31)), 6) as u32).min(63);
+        }
+        let mut mag = 1u64;
+        if k >= 1 {
+            let ki = k.min(23) as usize;
+            let b1 = c.bit(&mut self.m1[ki], (mag_in >> (k - 1)) & 1 != 0);
+            mag = (mag << 1) | b1 as u64;
+            if k >= 2 {
+                let b2 = c.bit(
+                    &mut self.m2[2 * ki + b1 as usize],
+                    (mag_in >> (k - 2)) & 1 != 0,
+                );
+                mag = (mag << 1) | b2 as u64;
+                if k > 2 {
+                    let n = k - 2;
+                    mag = (mag << n) | c.direct(mag_in & ((1u64 << n) - 1), n);
+                }
+            }
+        }
+        if neg {
+            (mag as i64).wrapping_neg()
+        } else {
+            mag as i64
+        }
     }
 }
 
@@ -213,6 +272,37 @@ fn rescale(v: i64, from: u8, to: u8) -> i64 {
     }
 }
 
+/// Index of the lowest score (ties: the lowest index).
+#[inline]
+fn argmin(s: &[u32]) -> usize {
+    let mut j = 0;
+    for k in 1..s.len() {
+        if s[k] < s[j] {
+            j = k;
+        }
+    }
+    j
+}
+
+/// `round(dx * h.dy / h.dx)` (half away from zero, clamped to i64), 0 if
+/// `h.dx = 0`.
+#[inline]
+fn slope(dx: i64, h: [i64; 2]) -> i64 {
+    if h[0] == 0 {
+        return 0;
+    }
+    let num = dx as i128 * h[1] as i128;
+    let den = h[0] as i128;
+    let q = num / den;
+    let r = num % den;
+    let q = if 2 * r.unsigned_abs() >= den.unsigned_abs() {
+        q + if (num < 0) != (den < 0) { -1 } else { 1 }
+    } else {
+        q
+    };
+    q.clamp(i64::MIN as i128, i64::MAX as i128) as i64
+}
+
 #[inline]
 fn text_class(b: u8) -> usize {
     match b {
@@ -242,14 +332,18 @@ struct St {
     fmt: [Format; 26],
     prev: [i64; 26],
     alt: [i64; 26],
-    last_res: [i64; 26],
     fmt_bit: [BitModel; 26],
     alt_bit: [BitModel; 26],
     xyz_rel: bool,
     e_rel: bool,
     pos: [i64; 2],
     start: [i64; 2],
-    x_res: Option<i64>,
+    /// The last two non-zero XY moves of a line, newest first.
+    hist: [[i64; 2]; 2],
+    xscore: [u32; 4],
+    yscore: [u32; 3],
+    x_seen: bool,
+    y_seen: bool,
     rate: [(i64, u64); 16],
     // Text.
     n: u32,
@@ -278,14 +372,17 @@ impl St {
             }; 26],
             prev: [0; 26],
             alt: [0; 26],
-            last_res: [0; 26],
             fmt_bit: [BitModel::new(); 26],
             alt_bit: [BitModel::new(); 26],
             xyz_rel: false,
             e_rel: false,
             pos: [0; 2],
             start: [0; 2],
-            x_res: None,
+            hist: [[0; 2]; 2],
+            xscore: [0; 4],
+            yscore: [0; 3],
+            x_seen: false,
+            y_seen: false,
             rate: [(0, 0); 16],
             n: 0,
             mlen: 0,
@@ -300,7 +397,7 @@ impl St {
 /// Everything is allocated by [`Model::new`]; nothing is allocated after.
 pub struct Model {
     st: Box<St>,
-    ints: IntModel,
+    ints: Box<[IntCtx]>,
     hist: Box<[u8]>,
     table: Box<[u16]>,
     order1: Box<[BitModel]>,
@@ -317,7 +414,7 @@ impl Model {
     pub fn new() -> Self {
         Model {
             st: Box::new(St::new()),
-            ints: IntModel::with_contexts(INT_CONTEXTS),
+            ints: vec![IntCtx::NEW; INT_CONTEXTS].into_boxed_slice(),
             hist: vec![0u8; HIST].into_boxed_slice(),
             table: vec![0u16; 1 << TBITS].into_boxed_slice(),
             order1: vec![BitModel::new(); CLASSES * 256].into_boxed_slice(),
@@ -327,15 +424,18 @@ impl Model {
     /// Back to the block-start state, keeping the allocations.
     pub fn reset(&mut self) {
         *self.st = St::new();
-        self.ints.reset();
+        self.ints.fill(IntCtx::NEW);
         self.hist.fill(0);
         self.table.fill(0);
         self.order1.fill(BitModel::new());
     }
 
     /// Bytes of heap a model holds (its tables), for budgets and reports.
-    pub const HEAP_BYTES: usize =
-        core::mem::size_of::<St>() + INT_CONTEXTS * 904 + HIST + (2 << TBITS) + CLASSES * 256 * 4;
+    pub const HEAP_BYTES: usize = core::mem::size_of::<St>()
+        + INT_CONTEXTS * core::mem::size_of::<IntCtx>()
+        + HIST
+        + (2 << TBITS)
+        + CLASSES * 256 * 4;
 
     /// The current number format of letter `l` (0..26).
     pub fn format(&self, l: usize) -> Format {
@@ -378,8 +478,17 @@ impl Model {
             self.st.last_len = self.st.line_len.min(LINE_SYMS);
             self.st.line_len = 0;
             self.st.prev_sym = SYM_START;
+            let d = [
+                self.st.pos[0].wrapping_sub(self.st.start[0]),
+                self.st.pos[1].wrapping_sub(self.st.start[1]),
+            ];
+            if d != [0, 0] {
+                self.st.hist[1] = self.st.hist[0];
+                self.st.hist[0] = d;
+            }
             self.st.start = self.st.pos;
-            self.st.x_res = None;
+            self.st.x_seen = false;
+            self.st.y_seen = false;
         }
         s
     }
@@ -474,16 +583,28 @@ impl Model {
         let mut pred = base;
         let mut len = 0u64;
         let mut slot = 0usize;
+        let mut cand = [0i64; 4];
+        let mut nc = 0;
         let ctx = match l {
-            X => CTX_X + usize::from(bucket(self.st.last_res[X]) >= 10),
-            Y => {
-                CTX_Y
-                    + match self.st.x_res {
-                        None => 0,
-                        Some(0) => 1,
-                        Some(_) => 2,
-                    }
+            X if !self.st.x_seen => {
+                let h = &self.st.hist;
+                cand = [0, h[0][0], h[1][0].wrapping_neg(), h[1][0]];
+                nc = 4;
+                let j = argmin(&self.st.xscore);
+                pred = base.wrapping_add(cand[j]);
+                CTX_X + j
             }
+            X => CTX_X,
+            Y if !self.st.y_seen && self.st.pos[0] != self.st.start[0] => {
+                let dx = self.st.pos[0].wrapping_sub(self.st.start[0]);
+                let h = &self.st.hist;
+                cand = [0, slope(dx, h[0]), slope(dx, h[1]), 0];
+                nc = 3;
+                let j = argmin(&self.st.yscore);
+                pred = base.wrapping_add(cand[j]);
+                CTX_Y + 1 + j
+            }
+            Y => CTX_Y,
             E => {
                 let dx = self.st.pos[0].wrapping_sub(self.st.start[0]) as i128;
                 let dy = self.st.pos[1].wrapping_sub(self.st.start[1]) as i128;
@@ -502,7 +623,11 @@ impl Model {
                     + if len == 0 {
                         0
                     } else {
-                        1 + usize::from(bucket(dp) >= 10)
+                        match bucket(dp) {
+                            0..=7 => 1,
+                            8..=10 => 2,
+                            _ => 3,
+                        }
                     }
             }
             Z => CTX_Z,
@@ -512,13 +637,29 @@ impl Model {
             _ => CTX_OTHER,
         };
         let alt = self.st.alt[l];
-        let v = if l != E && !rel && alt != old && c.bit(&mut self.st.alt_bit[l], v_in == alt) {
+        let v = if l != E
+            && l != X
+            && l != Y
+            && !rel
+            && alt != old
+            && c.bit(&mut self.st.alt_bit[l], v_in == alt)
+        {
             alt
         } else {
-            let r = c.int(&mut self.ints, ctx, v_in.wrapping_sub(pred));
+            let r = self.ints[ctx].code(c, v_in.wrapping_sub(pred));
             pred.wrapping_add(r)
         };
-        self.st.last_res[l] = v.wrapping_sub(pred);
+        if nc > 0 {
+            let d = if rel { v } else { v.wrapping_sub(old) };
+            let sc = if l == X {
+                &mut self.st.xscore[..]
+            } else {
+                &mut self.st.yscore[..]
+            };
+            for (k, s) in sc.iter_mut().enumerate() {
+                *s = *s - (*s >> 3) + 16 * bucket(d.wrapping_sub(cand[k])) as u32;
+            }
+        }
         if v != old {
             self.st.alt[l] = old;
         }
@@ -531,11 +672,10 @@ impl Model {
                 } else {
                     v
                 };
-                if self.st.x_res.is_none() {
-                    self.st.x_res = Some(self.st.last_res[X]);
-                }
+                self.st.x_seen = true;
             }
             Y => {
+                self.st.y_seen = true;
                 self.st.pos[1] = if rel {
                     self.st.pos[1].wrapping_add(v)
                 } else {

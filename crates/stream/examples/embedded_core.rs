@@ -42,7 +42,9 @@ fn main() {
     let path = args
         .next()
         .expect("usage: embedded_core FILE.gcz [OUT_BUF_BYTES] [REPEAT]");
-    let obuf: usize = args.next().map_or(256, |s| s.parse().expect("OUT_BUF_BYTES"));
+    let obuf: usize = args
+        .next()
+        .map_or(256, |s| s.parse().expect("OUT_BUF_BYTES"));
     let repeat: usize = args.next().map_or(1, |s| s.parse().expect("REPEAT"));
     let gcz = std::fs::read(&path).expect("read");
     let limits = Limits::EMBEDDED;
