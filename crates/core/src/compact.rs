@@ -1066,3 +1066,227 @@ pub fn decode_block(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use alloc::string::String;
+    use proptest::prelude::*;
+
+    const P: Place = Place::Block { n: 5, offset: 99 };
+
+    fn fmt(decimals: u8, fixed: bool, omit_zero: bool) -> Format {
+        Format {
+            decimals,
+            fixed,
+            omit_zero,
+        }
+    }
+
+    fn written(v: i64, f: Format) -> String {
+        let mut b = [0u8; MAX_FIELD_LEN];
+        let n = write_number(v, f, &mut b);
+        String::from_utf8(b[..n].to_vec()).unwrap()
+    }
+
+    #[test]
+    fn number_writing_as_model_1() {
+        // The examples of FORMAT.md 7.1.
+        assert_eq!(written(10500, fmt(3, false, false)), "10.5");
+        assert_eq!(written(10500, fmt(3, true, false)), "10.500");
+        assert_eq!(written(-3124, fmt(5, false, true)), "-.03124");
+        assert_eq!(written(0, fmt(3, false, true)), "0");
+        assert_eq!(written(0, fmt(2, true, true)), ".00");
+        assert_eq!(
+            written(i64::MIN, fmt(0, false, false)),
+            "-9223372036854775808"
+        );
+        assert_eq!(
+            written(i64::MIN, fmt(15, true, false)),
+            "-9223.372036854775808"
+        );
+    }
+
+    #[test]
+    fn slope_rounds_half_away_from_zero() {
+        assert_eq!(slope(3, [2, 1]), 2); // 1.5
+        assert_eq!(slope(-3, [2, 1]), -2); // -1.5
+        assert_eq!(slope(1, [3, 1]), 0); // 0.33
+        assert_eq!(slope(5, [0, 7]), 0);
+        assert_eq!(slope(i64::MAX, [1, i64::MAX]), i64::MAX); // clamped
+        assert_eq!(slope(i64::MIN, [1, i64::MAX]), i64::MIN);
+    }
+
+    /// Codes `items` with the model and decodes them back through
+    /// `BlockReader` (the encoder and decoder share the model code).
+    enum It {
+        Sym(u8),
+        Num(usize, i64, Format),
+        Byte(u8),
+    }
+
+    fn code(items: &[It]) -> alloc::vec::Vec<u8> {
+        let mut m = Model::new();
+        let mut enc = RangeEncoder::new();
+        for it in items {
+            match *it {
+                It::Sym(s) => {
+                    m.symbol(&mut enc, s);
+                }
+                It::Num(l, v, f) => {
+                    m.number(&mut enc, l, v, f);
+                }
+                It::Byte(b) => {
+                    m.text_byte(&mut enc, b);
+                }
+            }
+        }
+        enc.finish()
+    }
+
+    fn read_all(stream: &[u8], size: u64, buf: usize) -> Result<alloc::vec::Vec<u8>> {
+        let mut m = Model::new();
+        let mut r = BlockReader::new(&mut m, stream, size, None, P)?;
+        let mut out = alloc::vec::Vec::new();
+        let mut b = vec![0u8; buf];
+        loop {
+            let n = r.read(&mut b)?;
+            if n == 0 {
+                return Ok(out);
+            }
+            out.extend_from_slice(&b[..n]);
+        }
+    }
+
+    #[test]
+    fn block_reader_errors_name_the_block() {
+        let f1 = fmt(1, false, false);
+        let line = [
+            It::Sym(SYM_FIELD + 6),
+            It::Num(6, 1, Format::default()),
+            It::Sym(SYM_FIELD_SP + 23),
+            It::Num(23, 105, f1),
+            It::Sym(SYM_LF),
+        ];
+        let s = code(&line);
+        assert_eq!(read_all(&s, 9, 3).unwrap(), b"G1 X10.5\n");
+        // The size says less than the stream holds / more than it holds.
+        let e = read_all(&s, 5, 3).unwrap_err();
+        assert_eq!(e.block(), Some(5));
+        assert!(read_all(&s, 20, 3).is_err());
+        // Trailing and missing bytes.
+        let mut long = s.clone();
+        long.push(0);
+        assert!(read_all(&long, 9, 3).is_err());
+        assert!(read_all(&s[..s.len() - 1], 9, 3).is_err());
+        // An unknown symbol, an empty text item.
+        assert!(read_all(&code(&[It::Sym(60)]), 9, 3).is_err());
+        let e = read_all(&code(&[It::Sym(SYM_TEXT), It::Byte(b'\n')]), 9, 3).unwrap_err();
+        assert!(matches!(
+            e,
+            Error::Corrupt {
+                what: "model 3 stream has an empty text item",
+                ..
+            }
+        ));
+        // An empty block has no symbols; its stream is an empty coder's.
+        assert_eq!(read_all(&code(&[]), 0, 3).unwrap(), b"");
+        // End of block before its size.
+        assert!(read_all(&code(&[It::Sym(SYM_END)]), 3, 3).is_err());
+    }
+
+    #[test]
+    fn verbatim_block_through_open() {
+        use crate::container::{BlockHeader, StreamEntry};
+        let data = b"hello\x00world";
+        let h = BlockHeader {
+            n: 0,
+            decoded_offset: 0,
+            decoded_size: data.len() as u64,
+            first_line: 0,
+            lines: 0,
+            first_layer: 0,
+            first_z: f64::NAN,
+            flags: 0,
+            model: 0,
+            streams: vec![StreamEntry {
+                id: 0,
+                coding: 0,
+                raw_len: data.len() as u64,
+                coded_len: data.len() as u64,
+            }],
+            xxh3: xxhash_rust::xxh3::xxh3_64(data),
+        };
+        let mut m = Model::new();
+        let mut r = BlockReader::open(&mut m, &h, data, P).unwrap();
+        let mut b = [0u8; 4];
+        let mut out = alloc::vec::Vec::new();
+        loop {
+            let n = r.read(&mut b).unwrap();
+            if n == 0 {
+                break;
+            }
+            out.extend_from_slice(&b[..n]);
+        }
+        assert_eq!(out, data);
+        // A wrong xxh3 is reported at the end; zstd needs the full decoder.
+        let mut bad = h.clone();
+        bad.xxh3 ^= 1;
+        let mut r = BlockReader::open(&mut m, &bad, data, P).unwrap();
+        let mut big = [0u8; 64];
+        assert_eq!(r.read(&mut big).unwrap(), data.len());
+        assert!(matches!(r.read(&mut big), Err(Error::Checksum { .. })));
+        let mut z = h.clone();
+        z.streams[0].coding = 1;
+        assert!(matches!(
+            BlockReader::open(&mut m, &z, data, P),
+            Err(Error::Unsupported { .. })
+        ));
+    }
+
+    proptest! {
+        #[test]
+        fn numbers_roundtrip(vals in proptest::collection::vec((0usize..26, any::<i64>(), 0u8..16, any::<bool>(), any::<bool>()), 0..200)) {
+            let mut items = alloc::vec::Vec::new();
+            let mut text = alloc::vec::Vec::new();
+            for &(l, v, d, fx, om) in &vals {
+                let f = fmt(d, fx, om);
+                items.push(It::Sym(SYM_FIELD + l as u8));
+                items.push(It::Num(l, v, f));
+                items.push(It::Sym(SYM_LF));
+                text.push(b'A' + l as u8);
+                let mut b = [0u8; MAX_FIELD_LEN];
+                let n = write_number(v, f, &mut b);
+                text.extend_from_slice(&b[..n]);
+                text.push(b'\n');
+            }
+            let s = code(&items);
+            prop_assert_eq!(read_all(&s, text.len() as u64, 13).unwrap(), text);
+        }
+
+        #[test]
+        fn strings_roundtrip(strings in proptest::collection::vec(proptest::collection::vec(1u8..=255, 0..300), 1..40)) {
+            let mut items = alloc::vec::Vec::new();
+            let mut text = alloc::vec::Vec::new();
+            for s in &strings {
+                let s: alloc::vec::Vec<u8> = s.iter().map(|&b| if b == b'\n' { b'x' } else { b }).collect();
+                items.push(It::Sym(SYM_COMMENT));
+                text.push(b';');
+                for &b in &s {
+                    items.push(It::Byte(b));
+                }
+                text.extend_from_slice(&s);
+                items.push(It::Byte(b'\n'));
+                items.push(It::Sym(SYM_CRLF));
+                text.extend_from_slice(b"\r\n");
+            }
+            let st = code(&items);
+            prop_assert_eq!(read_all(&st, text.len() as u64, 1).unwrap(), text);
+        }
+
+        #[test]
+        fn garbage_never_panics(data in proptest::collection::vec(any::<u8>(), 0..600), size in 0u64..3000) {
+            let _ = read_all(&data, size, 17);
+        }
+    }
+}

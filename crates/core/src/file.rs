@@ -148,6 +148,9 @@ impl<'a> GczFile<'a> {
     /// block with `first_layer == layer` and `LAYER_START`, else the last
     /// block with a lower `first_layer`.
     pub fn block_for_layer(&self, layer: u64) -> Option<usize> {
+        if layer == 0 {
+            return (self.block_count() > 0).then_some(0);
+        }
         let i = self.last_at_or_before(layer, |e| u64::from(e.first_layer))?;
         let e = self.entry(i)?;
         if u64::from(e.first_layer) == layer {
@@ -328,5 +331,109 @@ impl<'a, 'm> FileReader<'a, 'm> {
             self.next += 1;
             self.cur = Some(BlockReader::open(model, &b.header, b.payload, b.place)?);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::container::{frame_block, index_bytes, StreamEntry, VERSION};
+    use alloc::vec;
+    use alloc::vec::Vec;
+
+    /// A file of verbatim stored blocks, built with the container writers.
+    fn file(blocks: &[&[u8]]) -> Vec<u8> {
+        let h = FileHeader {
+            version: VERSION,
+            flags: 0,
+            block_size: 4,
+            original_size: blocks.iter().map(|b| b.len() as u64).sum(),
+        };
+        let mut out = h.to_bytes().to_vec();
+        let (mut index, mut dec, mut lines) = (Vec::new(), 0u64, 0u64);
+        for (i, b) in blocks.iter().enumerate() {
+            let n = b.iter().filter(|&&c| c == b'\n').count() as u64;
+            let bh = BlockHeader {
+                n: i as u64,
+                decoded_offset: dec,
+                decoded_size: b.len() as u64,
+                first_line: lines,
+                lines: n,
+                first_layer: i as u64,
+                first_z: f64::NAN,
+                flags: BLOCK_LAYER_START,
+                model: 0,
+                streams: vec![StreamEntry {
+                    id: 0,
+                    coding: 0,
+                    raw_len: b.len() as u64,
+                    coded_len: b.len() as u64,
+                }],
+                xxh3: xxhash_rust::xxh3::xxh3_64(b),
+            };
+            index.push(bh.index_entry(out.len() as u64));
+            out.extend(frame_block(&bh.to_bytes(), &[b]));
+            dec += b.len() as u64;
+            lines += n;
+        }
+        let f = Footer {
+            index_offset: out.len() as u64,
+            original_size: dec,
+            content_xxh3: xxhash_rust::xxh3::xxh3_64(&blocks.concat()),
+            blocks: blocks.len() as u32,
+        };
+        out.extend(index_bytes(&index));
+        out.extend(f.to_bytes());
+        out
+    }
+
+    fn read_from(g: &[u8], block: usize) -> Result<Vec<u8>> {
+        let f = GczFile::open(g, Limits::EMBEDDED)?;
+        let mut m = Model::new();
+        let mut r = FileReader::new(f, &mut m, block);
+        let mut out = Vec::new();
+        let mut b = [0u8; 3];
+        loop {
+            let n = r.read(&mut b)?;
+            if n == 0 {
+                return Ok(out);
+            }
+            out.extend_from_slice(&b[..n]);
+        }
+    }
+
+    #[test]
+    fn open_seek_read_and_damage() {
+        let g = file(&[b"a\nbb\n", b"ccc\n", b"d"]);
+        assert_eq!(read_from(&g, 0).unwrap(), b"a\nbb\nccc\nd");
+        assert_eq!(read_from(&g, 1).unwrap(), b"ccc\nd");
+        let f = GczFile::open(&g, Limits::EMBEDDED).unwrap();
+        assert_eq!(f.block_count(), 3);
+        assert_eq!(f.block_for_offset(0), Some(0));
+        assert_eq!(f.block_for_offset(5), Some(1));
+        assert_eq!(f.block_for_offset(9), Some(2));
+        assert_eq!(f.block_for_offset(10), None);
+        assert_eq!(f.block_for_line(2), Some(1));
+        assert_eq!(f.block_for_layer(0), Some(0));
+        assert_eq!(f.block_for_layer(1), Some(1));
+        assert_eq!(f.block_for_layer(7), Some(2));
+        let s0 = f.stored_size(0).unwrap() as usize;
+        assert_eq!(f.block(0).unwrap().stored_size as usize, s0);
+        // A flipped payload byte of block 1: the error names block 1.
+        let at = f.entry(1).unwrap().block_offset as usize;
+        let mut bad = g.clone();
+        bad[at + f.stored_size(1).unwrap() as usize - 5] ^= 1;
+        assert_eq!(read_from(&bad, 0).unwrap_err().block(), Some(1));
+        // Not a .gcz, truncated, index damaged.
+        assert_eq!(read_from(b"hello", 0).unwrap_err(), Error::NotGcz);
+        assert!(read_from(&g[..g.len() - 1], 0).is_err());
+        let mut bad = g.clone();
+        let io = f.footer.index_offset as usize;
+        bad[io + 9] ^= 1;
+        assert!(matches!(read_from(&bad, 0), Err(Error::Checksum { .. })));
+        // A block larger than the embedded input buffer is a limit error.
+        let big = vec![b'x'; 20_000];
+        let g = file(&[&big]);
+        assert!(matches!(read_from(&g, 0), Err(Error::Limit { .. })));
     }
 }
