@@ -79,6 +79,7 @@ fn main() {
             let mut w = Proposed.plan(&graphs[0], None).expect("plan");
             let (mut ch, mut nodes, mut rep, mut untrusted, mut runs, mut comps) =
                 (0, 0, 0, 0, 0, 0);
+            let mut replanned = 0;
             for k in 1..graphs.len() {
                 let s = graphs[k - 1].position(w.last().expect("walk"));
                 let (p, st) = Proposed
@@ -90,9 +91,10 @@ fn main() {
                 untrusted += usize::from(!st.trusted);
                 runs += st.subpaths;
                 comps += graphs[k].component_count();
+                replanned += usize::from(st.replanned);
                 w = p.walk;
             }
-            println!("{name:24} changed nodes {:.1}% of {nodes}, runs/layer {:.1}, islands/layer {:.2}, repaired {rep}, untrusted {untrusted}", 100.0 * ch as f64 / nodes as f64, runs as f64 / graphs.len() as f64, comps as f64 / graphs.len() as f64);
+            println!("{name:24} changed nodes {:.1}% of {nodes}, runs/layer {:.1}, islands/layer {:.2}, repaired {rep}, untrusted {untrusted}, replanned {replanned}", 100.0 * ch as f64 / nodes as f64, runs as f64 / graphs.len() as f64, comps as f64 / graphs.len() as f64);
         }
         let mut best = [f64::INFINITY; 2];
         let mut totals = Vec::new();

@@ -1066,10 +1066,13 @@ impl<'a> Splice<'a> {
             prev = Some(d);
             // through a chain: from the end the walk arrived at to the one
             // it leaves by
-            let s = self.start_id(d);
-            if let Some(&Step::Node(a)) = out.last() {
-                if a != s {
-                    self.interior(self.from(d), a, s, out);
+            let x = self.from(d);
+            if self.b.chain_of.get(x as usize).is_some_and(|&c| c != NIL) {
+                let s = self.start_id(d);
+                if let Some(&Step::Node(a)) = out.last() {
+                    if a != s {
+                        self.interior(x, a, s, out);
+                    }
                 }
             }
             let k = (d >> 2) as usize;
@@ -1303,7 +1306,7 @@ fn assemble(
         Some(p) => g.nearest(p, ok),
         None => (0..g.node_count() as u32).find(|&v| g.deg(v) > 0 && ok(v)),
     };
-    let mut steps: Vec<Step> = Vec::with_capacity(4 * g.edge_count() + circuits.len());
+    let cap = 2 * g.edge_count() + 2 * circuits.len();
     if circuits.len() == 1 {
         let s = match start {
             Some(p) => g.nearest_any(p),
@@ -1312,11 +1315,26 @@ fn assemble(
         let Some(s) = s else {
             return Walk::default();
         };
-        let c = circuits.into_iter().next().expect("one circuit");
+        let mut c = circuits.into_iter().next().expect("one circuit");
+        if let Circuit::Ids(mut ids, 0) = c {
+            // re-started in place (no second copy of the walk)
+            let leaf = |x: Step| matches!(x, Step::Node(id) if g.degree(id) == Some(1));
+            if let Some(i) = rotation_point(&mut ids, Step::Node(g.ids[s as usize]), leaf) {
+                if i > 0 {
+                    ids.pop();
+                    ids.rotate_left(i);
+                    ids.push(ids[0]);
+                }
+                return Walk { steps: ids };
+            }
+            c = Circuit::Ids(ids, 0);
+        }
+        let mut steps = Vec::with_capacity(cap);
         restart(g, steps_prev, c, s, st, &mut steps);
         return Walk { steps };
     }
     // several: group by island
+    let mut steps: Vec<Step> = Vec::with_capacity(cap);
     let (comp, ncomp) = g.components();
     let mut by_comp: Vec<Vec<Circuit>> = Vec::new();
     by_comp.resize_with(ncomp, Vec::new);
@@ -1474,6 +1492,63 @@ mod tests {
         let (p2, st2) = Proposed.update_report(&l1, &p.walk, &l0, None).unwrap();
         check(&l0, &p2.walk);
         assert!(st2.trusted);
+    }
+
+    /// A 3 x 3 grid with every outer edge subdivided into `k` nodes, the
+    /// ones on the side y = 0 numbered from `bottom`.
+    fn outlined(k: u32, bottom: NodeId) -> Graph {
+        let g = grid(3);
+        let mut nodes: Vec<(NodeId, Point)> = g.nodes().collect();
+        let mut edges = Vec::new();
+        let mut other = 500;
+        for (a, b) in g.edges() {
+            let (pa, pb) = (g.position(a).unwrap(), g.position(b).unwrap());
+            let on = |c: f64| c == 0.0 || c == 3.0;
+            let outer = (pa.x == pb.x && on(pa.x)) || (pa.y == pb.y && on(pa.y));
+            if !outer {
+                edges.push((a, b));
+                continue;
+            }
+            let mut p = a;
+            for i in 0..k {
+                let t = f64::from(i + 1) / f64::from(k + 1);
+                let id = if pa.y == 0.0 && pb.y == 0.0 {
+                    bottom + 10 * (pa.x.min(pb.x) as u32) + i
+                } else {
+                    other += 1;
+                    other
+                };
+                nodes.push((
+                    id,
+                    Point::new(pa.x + t * (pb.x - pa.x), pa.y + t * (pb.y - pa.y)),
+                ));
+                edges.push((p, id));
+                p = id;
+            }
+            edges.push((p, b));
+        }
+        Graph::new(nodes, edges).unwrap()
+    }
+
+    #[test]
+    fn a_changed_outline_chain_is_spliced_as_one_node() {
+        // the bottom side's outline nodes all get new ids: with the corner
+        // (two neighbours too) they form one chain of changed nodes from
+        // the wall at x = 1 round to the wall at y = 1, and two more
+        let (l0, l1) = (outlined(4, 100), outlined(4, 200));
+        let w0 = Proposed.plan(&l0, None).unwrap();
+        let (p, st) = Proposed
+            .update_report(&l0, &w0, &l1, l0.position(w0.last().unwrap()))
+            .unwrap();
+        check(&l1, &p.walk);
+        assert!(st.trusted && !st.repaired && !st.replanned, "{st:?}");
+        assert!(st.chains >= 2, "{st:?}");
+        let common = l1.edges().filter(|&(a, b)| l0.has_edge(a, b)).count();
+        assert_eq!(st.reused_steps, 2 * common);
+        // every new node's two passes go straight through
+        for w in p.walk.steps.windows(3) {
+            assert_ne!(w[0], w[2]);
+        }
     }
 
     #[test]
