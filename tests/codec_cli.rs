@@ -266,3 +266,34 @@ fn several_inputs_in_parallel() {
     assert!(!o.status.success());
     assert!(!Path::new("x.gcz").exists());
 }
+
+#[test]
+fn threads_give_the_same_file() {
+    // Many small blocks, coded on 1 and on 3 threads, from a file and
+    // from standard input: the same bytes.
+    let d = tempfile::tempdir().unwrap();
+    let src = d.path().join("part.gcode");
+    std::fs::write(&src, sample()).unwrap();
+    let mut outs = Vec::new();
+    for t in ["1", "3"] {
+        let o = d.path().join(format!("t{t}.gcz"));
+        let st = gcz()
+            .args(["encode", "--block-size", "2K", "-T", t])
+            .arg(&src)
+            .arg("-o")
+            .arg(&o)
+            .status()
+            .unwrap();
+        assert!(st.success());
+        outs.push(std::fs::read(&o).unwrap());
+    }
+    assert!(outs[0] == outs[1], "-T 1 and -T 3 differ");
+    let a = pipe(&["encode", "--block-size", "2K", "-T", "1", "-"], &sample());
+    let b = pipe(&["encode", "--block-size", "2K", "-T", "3", "-"], &sample());
+    assert!(
+        a.status.success() && a.stdout == b.stdout,
+        "stdin -T 1 and -T 3 differ"
+    );
+    let back = pipe(&["decode", "-"], &b.stdout);
+    assert!(back.stdout == sample());
+}

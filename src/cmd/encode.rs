@@ -42,6 +42,11 @@ pub struct Args {
     /// Number of files encoded at once (default: the number of CPUs).
     #[arg(short, long)]
     pub jobs: Option<usize>,
+    /// Threads coding the blocks of one file (default: 2, or 1 on one CPU,
+    /// and 1 with several inputs, which run in parallel instead). Each
+    /// thread adds about 28 MB of memory; the output does not depend on it.
+    #[arg(short = 'T', long)]
+    pub threads: Option<usize>,
     /// Print a line per file with sizes and speed.
     #[arg(short, long)]
     pub verbose: bool,
@@ -157,7 +162,13 @@ fn default_output(input: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
-fn encode_one(input: &Path, output: &Path, a: &Args, opts: &EncodeOptions) -> CliResult {
+fn encode_one(
+    input: &Path,
+    output: &Path,
+    a: &Args,
+    opts: &EncodeOptions,
+    threads: usize,
+) -> CliResult {
     let t0 = Instant::now();
     let mut perms = None;
     let (reader, size): (Box<dyn io::Read>, Option<u64>) = if input == Path::new("-") {
@@ -184,7 +195,8 @@ fn encode_one(input: &Path, output: &Path, a: &Args, opts: &EncodeOptions) -> Cl
         size.unwrap_or(0),
         a.quiet || a.inputs.len() > 1,
     );
-    let res = gcz_codec::encode_reader(reader, &mut out, opts, size, |n| bar.update(n));
+    let res =
+        gcz_codec::encode_reader_threads(reader, &mut out, opts, size, threads, |n| bar.update(n));
     bar.finish();
     let stats = res.map_err(|e| match e {
         gcz_codec::Error::Io(e) => {
@@ -240,9 +252,13 @@ pub fn run(a: Args) -> CliResult {
             (i.clone(), o)
         })
         .collect();
+    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
     if jobs.len() == 1 {
-        return encode_one(&jobs[0].0, &jobs[0].1, &a, &opts);
+        // Two threads keep a 1 GB encode under 64 MB resident.
+        let threads = a.threads.unwrap_or(cpus.min(2)).max(1);
+        return encode_one(&jobs[0].0, &jobs[0].1, &a, &opts, threads);
     }
+    let per_file = a.threads.unwrap_or(1).max(1);
     let threads = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
@@ -256,7 +272,7 @@ pub fn run(a: Args) -> CliResult {
                 let Some((inp, out)) = jobs.get(i) else {
                     break;
                 };
-                if let Err(e) = encode_one(inp, out, &a, &opts) {
+                if let Err(e) = encode_one(inp, out, &a, &opts, per_file) {
                     errors
                         .lock()
                         .unwrap_or_else(|p| p.into_inner())

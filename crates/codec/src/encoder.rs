@@ -117,6 +117,19 @@ pub struct Encoder<W: Write> {
     run_after_first: bool,
     /// Model 3's tables, reused from block to block.
     compact: gcz_core::compact::Model,
+    /// Threads that code blocks at once (1: in this thread).
+    threads: usize,
+    /// Decoded offset where the next block will be cut (ahead of `decoded`
+    /// while cut blocks wait to be coded).
+    cut_at: u64,
+}
+
+/// A block cut from the input and not yet written.
+struct Pending<'a> {
+    data: &'a [u8],
+    first_layer: u64,
+    first_z: f64,
+    flags: u32,
 }
 
 impl<W: Write> Encoder<W> {
@@ -150,7 +163,16 @@ impl<W: Write> Encoder<W> {
             layer1_inside: false,
             run_after_first: false,
             compact: gcz_core::compact::Model::new(),
+            threads: 1,
+            cut_at: 0,
         })
+    }
+
+    /// Codes up to `threads` blocks at once (model 2 and verbatim blocks;
+    /// the embedded profile's blocks are coded in order). The output is the
+    /// same for every thread count.
+    pub fn set_threads(&mut self, threads: usize) {
+        self.threads = threads.max(1);
     }
 
     /// Decides the layer rule from `head` (the input's first bytes: at least
@@ -184,7 +206,7 @@ impl<W: Write> Encoder<W> {
     fn cut(&mut self, buf: &[u8], eof: bool) -> (usize, u64, f64, bool) {
         let target = self.opts.block_size;
         let max = 2 * target;
-        let base = self.decoded;
+        let base = self.cut_at;
         let mut pos = 0usize;
         let mut first_layer = self.tracker.layer();
         let mut first_z = self.tracker.z();
@@ -256,20 +278,7 @@ impl<W: Write> Encoder<W> {
         first_z: f64,
         flags: u32,
     ) -> Result<()> {
-        // Text streams of the columnar model are a small share of the input
-        // but a large share of the output: they get at least level
-        // TEXT_ZSTD_LEVEL (measured: -9% on PrusaSlicer's comment stream at
-        // about the same speed as level 3). Verbatim blocks keep the level.
-        let so_text = StreamOptions {
-            zstd_level: self.opts.zstd_level.max(TEXT_ZSTD_LEVEL),
-            zstd_level_ints: self.opts.zstd_level,
-        };
-        let so = StreamOptions {
-            zstd_level: self.opts.zstd_level,
-            zstd_level_ints: self.opts.zstd_level,
-        };
-        let verbatim = || model::verbatim::encode(data);
-        if self.opts.model == ModelChoice::Compact {
+        let (model_id, coded) = if self.opts.model == ModelChoice::Compact {
             let s = model::compact::encode_with(&mut self.compact, data);
             let coded = if s.len() < data.len() {
                 (model::MODEL_COMPACT, s)
@@ -282,48 +291,53 @@ impl<W: Write> Encoder<W> {
                 raw_len: coded.1.len() as u64,
                 coded_len: coded.1.len() as u64,
             };
-            return self.write_coded(
-                data,
-                first_layer,
-                first_z,
-                flags,
-                coded.0,
-                vec![(entry, coded.1)],
-            );
-        }
-        let (model_id, streams): (u8, Vec<RawStream>) = match self.opts.model {
-            ModelChoice::Compact => unreachable!("handled above"),
-            ModelChoice::Verbatim => (MODEL_VERBATIM, verbatim()),
-            ModelChoice::Auto => match model::columnar_encode(data) {
-                Some(ms) => ms,
-                None => (MODEL_VERBATIM, verbatim()),
-            },
-        };
-        let coded = if model_id == MODEL_VERBATIM {
-            code_streams(&streams, &so)
+            (coded.0, vec![(entry, coded.1)])
         } else {
-            code_streams(&streams, &so_text)
-        };
-        let (model_id, coded) = if model_id != MODEL_VERBATIM {
-            let size: usize = coded.iter().map(|(_, b)| b.len()).sum();
-            // Keep verbatim if the model did not pay (random bytes, tiny blocks).
-            // (Small blocks always: trying is cheap and the X/Y predictors
-            // can bring the columnar size under half without beating zstd.)
-            if size > data.len() / 2 || data.len() < 1 << 16 {
-                let v = code_streams(&verbatim(), &so);
-                let vs: usize = v.iter().map(|(_, b)| b.len()).sum();
-                if vs < size {
-                    (MODEL_VERBATIM, v)
-                } else {
-                    (model_id, coded)
-                }
-            } else {
-                (model_id, coded)
-            }
-        } else {
-            (model_id, coded)
+            code_block(&self.opts, data)
         };
         self.write_coded(data, first_layer, first_z, flags, model_id, coded)
+    }
+
+    /// Codes the pending blocks (in parallel when there are threads for
+    /// it) and writes them in order.
+    fn flush(&mut self, pending: &mut Vec<Pending<'_>>) -> Result<()> {
+        if self.threads <= 1 || pending.len() <= 1 || self.opts.model == ModelChoice::Compact {
+            for p in pending.drain(..) {
+                self.write_block(p.data, p.first_layer, p.first_z, p.flags)?;
+            }
+            return Ok(());
+        }
+        let opts = self.opts;
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let jobs: &[Pending<'_>] = pending;
+        let mut coded: Vec<Option<CodedBlock>> = (0..jobs.len()).map(|_| None).collect();
+        std::thread::scope(|s| {
+            let workers: Vec<_> = (0..self.threads.min(jobs.len()))
+                .map(|_| {
+                    s.spawn(|| {
+                        let mut done = Vec::new();
+                        loop {
+                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            let Some(p) = jobs.get(i) else { break };
+                            done.push((i, code_block(&opts, p.data)));
+                        }
+                        done
+                    })
+                })
+                .collect();
+            for w in workers {
+                let done = w.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+                for (i, c) in done {
+                    coded[i] = Some(c);
+                }
+            }
+        });
+        for (p, c) in pending.drain(..).zip(coded) {
+            // Every index was taken by a worker, so every block is coded.
+            let (model_id, streams) = c.unwrap_or_else(|| code_block(&opts, p.data));
+            self.write_coded(p.data, p.first_layer, p.first_z, p.flags, model_id, streams)?;
+        }
+        Ok(())
     }
 
     /// Frames and writes a block whose streams are coded.
@@ -396,6 +410,7 @@ impl<W: Write> Encoder<W> {
         }
         let mut done = 0;
         let keep = self.lookahead();
+        let mut pending: Vec<Pending<'_>> = Vec::new();
         while done < buf.len() {
             let rest = &buf[done..];
             if !eof && rest.len() <= keep {
@@ -416,11 +431,70 @@ impl<W: Write> Encoder<W> {
             if was_mid {
                 flags |= BLOCK_MID_LINE;
             }
-            self.write_block(&rest[..cut], layer, z, flags)?;
+            pending.push(Pending {
+                data: &rest[..cut],
+                first_layer: layer,
+                first_z: z,
+                flags,
+            });
             done += cut;
+            self.cut_at += cut as u64;
+            // One block a thread in flight: memory stays bounded.
+            if pending.len() >= self.threads {
+                self.flush(&mut pending)?;
+            }
         }
+        self.flush(&mut pending)?;
         Ok(done)
     }
+}
+
+/// A block's model and coded streams.
+type CodedBlock = (u8, Vec<(StreamEntry, Vec<u8>)>);
+
+/// Codes `data` as one block with model 2 (or verbatim where that is
+/// smaller, or with [`ModelChoice::Verbatim`]): a pure function of the
+/// options and the bytes, so blocks can be coded on any thread.
+fn code_block(opts: &EncodeOptions, data: &[u8]) -> CodedBlock {
+    // Text streams of the columnar model are a small share of the input
+    // but a large share of the output: they get at least level
+    // TEXT_ZSTD_LEVEL (measured: -9% on PrusaSlicer's comment stream at
+    // about the same speed as level 3). Verbatim blocks keep the level.
+    let so_text = StreamOptions {
+        zstd_level: opts.zstd_level.max(TEXT_ZSTD_LEVEL),
+        zstd_level_ints: opts.zstd_level,
+    };
+    let so = StreamOptions {
+        zstd_level: opts.zstd_level,
+        zstd_level_ints: opts.zstd_level,
+    };
+    let verbatim = || model::verbatim::encode(data);
+    let (model_id, streams): (u8, Vec<RawStream>) = match opts.model {
+        ModelChoice::Verbatim | ModelChoice::Compact => (MODEL_VERBATIM, verbatim()),
+        ModelChoice::Auto => match model::columnar_encode(data) {
+            Some(ms) => ms,
+            None => (MODEL_VERBATIM, verbatim()),
+        },
+    };
+    let coded = if model_id == MODEL_VERBATIM {
+        code_streams(&streams, &so)
+    } else {
+        code_streams(&streams, &so_text)
+    };
+    if model_id != MODEL_VERBATIM {
+        let size: usize = coded.iter().map(|(_, b)| b.len()).sum();
+        // Keep verbatim if the model did not pay (random bytes, tiny blocks).
+        // (Small blocks always: trying is cheap and the X/Y predictors
+        // can bring the columnar size under half without beating zstd.)
+        if size > data.len() / 2 || data.len() < 1 << 16 {
+            let v = code_streams(&verbatim(), &so);
+            let vs: usize = v.iter().map(|(_, b)| b.len()).sum();
+            if vs < size {
+                return (MODEL_VERBATIM, v);
+            }
+        }
+    }
+    (model_id, coded)
 }
 
 fn code_streams(streams: &[RawStream], so: &StreamOptions) -> Vec<(StreamEntry, Vec<u8>)> {
@@ -443,7 +517,18 @@ fn code_streams(streams: &[RawStream], so: &StreamOptions) -> Vec<(StreamEntry, 
 
 /// Encodes a whole buffer (e.g. a memory-mapped file) to `w`.
 pub fn encode_to<W: Write>(input: &[u8], w: W, opts: &EncodeOptions) -> Result<EncodeStats> {
+    encode_to_threads(input, w, opts, 1)
+}
+
+/// [`encode_to`] with up to `threads` blocks coded at once (same output).
+pub fn encode_to_threads<W: Write>(
+    input: &[u8],
+    w: W,
+    opts: &EncodeOptions,
+    threads: usize,
+) -> Result<EncodeStats> {
     let mut e = Encoder::new(w, *opts, Some(input.len() as u64))?;
+    e.set_threads(threads);
     e.push(input, true)?;
     Ok(e.finish()?.1)
 }
@@ -461,15 +546,30 @@ pub fn encode(input: &[u8], opts: &EncodeOptions) -> Result<Vec<u8>> {
 /// FORMAT.md section 6). `progress` is called with the number of input
 /// bytes consumed so far.
 pub fn encode_reader<R: Read, W: Write>(
+    r: R,
+    w: W,
+    opts: &EncodeOptions,
+    original_size: Option<u64>,
+    progress: impl FnMut(u64),
+) -> Result<EncodeStats> {
+    encode_reader_threads(r, w, opts, original_size, 1, progress)
+}
+
+/// [`encode_reader`] with up to `threads` blocks coded at once (same
+/// output); it holds `threads` times as much input.
+pub fn encode_reader_threads<R: Read, W: Write>(
     mut r: R,
     w: W,
     opts: &EncodeOptions,
     original_size: Option<u64>,
+    threads: usize,
     mut progress: impl FnMut(u64),
 ) -> Result<EncodeStats> {
     let mut e = Encoder::new(w, *opts, original_size)?;
+    e.set_threads(threads);
+    let ahead = |e: &Encoder<W>| e.lookahead() + (threads.max(1) - 1) * 2 * opts.block_size;
     // The first block needs the layer rule's probe window too.
-    let mut want = e.lookahead().max(PROBE_BYTES) + 1;
+    let mut want = ahead(&e).max(PROBE_BYTES) + 1;
     let mut buf: Vec<u8> = Vec::with_capacity(want + (64 << 10));
     let mut total = 0u64;
     let mut eof = false;
@@ -493,7 +593,7 @@ pub fn encode_reader<R: Read, W: Write>(
         }
         let used = e.push(&buf, eof)?;
         buf.drain(..used);
-        want = e.lookahead() + 1;
+        want = ahead(&e) + 1;
         progress(total);
     }
     Ok(e.finish()?.1)

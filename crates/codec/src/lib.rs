@@ -45,7 +45,8 @@ pub use decoder::{
     SalvageReport,
 };
 pub use encoder::{
-    encode, encode_reader, encode_to, EncodeOptions, EncodeStats, Encoder, ModelChoice,
+    encode, encode_reader, encode_reader_threads, encode_to, encode_to_threads, EncodeOptions,
+    EncodeStats, Encoder, ModelChoice,
 };
 pub use error::{Error, Place, Result};
 pub use info::{inspect, FileInfo};

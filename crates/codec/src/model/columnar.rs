@@ -329,6 +329,31 @@ fn parse_f64(b: &[u8]) -> f64 {
 /// One letter's residuals under each X/Y predictor variant.
 type VariantValues = [Vec<i64>; 4];
 
+/// A number of a block as the encoder holds it until the X/Y variants are
+/// chosen: its key, X hits (for a Y), context under each variant, and its
+/// residual (the same under every variant) or, for X and Y, its index in
+/// the per-variant residuals.
+#[derive(Clone, Copy)]
+struct NumEntry {
+    key: u8,
+    hits: u8,
+    ext: [u8; 4],
+    v: i64,
+}
+
+impl NumEntry {
+    /// The residual under variant `w`.
+    #[inline]
+    fn residual(&self, xy: &[[VariantValues; 2]; 2], w: usize) -> i64 {
+        let (class, li) = (self.key as usize / NL, self.key as usize % NL);
+        if li == LX || li == LY {
+            xy[li - LX][class][w][self.v as usize]
+        } else {
+            self.v
+        }
+    }
+}
+
 /// Values per stream the encoder trial-codes to choose the X/Y predictors.
 const TRIAL: usize = 16384;
 /// Runs the trial values are taken from.
@@ -860,16 +885,7 @@ impl Predictor {
             round_i64(py)
         };
         let [h0, h1] = self.hist;
-        Some([
-            0,
-            a,
-            b,
-            self.fol[1],
-            r,
-            h0[1],
-            h1[1].wrapping_neg(),
-            h1[1],
-        ])
+        Some([0, a, b, self.fol[1], r, h0[1], h1[1].wrapping_neg(), h1[1]])
     }
 
     /// XY length moved so far on this line, in mm.
@@ -1353,7 +1369,9 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
     // variant w.
     let mut line_res: Vec<(usize, [i64; 4], [u8; 4], u8)> = Vec::with_capacity(8);
     // Every number of the block in order: (key, residuals, contexts, X hits).
-    let mut all: Vec<(u8, [i64; 4], [u8; 4], u8)> = Vec::new();
+    // (16 bytes a number: X and Y residuals are in `xy_vals`, `v` is
+    // their index there.)
+    let mut all: Vec<NumEntry> = Vec::new();
     // For X (k = 0) and Y (k = 1), per class (with E, without E) and
     // variant: the residuals, to choose the variant by trial coding.
     let mut xy_vals: [[VariantValues; 2]; 2] = Default::default();
@@ -1580,13 +1598,18 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
         }
         let class = usize::from(!has_e);
         for &(li, r, ext, hits) in &line_res {
-            all.push(((class * NL + li) as u8, r, ext, hits));
-            if li == LX || li == LY {
+            let key = (class * NL + li) as u8;
+            let v = if li == LX || li == LY {
                 let t = &mut xy_vals[li - LX][class];
+                let at = t[0].len() as i64;
                 for (t, r) in t.iter_mut().zip(r) {
                     t.push(r);
                 }
-            }
+                at
+            } else {
+                r[0]
+            };
+            all.push(NumEntry { key, hits, ext, v });
         }
         put_varint(&mut line_ids, u64::from(id));
     }
@@ -1640,20 +1663,23 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
         if !all.is_empty() {
             let mut enc = RangeEncoder::with_capacity(all.len() + 16);
             let mut models = NumModels::new();
-            for &(key, r, ext, hits) in &all {
-                let w = pick(key);
-                let mut e = ext[w] as usize;
-                if key as usize % NL == LY {
-                    e += 9 * usize::from(hits >> var[0] & 1);
+            for n in &all {
+                let w = pick(n.key);
+                let mut e = n.ext[w] as usize;
+                if n.key as usize % NL == LY {
+                    e += 9 * usize::from(n.hits >> var[0] & 1);
                 }
-                models.encode(&mut enc, key as usize, e, r[w]);
+                models.encode(&mut enc, n.key as usize, e, n.residual(&xy_vals, w));
             }
             numbers = enc.finish();
         }
     } else {
-        for &(key, r, _, _) in &all {
-            let (class, li) = (key as usize / NL, key as usize % NL);
-            put_varint(&mut nums[class * 26 + li], zigzag(r[pick(key)]));
+        for n in &all {
+            let (class, li) = (n.key as usize / NL, n.key as usize % NL);
+            put_varint(
+                &mut nums[class * 26 + li],
+                zigzag(n.residual(&xy_vals, pick(n.key))),
+            );
         }
     }
     let mut table = Vec::new();
