@@ -1,6 +1,7 @@
 //! The embedded decoder's memory budget, measured with a counting global
 //! allocator: decoding a multi-MB file written with the embedded profile
-//! the way a board does (each stored block read into one fixed buffer of
+//! the way a board does (header, footer and index entries read from
+//! storage on demand, each stored block read into one fixed buffer of
 //! `Limits::EMBEDDED.max_block_stored` bytes, one `Model`, a 96-byte output
 //! buffer) never holds more than 32 KiB of heap, whatever the file's size.
 //! (One test in this file: the allocator counts the whole process.)
@@ -9,7 +10,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use gcz_stream::gcz_core::compact::{BlockReader, Model};
-use gcz_stream::gcz_core::{GczFile, Limits, RawBlock};
+use gcz_stream::gcz_core::{GczSource, Limits};
 
 struct Counting;
 static NOW: AtomicUsize = AtomicUsize::new(0);
@@ -71,24 +72,22 @@ fn board_style_decode_stays_within_32k() {
     let gcode = generated(6_000_000);
     let gcz = gcz_codec::encode(&gcode, &gcz_codec::EncodeOptions::embedded()).unwrap();
     let limits = Limits::EMBEDDED;
-    let file = GczFile::open(&gcz, limits).unwrap();
-    let mut total = 0usize;
 
     let base = NOW.load(Ordering::Relaxed);
     PEAK.store(base, Ordering::Relaxed);
-    // What the board holds: its input buffer, one model, an output buffer
-    // (on the stack here, and not counted: the "line buffer").
+    // What the board holds: the file on "storage" (read piecewise through
+    // `ReadAt`, not counted: it is the SD card), its input buffer, one
+    // model, an output buffer (on the stack here, and not counted: the
+    // "line buffer").
+    let mut file = GczSource::open(&gcz[..], limits).unwrap();
     let mut input = vec![0u8; limits.max_block_stored as usize];
     let mut model = Model::new();
     let mut out = [0u8; 96];
+    let mut total = 0usize;
+    // Seek by the index too (binary search over on-demand entry reads).
+    assert_eq!(file.block_for_offset(0).unwrap(), Some(0));
     for i in 0..file.block_count() {
-        let e = file.entry(i).unwrap();
-        let n = file.stored_size(i).unwrap() as usize;
-        assert!(n <= input.len(), "block {i}: {n} stored bytes");
-        // "read(fd, input, n)": copy the stored block into the buffer.
-        let at = e.block_offset as usize;
-        input[..n].copy_from_slice(&gcz[at..at + n]);
-        let b = RawBlock::parse(&input[..n], i as u64, e.block_offset, &limits).unwrap();
+        let b = file.read_block(i, &mut input).unwrap();
         let mut r = BlockReader::open(&mut model, &b.header, b.payload, b.place).unwrap();
         loop {
             let k = r.read(&mut out).unwrap();

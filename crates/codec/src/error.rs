@@ -100,6 +100,9 @@ impl From<gcz_core::Error> for Error {
                 what: e.to_string(),
             },
             C::ContentChecksum => Error::ContentChecksum,
+            C::Read { place } => Error::Io(std::io::Error::other(format!(
+                "cannot read {place} from storage"
+            ))),
         }
     }
 }

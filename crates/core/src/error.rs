@@ -63,6 +63,9 @@ pub enum Error {
     /// (the core decodes model 0 with stored streams and model 3).
     #[error("{place} needs a full decoder: model {model}, stream coding {coding}")]
     Unsupported { place: Place, model: u8, coding: u8 },
+    /// The storage could not be read (a [`crate::source::ReadAt`] error).
+    #[error("cannot read {place} from storage")]
+    Read { place: Place },
     /// The decoded content does not match the checksum of the original stored in the footer.
     #[error("decoded content does not match the checksum of the original file")]
     ContentChecksum,
@@ -76,7 +79,8 @@ impl Error {
             | Error::Checksum { place, .. }
             | Error::Corrupt { place, .. }
             | Error::Limit { place, .. }
-            | Error::Unsupported { place, .. } => match place {
+            | Error::Unsupported { place, .. }
+            | Error::Read { place } => match place {
                 Place::Block { n, .. } => Some(*n),
                 _ => None,
             },

@@ -7,9 +7,10 @@ use xxhash_rust::xxh3::Xxh3;
 
 use crate::compact::{BlockReader, Model};
 use crate::container::{
-    BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_LAYER_START, BLOCK_MAGIC, FOOTER_LEN,
-    HEADER_LEN, INDEX_ENTRY_LEN, INDEX_MAGIC, SIZE_UNKNOWN,
+    BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_MAGIC, FOOTER_LEN, HEADER_LEN,
+    INDEX_ENTRY_LEN, INDEX_MAGIC, SIZE_UNKNOWN,
 };
+use crate::source::{find_layer, find_line, find_offset};
 use crate::{Error, Limits, Place, Result};
 
 /// A checked view of a whole `.gcz` in memory.
@@ -106,65 +107,33 @@ impl<'a> GczFile<'a> {
         Some(IndexEntry::parse_bytes(&a))
     }
 
-    /// The last block whose first value of `key` is `<= target` (binary
-    /// search; `key` must be non-decreasing over the blocks).
-    fn last_at_or_before(&self, target: u64, key: impl Fn(&IndexEntry) -> u64) -> Option<usize> {
-        let (mut lo, mut hi) = (0usize, self.block_count());
-        while lo < hi {
-            let mid = lo + (hi - lo) / 2;
-            match self.entry(mid) {
-                Some(e) if key(&e) <= target => lo = mid + 1,
-                _ => hi = mid,
-            }
-        }
-        lo.checked_sub(1)
+    fn entry_or(&self, i: usize) -> Result<IndexEntry> {
+        self.entry(i)
+            .ok_or(Error::corrupt(Place::Footer, "no such block"))
     }
 
     /// The block holding byte `offset` of the decoded G-code.
     pub fn block_for_offset(&self, offset: u64) -> Option<usize> {
-        if offset >= self.footer.original_size {
-            return None;
-        }
-        self.last_at_or_before(offset, |e| e.decoded_offset)
+        let n = self.block_count();
+        find_offset(n, self.footer.original_size, offset, |i| self.entry_or(i))
+            .ok()
+            .flatten()
     }
 
-    /// The block holding the first byte of line `line` (0-based).
+    /// The block holding the start of line `line` (0-based).
     pub fn block_for_line(&self, line: u64) -> Option<usize> {
-        let i = self.last_at_or_before(line, |e| e.first_line)?;
-        // A block may start inside the line before (MID_LINE) or hold no
-        // line end: step back to the block whose range has the line start.
-        let mut j = i;
-        while j > 0
-            && self
-                .entry(j)
-                .is_some_and(|e| e.first_line == line && e.flags & 2 != 0)
-        {
-            j -= 1;
-        }
-        Some(j)
+        find_line(self.block_count(), line, |i| self.entry_or(i))
+            .ok()
+            .flatten()
     }
 
     /// The block in which layer `layer` begins (FORMAT.md section 6): the
     /// block with `first_layer == layer` and `LAYER_START`, else the last
     /// block with a lower `first_layer`.
     pub fn block_for_layer(&self, layer: u64) -> Option<usize> {
-        if layer == 0 {
-            return (self.block_count() > 0).then_some(0);
-        }
-        let i = self.last_at_or_before(layer, |e| u64::from(e.first_layer))?;
-        let e = self.entry(i)?;
-        if u64::from(e.first_layer) == layer {
-            // The first block of that layer number.
-            let first = self
-                .last_at_or_before(layer.wrapping_sub(1), |e| u64::from(e.first_layer))
-                .map_or(0, |k| k + 1);
-            let f = self.entry(first)?;
-            if f.flags & BLOCK_LAYER_START != 0 {
-                return Some(first);
-            }
-            return first.checked_sub(1).or(Some(first));
-        }
-        Some(i)
+        find_layer(self.block_count(), layer, |i| self.entry_or(i))
+            .ok()
+            .flatten()
     }
 
     /// Reads and checks block `i` (magic, header, CRC32, number), without
@@ -337,7 +306,7 @@ impl<'a, 'm> FileReader<'a, 'm> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::container::{frame_block, index_bytes, StreamEntry, VERSION};
+    use crate::container::{frame_block, index_bytes, StreamEntry, BLOCK_LAYER_START, VERSION};
     use alloc::vec;
     use alloc::vec::Vec;
 
@@ -431,6 +400,29 @@ mod tests {
         let io = f.footer.index_offset as usize;
         bad[io + 9] ^= 1;
         assert!(matches!(read_from(&bad, 0), Err(Error::Checksum { .. })));
+        // The same through storage reads (GczSource) into a small buffer.
+        let g = file(&[b"a\nbb\n", b"ccc\n", b"d"]);
+        let mut src = crate::GczSource::open(&g[..], Limits::EMBEDDED).unwrap();
+        assert_eq!(src.block_count(), 3);
+        assert_eq!(src.block_for_line(2).unwrap(), Some(1));
+        assert_eq!(src.block_for_layer(2).unwrap(), Some(2));
+        assert_eq!(src.block_for_offset(10).unwrap(), None);
+        let mut buf = [0u8; 200];
+        let b = src.read_block(1, &mut buf).unwrap();
+        assert_eq!(b.payload, b"ccc\n");
+        let mut tiny = [0u8; 20];
+        let e = src.read_block(1, &mut tiny).unwrap_err();
+        assert!(
+            matches!(e, Error::Limit { .. }) && e.block() == Some(1),
+            "{e}"
+        );
+        assert!(crate::GczSource::open(&g[..g.len() - 3], Limits::EMBEDDED).is_err());
+        let mut bad = g.clone();
+        bad[io + 9] ^= 1;
+        assert!(matches!(
+            crate::GczSource::open(&bad[..], Limits::EMBEDDED),
+            Err(Error::Checksum { .. })
+        ));
         // A block larger than the embedded input buffer is a limit error.
         let big = vec![b'x'; 20_000];
         let g = file(&[&big]);

@@ -58,7 +58,9 @@ pub mod container;
 mod error;
 pub mod file;
 mod limits;
+pub mod source;
 
 pub use error::{Error, Place, Result};
 pub use file::{FileReader, GczFile, RawBlock};
 pub use limits::Limits;
+pub use source::{GczSource, ReadAt};

@@ -1,5 +1,7 @@
 //! Measures the embedded profile's decoder (gcz-core, `no_std` code) the
-//! way a board runs it: each stored block read into one buffer of
+//! way a board runs it: the file read piecewise through `gcz_core::ReadAt`
+//! (`GczSource`: header, footer, index entries on demand), each stored
+//! block read into one buffer of
 //! `Limits::EMBEDDED.max_block_stored` bytes, one `Model`, a small output
 //! buffer. Prints the peak heap (counting global allocator), decode speed
 //! and the largest stored block.
@@ -14,7 +16,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use gcz_core::compact::{BlockReader, Model};
-use gcz_core::{GczFile, Limits, RawBlock};
+use gcz_core::{GczSource, Limits};
 
 struct Counting;
 static NOW: AtomicUsize = AtomicUsize::new(0);
@@ -48,28 +50,27 @@ fn main() {
     let repeat: usize = args.next().map_or(1, |s| s.parse().expect("REPEAT"));
     let gcz = std::fs::read(&path).expect("read");
     let limits = Limits::EMBEDDED;
-    let file = GczFile::open(&gcz, limits).expect("open");
     let mut best = f64::INFINITY;
     let mut peak = 0;
     let (mut bytes, mut lines, mut max_stored, mut compact) = (0u64, 0u64, 0usize, 0usize);
+    let (mut blocks, mut total) = (0usize, 0u64);
     for _ in 0..repeat {
         bytes = 0;
         lines = 0;
         let base = NOW.load(Ordering::Relaxed);
         PEAK.store(base, Ordering::Relaxed);
         let t = Instant::now();
+        let mut file = GczSource::open(&gcz[..], limits).expect("open");
         let mut input = vec![0u8; limits.max_block_stored as usize];
         let mut model = Model::new();
         let mut out = vec![0u8; obuf];
         let out_heap = obuf;
-        for i in 0..file.block_count() {
-            let e = file.entry(i).expect("entry");
-            let n = file.stored_size(i).expect("size") as usize;
-            max_stored = max_stored.max(n);
-            let at = e.block_offset as usize;
-            input[..n].copy_from_slice(&gcz[at..at + n]);
-            let b = RawBlock::parse(&input[..n], i as u64, e.block_offset, &limits)
+        blocks = file.block_count();
+        for i in 0..blocks {
+            let b = file
+                .read_block(i, &mut input)
                 .unwrap_or_else(|e| panic!("{e}"));
+            max_stored = max_stored.max(b.stored_size as usize);
             compact += usize::from(b.header.model == 3);
             let mut r = BlockReader::open(&mut model, &b.header, b.payload, b.place)
                 .unwrap_or_else(|e| panic!("{e}"));
@@ -82,14 +83,15 @@ fn main() {
                 bytes += k as u64;
             }
         }
+        total = file.footer.original_size;
         let secs = t.elapsed().as_secs_f64();
         best = best.min(secs);
         peak = PEAK.load(Ordering::Relaxed) - base - out_heap;
     }
-    assert_eq!(bytes, file.footer.original_size);
+    assert_eq!(bytes, total);
     println!(
         "{path}: {bytes} bytes, {lines} lines, {} blocks ({} model 3), largest stored block {max_stored} B",
-        file.block_count(),
+        blocks,
         compact / repeat
     );
     println!(
