@@ -606,9 +606,10 @@ impl Model {
             }
             Y => CTX_Y,
             E => {
-                let dx = self.st.pos[0].wrapping_sub(self.st.start[0]) as i128;
-                let dy = self.st.pos[1].wrapping_sub(self.st.start[1]) as i128;
-                len = ((dx * dx + dy * dy) as u128).isqrt() as u64;
+                // |dx|, |dy| <= 2^63, so the sum of squares fits in u128.
+                let dx = u128::from(self.st.pos[0].wrapping_sub(self.st.start[0]).unsigned_abs());
+                let dy = u128::from(self.st.pos[1].wrapping_sub(self.st.start[1]).unsigned_abs());
+                len = (dx * dx + dy * dy).isqrt() as u64;
                 slot =
                     ((self.st.prev[F] as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 60) as usize;
                 let (rde, rlen) = self.st.rate[slot];
@@ -1115,6 +1116,38 @@ mod tests {
         assert_eq!(slope(5, [0, 7]), 0);
         assert_eq!(slope(i64::MAX, [1, i64::MAX]), i64::MAX); // clamped
         assert_eq!(slope(i64::MIN, [1, i64::MAX]), i64::MIN);
+    }
+
+    #[test]
+    fn extreme_moves_do_not_overflow() {
+        // X and Y moves of 2^63 units: the E rate's length stays in range.
+        let f = Format::default();
+        let items = [
+            It::Sym(SYM_FIELD + 23),
+            It::Num(23, i64::MIN, f),
+            It::Sym(SYM_FIELD + 24),
+            It::Num(24, i64::MIN, f),
+            It::Sym(SYM_FIELD + 4),
+            It::Num(4, i64::MAX, f),
+            It::Sym(SYM_LF),
+            It::Sym(SYM_FIELD + 23),
+            It::Num(23, i64::MAX, f),
+            It::Sym(SYM_FIELD + 24),
+            It::Num(24, 7, f),
+            It::Sym(SYM_FIELD + 4),
+            It::Num(4, i64::MIN, f),
+            It::Sym(SYM_LF),
+        ];
+        let s = code(&items);
+        let want = alloc::format!(
+            "X{}Y{}E{}\nX{}Y7E{}\n",
+            i64::MIN,
+            i64::MIN,
+            i64::MAX,
+            i64::MAX,
+            i64::MIN
+        );
+        assert_eq!(read_all(&s, want.len() as u64, 5).unwrap(), want.as_bytes());
     }
 
     /// Codes `items` with the model and decodes them back through
