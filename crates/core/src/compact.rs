@@ -879,8 +879,21 @@ impl<'a, 'm> BlockReader<'a, 'm> {
     /// reported once the whole block has been checked (stream consumed
     /// exactly, xxh3); an error names the block.
     pub fn read(&mut self, out: &mut [u8]) -> Result<usize> {
+        self.read_upto(out, false)
+    }
+
+    /// Like [`read`](Self::read), but stops after the first `\n`: returns
+    /// the bytes written and whether they end a line. A line longer than
+    /// `line` comes in several pieces (`false`, then the rest); `(0, _)` is
+    /// the end of the block. For firmware that hands lines to its parser.
+    pub fn read_line(&mut self, line: &mut [u8]) -> Result<(usize, bool)> {
+        let n = self.read_upto(line, true)?;
+        Ok((n, n > 0 && line[n - 1] == b'\n'))
+    }
+
+    fn read_upto(&mut self, out: &mut [u8], line: bool) -> Result<usize> {
         let mut w = 0;
-        let r = self.fill(out, &mut w);
+        let r = self.fill(out, &mut w, line);
         if self.xxh3.is_some() {
             self.hasher.update(&out[..w]);
         }
@@ -917,26 +930,45 @@ impl<'a, 'm> BlockReader<'a, 'm> {
     }
 
     #[inline]
-    fn fill(&mut self, out: &mut [u8], w: &mut usize) -> Result<()> {
+    fn fill(&mut self, out: &mut [u8], w: &mut usize, line: bool) -> Result<()> {
         while *w < out.len() {
             if self.pend_at < self.pend_len {
                 let p = &self.pend[self.pend_at as usize..self.pend_len as usize];
-                let n = p.len().min(out.len() - *w);
+                let mut n = p.len().min(out.len() - *w);
+                if line {
+                    if let Some(i) = p[..n].iter().position(|&b| b == b'\n') {
+                        n = i + 1;
+                    }
+                }
                 out[*w..*w + n].copy_from_slice(&p[..n]);
                 *w += n;
                 self.pend_at += n as u8;
+                if line && out[*w - 1] == b'\n' {
+                    break;
+                }
                 continue;
             }
             match self.mode {
                 Mode::Done => break,
                 Mode::Raw => {
-                    let n = (self.raw.len() - self.raw_at).min(out.len() - *w);
+                    let rest = &self.raw[self.raw_at..];
+                    let mut n = rest.len().min(out.len() - *w);
                     if n == 0 {
                         break;
                     }
-                    out[*w..*w + n].copy_from_slice(&self.raw[self.raw_at..self.raw_at + n]);
+                    let mut nl = false;
+                    if line {
+                        if let Some(i) = rest[..n].iter().position(|&b| b == b'\n') {
+                            n = i + 1;
+                            nl = true;
+                        }
+                    }
+                    out[*w..*w + n].copy_from_slice(&rest[..n]);
                     self.raw_at += n;
                     *w += n;
+                    if nl {
+                        break;
+                    }
                 }
                 Mode::Text | Mode::TextFirst => {
                     let b = self.model.text_byte(&mut self.dec, 0);
@@ -1226,6 +1258,41 @@ mod tests {
         assert_eq!(read_all(&code(&[]), 0, 3).unwrap(), b"");
         // End of block before its size.
         assert!(read_all(&code(&[It::Sym(SYM_END)]), 3, 3).is_err());
+    }
+
+    #[test]
+    fn read_line_stops_after_each_newline() {
+        let f1 = fmt(1, false, false);
+        let mut items = alloc::vec::Vec::new();
+        for _ in 0..3 {
+            items.extend([
+                It::Sym(SYM_FIELD + 6),
+                It::Num(6, 1, Format::default()),
+                It::Sym(SYM_FIELD_SP + 23),
+                It::Num(23, 105, f1),
+                It::Sym(SYM_CRLF),
+            ]);
+        }
+        let s = code(&items);
+        let mut m = Model::new();
+        let mut r = BlockReader::new(&mut m, &s, 30, None, P).unwrap();
+        let mut got = alloc::vec::Vec::new();
+        let mut buf = [0u8; 6];
+        loop {
+            let (n, end) = r.read_line(&mut buf).unwrap();
+            if n == 0 {
+                break;
+            }
+            got.push((String::from_utf8(buf[..n].to_vec()).unwrap(), end));
+        }
+        let want = [("G1 X10", false), (".5\r\n", true)];
+        let want: alloc::vec::Vec<(String, bool)> = want
+            .iter()
+            .cycle()
+            .take(6)
+            .map(|&(a, b)| (String::from(a), b))
+            .collect();
+        assert_eq!(got, want);
     }
 
     #[test]
