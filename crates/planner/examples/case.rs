@@ -16,10 +16,16 @@ fn main() {
     let mut runs = 5usize;
     let mut stats = false;
     let mut prof = 0usize;
+    let mut pair = 0usize;
     let mut filters: Vec<String> = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
-        if a == "--prof" {
+        if a == "--pair" {
+            pair = args
+                .next()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(usize::MAX);
+        } else if a == "--prof" {
             prof = args.next().and_then(|s| s.parse().ok()).unwrap_or(100);
         } else if a == "--stats" {
             stats = true;
@@ -56,6 +62,68 @@ fn main() {
                         .update(&graphs[k - 1], &walks[k - 1], &graphs[k], s)
                         .expect("update"),
                 );
+            }
+            if pair == usize::MAX {
+                // every pair of layers, each `prof` times in a row (warm)
+                let (mut tp, mut tm) = (0.0, 0.0);
+                for k in 1..graphs.len() {
+                    let s = graphs[k - 1].position(walks[k - 1].last().expect("walk"));
+                    let t = gcz_traverse::thread_cpu_seconds();
+                    for _ in 0..prof {
+                        std::hint::black_box(
+                            Proposed
+                                .update(&graphs[k - 1], &walks[k - 1], &graphs[k], s)
+                                .expect("update"),
+                        );
+                    }
+                    tp += gcz_traverse::thread_cpu_seconds() - t;
+                    let t = gcz_traverse::thread_cpu_seconds();
+                    for _ in 0..prof {
+                        std::hint::black_box(
+                            gcz_traverse::modified_hierholzer::ModifiedHierholzer
+                                .plan(&graphs[k], s)
+                                .expect("plan"),
+                        );
+                    }
+                    tm += gcz_traverse::thread_cpu_seconds() - t;
+                }
+                println!(
+                    "{name}: all layers warm: updates {:.2} ms, MH {:.2} ms per run, ratio {:.2}",
+                    tp * 1e3 / prof as f64,
+                    tm * 1e3 / prof as f64,
+                    tp / tm
+                );
+                continue;
+            }
+            if pair > 0 && pair < graphs.len() {
+                // one pair of layers over and over (warm caches)
+                let k = pair;
+                let s = graphs[k - 1].position(walks[k - 1].last().expect("walk"));
+                let t = gcz_traverse::thread_cpu_seconds();
+                for _ in 0..prof {
+                    std::hint::black_box(
+                        Proposed
+                            .update(&graphs[k - 1], &walks[k - 1], &graphs[k], s)
+                            .expect("update"),
+                    );
+                }
+                let tp = gcz_traverse::thread_cpu_seconds() - t;
+                let t = gcz_traverse::thread_cpu_seconds();
+                for _ in 0..prof {
+                    std::hint::black_box(
+                        gcz_traverse::modified_hierholzer::ModifiedHierholzer
+                            .plan(&graphs[k], s)
+                            .expect("plan"),
+                    );
+                }
+                let tm = gcz_traverse::thread_cpu_seconds() - t;
+                println!(
+                    "{name}: layer {k} ({} nodes): update {:.2} us, MH {:.2} us (MH on a fresh copy of the graph each time would also compute its components)",
+                    graphs[k].node_count(),
+                    tp * 1e6 / prof as f64,
+                    tm * 1e6 / prof as f64
+                );
+                continue;
             }
             let t = gcz_traverse::thread_cpu_seconds();
             for _ in 0..prof {

@@ -93,6 +93,82 @@ fn id_at(steps: &[Step], q: u32) -> NodeId {
     }
 }
 
+/// One step of a branchless merge: both keys are written, the one missing
+/// on the other side is kept (`ng <= i`, `nn <= j`: in bounds).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn merge_step(
+    p: &[u64],
+    n: &[u64],
+    g: &mut [u64],
+    w: &mut [u64],
+    i: &mut usize,
+    j: &mut usize,
+    ng: &mut usize,
+    nn: &mut usize,
+) {
+    let (x, y) = (p[*i], n[*j]);
+    g[*ng] = x;
+    w[*nn] = y;
+    *ng += usize::from(x < y);
+    *nn += usize::from(y < x);
+    *i += usize::from(x <= y);
+    *j += usize::from(y <= x);
+}
+
+/// The keys only `pk` has to `gone[..ng]` and those only `nk` has to
+/// `new[..nn]` (both sorted, no key twice); returns `(ng, nn)`. `gone` and
+/// `new` need room for `pk.len() + 1` and `nk.len() + 1` keys (every slot
+/// is written before it is read: no clearing). Each step of a merge waits
+/// for the loads the previous one chose, so the two halves (split at
+/// `pk`'s middle key) are merged side by side.
+fn merge_diff(pk: &[u64], nk: &[u64], gone: &mut [u64], new: &mut [u64]) -> (usize, usize) {
+    let ha = pk.len() / 2;
+    let (pa, pb) = pk.split_at(ha);
+    let hb = pb
+        .first()
+        .map_or(nk.len(), |&p| nk.partition_point(|&k| k < p));
+    let (na, nb) = nk.split_at(hb);
+    let (g1, n1, g2, n2);
+    {
+        let (ga, gb) = gone[..=pk.len()].split_at_mut(ha);
+        let (wa, wb) = new[..=nk.len()].split_at_mut(hb);
+        let (mut i1, mut j1, mut a1, mut b1) = (0, 0, 0, 0);
+        let (mut i2, mut j2, mut a2, mut b2) = (0, 0, 0, 0);
+        while i1 < pa.len() && j1 < na.len() && i2 < pb.len() && j2 < nb.len() {
+            merge_step(pa, na, ga, wa, &mut i1, &mut j1, &mut a1, &mut b1);
+            merge_step(pb, nb, gb, wb, &mut i2, &mut j2, &mut a2, &mut b2);
+        }
+        while i1 < pa.len() && j1 < na.len() {
+            merge_step(pa, na, ga, wa, &mut i1, &mut j1, &mut a1, &mut b1);
+        }
+        while i2 < pb.len() && j2 < nb.len() {
+            merge_step(pb, nb, gb, wb, &mut i2, &mut j2, &mut a2, &mut b2);
+        }
+        // the tails: one side has no key left
+        for (&x, slot) in pa[i1..].iter().zip(&mut ga[a1..]) {
+            *slot = x;
+        }
+        a1 += pa.len() - i1;
+        for (&y, slot) in na[j1..].iter().zip(&mut wa[b1..]) {
+            *slot = y;
+        }
+        b1 += na.len() - j1;
+        for (&x, slot) in pb[i2..].iter().zip(&mut gb[a2..]) {
+            *slot = x;
+        }
+        a2 += pb.len() - i2;
+        for (&y, slot) in nb[j2..].iter().zip(&mut wb[b2..]) {
+            *slot = y;
+        }
+        b2 += nb.len() - j2;
+        (g1, n1, g2, n2) = (a1, b1, a2, b2);
+    }
+    gone.copy_within(ha..ha + g2, g1);
+    new.copy_within(hb..hb + n2, n1);
+    (g1 + g2, n1 + n2)
+}
+
 /// Buffers of an update, kept per thread between calls (an update of a
 /// small change should not pay for allocating them).
 #[derive(Default)]
@@ -195,30 +271,17 @@ impl<'a> Splice<'a> {
         if new.len() <= nk.len() {
             new.resize(nk.len() + 1, 0);
         }
-        let (mut i, mut j, mut ng, mut nn) = (0, 0, 0, 0);
-        {
-            let (gone, new) = (&mut gone[..=pk.len()], &mut new[..=nk.len()]);
-            while i < pk.len() && j < nk.len() {
-                let (x, y) = (pk[i], nk[j]);
-                // ng <= i and nn <= j: in bounds
-                gone[ng] = x;
-                new[nn] = y;
-                ng += usize::from(x < y);
-                nn += usize::from(y < x);
-                i += usize::from(x <= y);
-                j += usize::from(y <= x);
-            }
-        }
+        let (ng, nn) = merge_diff(pk, nk, &mut gone, &mut new);
         let half = self.g.node_count() / 2;
         let mut removed = 0;
-        for &x in gone[..ng].iter().chain(&pk[i..]) {
+        for &x in &gone[..ng] {
             self.removed_edge(x);
             removed += 1;
             if self.b.node.len() > half {
                 break;
             }
         }
-        for &y in new[..nn].iter().chain(&nk[j..]) {
+        for &y in &new[..nn] {
             if self.b.node.len() > half {
                 // the layer will be planned afresh: the rest does not matter
                 break;
@@ -1549,6 +1612,26 @@ mod tests {
         for w in p.walk.steps.windows(3) {
             assert_ne!(w[0], w[2]);
         }
+    }
+
+    #[test]
+    fn merge_diff_is_the_set_difference() {
+        use proptest::prelude::*;
+        let mut runner = proptest::test_runner::TestRunner::default();
+        let keys = proptest::collection::btree_set(0u64..200, 0..60);
+        runner
+            .run(&(keys.clone(), keys), |(a, b)| {
+                let (pk, nk): (Vec<u64>, Vec<u64>) =
+                    (a.iter().copied().collect(), b.iter().copied().collect());
+                let (mut gone, mut new) = (vec![7; pk.len() + 1], vec![7; nk.len() + 1]);
+                let (ng, nn) = super::merge_diff(&pk, &nk, &mut gone, &mut new);
+                let want_gone: Vec<u64> = a.difference(&b).copied().collect();
+                let want_new: Vec<u64> = b.difference(&a).copied().collect();
+                prop_assert_eq!(&gone[..ng], &want_gone[..]);
+                prop_assert_eq!(&new[..nn], &want_new[..]);
+                Ok(())
+            })
+            .unwrap();
     }
 
     #[test]
