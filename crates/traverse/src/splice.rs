@@ -776,40 +776,26 @@ impl<'a> Splice<'a> {
                 node2.push(v);
                 b.chain_of.push(NIL);
             };
-            if g.deg(v) != 2 || !(link(g.nbrs(v)[0].0) || link(g.nbrs(v)[1].0)) {
+            if g.deg(v) != 2 {
                 single(b, &mut node2, v);
                 continue;
             }
-            // to one end: from v away from its second neighbour
-            let (mut p, mut c) = (g.nbrs(v)[1].0, v);
-            let mut cycle = false;
-            for _ in 0..m {
-                let x = other(c, p);
-                if !link(x) {
-                    break;
+            let nb = g.nbrs(v);
+            let (c, outer0) = match (link(nb[0].0), link(nb[1].0)) {
+                (false, false) => {
+                    single(b, &mut node2, v);
+                    continue;
                 }
-                if x == v {
-                    cycle = true;
-                    break;
-                }
-                (p, c) = (c, x);
-            }
-            if cycle {
-                // an island of such nodes only: no end to keep darts at
-                let mut c = v;
-                let mut p = g.nbrs(v)[1].0;
-                for _ in 0..m {
-                    single(b, &mut node2, c);
-                    (p, c) = (c, other(c, p));
-                    if c == v {
-                        break;
-                    }
-                }
-                continue;
-            }
+                // inside a chain: taken from one of its ends (or, on a
+                // cycle of such nodes, after this loop)
+                (true, true) => continue,
+                // an end: towards its neighbour in the chain
+                (true, false) => (v, nb[1].0),
+                (false, true) => (v, nb[0].0),
+            };
             // from that end to the other, collecting
             let first = b.chain_nodes.len();
-            let outer0 = other(c, p);
+            let mut c = c;
             let mut prev = outer0;
             let mut outer1 = outer0;
             for _ in 0..m {
@@ -839,6 +825,16 @@ impl<'a> Splice<'a> {
             }
             merged += b.chain_nodes.len() - first;
             b.chain_start.push(b.chain_nodes.len() as u32);
+        }
+        // the nodes left are on islands that are cycles of such nodes: no
+        // end to keep darts at, so they stay single nodes
+        for s in 0..m {
+            if b.remap[s] == NIL {
+                let v = b.node[s];
+                b.remap[s] = node2.len() as u32;
+                node2.push(v);
+                b.chain_of.push(NIL);
+            }
         }
         if merged == 0 {
             b.node2 = node2;
