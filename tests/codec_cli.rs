@@ -297,3 +297,31 @@ fn threads_give_the_same_file() {
     let back = pipe(&["decode", "-"], &b.stdout);
     assert!(back.stdout == sample());
 }
+
+#[test]
+fn threaded_decode() {
+    let d = tempfile::tempdir().unwrap();
+    let src = d.path().join("part.gcode");
+    std::fs::write(&src, sample()).unwrap();
+    let z = d.path().join("part.gcz");
+    assert!(gcz()
+        .args(["encode", "--block-size", "2K"])
+        .arg(&src)
+        .arg("-o")
+        .arg(&z)
+        .status()
+        .unwrap()
+        .success());
+    for t in ["1", "4"] {
+        let o = d.path().join(format!("out{t}"));
+        let st = gcz()
+            .args(["decode", "-T", t])
+            .arg(&z)
+            .arg("-o")
+            .arg(&o)
+            .status()
+            .unwrap();
+        assert!(st.success());
+        assert!(std::fs::read(&o).unwrap() == sample(), "-T {t}");
+    }
+}

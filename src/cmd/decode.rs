@@ -27,6 +27,10 @@ pub struct Args {
     /// No progress bar.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Threads decoding blocks (default: 2, or 1 on one CPU; each adds
+    /// about two blocks of memory). The output does not depend on it.
+    #[arg(short = 'T', long)]
+    pub threads: Option<usize>,
 }
 
 fn default_output(input: &Path) -> CliResult<PathBuf> {
@@ -74,7 +78,11 @@ pub fn run(a: Args) -> CliResult {
     };
     let mut out = AtomicOutput::create_with_permissions(&output, a.force, perms)?;
     let mut bar = Progress::new(&a.input.display().to_string(), size, a.quiet);
-    let res = gcz_codec::decode_to(reader, &mut out, &Limits::DEFAULT, |n| bar.update(n));
+    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = a.threads.unwrap_or(cpus.min(2)).max(1);
+    let res = gcz_codec::decode_to_threads(reader, &mut out, &Limits::DEFAULT, threads, |n| {
+        bar.update(n)
+    });
     bar.finish();
     res.map_err(|e| match e {
         gcz_codec::Error::Io(e) if e.kind() != io::ErrorKind::UnexpectedEof => CliError::other(

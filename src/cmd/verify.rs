@@ -29,7 +29,9 @@ fn verify_one(p: &Path, quiet: bool) -> CliResult {
                 .map_err(|e| CliError::other(format!("cannot open {}: {e}", p.display())))?,
         ))
     };
-    let st = gcz_codec::decode_to(r, io::sink(), &Limits::DEFAULT, |_| {})
+    // Two threads, as `gcz decode` by default.
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(2));
+    let st = gcz_codec::decode_to_threads(r, io::sink(), &Limits::DEFAULT, threads, |_| {})
         .map_err(|e| codec_error(p, e))?;
     if !quiet {
         println!(

@@ -147,6 +147,17 @@ pub struct Reader<R: Read> {
     decoded: u64,
     lines: u64,
     footer: Option<Footer>,
+    /// The caller hashes the decoded content itself (blocks decoded out of
+    /// this reader): the footer's content xxh3 is not checked here.
+    defer_content: bool,
+}
+
+/// A block read and checked (CRC, number, position) but not decoded.
+struct RawBlock {
+    header: BlockHeader,
+    payload: Vec<u8>,
+    offset: u64,
+    stored: u64,
 }
 
 impl<R: Read> Reader<R> {
@@ -173,6 +184,7 @@ impl<R: Read> Reader<R> {
             decoded: 0,
             lines: 0,
             footer: None,
+            defer_content: false,
         })
     }
 
@@ -194,6 +206,26 @@ impl<R: Read> Reader<R> {
     /// Decodes the next block; `Ok(None)` after the last one, once the index,
     /// footer and whole-content checksum have been checked.
     pub fn next_block(&mut self) -> Result<Option<Block>> {
+        let Some(raw) = self.next_raw()? else {
+            return Ok(None);
+        };
+        let place = Place::Block {
+            n: raw.header.n,
+            offset: raw.offset,
+        };
+        let data = decode_payload(&raw.header, &raw.payload, place, &self.limits)?;
+        self.hasher.update(&data);
+        Ok(Some(Block {
+            header: raw.header,
+            offset: raw.offset,
+            stored_size: raw.stored,
+            data,
+        }))
+    }
+
+    /// Reads the next block without decoding it; `Ok(None)` after the last
+    /// one, once the index and footer have been checked.
+    fn next_raw(&mut self) -> Result<Option<RawBlock>> {
         if self.footer.is_some() {
             return Ok(None);
         }
@@ -218,16 +250,14 @@ impl<R: Read> Reader<R> {
                 "block position does not follow the previous block",
             ));
         }
-        let data = decode_payload(&h, &payload, place, &self.limits)?;
-        self.hasher.update(&data);
-        self.decoded += data.len() as u64;
+        self.decoded += h.decoded_size;
         self.lines += h.lines;
         self.seen.push(h.index_entry(self.pos));
-        let b = Block {
+        let b = RawBlock {
             header: h,
+            payload,
             offset: self.pos,
-            stored_size: stored,
-            data,
+            stored,
         };
         self.pos += stored;
         Ok(Some(b))
@@ -284,7 +314,7 @@ impl<R: Read> Reader<R> {
                 ),
             ));
         }
-        if f.content_xxh3 != self.hasher.digest() {
+        if !self.defer_content && f.content_xxh3 != self.hasher.digest() {
             return Err(Error::ContentChecksum);
         }
         self.pos += FOOTER_LEN as u64;
@@ -329,6 +359,83 @@ pub fn decode_to<R: Read, W: Write>(
         st.original_size += b.data.len() as u64;
         st.blocks += 1;
         progress(rd.position());
+    }
+    w.flush()?;
+    Ok(st)
+}
+
+/// [`decode_to`] with up to `threads` blocks decoded at once: one thread
+/// reads and checks the blocks in order, the others decode them, and they
+/// are written in order (the same output and the same checks; memory about
+/// `threads` blocks).
+pub fn decode_to_threads<R: Read, W: Write>(
+    r: R,
+    mut w: W,
+    limits: &Limits,
+    threads: usize,
+    mut progress: impl FnMut(u64),
+) -> Result<DecodeStats> {
+    if threads <= 1 {
+        return decode_to(r, w, limits, progress);
+    }
+    let mut rd = Reader::new(r, *limits)?;
+    rd.defer_content = true;
+    let mut hasher = Xxh3::new();
+    let mut st = DecodeStats::default();
+    loop {
+        let mut batch = Vec::with_capacity(threads);
+        // A block that cannot be read is reported after the blocks before
+        // it, as the sequential decoder would.
+        let mut read_err = None;
+        while batch.len() < threads {
+            match rd.next_raw() {
+                Ok(Some(b)) => batch.push(b),
+                Ok(None) => break,
+                Err(e) => {
+                    read_err = Some(e);
+                    break;
+                }
+            }
+        }
+        if batch.is_empty() {
+            match read_err {
+                Some(e) => return Err(e),
+                None => break,
+            }
+        }
+        let decoded: Vec<Result<Vec<u8>>> = std::thread::scope(|s| {
+            let workers: Vec<_> = batch
+                .iter()
+                .map(|b| {
+                    s.spawn(move || {
+                        let place = Place::Block {
+                            n: b.header.n,
+                            offset: b.offset,
+                        };
+                        decode_payload(&b.header, &b.payload, place, limits)
+                    })
+                })
+                .collect();
+            workers
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .collect()
+        });
+        for data in decoded {
+            let data = data?;
+            hasher.update(&data);
+            w.write_all(&data)?;
+            st.original_size += data.len() as u64;
+            st.blocks += 1;
+        }
+        progress(rd.position());
+        if let Some(e) = read_err {
+            return Err(e);
+        }
+    }
+    match rd.footer() {
+        Some(f) if f.content_xxh3 == hasher.digest() => {}
+        _ => return Err(Error::ContentChecksum),
     }
     w.flush()?;
     Ok(st)

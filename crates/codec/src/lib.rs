@@ -41,8 +41,8 @@ pub mod model;
 pub mod streams;
 
 pub use decoder::{
-    decode, decode_block_at, decode_to, read_index, salvage, Block, DecodeStats, FileIndex, Reader,
-    SalvageReport,
+    decode, decode_block_at, decode_to, decode_to_threads, read_index, salvage, Block, DecodeStats,
+    FileIndex, Reader, SalvageReport,
 };
 pub use encoder::{
     encode, encode_reader, encode_reader_threads, encode_to, encode_to_threads, EncodeOptions,
