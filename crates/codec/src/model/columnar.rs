@@ -2400,14 +2400,7 @@ mod tests {
             }
         }
         rt(s.as_bytes());
-        let on = numbers_len(s.as_bytes(), Tweaks::ALL);
-        let off = numbers_len(
-            s.as_bytes(),
-            Tweaks {
-                travel: false,
-                ..Tweaks::ALL
-            },
-        );
+        let (on, off) = numbers_with_and_without(s.as_bytes(), |t| t.travel = false);
         assert!(on * 10 < off * 9, "travel follow {on} bytes, without {off}");
     }
 
@@ -2471,6 +2464,13 @@ mod tests {
         assert!(p.cur_pts.len() <= MAX_PATH_POINTS);
     }
 
+    /// Sizes of the numbers stream with every step and without one.
+    fn numbers_with_and_without(data: &[u8], off: impl Fn(&mut Tweaks)) -> (usize, usize) {
+        let mut t = Tweaks::ALL;
+        off(&mut t);
+        (numbers_len(data, Tweaks::ALL), numbers_len(data, t))
+    }
+
     /// Size of the model 2 numbers stream with the given steps.
     fn numbers_len(data: &[u8], tw: Tweaks) -> usize {
         encode_tweaked(data, true, tw)
@@ -2506,14 +2506,7 @@ mod tests {
         let f = streams.iter().find(|s| s.id == S_FORMATS).unwrap();
         let ff = f.data.chunks_exact(3).find(|c| c[0] == b'F').unwrap();
         assert_ne!(ff[2] & BY_SHAPE, 0, "BY_SHAPE set");
-        let on = numbers_len(s.as_bytes(), Tweaks::ALL);
-        let off = numbers_len(
-            s.as_bytes(),
-            Tweaks {
-                by_shape: false,
-                ..Tweaks::ALL
-            },
-        );
+        let (on, off) = numbers_with_and_without(s.as_bytes(), |t| t.by_shape = false);
         assert!(on * 20 < off * 19, "by shape {on} bytes, without {off}");
     }
 
@@ -2552,14 +2545,7 @@ mod tests {
             }
         }
         rt(s.as_bytes());
-        let on = numbers_len(s.as_bytes(), Tweaks::ALL);
-        let off = numbers_len(
-            s.as_bytes(),
-            Tweaks {
-                key_step: false,
-                ..Tweaks::ALL
-            },
-        );
+        let (on, off) = numbers_with_and_without(s.as_bytes(), |t| t.key_step = false);
         assert!(on * 10 < off * 9, "linear {on} bytes, without {off}");
     }
 
