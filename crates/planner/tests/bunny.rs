@@ -94,3 +94,37 @@ fn bunny_layer_graphs_cover_the_sections() {
         }
     }
 }
+
+/// `proposed` layer after layer on the bunny's grid cases, at the bench's
+/// layer height and a coarse one (more change from layer to layer):
+/// every layer's walk is a valid double tracing of its graph, with no
+/// U-turn and one travel per extra island.
+#[test]
+fn proposed_walks_of_the_bunny_grids_are_valid() {
+    let Some(m) = bunny() else {
+        eprintln!("corpus absent: skipped");
+        return;
+    };
+    let solid = gcz_planner::Solid::Mesh(m);
+    for spec in [
+        gcz_planner::CellSpec::Grid { nx: 10, ny: 8 },
+        gcz_planner::CellSpec::Grid { nx: 23, ny: 18 },
+    ] {
+        for lh in [0.1, 0.4] {
+            let geoms = gcz_planner::plan::build_geometry(&solid, &spec, lh).unwrap();
+            let p = gcz_planner::plan::plan_layers(&geoms, "proposed").unwrap();
+            assert_eq!(p.layers.len(), geoms.len());
+            for l in &p.layers {
+                gcz_traverse::validate(&l.graph, &l.walk)
+                    .unwrap_or_else(|e| panic!("{spec:?} z={}: {e}", l.z));
+                assert_eq!(l.metrics.u_turns, 0, "{spec:?} z={}", l.z);
+                assert_eq!(
+                    l.metrics.fast_travels,
+                    l.metrics.islands.saturating_sub(1),
+                    "{spec:?} z={}",
+                    l.z
+                );
+            }
+        }
+    }
+}
