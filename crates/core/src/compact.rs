@@ -686,7 +686,18 @@ impl Model {
             E => {
                 let de = if rel { v } else { v.wrapping_sub(old) };
                 if len > 0 && de > 0 {
-                    self.st.rate[slot] = (de, len);
+                    let (rde, rlen) = self.st.rate[slot];
+                    // Same rate within 1/32 (128-bit cross products):
+                    // average it; else start over.
+                    let a = de as u128 * u128::from(rlen);
+                    let b = rde as u128 * u128::from(len);
+                    let near = rlen > 0 && a.abs_diff(b) <= b / 32;
+                    let small = rde < 1 << 40 && de < 1 << 40 && rlen < 1 << 40 && len < 1 << 40;
+                    self.st.rate[slot] = if near && small {
+                        (rde + de, rlen + len)
+                    } else {
+                        (de, len)
+                    };
                 }
             }
             G => {
