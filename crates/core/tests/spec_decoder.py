@@ -1,0 +1,510 @@
+#!/usr/bin/env python3
+"""A second decoder of .gcz files written with `gcz encode --profile
+embedded`, written from FORMAT.md (sections 2-5, 7.0, 7.3, and the range
+coder of gcz-entropy's range.rs that 7.2/7.3 name), not from the Rust code.
+
+usage: spec_decoder.py FILE.gcz ORIGINAL   (exit 0 if the decoded bytes equal ORIGINAL)
+
+It checks what a decoder must: block CRC32, block xxh3 is not checked
+(no xxh3 in the standard library), the stream ends exactly, the sizes.
+"""
+import struct
+import sys
+import zlib
+
+
+class Bad(Exception):
+    pass
+
+
+# ---- range decoder (gcz_entropy range.rs) ---------------------------------
+class BitModel:
+    __slots__ = ("fast", "slow")
+
+    def __init__(self):
+        self.fast = 1 << 14
+        self.slow = 1 << 14
+
+
+class RangeDecoder:
+    def __init__(self, buf):
+        if len(buf) < 4:
+            raise Bad("range stream shorter than 4 bytes")
+        self.buf = buf
+        self.code = int.from_bytes(buf[:4], "big")
+        if self.code == 0xFFFFFFFF:
+            raise Bad("range coder start value out of range")
+        self.pos = 4
+        self.range = 0xFFFFFFFF
+        self.overrun = 0
+
+    def _byte(self):
+        if self.pos < len(self.buf):
+            b = self.buf[self.pos]
+            self.pos += 1
+            return b
+        self.overrun += 1
+        return 0
+
+    def _norm(self):
+        while self.range < (1 << 24):
+            self.range = (self.range << 8) & 0xFFFFFFFF
+            self.code = ((self.code << 8) | self._byte()) & 0xFFFFFFFF
+
+    def bit(self, m):
+        p0 = (m.fast + m.slow) >> 1
+        bound = (self.range >> 15) * p0
+        if self.code >= bound:
+            self.code -= bound
+            self.range -= bound
+            b = 1
+            m.fast -= m.fast >> 3
+            m.slow -= m.slow >> 6
+        else:
+            self.range = bound
+            b = 0
+            m.fast += (32768 - m.fast) >> 3
+            m.slow += (32768 - m.slow) >> 6
+        self._norm()
+        return b
+
+    def direct(self, nbits):
+        v = 0
+        left = nbits
+        while left > 0:
+            n = min(left, 16)
+            left -= n
+            self.range >>= n
+            c = self.code // self.range
+            c = min(c, (1 << n) - 1)
+            self.code -= c * self.range
+            v = (v << n) | c
+            self._norm()
+        return v
+
+    def finish(self):
+        if self.overrun or self.code >= self.range:
+            raise Bad("range stream truncated or inconsistent")
+        if self.pos != len(self.buf):
+            raise Bad("range stream has trailing bytes")
+
+
+# ---- model 3 (FORMAT.md 7.3) ----------------------------------------------
+M64 = (1 << 64) - 1
+
+
+def s64(v):
+    v &= M64
+    return v - (1 << 64) if v >> 63 else v
+
+
+def bucket(x):
+    return abs(x).bit_length()
+
+
+def tree(dec, models, k):
+    m = 1
+    for _ in range(k):
+        m = 2 * m + dec.bit(models[m])
+    return m - (1 << k)
+
+
+def round_div(num, den):
+    # round(num / den), half away from zero
+    q, r = divmod(abs(num), abs(den))
+    if 2 * r >= abs(den):
+        q += 1
+    return q if (num >= 0) == (den > 0) else -q
+
+
+def clamp64(v):
+    return max(-(1 << 63), min((1 << 63) - 1, v))
+
+
+class IntCtx:
+    def __init__(self):
+        self.nz = BitModel()
+        self.sign = BitModel()
+        self.bucket = [BitModel() for _ in range(32)]
+        self.m1 = [BitModel() for _ in range(24)]
+        self.m2 = [BitModel() for _ in range(48)]
+
+    def decode(self, dec):
+        if not dec.bit(self.nz):
+            return 0
+        neg = dec.bit(self.sign)
+        e = tree(dec, self.bucket, 5)
+        if e == 31:
+            e = min(31 + dec.direct(6), 63)
+        a = 1
+        if e >= 1:
+            b1 = dec.bit(self.m1[min(e, 23)])
+            a = a * 2 + b1
+            if e >= 2:
+                b2 = dec.bit(self.m2[2 * min(e, 23) + b1])
+                a = a * 2 + b2
+                if e > 2:
+                    a = (a << (e - 2)) | dec.direct(e - 2)
+        return s64(-a if neg else a)
+
+
+def write_number(v, d, fixed, omit):
+    out = "-" if v < 0 else ""
+    a = abs(v)
+    ip, fp, nd = a // 10**d, a % 10**d, d
+    if not fixed:
+        while nd > 0 and fp % 10 == 0:
+            fp //= 10
+            nd -= 1
+    if not (ip == 0 and nd > 0 and omit):
+        out += str(ip)
+    if nd > 0:
+        out += "." + str(fp).rjust(nd, "0")
+    return out.encode()
+
+
+X, Y, Z, E, F, G, Mc = 23, 24, 25, 4, 5, 6, 12
+
+
+def decode_model3(stream, size):
+    dec = RangeDecoder(stream)
+    out = bytearray()
+    if size == 0:
+        dec.finish()
+        return bytes(out)
+    # symbols
+    follow = [0] * 64
+    prev_sym = 63
+    cur = [0] * 32
+    i = 0
+    last = [0] * 32
+    last_len = 0
+    h1 = [BitModel() for _ in range(64)]
+    h2 = [BitModel() for _ in range(64)]
+    t = [BitModel() for _ in range(64)]
+    # strings
+    ring = [0] * 2048
+    n = 0
+    table = [0] * 512
+    mlen = 0
+    mptr = 0
+    mhit = [BitModel() for _ in range(16)]
+    order1 = [[BitModel() for _ in range(256)] for _ in range(6)]
+    tprev = 0x0A
+    # numbers
+    fmt = [(0, False, False)] * 26
+    prev = [0] * 26
+    alt = [0] * 26
+    fbit = [BitModel() for _ in range(26)]
+    abit = [BitModel() for _ in range(26)]
+    ints = [IntCtx() for _ in range(17)]
+    rel_xyz = rel_e = False
+    pos = [0, 0]
+    start = [0, 0]
+    hist = [[0, 0], [0, 0]]
+    xs = [0] * 4
+    ys = [0] * 3
+    x_seen = y_seen = False
+    rate = [(0, 0)] * 16
+
+    def cls(b):
+        if b == 0x0A:
+            return 0
+        if 48 <= b <= 57 or b in (46, 45):
+            return 1
+        if 65 <= b <= 90:
+            return 2
+        if 97 <= b <= 122:
+            return 3
+        if b == 32:
+            return 4
+        return 5
+
+    def text_byte():
+        nonlocal n, mlen, mptr, tprev
+        hit = False
+        c = 0
+        if mlen > 0:
+            p = ring[mptr % 2048]
+            if dec.bit(mhit[min(mlen, 15)]):
+                c = p
+                hit = True
+        if not hit:
+            c = tree(dec, order1[cls(tprev)], 8)
+            mlen = 0
+        ring[n % 2048] = c
+        n = (n + 1) & 0xFFFFFFFF
+        tprev = c
+        if hit:
+            mlen += 1
+            mptr = (mptr + 1) & 0xFFFFFFFF
+        if n >= 3:
+            b1, b2, b3 = ring[(n - 1) % 2048], ring[(n - 2) % 2048], ring[(n - 3) % 2048]
+            key = (((b3 << 16 | b2 << 8 | b1) * 0x9E3779B1) & 0xFFFFFFFF) >> 23
+            if mlen == 0:
+                d = ((n & 0xFFFF) - table[key]) & 0xFFFF
+                if 1 <= d <= 2044:
+                    q = (n - d) & 0xFFFFFFFF
+                    if q >= 3 and all(ring[(q - k) % 2048] == bk for k, bk in ((1, b1), (2, b2), (3, b3))):
+                        mptr = q
+                        mlen = 1
+            table[key] = n & 0xFFFF
+        return c
+
+    def string():
+        s = bytearray()
+        while True:
+            c = text_byte()
+            if c == 0x0A:
+                return bytes(s)
+            s.append(c)
+            if len(out) + len(s) > size:
+                raise Bad("string past the block size")
+
+    def argmin(sc):
+        j = 0
+        for k in range(1, len(sc)):
+            if sc[k] < sc[j]:
+                j = k
+        return j
+
+    def slope(dx, h):
+        if h[0] == 0:
+            return 0
+        return clamp64(round_div(dx * h[1], h[0]))
+
+    def number(l):
+        nonlocal rel_xyz, rel_e, x_seen, y_seen
+        d, fixed, omit = fmt[l]
+        if dec.bit(fbit[l]):
+            nd = dec.direct(4)
+            nfixed = dec.direct(1) == 1
+            nomit = dec.direct(1) == 1
+            for arr in (prev, alt):
+                if nd > d:
+                    arr[l] = s64(arr[l] * 10 ** (nd - d))
+                elif nd < d:
+                    v = arr[l]
+                    q = abs(v) // 10 ** (d - nd)
+                    arr[l] = q if v >= 0 else -q
+            fmt[l] = (nd, nfixed, nomit)
+            d, fixed, omit = fmt[l]
+        r = rel_xyz if l in (X, Y, Z) else (rel_e if l == E else False)
+        old = prev[l]
+        base = 0 if r else old
+        pred = base
+        cand = None
+        length = 0
+        slot = 0
+        if l == X and not x_seen:
+            cand = [0, hist[0][0], s64(-hist[1][0]), hist[1][0]]
+            j = argmin(xs)
+            pred = s64(base + cand[j])
+            k = j
+        elif l == X:
+            k = 0
+        elif l == Y and not y_seen and s64(pos[0] - start[0]) != 0:
+            dx = s64(pos[0] - start[0])
+            cand = [0, slope(dx, hist[0]), slope(dx, hist[1])]
+            j = argmin(ys)
+            pred = s64(base + cand[j])
+            k = 5 + j
+        elif l == Y:
+            k = 4
+        elif l == E:
+            dx = s64(pos[0] - start[0])
+            dy = s64(pos[1] - start[1])
+            import math
+
+            length = math.isqrt(dx * dx + dy * dy)
+            slot = ((prev[F] & M64) * 0x9E3779B97F4A7C15 & M64) >> 60
+            rde, rlen = rate[slot]
+            dp = 0
+            if length > 0 and rlen > 0:
+                dp = min((length * rde + rlen // 2) // rlen, (1 << 63) - 1)
+            pred = s64(base + dp)
+            k = 8 + (0 if length == 0 else (1 if bucket(dp) <= 7 else (2 if bucket(dp) <= 10 else 3)))
+        else:
+            k = {Z: 12, F: 13, G: 14, Mc: 15}.get(l, 16)
+        v = None
+        if l not in (X, Y, E) and not r and alt[l] != prev[l]:
+            if dec.bit(abit[l]):
+                v = alt[l]
+        if v is None:
+            v = s64(pred + ints[k].decode(dec))
+        if cand is not None:
+            dd = v if r else s64(v - old)
+            sc = xs if l == X else ys
+            for q in range(len(sc)):
+                sc[q] = sc[q] - (sc[q] >> 3) + 16 * bucket(s64(dd - cand[q]))
+        if v != prev[l]:
+            alt[l] = prev[l]
+        prev[l] = v
+        unit = 10**d
+        if l == X:
+            pos[0] = s64(pos[0] + v) if r else v
+            x_seen = True
+        elif l == Y:
+            pos[1] = s64(pos[1] + v) if r else v
+            y_seen = True
+        elif l == E:
+            de = v if r else s64(v - old)
+            if length > 0 and de > 0:
+                rde, rlen = rate[slot]
+                near = rlen > 0 and abs(de * rlen - rde * length) <= (rde * length) // 32
+                small = all(x < (1 << 40) for x in (rde, de, rlen, length))
+                rate[slot] = (rde + de, rlen + length) if near and small else (de, length)
+        elif l == G:
+            if v == s64(90 * unit):
+                rel_xyz = rel_e = False
+            elif v == s64(91 * unit):
+                rel_xyz = rel_e = True
+        elif l == Mc:
+            if v == s64(82 * unit):
+                rel_e = False
+            elif v == s64(83 * unit):
+                rel_e = True
+        return write_number(v, d, fixed, omit)
+
+    while True:
+        p1 = follow[prev_sym]
+        if dec.bit(h1[prev_sym]):
+            s = p1
+        else:
+            p2 = last[i] if i < last_len else p1
+            if p2 != p1 and dec.bit(h2[prev_sym]):
+                s = p2
+            else:
+                s = tree(dec, t, 6)
+        follow[prev_sym] = s
+        if i < 32:
+            cur[i] = s
+        i += 1
+        prev_sym = s
+        if s <= 2:
+            last = cur[:]
+            last_len = min(i, 32)
+            i = 0
+            prev_sym = 63
+            dpos = [s64(pos[0] - start[0]), s64(pos[1] - start[1])]
+            if dpos != [0, 0]:
+                hist[1] = hist[0]
+                hist[0] = dpos
+            start = pos[:]
+            x_seen = y_seen = False
+        if s == 0:
+            out += b"\n"
+        elif s == 1:
+            out += b"\r\n"
+        elif s == 2:
+            if len(out) != size:
+                raise Bad("symbol 2 before the block is complete")
+            break
+        elif s == 3:
+            out += b";" + string()
+        elif s == 4:
+            out += b" ;" + string()
+        elif s == 5:
+            st = string()
+            if not st:
+                raise Bad("empty text item")
+            out += st
+        elif 6 <= s <= 31:
+            out += b" " + bytes([65 + s - 6]) + number(s - 6)
+        elif 32 <= s <= 57:
+            out += bytes([65 + s - 32]) + number(s - 32)
+        else:
+            raise Bad("unknown symbol %d" % s)
+        if len(out) > size:
+            raise Bad("decodes past the block size")
+        if s in (0, 1) and len(out) == size:
+            break
+    dec.finish()
+    return bytes(out)
+
+
+# ---- container (FORMAT.md 2, 3, 5) ----------------------------------------
+def varint(b, p):
+    v = 0
+    shift = 0
+    while True:
+        c = b[p]
+        p += 1
+        v |= (c & 0x7F) << shift
+        if not c & 0x80:
+            return v, p
+        shift += 7
+
+
+def decode_file(g):
+    if g[:8] != b"\x89GCZ\r\n\x1a\n":
+        raise Bad("not a .gcz")
+    if zlib.crc32(g[:28]) != struct.unpack_from("<I", g, 28)[0]:
+        raise Bad("header CRC")
+    p = 32
+    out = bytearray()
+    nblocks = 0
+    while g[p : p + 4] == b"GCZB":
+        hlen = struct.unpack_from("<I", g, p + 4)[0]
+        h = g[p + 8 : p + 8 + hlen]
+        q = 0
+        fields = []
+        for _ in range(6):
+            v, q = varint(h, q)
+            fields.append(v)
+        n, doff, dsize = fields[0], fields[1], fields[2]
+        q += 8  # first_z
+        _flags, q = varint(h, q)
+        model = h[q]
+        q += 1
+        ns, q = varint(h, q)
+        streams = []
+        for _ in range(ns):
+            sid, coding = h[q], h[q + 1]
+            q += 2
+            raw, q = varint(h, q)
+            coded, q = varint(h, q)
+            streams.append((sid, coding, raw, coded))
+        q += 8  # xxh3
+        if q != hlen:
+            raise Bad("block header length")
+        plen = sum(s[3] for s in streams)
+        payload = g[p + 8 + hlen : p + 8 + hlen + plen]
+        end = p + 8 + hlen + plen
+        if zlib.crc32(g[p:end]) != struct.unpack_from("<I", g, end)[0]:
+            raise Bad("block %d CRC" % n)
+        if n != nblocks or doff != len(out):
+            raise Bad("block order")
+        if len(streams) != 1 or streams[0][:2] != (0, 0):
+            raise Bad("block %d: not an embedded-profile block" % n)
+        if model == 0:
+            data = bytes(payload)
+        elif model == 3:
+            data = decode_model3(bytes(payload), dsize)
+        else:
+            raise Bad("block %d: model %d" % (n, model))
+        if len(data) != dsize:
+            raise Bad("block %d size" % n)
+        out += data
+        nblocks += 1
+        p = end + 4
+    if g[p : p + 4] != b"GCZI":
+        raise Bad("index missing")
+    return bytes(out), nblocks
+
+
+def main():
+    g = open(sys.argv[1], "rb").read()
+    want = open(sys.argv[2], "rb").read()
+    got, nb = decode_file(g)
+    if got != want:
+        k = next((i for i in range(min(len(got), len(want))) if got[i] != want[i]), min(len(got), len(want)))
+        print("MISMATCH at byte %d of %d/%d" % (k, len(got), len(want)))
+        print("got  %r" % got[max(0, k - 40) : k + 40])
+        print("want %r" % want[max(0, k - 40) : k + 40])
+        sys.exit(1)
+    print("ok: %d bytes, %d blocks" % (len(got), nb))
+
+
+if __name__ == "__main__":
+    main()

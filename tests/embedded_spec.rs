@@ -1,0 +1,90 @@
+//! FORMAT.md 7.3 is exact enough for a second decoder: a Python decoder
+//! written from the text (`crates/core/tests/spec_decoder.py`: range coder,
+//! model 3, container) decodes what `EncodeOptions::embedded()` writes,
+//! byte for byte, for testdata, handmade files, a mix of G-code, random
+//! bytes and odd numbers at 1 KiB blocks, and the start of a corpus file.
+//! Skipped when `python3` is missing.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn python() -> bool {
+    Command::new("python3")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+fn check(name: &str, data: &[u8], block: usize, dir: &Path) {
+    let opts = gcz_codec::EncodeOptions {
+        block_size: block,
+        ..gcz_codec::EncodeOptions::embedded()
+    };
+    let gcz = gcz_codec::encode(data, &opts).unwrap();
+    let (g, o) = (dir.join("f.gcz"), dir.join("f.orig"));
+    std::fs::write(&g, &gcz).unwrap();
+    std::fs::write(&o, data).unwrap();
+    let script =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("crates/core/tests/spec_decoder.py");
+    let out = Command::new("python3")
+        .arg(script)
+        .arg(&g)
+        .arg(&o)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{name}: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn python_decoder_from_the_spec_agrees() {
+    if !python() {
+        eprintln!("python3 not found; skipped");
+        return;
+    }
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let mut files: Vec<PathBuf> = Vec::new();
+    for d in ["testdata", "testdata/handmade"] {
+        for e in std::fs::read_dir(root.join(d)).unwrap().flatten() {
+            if e.path().is_file() && e.path().extension().is_some_and(|x| x != "py" && x != "md") {
+                files.push(e.path());
+            }
+        }
+    }
+    files.sort();
+    for f in &files {
+        check(
+            &f.display().to_string(),
+            &std::fs::read(f).unwrap(),
+            6 << 10,
+            dir.path(),
+        );
+    }
+    // G-code, pseudo-random bytes and numbers the tokenizer must keep as text.
+    let mut mix = std::fs::read(root.join("testdata/prusa_hexnut_relE.gcode")).unwrap();
+    let mut x = 0x2545F4914F6CDD1Du64;
+    for _ in 0..20_000 {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        mix.push(x as u8);
+    }
+    mix.extend_from_slice(
+        b"G1 X-0 Y+1 E01 X1. x2\r\nG91\nG1 X1 Y-.5\nM83\nG1 E-.8 ;c\n ;d\n\nX-9223372036854775808\n;",
+    );
+    check("mix", &mix, 1 << 10, dir.path());
+    let corpus = root.join("../shared/corpus/generated/curaengine/benchy_0.3_cubic20_relE.gcode");
+    if let Ok(d) = std::fs::read(corpus) {
+        check(
+            "cura prefix",
+            &d[..d.len().min(400_000)],
+            6 << 10,
+            dir.path(),
+        );
+    }
+}
