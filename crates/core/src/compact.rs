@@ -1,6 +1,6 @@
 //! Model 3, "compact" (FORMAT.md 7.3): the G-code model of the embedded
 //! profile. One range-coded stream per block, read line by line with a
-//! fixed amount of state ([`Model`], about 25 KiB, allocated once and reset
+//! fixed amount of state ([`Model`], 18,472 bytes, allocated once and reset
 //! per block), so a decoder needs no memory that grows with the block or
 //! line size.
 //!

@@ -125,7 +125,7 @@ pub const BLOCK_LAYER1: u32 = 4;
 pub const BLOCK_MARKER_RUN: u32 = 8;
 
 /// File header `flags`, bits 0-1: the layer rule of the block index
-/// (FORMAT.md sections 2 and 6; see [`crate::layers::mode_from_header_flags`]).
+/// (FORMAT.md sections 2 and 6; `gcz_codec::layers::mode_from_header_flags`).
 pub const HEADER_LAYERS_MASK: u16 = 0b11;
 /// Layer bits: marker mode (only slicer layer markers start layers).
 pub const HEADER_LAYERS_MARKERS: u16 = 1;
@@ -214,7 +214,7 @@ impl FileHeader {
 pub struct StreamEntry {
     /// What the stream holds (model-specific id, see FORMAT.md).
     pub id: u8,
-    /// How it is stored (see [`crate::streams::Coding`]).
+    /// How it is stored (FORMAT.md section 4; `gcz_codec::streams::Coding`).
     pub coding: u8,
     /// Decoded length of the stream in bytes.
     pub raw_len: u64,

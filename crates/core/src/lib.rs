@@ -12,6 +12,17 @@
 //! memory, one stored block ([`Limits::EMBEDDED`]:
 //! [`compact::EMBEDDED_MAX_STORED`] bytes).
 //!
+//! Three ways in, all without further allocation:
+//! * [`compact::BlockReader`]: one block from its stream (or
+//!   [`compact::BlockReader::open`] from a parsed [`RawBlock`]), read in
+//!   pieces of any size or line by line;
+//! * [`GczSource`] over any [`ReadAt`] storage (an SD card): header, footer,
+//!   index CRC streamed, index entries read on demand for the seeks
+//!   (`block_for_layer`/`_line`/`_offset`), one block at a time read into
+//!   the caller's buffer and checked;
+//! * [`GczFile`] / [`FileReader`]: the same over a file in memory (mapped
+//!   flash), front to back with the whole-content xxh3.
+//!
 //! Model 0 blocks with a stored stream are decoded too (the embedded encoder
 //! writes them for data the G-code model does not fit); other models and
 //! zstd/entropy-coded streams need `gcz-codec` ([`Error::Unsupported`]).
