@@ -22,8 +22,12 @@ use crate::{Error, Result};
 
 /// Largest block size the encoder accepts (decoders allow 64 MiB by default).
 pub const MAX_BLOCK_SIZE: usize = 16 << 20;
-/// Least zstd level for the columnar model's text streams (see `write_block`).
+/// Least zstd level for the columnar model's text streams (see `code_block`).
 const TEXT_ZSTD_LEVEL: i32 = 12;
+/// Blocks of at most this many bytes (small files, a file's last block)
+/// code their text streams at least at [`SMALL_ZSTD_LEVEL`]: a few ms.
+const SMALL_BLOCK: usize = 1 << 20;
+const SMALL_ZSTD_LEVEL: i32 = 19;
 
 /// Which model the encoder uses for each block.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -460,8 +464,13 @@ fn code_block(opts: &EncodeOptions, data: &[u8]) -> CodedBlock {
     // but a large share of the output: they get at least level
     // TEXT_ZSTD_LEVEL (measured: -9% on PrusaSlicer's comment stream at
     // about the same speed as level 3). Verbatim blocks keep the level.
+    let text_level = if data.len() <= SMALL_BLOCK {
+        SMALL_ZSTD_LEVEL
+    } else {
+        TEXT_ZSTD_LEVEL
+    };
     let so_text = StreamOptions {
-        zstd_level: opts.zstd_level.max(TEXT_ZSTD_LEVEL),
+        zstd_level: opts.zstd_level.max(text_level),
         zstd_level_ints: opts.zstd_level,
     };
     let so = StreamOptions {
