@@ -25,12 +25,12 @@ pub struct Args {
     #[arg(short, long)]
     pub force: bool,
     /// Nominal block size (decoded bytes), e.g. 512K, 2M; max 16M. Default:
-    /// 2M, or 6K with `--profile embedded`.
+    /// 2M, or 8K with `--profile embedded`.
     #[arg(long, value_parser = parse_size)]
     pub block_size: Option<usize>,
     /// `default`: the best ratio (model 2, zstd text). `embedded`: files a
-    /// small board decodes with gcz-core in a fixed 31 KiB of RAM
-    /// (model 3, 6 KiB blocks, no zstd; FORMAT.md 7.3).
+    /// small board decodes with gcz-core in a fixed 32,064 bytes of
+    /// RAM (model 3, 8 KiB blocks, no zstd; FORMAT.md 7.3).
     #[arg(long, value_enum, default_value_t = Profile::Default, conflicts_with = "verbatim")]
     pub profile: Profile,
     /// zstd level for the text streams (1..=22); 19 is ~3% smaller and ~4x slower.

@@ -80,8 +80,9 @@ impl EncodeOptions {
     }
 }
 
-/// Nominal block size of the embedded profile (6 KiB: measured, 8 KiB
-/// blocks would not fit 32 KiB with the input buffer, 4 KiB cost 6% in size).
+/// Nominal block size of the embedded profile (8 KiB, measured: the largest
+/// whose worst-case stored block still fits 32 KiB with the model; 6 KiB
+/// blocks cost 3.5% in size, 4 KiB 9%).
 pub const EMBEDDED_BLOCK_SIZE: usize = gcz_core::compact::EMBEDDED_BLOCK_SIZE;
 
 /// What an encode produced.

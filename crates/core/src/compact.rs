@@ -1,6 +1,6 @@
 //! Model 3, "compact" (FORMAT.md 7.3): the G-code model of the embedded
 //! profile. One range-coded stream per block, read line by line with a
-//! fixed amount of state ([`Model`], 18,472 bytes, allocated once and reset
+//! fixed amount of state ([`Model`], 15,400 bytes, allocated once and reset
 //! per block), so a decoder needs no memory that grows with the block or
 //! line size.
 //!
@@ -22,7 +22,7 @@ pub const MODEL_COMPACT: u8 = 3;
 
 /// Nominal block size of the embedded profile (`gcz encode --profile
 /// embedded`; blocks hold up to twice this).
-pub const EMBEDDED_BLOCK_SIZE: usize = 6 << 10;
+pub const EMBEDDED_BLOCK_SIZE: usize = 8 << 10;
 /// Largest stored block (magic to CRC) `gcz encode --profile embedded`
 /// writes, even for a block the G-code model does not fit (then stored
 /// verbatim): twice the block size plus framing and header. What a board
@@ -79,7 +79,7 @@ const INT_CONTEXTS: usize = 17;
 /// previous byte.
 const HIST: usize = 2048;
 const TBITS: u32 = 9;
-const CLASSES: usize = 6;
+const CLASSES: usize = 3;
 
 /// Largest number of decimals of a number format.
 pub const MAX_DECIMALS: u8 = 15;
@@ -306,12 +306,9 @@ fn slope(dx: i64, h: [i64; 2]) -> i64 {
 #[inline]
 fn text_class(b: u8) -> usize {
     match b {
-        b'\n' => 0,
         b'0'..=b'9' | b'.' | b'-' => 1,
-        b'A'..=b'Z' => 2,
-        b'a'..=b'z' => 3,
-        b' ' => 4,
-        _ => 5,
+        b'A'..=b'Z' | b'a'..=b'z' => 2,
+        _ => 0,
     }
 }
 

@@ -226,7 +226,7 @@ impl<'a> RawBlock<'a> {
 }
 
 /// Streams the decoded G-code of a [`GczFile`] from a block on, through a
-/// [`Model`] the caller owns (so the caller decides where its 18 KiB live).
+/// [`Model`] the caller owns (so the caller decides where its 15 KiB live).
 /// Read from block 0 to the end, it also checks the footer's whole-content
 /// xxh3.
 pub struct FileReader<'a, 'm> {

@@ -189,7 +189,7 @@ def decode_model3(stream, size):
     mlen = 0
     mptr = 0
     mhit = [BitModel() for _ in range(16)]
-    order1 = [[BitModel() for _ in range(256)] for _ in range(6)]
+    order1 = [[BitModel() for _ in range(256)] for _ in range(3)]
     tprev = 0x0A
     # numbers
     fmt = [(0, False, False)] * 26
@@ -208,17 +208,11 @@ def decode_model3(stream, size):
     rate = [(0, 0)] * 16
 
     def cls(b):
-        if b == 0x0A:
-            return 0
         if 48 <= b <= 57 or b in (46, 45):
             return 1
-        if 65 <= b <= 90:
+        if 65 <= b <= 90 or 97 <= b <= 122:
             return 2
-        if 97 <= b <= 122:
-            return 3
-        if b == 32:
-            return 4
-        return 5
+        return 0
 
     def text_byte():
         nonlocal n, mlen, mptr, tprev
