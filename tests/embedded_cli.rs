@@ -139,7 +139,33 @@ fn embedded_profile_end_to_end() {
         assert!(o.status.success() || o.status.code() == Some(2));
         let o = run(&["info", gz.to_str().unwrap()]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            text.contains("compact") && !text.contains("unknown"),
+            "gcz info names model 3: {text}"
+        );
     }
+}
+
+#[test]
+fn embedded_block_size_is_bounded() {
+    // Blocks a board could not hold are refused, and nothing is written.
+    let dir = tempfile::tempdir().unwrap();
+    let src = inputs().into_iter().next().unwrap();
+    let gz = dir.path().join("big.gcz");
+    let o = run(&[
+        "encode",
+        "--profile",
+        "embedded",
+        "--block-size",
+        "64K",
+        src.to_str().unwrap(),
+        "-o",
+        gz.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("at most 8 KiB"));
+    assert!(!gz.exists());
 }
 
 #[test]

@@ -227,6 +227,15 @@ pub fn run(a: Args) -> CliResult {
     if a.inputs.iter().filter(|p| *p == Path::new("-")).count() > 1 {
         return Err(CliError::other("standard input can be read only once"));
     }
+    if a.profile == Profile::Embedded
+        && a.block_size
+            .is_some_and(|b| b > gcz_codec::encoder::EMBEDDED_BLOCK_SIZE)
+    {
+        return Err(CliError::other(format!(
+            "--profile embedded allows blocks of at most {} KiB (a board holds one stored block in its fixed buffer)",
+            gcz_codec::encoder::EMBEDDED_BLOCK_SIZE >> 10
+        )));
+    }
     let opts = match a.profile {
         Profile::Embedded => EncodeOptions {
             block_size: a

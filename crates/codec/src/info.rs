@@ -78,6 +78,7 @@ fn model_name(m: u8) -> &'static str {
         crate::model::MODEL_VERBATIM => "verbatim",
         crate::model::MODEL_COLUMNAR => "columnar-v1",
         crate::model::MODEL_COLUMNAR2 => "columnar",
+        crate::model::MODEL_COMPACT => "compact",
         _ => "unknown",
     }
 }
