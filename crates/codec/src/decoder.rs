@@ -364,6 +364,12 @@ pub fn decode_to<R: Read, W: Write>(
     Ok(st)
 }
 
+/// Decoded bytes gathered per thread before [`decode_to_threads`] starts
+/// its threads (small blocks are decoded several to a thread).
+const BATCH_BYTES: u64 = 1 << 20;
+/// Blocks gathered at most per batch.
+const MAX_BATCH: usize = 1024;
+
 /// [`decode_to`] with up to `threads` blocks decoded at once: one thread
 /// reads and checks the blocks in order, the others decode them, and they
 /// are written in order (the same output and the same checks; memory about
@@ -383,13 +389,22 @@ pub fn decode_to_threads<R: Read, W: Write>(
     let mut hasher = Xxh3::new();
     let mut st = DecodeStats::default();
     loop {
-        let mut batch = Vec::with_capacity(threads);
+        let mut batch: Vec<RawBlock> = Vec::with_capacity(threads);
         // A block that cannot be read is reported after the blocks before
         // it, as the sequential decoder would.
         let mut read_err = None;
-        while batch.len() < threads {
+        // At least one block a thread, and small blocks (the embedded
+        // profile's 8 KiB) gathered up to BATCH_BYTES a thread, so that
+        // starting the threads does not cost more than it saves.
+        let mut bytes = 0u64;
+        while batch.len() < threads
+            || (bytes < (threads as u64).saturating_mul(BATCH_BYTES) && batch.len() < MAX_BATCH)
+        {
             match rd.next_raw() {
-                Ok(Some(b)) => batch.push(b),
+                Ok(Some(b)) => {
+                    bytes = bytes.saturating_add(b.header.decoded_size);
+                    batch.push(b);
+                }
                 Ok(None) => break,
                 Err(e) => {
                     read_err = Some(e);
@@ -403,26 +418,43 @@ pub fn decode_to_threads<R: Read, W: Write>(
                 None => break,
             }
         }
-        let decoded: Vec<Result<Vec<u8>>> = std::thread::scope(|s| {
-            let workers: Vec<_> = batch
-                .iter()
-                .map(|b| {
-                    s.spawn(move || {
-                        let place = Place::Block {
-                            n: b.header.n,
-                            offset: b.offset,
-                        };
-                        decode_payload(&b.header, &b.payload, place, limits)
+        // Each thread takes the next block not yet taken.
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let mut decoded: Vec<Option<Result<Vec<u8>>>> = (0..batch.len()).map(|_| None).collect();
+        std::thread::scope(|s| {
+            let workers: Vec<_> = (0..threads.min(batch.len()))
+                .map(|_| {
+                    s.spawn(|| {
+                        let mut done = Vec::new();
+                        loop {
+                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            let Some(b) = batch.get(i) else { break };
+                            let place = Place::Block {
+                                n: b.header.n,
+                                offset: b.offset,
+                            };
+                            done.push((i, decode_payload(&b.header, &b.payload, place, limits)));
+                        }
+                        done
                     })
                 })
                 .collect();
-            workers
-                .into_iter()
-                .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
-                .collect()
+            for w in workers {
+                let done = w.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+                for (i, r) in done {
+                    decoded[i] = Some(r);
+                }
+            }
         });
-        for data in decoded {
-            let data = data?;
+        for (b, data) in batch.iter().zip(decoded) {
+            // Every index was taken by a worker.
+            let data = data.unwrap_or_else(|| {
+                let place = Place::Block {
+                    n: b.header.n,
+                    offset: b.offset,
+                };
+                decode_payload(&b.header, &b.payload, place, limits)
+            })?;
             hasher.update(&data);
             w.write_all(&data)?;
             st.original_size += data.len() as u64;

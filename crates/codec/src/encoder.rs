@@ -28,6 +28,10 @@ const TEXT_ZSTD_LEVEL: i32 = 12;
 /// code their text streams at least at [`SMALL_ZSTD_LEVEL`]: a few ms.
 const SMALL_BLOCK: usize = 1 << 20;
 const SMALL_ZSTD_LEVEL: i32 = 19;
+/// Input bytes gathered per thread before a batch of blocks is coded.
+const BATCH_BYTES: usize = 1 << 20;
+/// Blocks in a batch at most.
+const MAX_BATCH: usize = 1024;
 
 /// Which model the encoder uses for each block.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -416,6 +420,7 @@ impl<W: Write> Encoder<W> {
         let mut done = 0;
         let keep = self.lookahead();
         let mut pending: Vec<Pending<'_>> = Vec::new();
+        let mut pending_bytes = 0usize;
         while done < buf.len() {
             let rest = &buf[done..];
             if !eof && rest.len() <= keep {
@@ -444,8 +449,15 @@ impl<W: Write> Encoder<W> {
             });
             done += cut;
             self.cut_at += cut as u64;
-            // One block a thread in flight: memory stays bounded.
-            if pending.len() >= self.threads {
+            pending_bytes += cut;
+            // At least one block a thread, small blocks gathered up to
+            // BATCH_BYTES a thread (starting threads costs more than coding
+            // a 4 KiB block); each thread codes one block at a time, so
+            // memory stays bounded by the thread count.
+            if (pending.len() >= self.threads && pending_bytes >= self.threads * BATCH_BYTES)
+                || pending.len() >= MAX_BATCH
+            {
+                pending_bytes = 0;
                 self.flush(&mut pending)?;
             }
         }
