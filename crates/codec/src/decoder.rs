@@ -395,14 +395,18 @@ pub fn decode_to_threads<R: Read, W: Write>(
         let mut read_err = None;
         // At least one block a thread, and small blocks (the embedded
         // profile's 8 KiB) gathered up to BATCH_BYTES a thread, so that
-        // starting the threads does not cost more than it saves.
+        // starting the threads does not cost more than it saves. Memory:
+        // `threads` blocks, or `threads` MiB and one block.
         let mut bytes = 0u64;
         while batch.len() < threads
             || (bytes < (threads as u64).saturating_mul(BATCH_BYTES) && batch.len() < MAX_BATCH)
         {
             match rd.next_raw() {
                 Ok(Some(b)) => {
-                    bytes = bytes.saturating_add(b.header.decoded_size);
+                    // Stored bytes count too: a file may claim small
+                    // decoded sizes for large payloads.
+                    let held = b.header.decoded_size.max(b.payload.len() as u64);
+                    bytes = bytes.saturating_add(held);
                     batch.push(b);
                 }
                 Ok(None) => break,
