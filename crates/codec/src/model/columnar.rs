@@ -465,6 +465,65 @@ fn bucket_of(cx: i64, cy: i64) -> usize {
     (h >> 52) as usize & (GRID_BUCKETS - 1)
 }
 
+/// A hash grid over a list of points (the follow and travel grids of
+/// FORMAT.md 7.2): cells of `2^sx x 2^sy` units, `bucket_of` the cell
+/// masked to the grid's bucket count, each bucket a chain of point indices.
+#[derive(Clone, Default)]
+struct PointGrid {
+    /// Bucket heads and chain links (`u32::MAX` ends a chain).
+    head: Vec<u32>,
+    next: Vec<u32>,
+}
+
+impl PointGrid {
+    /// Rebuilds the grid over `pts` (in order: each point is put at the
+    /// head of its bucket's chain) with `buckets` (a power of two) buckets.
+    fn rebuild(&mut self, buckets: usize, sx: u32, sy: u32, pts: impl Iterator<Item = [i64; 2]>) {
+        self.head.clear();
+        self.head.resize(buckets, u32::MAX);
+        self.next.clear();
+        for (i, [x, y]) in pts.enumerate() {
+            let c = bucket_of(x >> sx, y >> sy) & (buckets - 1);
+            self.next.push(self.head[c]);
+            self.head[c] = i as u32;
+        }
+    }
+
+    /// The index of the point with the smallest `|dx| + |dy|` to `p` among
+    /// the chains of the 9 cells around it (ties: the lowest index);
+    /// `usize::MAX` if they are empty. `at(k)` is point `k`.
+    #[inline(always)]
+    fn nearest(&self, p: [i64; 2], sx: u32, sy: u32, at: impl Fn(usize) -> [i64; 2]) -> usize {
+        if self.head.is_empty() {
+            return usize::MAX;
+        }
+        let mask = self.head.len() - 1;
+        let [x, y] = p;
+        let (cx, cy) = (x >> sx, y >> sy);
+        let mut best = usize::MAX;
+        let mut best_d = u64::MAX;
+        for dy in [-1i64, 0, 1] {
+            for dx in [-1i64, 0, 1] {
+                let mut i = self.head[bucket_of(cx.wrapping_add(dx), cy.wrapping_add(dy)) & mask];
+                while i != u32::MAX {
+                    let k = i as usize;
+                    let q = at(k);
+                    let d = q[0]
+                        .wrapping_sub(x)
+                        .unsigned_abs()
+                        .saturating_add(q[1].wrapping_sub(y).unsigned_abs());
+                    if d < best_d || (d == best_d && k < best) {
+                        best_d = d;
+                        best = k;
+                    }
+                    i = self.next[k];
+                }
+            }
+        }
+        best
+    }
+}
+
 /// Prediction state shared by encoder and decoder (FORMAT.md 7.1).
 #[derive(Clone)]
 struct Predictor {
@@ -539,8 +598,7 @@ struct Predictor {
     on_travel: bool,
     cur_trv: Vec<[i64; 4]>,
     ref_trv: Vec<[i64; 4]>,
-    trv_head: Vec<u32>,
-    trv_next: Vec<u32>,
+    trv_grid: PointGrid,
     /// Absolute Z in Z units.
     zpos: i64,
     /// Extrusion path of the current and of the reference layer.
@@ -550,9 +608,8 @@ struct Predictor {
     cur_z: Option<i64>,
     /// Index into `ref_pts` expected next (`usize::MAX`: none).
     ptr: usize,
-    /// Hash grid over `ref_pts`: bucket heads and chain links (`u32::MAX` ends).
-    grid_head: Vec<u32>,
-    grid_next: Vec<u32>,
+    /// Hash grid over `ref_pts`.
+    grid: PointGrid,
     /// log2 of the grid cell size in X and Y units.
     sx: u32,
     sy: u32,
@@ -614,15 +671,13 @@ impl Predictor {
             on_travel: false,
             cur_trv: Vec::new(),
             ref_trv: Vec::new(),
-            trv_head: Vec::new(),
-            trv_next: Vec::new(),
+            trv_grid: PointGrid::default(),
             zpos: 0,
             cur_pts: Vec::new(),
             ref_pts: Vec::new(),
             cur_z: None,
             ptr: usize::MAX,
-            grid_head: Vec::new(),
-            grid_next: Vec::new(),
+            grid: PointGrid::default(),
             sx: cell_shift(fmts[LX].decimals),
             sy: cell_shift(fmts[LY].decimals),
         }
@@ -693,45 +748,24 @@ impl Predictor {
         }
     }
 
-    /// Grid bucket of a point.
-    #[inline(always)]
-    fn cell(&self, x: i64, y: i64) -> usize {
-        bucket_of(x >> self.sx, y >> self.sy)
-    }
-
     /// The current layer's path becomes the reference.
     fn new_reference(&mut self) {
         std::mem::swap(&mut self.ref_pts, &mut self.cur_pts);
         self.cur_pts.clear();
         self.ptr = usize::MAX;
-        self.grid_head.clear();
-        self.grid_head.resize(GRID_BUCKETS, u32::MAX);
-        self.grid_next.clear();
-        for i in 0..self.ref_pts.len() {
-            let [x, y] = self.ref_pts[i];
-            let c = self.cell(x, y);
-            self.grid_next.push(self.grid_head[c]);
-            self.grid_head[c] = i as u32;
-        }
+        let (sx, sy) = (self.sx, self.sy);
+        self.grid
+            .rebuild(GRID_BUCKETS, sx, sy, self.ref_pts.iter().copied());
         if self.travel_on {
             std::mem::swap(&mut self.ref_trv, &mut self.cur_trv);
             self.cur_trv.clear();
-            self.trv_head.clear();
-            self.trv_head.resize(TRAVEL_BUCKETS, u32::MAX);
-            self.trv_next.clear();
-            for i in 0..self.ref_trv.len() {
-                let [x, y, _, _] = self.ref_trv[i];
-                let c = self.travel_cell(x, y);
-                self.trv_next.push(self.trv_head[c]);
-                self.trv_head[c] = i as u32;
-            }
+            self.trv_grid.rebuild(
+                TRAVEL_BUCKETS,
+                sx,
+                sy,
+                self.ref_trv.iter().map(|t| [t[0], t[1]]),
+            );
         }
-    }
-
-    /// Bucket of a point in the travel grid.
-    #[inline(always)]
-    fn travel_cell(&self, x: i64, y: i64) -> usize {
-        bucket_of(x >> self.sx, y >> self.sy) & (TRAVEL_BUCKETS - 1)
     }
 
     /// The follow move of a line without E (TRAVEL_FOLLOW): the move of the
@@ -742,29 +776,9 @@ impl Predictor {
         if self.ref_trv.is_empty() {
             return [0, 0];
         }
-        let [x, y] = self.start;
-        let (cx, cy) = (x >> self.sx, y >> self.sy);
-        let mut best = usize::MAX;
-        let mut best_d = u64::MAX;
-        for dy in [-1i64, 0, 1] {
-            for dx in [-1i64, 0, 1] {
-                let mut i = self.trv_head
-                    [bucket_of(cx.wrapping_add(dx), cy.wrapping_add(dy)) & (TRAVEL_BUCKETS - 1)];
-                while i != u32::MAX {
-                    let k = i as usize;
-                    let t = self.ref_trv[k];
-                    let d = t[0]
-                        .wrapping_sub(x)
-                        .unsigned_abs()
-                        .saturating_add(t[1].wrapping_sub(y).unsigned_abs());
-                    if d < best_d || (d == best_d && k < best) {
-                        best_d = d;
-                        best = k;
-                    }
-                    i = self.trv_next[k];
-                }
-            }
-        }
+        let best = self.trv_grid.nearest(self.start, self.sx, self.sy, |k| {
+            [self.ref_trv[k][0], self.ref_trv[k][1]]
+        });
         match self.ref_trv.get(best) {
             Some(t) => [t[2].wrapping_sub(t[0]), t[3].wrapping_sub(t[1])],
             None => [0, 0],
@@ -790,28 +804,8 @@ impl Predictor {
         let k = if self.ptr < n && near(self.ref_pts[self.ptr]) {
             self.ptr
         } else {
-            let (cx, cy) = (x >> self.sx, y >> self.sy);
-            let mut best = usize::MAX;
-            let mut best_d = u64::MAX;
-            for dy in [-1i64, 0, 1] {
-                for dx in [-1i64, 0, 1] {
-                    let mut i = self.grid_head[bucket_of(cx.wrapping_add(dx), cy.wrapping_add(dy))];
-                    while i != u32::MAX {
-                        let k = i as usize;
-                        let p = self.ref_pts[k];
-                        let d = p[0]
-                            .wrapping_sub(x)
-                            .unsigned_abs()
-                            .saturating_add(p[1].wrapping_sub(y).unsigned_abs());
-                        if d < best_d || (d == best_d && k < best) {
-                            best_d = d;
-                            best = k;
-                        }
-                        i = self.grid_next[k];
-                    }
-                }
-            }
-            best
+            self.grid
+                .nearest(self.start, self.sx, self.sy, |k| self.ref_pts[k])
         };
         if k < n && k + 1 < n {
             self.ptr = k + 1;
