@@ -12,6 +12,7 @@ use gcz_codec::container::{
 };
 use gcz_codec::decoder::decode_payload;
 use gcz_codec::{Limits, Place};
+use gcz_core::RawBlock;
 use xxhash_rust::xxh3::Xxh3;
 
 use crate::layers::{self, block_layers, exact_block_layers, expected_starts, BlockLayers};
@@ -145,10 +146,9 @@ fn read_exact_or<R: Read>(r: &mut R, buf: &mut [u8], place: Place) -> Result<()>
     })
 }
 
-/// Reads exactly `n` bytes into `v` (cleared first), growing it as the bytes
-/// arrive, so a lying length on a short file allocates nothing up front.
-fn read_into<R: Read>(r: &mut R, v: &mut Vec<u8>, n: u64, place: Place) -> Result<()> {
-    v.clear();
+/// Appends exactly `n` bytes to `v`, growing it as the bytes arrive, so a
+/// lying length on a short file allocates nothing up front.
+fn read_append<R: Read>(r: &mut R, v: &mut Vec<u8>, n: u64, place: Place) -> Result<()> {
     let got = r.by_ref().take(n).read_to_end(v)?;
     if (got as u64) < n {
         return Err(gcz_codec::Error::Truncated { place }.into());
@@ -168,29 +168,6 @@ fn entry_bytes(e: &IndexEntry) -> Vec<u8> {
     let mut v = Vec::with_capacity(INDEX_ENTRY_LEN);
     e.write(&mut v);
     v
-}
-
-fn parse_entry(b: &[u8; INDEX_ENTRY_LEN]) -> IndexEntry {
-    let u64_at = |i: usize| {
-        let mut a = [0u8; 8];
-        a.copy_from_slice(&b[i..i + 8]);
-        u64::from_le_bytes(a)
-    };
-    let u32_at = |i: usize| {
-        let mut a = [0u8; 4];
-        a.copy_from_slice(&b[i..i + 4]);
-        u32::from_le_bytes(a)
-    };
-    IndexEntry {
-        block_offset: u64_at(0),
-        decoded_offset: u64_at(8),
-        first_line: u64_at(16),
-        decoded_size: u32_at(24),
-        lines: u32_at(28),
-        first_layer: u32_at(32),
-        flags: u32_at(36),
-        first_z: f64::from_bits(u64_at(40)),
-    }
 }
 
 enum LineEnd {
@@ -305,12 +282,12 @@ impl<R: Read> Decoder<R> {
         free_cur: bool,
     ) -> Result<Option<(BlockHeader, Vec<u8>, u64)>> {
         let place = Place::Block { n, offset };
-        let mut tag = [0u8; 4];
-        read_exact_or(&mut self.r, &mut tag, place)?;
-        if tag == INDEX_MAGIC {
+        let mut head = [0u8; 8];
+        read_exact_or(&mut self.r, &mut head[..4], place)?;
+        if head[..4] == INDEX_MAGIC {
             return Ok(None);
         }
-        if tag != BLOCK_MAGIC {
+        if head[..4] != BLOCK_MAGIC {
             return Err(corrupt(place, "block magic missing"));
         }
         // The previous block is used up: free its bytes before decoding this
@@ -323,49 +300,39 @@ impl<R: Read> Decoder<R> {
                 c.layers = None;
             }
         }
-        let mut crc = crc32fast::Hasher::new();
-        crc.update(&BLOCK_MAGIC);
-        let mut l = [0u8; 4];
-        read_exact_or(&mut self.r, &mut l, place)?;
-        crc.update(&l);
-        let hlen = u64::from(u32::from_le_bytes(l));
-        if hlen > self.limits.max_block_header {
-            return Err(gcz_codec::Error::Limit {
-                place,
-                what: "block header size",
-                value: hlen,
-                limit: self.limits.max_block_header,
-            }
-            .into());
-        }
-        let mut hb = Vec::new();
-        read_into(&mut self.r, &mut hb, hlen, place)?;
-        crc.update(&hb);
-        let h = BlockHeader::parse(&hb, place, &self.limits)?;
-        read_into(&mut self.r, &mut self.payload, h.payload_len(), place)?;
-        crc.update(&self.payload);
-        let mut c = [0u8; 4];
-        read_exact_or(&mut self.r, &mut c, place)?;
-        if crc.finalize() != u32::from_le_bytes(c) {
-            return Err(gcz_codec::Error::Checksum {
-                place,
-                what: "block CRC32",
-            }
-            .into());
-        }
-        if h.n != n {
-            return Err(corrupt(place, format!("block says it is number {}", h.n)));
-        }
-        let data = decode_payload(&h, &self.payload, place, &self.limits)?;
+        // The stored block (magic to CRC) is read into `payload` as its
+        // lengths become known, then checked by gcz-core's block framing.
+        read_exact_or(&mut self.r, &mut head[4..], place)?;
+        let hlen = u64::from(u32::from_le_bytes([head[4], head[5], head[6], head[7]]));
+        Limits::check(
+            hlen,
+            self.limits.max_block_header,
+            "block header size",
+            place,
+        )?;
+        self.payload.clear();
+        self.payload.extend_from_slice(&head);
+        read_append(&mut self.r, &mut self.payload, hlen, place)?;
+        // The header is parsed here only to learn the payload size (bounded
+        // by the limits); `RawBlock::parse` checks it again with the CRC.
+        let plen = BlockHeader::parse(&self.payload[8..], place, &self.limits)?.payload_len();
+        read_append(
+            &mut self.r,
+            &mut self.payload,
+            plen.saturating_add(4),
+            place,
+        )?;
+        let b = RawBlock::parse(&self.payload, n, offset, &self.limits)?;
+        let data = decode_payload(&b.header, b.payload, place, &self.limits)?;
         // The header's line count feeds line seeking and positions; the
         // xxh3 covers the bytes, not this field, so check it here.
-        if memchr::memchr_iter(b'\n', &data).count() as u64 != h.lines {
+        if memchr::memchr_iter(b'\n', &data).count() as u64 != b.header.lines {
             return Err(corrupt(place, "line count differs from the block's bytes"));
         }
+        let (h, stored) = (b.header, b.stored_size);
         if self.payload.capacity() > (1 << 20) && self.payload.capacity() > 2 * self.payload.len() {
             self.payload = Vec::new();
         }
-        let stored = 12 + hlen + h.payload_len();
         Ok(Some((h, data, stored)))
     }
 
@@ -815,7 +782,7 @@ impl<R: Read> Decoder<R> {
                 offset: ix.index_offset,
             },
         )?;
-        Ok(parse_entry(&b))
+        Ok(IndexEntry::parse_bytes(&b))
     }
 }
 
