@@ -6,32 +6,12 @@
 //! buffer) never holds more than 32 KiB of heap, whatever the file's size.
 //! (One test in this file: the allocator counts the whole process.)
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use gcz_stream::gcz_core::compact::{BlockReader, Model};
 use gcz_stream::gcz_core::{GczSource, Limits};
 
-struct Counting;
-static NOW: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let n = NOW.fetch_add(l.size(), Ordering::Relaxed) + l.size();
-        PEAK.fetch_max(n, Ordering::Relaxed);
-        // SAFETY: forwarding to the system allocator.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        NOW.fetch_sub(l.size(), Ordering::Relaxed);
-        // SAFETY: forwarding to the system allocator.
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-#[global_allocator]
-static A: Counting = Counting;
+/// The counting global allocator (shared with the other heap measurements).
+#[path = "../crates/stream/examples/common/counting_alloc.rs"]
+mod counting_alloc;
 
 /// A deterministic G-code-like file of about `n` bytes: layers of
 /// perimeters and infill with comments, a long comment line, junk bytes.
@@ -73,8 +53,7 @@ fn board_style_decode_stays_within_32k() {
     let gcz = gcz_codec::encode(&gcode, &gcz_codec::EncodeOptions::embedded()).unwrap();
     let limits = Limits::EMBEDDED;
 
-    let base = NOW.load(Ordering::Relaxed);
-    PEAK.store(base, Ordering::Relaxed);
+    let base = counting_alloc::start();
     // What the board holds: the file on "storage" (read piecewise through
     // `ReadAt`, not counted: it is the SD card), its input buffer, one
     // model, an output buffer (on the stack here, and not counted: the
@@ -98,7 +77,7 @@ fn board_style_decode_stays_within_32k() {
             total += k;
         }
     }
-    let peak = PEAK.load(Ordering::Relaxed) - base;
+    let peak = counting_alloc::peak_above(base);
     drop(model);
     drop(input);
     assert_eq!(total, gcode.len());

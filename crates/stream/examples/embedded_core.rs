@@ -11,33 +11,14 @@
 //! cargo run --release -p gcz-stream --example embedded_core -- FILE.e.gcz [OUT_BUF_BYTES] [REPEAT]
 //! ```
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use gcz_core::compact::{BlockReader, Model};
 use gcz_core::{GczSource, Limits};
 
-struct Counting;
-static NOW: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let n = NOW.fetch_add(l.size(), Ordering::Relaxed) + l.size();
-        PEAK.fetch_max(n, Ordering::Relaxed);
-        // SAFETY: forwarding to the system allocator.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        NOW.fetch_sub(l.size(), Ordering::Relaxed);
-        // SAFETY: forwarding to the system allocator.
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-#[global_allocator]
-static A: Counting = Counting;
+/// The counting global allocator (shared with the other heap measurements).
+#[path = "common/counting_alloc.rs"]
+mod counting_alloc;
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -57,8 +38,7 @@ fn main() {
     for _ in 0..repeat {
         bytes = 0;
         lines = 0;
-        let base = NOW.load(Ordering::Relaxed);
-        PEAK.store(base, Ordering::Relaxed);
+        let base = counting_alloc::start();
         let t = Instant::now();
         let mut file = GczSource::open(&gcz[..], limits).expect("open");
         let mut input = vec![0u8; limits.max_block_stored as usize];
@@ -86,7 +66,7 @@ fn main() {
         total = file.footer.original_size;
         let secs = t.elapsed().as_secs_f64();
         best = best.min(secs);
-        peak = PEAK.load(Ordering::Relaxed) - base - out_heap;
+        peak = counting_alloc::peak_above(base) - out_heap;
     }
     assert_eq!(bytes, total);
     println!(

@@ -4,33 +4,14 @@
 //! its speed. `cargo run --release -p gcz-stream --example embedded_probe --
 //! FILE.gcz` (encode with `gcz encode --verbatim --block-size 16K` etc.).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use gcz_codec::container::BlockHeader;
 use gcz_codec::{read_index, Limits, Place};
 
-struct Counting;
-static NOW: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let n = NOW.fetch_add(l.size(), Ordering::Relaxed) + l.size();
-        PEAK.fetch_max(n, Ordering::Relaxed);
-        // SAFETY: forwarding to the system allocator.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        NOW.fetch_sub(l.size(), Ordering::Relaxed);
-        // SAFETY: forwarding to the system allocator.
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-#[global_allocator]
-static A: Counting = Counting;
+/// The counting global allocator (shared with the other heap measurements).
+#[path = "common/counting_alloc.rs"]
+mod counting_alloc;
 
 fn main() {
     let path = std::env::args()
@@ -59,15 +40,14 @@ fn main() {
             }
             out.clear();
             out.resize(s.raw_len as usize, 0);
-            let base = NOW.load(Ordering::Relaxed);
-            PEAK.store(base, Ordering::Relaxed);
+            let base = counting_alloc::start();
             let t = Instant::now();
             let mut d = ruzstd::decoding::FrameDecoder::new();
             let got = d.decode_all(coded, &mut out).expect("ruzstd");
             drop(d);
             secs += t.elapsed().as_secs_f64();
             assert_eq!(got, s.raw_len as usize);
-            let over = PEAK.load(Ordering::Relaxed) - base;
+            let over = counting_alloc::peak_above(base);
             if over > worst_overhead {
                 worst_overhead = over;
             }
@@ -79,15 +59,14 @@ fn main() {
     // The whole gcz-stream Decoder over the file, line by line: peak Rust heap
     // (the zstd crate's C allocations, 96,000 bytes of decoder context, are not
     // seen by this allocator; RSS includes them).
-    let base = NOW.load(Ordering::Relaxed);
-    PEAK.store(base, Ordering::Relaxed);
+    let base = counting_alloc::start();
     let mut d = gcz_stream::Decoder::open(&gcz[..]).expect("open");
     while d.next_line().expect("decode").is_some() {}
     drop(d);
+    let peak = counting_alloc::peak_above(base);
     println!(
-        "{path}: gcz-stream Decoder peak Rust heap {} B ({:.1} KiB)",
-        PEAK.load(Ordering::Relaxed) - base,
-        (PEAK.load(Ordering::Relaxed) - base) as f64 / 1024.0
+        "{path}: gcz-stream Decoder peak Rust heap {peak} B ({:.1} KiB)",
+        peak as f64 / 1024.0
     );
     println!(
         "{path}: {streams} zstd streams, largest {worst_block} B; ruzstd heap besides the output: \
