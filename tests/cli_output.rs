@@ -5,10 +5,18 @@
 use std::path::Path;
 use std::process::Command;
 
-const GCZ: &str = env!("CARGO_BIN_EXE_gcz");
+mod common;
+use common::{assert_ok, GCZ};
 
 fn sample() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("testdata/prusa_hexnut_relE.gcode")
+}
+
+/// `gcz encode SAMPLE -o TO`.
+fn encode_sample(to: &Path) -> Command {
+    let mut c = Command::new(GCZ);
+    c.arg("encode").arg(sample()).arg("-o").arg(to);
+    c
 }
 
 #[cfg(unix)]
@@ -34,18 +42,8 @@ fn output_to_a_fifo_writes_into_it_and_keeps_it() {
             v
         })
     };
-    let out = Command::new(GCZ)
-        .arg("encode")
-        .arg(sample())
-        .arg("-o")
-        .arg(&fifo)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = encode_sample(&fifo).output().unwrap();
+    assert_ok(&out);
     let got = reader.join().unwrap();
     assert!(got.starts_with(b"\x89GCZ"), "the .gcz went into the FIFO");
     assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
@@ -57,18 +55,8 @@ fn new_output_files_get_ordinary_permissions() {
     use std::os::unix::fs::PermissionsExt;
     let dir = tempfile::tempdir().unwrap();
     let dest = dir.path().join("out.gcz");
-    let out = Command::new(GCZ)
-        .arg("encode")
-        .arg(sample())
-        .arg("-o")
-        .arg(&dest)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = encode_sample(&dest).output().unwrap();
+    assert_ok(&out);
     let mode = std::fs::metadata(&dest).unwrap().permissions().mode() & 0o777;
     assert_eq!(mode, 0o644);
     // Like gzip, encode gives its output the mode of its input.
@@ -80,11 +68,7 @@ fn new_output_files_get_ordinary_permissions() {
         .arg(&input)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     let made = dir.path().join("private.gcode.gcz");
     let mode = std::fs::metadata(&made).unwrap().permissions().mode() & 0o777;
     assert_eq!(mode, 0o640);
@@ -93,14 +77,7 @@ fn new_output_files_get_ordinary_permissions() {
 #[test]
 fn a_directory_is_not_an_output_file() {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(GCZ)
-        .arg("encode")
-        .arg(sample())
-        .arg("-o")
-        .arg(dir.path())
-        .args(["-f"])
-        .output()
-        .unwrap();
+    let out = encode_sample(dir.path()).arg("-f").output().unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("directory"));
 }

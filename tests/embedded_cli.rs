@@ -4,56 +4,24 @@
 //! whose every stored block fits the embedded input buffer, and whose
 //! damage is reported with the block named.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+
+mod common;
+use common::{assert_ok, encode, inputs, run};
 
 use gcz_stream::gcz_core::compact::{Model, EMBEDDED_MAX_STORED};
 use gcz_stream::gcz_core::{self, FileReader, GczFile, Limits};
 
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gcz"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn inputs() -> Vec<PathBuf> {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let mut v: Vec<PathBuf> = std::fs::read_dir(root.join("testdata"))
-        .unwrap()
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "gcode"))
-        .collect();
-    v.sort();
-    let corpus = root.join("../shared/corpus");
-    if corpus.is_dir() {
-        for f in [
-            "generated/prusaslicer/benchy_0.2_rectilinear.gcode",
-            "generated/curaengine/benchy_0.3_cubic20_relE.gcode",
-        ] {
-            let p = corpus.join(f);
-            if p.is_file() {
-                v.push(p);
-            }
-        }
-    } else {
-        eprintln!("corpus not found; testdata only");
-    }
-    v
+/// testdata/*.gcode and two corpus files (when the corpus is there).
+fn embedded_inputs() -> Vec<std::path::PathBuf> {
+    inputs(&[
+        "generated/prusaslicer/benchy_0.2_rectilinear.gcode",
+        "generated/curaengine/benchy_0.3_cubic20_relE.gcode",
+    ])
 }
 
 fn encode_embedded(src: &Path, dst: &Path) {
-    let o = run(&[
-        "encode",
-        "-q",
-        "-f",
-        "--profile",
-        "embedded",
-        src.to_str().unwrap(),
-        "-o",
-        dst.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    encode(src, dst, &["--profile", "embedded"]);
 }
 
 /// Decodes with gcz-core only, through a 7-byte output buffer.
@@ -75,7 +43,7 @@ fn core_decode(gcz: &[u8]) -> Result<Vec<u8>, gcz_core::Error> {
 #[test]
 fn embedded_profile_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
-    for src in inputs() {
+    for src in embedded_inputs() {
         let orig = std::fs::read(&src).unwrap();
         let gz = dir.path().join("e.gcz");
         encode_embedded(&src, &gz);
@@ -104,7 +72,7 @@ fn embedded_profile_end_to_end() {
             "-o",
             out.to_str().unwrap(),
         ]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_ok(&o);
         assert_eq!(std::fs::read(&out).unwrap(), orig, "{src:?}: gcz decode");
         let o = run(&["cat", gz.to_str().unwrap()]);
         assert!(o.status.success());
@@ -119,7 +87,7 @@ fn embedded_profile_end_to_end() {
             .collect();
         for k in [1usize, lines.len() / 3, lines.len() - 1] {
             let o = run(&["cat", gz.to_str().unwrap(), "--from-line", &k.to_string()]);
-            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            assert_ok(&o);
             assert_eq!(
                 o.stdout,
                 orig[lines[k].min(orig.len())..],
@@ -138,7 +106,7 @@ fn embedded_profile_end_to_end() {
         let o = run(&["cat", gz.to_str().unwrap(), "--from-layer", "2"]);
         assert!(o.status.success() || o.status.code() == Some(2));
         let o = run(&["info", gz.to_str().unwrap()]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_ok(&o);
         let text = String::from_utf8_lossy(&o.stdout);
         assert!(
             text.contains("compact") && !text.contains("unknown"),
@@ -151,7 +119,7 @@ fn embedded_profile_end_to_end() {
 fn embedded_block_size_is_bounded() {
     // Blocks a board could not hold are refused, and nothing is written.
     let dir = tempfile::tempdir().unwrap();
-    let src = inputs().into_iter().next().unwrap();
+    let src = embedded_inputs().into_iter().next().unwrap();
     let gz = dir.path().join("big.gcz");
     let o = run(&[
         "encode",
@@ -168,10 +136,25 @@ fn embedded_block_size_is_bounded() {
     assert!(!gz.exists());
 }
 
+/// `gcz decode -f SRC -o DST` exits 2 with an error naming block 2.
+#[track_caller]
+fn decode_fails_at_block_2(src: &Path, dst: &Path) {
+    let o = run(&[
+        "decode",
+        "-f",
+        src.to_str().unwrap(),
+        "-o",
+        dst.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert!(msg.contains("block 2"), "{msg}");
+}
+
 #[test]
 fn damaged_embedded_file_names_the_block() {
     let dir = tempfile::tempdir().unwrap();
-    let src = inputs().into_iter().next().unwrap();
+    let src = embedded_inputs().into_iter().next().unwrap();
     let gz = dir.path().join("e.gcz");
     encode_embedded(&src, &gz);
     let good = std::fs::read(&gz).unwrap();
@@ -185,28 +168,10 @@ fn damaged_embedded_file_names_the_block() {
     assert_eq!(err.block(), Some(2), "{err}");
     let p = dir.path().join("bad.gcz");
     std::fs::write(&p, &bad).unwrap();
-    let o = run(&[
-        "decode",
-        "-f",
-        p.to_str().unwrap(),
-        "-o",
-        dir.path().join("x").to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(2));
-    let msg = String::from_utf8_lossy(&o.stderr);
-    assert!(msg.contains("block 2"), "{msg}");
+    decode_fails_at_block_2(&p, &dir.path().join("x"));
     // Truncated inside block 2.
     let cut = &good[..e.block_offset as usize + 30];
     std::fs::write(&p, cut).unwrap();
-    let o = run(&[
-        "decode",
-        "-f",
-        p.to_str().unwrap(),
-        "-o",
-        dir.path().join("x").to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(2));
-    let msg = String::from_utf8_lossy(&o.stderr);
-    assert!(msg.contains("block 2"), "{msg}");
+    decode_fails_at_block_2(&p, &dir.path().join("x"));
     assert!(core_decode(cut).is_err());
 }

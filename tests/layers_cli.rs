@@ -23,21 +23,11 @@
 use gcz_send::clean_line;
 use gcz_send::emulator::{EmuConfig, Emulator};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::time::{Duration, Instant};
 
-fn gcz(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gcz"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn testdata(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("testdata")
-        .join(name)
-}
+mod common;
+use common::{assert_ok, run, testdata};
 
 /// Byte offset of 1-based line `n`.
 fn line_offset(orig: &[u8], n: usize) -> usize {
@@ -48,21 +38,11 @@ fn line_offset(orig: &[u8], n: usize) -> usize {
 }
 
 fn encode(src: &Path, dst: &Path, block: &str) {
-    let o = gcz(&[
-        "encode",
-        "-q",
-        "-f",
-        "--block-size",
-        block,
-        src.to_str().unwrap(),
-        "-o",
-        dst.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    common::encode(src, dst, &["--block-size", block]);
 }
 
 fn cat_from(file: &Path, layer: u64) -> Output {
-    gcz(&[
+    run(&[
         "cat",
         file.to_str().unwrap(),
         "--from-layer",
@@ -74,7 +54,7 @@ fn cat_from(file: &Path, layer: u64) -> Output {
 fn send_from(file: &Path, layer: u64) -> Vec<String> {
     let (emu, _keep) = Emulator::spawn(EmuConfig::default()).unwrap();
     let t = Instant::now();
-    let out = Command::new(env!("CARGO_BIN_EXE_gcz"))
+    let out = common::gcz()
         .args(["send", file.to_str().unwrap(), "--from-layer"])
         .arg(layer.to_string())
         .args(["--port", emu.port_name(), "--timeout", "0.3"])
@@ -82,11 +62,7 @@ fn send_from(file: &Path, layer: u64) -> Vec<String> {
         .output()
         .unwrap();
     assert!(t.elapsed() < Duration::from_secs(60));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     emu.finish().program().into_iter().map(|x| x.1).collect()
 }
 
@@ -111,7 +87,7 @@ fn check_cat(name: &str, hand: &[(u64, usize)], last: u64) -> (PathBuf, tempfile
         let at = line_offset(&orig, line);
         for f in [&src, &big, &small] {
             let o = cat_from(f, layer);
-            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            assert_ok(&o);
             assert!(
                 o.stdout == orig[at..],
                 "{name} {}: layer {layer} should start at line {line}",
@@ -155,7 +131,7 @@ fn prusaslicer_layer_1_is_the_first_marker() {
         );
         assert_eq!(send_from(&small, layer), want, ".gcz, layer {layer}");
     }
-    let o = gcz(&["info", "--no-blocks", small.to_str().unwrap()]);
+    let o = run(&["info", "--no-blocks", small.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
         text.contains("layers:     49 after the start G-code (layer rule: slicer layer markers)"),
@@ -171,7 +147,7 @@ fn slic3r_layer_1_is_the_z_move_before_the_first_extrusion() {
     let want = cleaned(&orig[line_offset(&orig, 103)..]);
     assert_eq!(send_from(&testdata(name), 2), want);
     assert_eq!(send_from(&small, 2), want);
-    let o = gcz(&["info", "--no-blocks", small.to_str().unwrap()]);
+    let o = run(&["info", "--no-blocks", small.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
         text.contains(
@@ -191,7 +167,7 @@ fn legacy_gcz_keeps_its_numbering_in_cat_and_send() {
     assert!(o.status.success());
     assert!(o.stdout == orig[at..]);
     assert_eq!(send_from(&legacy, 2), cleaned(&orig[at..]));
-    let o = gcz(&["info", "--no-blocks", legacy.to_str().unwrap()]);
+    let o = run(&["info", "--no-blocks", legacy.to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&o.stdout)
         .contains("layers:     50 after the start G-code (layer rule: legacy"));
 }
@@ -207,22 +183,22 @@ fn from_paths_output_counts_each_layer_once() {
     let p = dir.path().join("p");
     let back = dir.path().join("back.gcode");
     let src = testdata("prusa_box10_grid.gcode");
-    let o = gcz(&[
+    let o = run(&[
         "to-paths",
         "-q",
         "-o",
         p.to_str().unwrap(),
         src.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = gcz(&[
+    assert_ok(&o);
+    let o = run(&[
         "from-paths",
         "-q",
         p.to_str().unwrap(),
         "-o",
         back.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_ok(&o);
     let text = std::fs::read(&back).unwrap();
     let changes: Vec<usize> = text
         .split_inclusive(|c| *c == b'\n')
@@ -242,6 +218,6 @@ fn from_paths_output_counts_each_layer_once() {
         assert!(cat_from(&z, layer).stdout == want, "layer {layer}");
         assert!(cat_from(&back, layer).stdout == want, "layer {layer}");
     }
-    let o = gcz(&["info", "--no-blocks", z.to_str().unwrap()]);
+    let o = run(&["info", "--no-blocks", z.to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("layers:     49 after"));
 }

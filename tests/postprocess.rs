@@ -6,7 +6,8 @@
 use std::path::Path;
 use std::process::Command;
 
-const GCZ: &str = env!("CARGO_BIN_EXE_gcz");
+mod common;
+use common::{assert_ok, GCZ};
 
 #[test]
 fn prusaslicer_style_post_processing_writes_a_gcz_beside_the_output() {
@@ -35,11 +36,7 @@ fn prusaslicer_style_post_processing_writes_a_gcz_beside_the_output() {
         .arg(&gcz)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     assert_eq!(out.stdout, original);
 }
 

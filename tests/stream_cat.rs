@@ -2,71 +2,29 @@
 //! reads standard input, and fails cleanly (exit 2, block named) on damage.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::path::Path;
+use std::process::Stdio;
 
-fn gcz() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_gcz"))
-}
+mod common;
+use common::{assert_ok, gcz, inputs, run, testdata};
 
-fn run(args: &[&str]) -> Output {
-    gcz().args(args).output().unwrap()
-}
-
+/// `gcz encode -l 3 --block-size BLOCK`.
 fn encode(src: &Path, dst: &Path, block: &str) {
-    let o = run(&[
-        "encode",
-        "-q",
-        "-f",
-        "-l",
-        "3",
-        "--block-size",
-        block,
-        src.to_str().unwrap(),
-        "-o",
-        dst.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-}
-
-fn inputs() -> Vec<PathBuf> {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let mut v: Vec<PathBuf> = std::fs::read_dir(root.join("testdata"))
-        .unwrap()
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "gcode"))
-        .collect();
-    v.sort();
-    let corpus = root.join("../shared/corpus");
-    if corpus.is_dir() {
-        for f in [
-            "generated/prusaslicer/benchy_0.2_rectilinear.gcode",
-            "generated/slic3r/benchy_0.2_rectilinear.gcode",
-        ] {
-            let p = corpus.join(f);
-            if p.is_file() {
-                v.push(p);
-            }
-        }
-    } else {
-        eprintln!("corpus not found; testdata only");
-    }
-    v
+    common::encode(src, dst, &["-l", "3", "--block-size", block]);
 }
 
 #[test]
 fn cat_equals_decode() {
     let dir = tempfile::tempdir().unwrap();
-    for src in inputs() {
+    for src in inputs(&[
+        "generated/prusaslicer/benchy_0.2_rectilinear.gcode",
+        "generated/slic3r/benchy_0.2_rectilinear.gcode",
+    ]) {
         for block in ["2M", "4K"] {
             let z = dir.path().join("x.gcz");
             encode(&src, &z, block);
             let cat = run(&["cat", z.to_str().unwrap()]);
-            assert!(
-                cat.status.success(),
-                "{}",
-                String::from_utf8_lossy(&cat.stderr)
-            );
+            assert_ok(&cat);
             let dec = run(&["decode", "-q", z.to_str().unwrap(), "-o", "-"]);
             assert!(dec.status.success());
             assert!(
@@ -95,7 +53,7 @@ fn cat_equals_decode() {
 #[test]
 fn cat_from_layer_line_offset() {
     let dir = tempfile::tempdir().unwrap();
-    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("testdata/prusa_box10_grid.gcode");
+    let src = testdata("prusa_box10_grid.gcode");
     let orig = std::fs::read(&src).unwrap();
     let z = dir.path().join("x.gcz");
     encode(&src, &z, "8K");
@@ -116,7 +74,7 @@ fn cat_from_layer_line_offset() {
     for (k, &at) in markers.iter().enumerate() {
         let layer = (k + 1).to_string();
         let o = run(&["cat", zs, "--from-layer", &layer]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_ok(&o);
         assert!(o.stdout == orig[at..], "layer {layer}");
     }
     let o = run(&["cat", zs, "--from-line", "10"]);
@@ -144,7 +102,7 @@ fn cat_from_layer_line_offset() {
 #[test]
 fn cat_damaged_file_names_the_block() {
     let dir = tempfile::tempdir().unwrap();
-    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("testdata/prusa_torus_gyroid.gcode");
+    let src = testdata("prusa_torus_gyroid.gcode");
     let orig = std::fs::read(&src).unwrap();
     let z = dir.path().join("x.gcz");
     encode(&src, &z, "4K");
