@@ -7,10 +7,9 @@ use xxhash_rust::xxh3::Xxh3;
 
 use crate::compact::{BlockReader, Model};
 use crate::container::{
-    BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_MAGIC, FOOTER_LEN, HEADER_LEN,
-    INDEX_ENTRY_LEN, INDEX_MAGIC, SIZE_UNKNOWN,
+    BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_MAGIC, FOOTER_LEN, INDEX_ENTRY_LEN,
 };
-use crate::source::{find_layer, find_line, find_offset};
+use crate::source::{find_layer, find_line, find_offset, GczSource};
 use crate::{Error, Limits, Place, Result};
 
 /// A checked view of a whole `.gcz` in memory.
@@ -38,56 +37,19 @@ pub struct RawBlock<'a> {
 }
 
 impl<'a> GczFile<'a> {
-    /// Checks header, footer and index (CRC, count, position).
+    /// Checks header, footer and index (CRC, count, position): the checks
+    /// of [`GczSource::open`], which reads the slice.
     pub fn open(data: &'a [u8], limits: Limits) -> Result<Self> {
-        let header = FileHeader::parse(&data[..data.len().min(HEADER_LEN)])?;
-        if data.len() < HEADER_LEN + FOOTER_LEN {
-            return Err(Error::Truncated {
-                place: Place::Footer,
-            });
-        }
+        let GczSource { header, footer, .. } = GczSource::open(data, limits)?;
+        // `GczSource::open` checked that the index lies within the file,
+        // at least 12 bytes before the footer.
+        let io = footer.index_offset as usize;
         let end = data.len() - FOOTER_LEN;
-        let footer = Footer::parse(&data[end..])?;
-        let io = usize::try_from(footer.index_offset).unwrap_or(usize::MAX);
-        if io < HEADER_LEN || io > end || end - io < 12 {
-            return Err(Error::corrupt(Place::Footer, "index offset out of range"));
-        }
-        let place = Place::Index {
-            offset: footer.index_offset,
-        };
-        let ix = &data[io..end];
-        if ix[..4] != INDEX_MAGIC {
-            return Err(Error::corrupt(place, "index magic missing"));
-        }
-        let count = u64::from(u32::from_le_bytes([ix[4], ix[5], ix[6], ix[7]]));
-        Limits::check(count, limits.max_blocks, "block count", place)?;
-        if count != u64::from(footer.blocks)
-            || 12 + count * INDEX_ENTRY_LEN as u64 != ix.len() as u64
-        {
-            return Err(Error::corrupt(
-                place,
-                "index size does not match the footer",
-            ));
-        }
-        let body = ix.len() - 4;
-        let crc = u32::from_le_bytes([ix[body], ix[body + 1], ix[body + 2], ix[body + 3]]);
-        if crc32fast::hash(&ix[..body]) != crc {
-            return Err(Error::Checksum {
-                place,
-                what: "index CRC32",
-            });
-        }
-        if header.original_size != SIZE_UNKNOWN && header.original_size != footer.original_size {
-            return Err(Error::corrupt(
-                Place::Footer,
-                "original size differs from the file header's",
-            ));
-        }
         Ok(GczFile {
             data,
             header,
             footer,
-            entries: &ix[8..body],
+            entries: &data[io + 8..end - 4],
             limits,
         })
     }
