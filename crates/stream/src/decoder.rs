@@ -12,7 +12,7 @@ use gcz_codec::container::{
 };
 use gcz_codec::decoder::decode_payload;
 use gcz_codec::{Limits, Place};
-use gcz_core::RawBlock;
+use gcz_core::{GczSource, RawBlock, ReadAt};
 use xxhash_rust::xxh3::Xxh3;
 
 use crate::layers::{self, block_layers, exact_block_layers, expected_starts, BlockLayers};
@@ -137,13 +137,53 @@ pub struct Decoder<R> {
 }
 
 fn read_exact_or<R: Read>(r: &mut R, buf: &mut [u8], place: Place) -> Result<()> {
-    r.read_exact(buf).map_err(|e| {
-        if e.kind() == io::ErrorKind::UnexpectedEof {
-            gcz_codec::Error::Truncated { place }.into()
+    r.read_exact(buf).map_err(|e| read_error(e, place))
+}
+
+/// A read error: the end of the file at `place` is a truncated file.
+fn read_error(e: io::Error, place: Place) -> Error {
+    if e.kind() == io::ErrorKind::UnexpectedEof {
+        gcz_codec::Error::Truncated { place }.into()
+    } else {
+        e.into()
+    }
+}
+
+/// gcz-core's storage trait over a `Read + Seek` reader (for
+/// `GczSource::open`): seeks only when a read does not follow the previous
+/// one, and keeps the I/O error that `ReadAt` cannot carry.
+struct ReaderAt<'a, R> {
+    r: &'a mut R,
+    len: u64,
+    /// Where `r` stands, when known.
+    pos: Option<u64>,
+    error: &'a mut Option<io::Error>,
+}
+
+impl<R: Read + Seek> ReadAt for ReaderAt<'_, R> {
+    fn read_at(&mut self, offset: u64, buf: &mut [u8]) -> std::result::Result<(), ()> {
+        let pos = self.pos.take();
+        let res = if pos == Some(offset) {
+            Ok(0)
         } else {
-            e.into()
+            self.r.seek(SeekFrom::Start(offset))
         }
-    })
+        .and_then(|_| self.r.read_exact(buf));
+        match res {
+            Ok(()) => {
+                self.pos = Some(offset + buf.len() as u64);
+                Ok(())
+            }
+            Err(e) => {
+                *self.error = Some(e);
+                Err(())
+            }
+        }
+    }
+
+    fn size(&self) -> u64 {
+        self.len
+    }
 }
 
 /// Appends exactly `n` bytes to `v`, growing it as the bytes arrive, so a
@@ -799,73 +839,28 @@ impl<R: Read + Seek> Decoder<R> {
         r.seek(SeekFrom::Start(0))?;
         let mut d = Self::with_limits(r, limits)?;
         d.seek = Some(|r: &mut R, p: u64| r.seek(SeekFrom::Start(p)).map(|_| ()));
+        // Header, footer and index (magic, counts, sizes, CRC32) are
+        // checked by gcz-core's `GczSource::open`, reading through `r`.
         let len = d.r.seek(SeekFrom::End(0))?;
-        if len < (HEADER_LEN + FOOTER_LEN) as u64 {
-            return Err(gcz_codec::Error::Truncated {
-                place: Place::Footer,
+        let mut io_error = None;
+        let at = ReaderAt {
+            r: &mut d.r,
+            len,
+            pos: Some(len),
+            error: &mut io_error,
+        };
+        let f = match GczSource::open(at, limits) {
+            Ok(src) => src.footer,
+            // A failed read: the reader's error, as `read_exact_or` gives it.
+            Err(gcz_core::Error::Read { place }) => {
+                let e = io_error.unwrap_or_else(|| io::ErrorKind::UnexpectedEof.into());
+                return Err(read_error(e, place));
             }
-            .into());
-        }
-        let end = len - FOOTER_LEN as u64;
-        d.reseek(end)?;
-        let mut fb = [0u8; FOOTER_LEN];
-        read_exact_or(&mut d.r, &mut fb, Place::Footer)?;
-        let f = Footer::parse(&fb)?;
-        let io = f.index_offset;
-        if io < HEADER_LEN as u64 || io > end {
-            return Err(corrupt(Place::Footer, "index offset out of range"));
-        }
-        let place = Place::Index { offset: io };
-        let count = u64::from(f.blocks);
-        if count > limits.max_blocks {
-            return Err(gcz_codec::Error::Limit {
-                place,
-                what: "block count",
-                value: count,
-                limit: limits.max_blocks,
-            }
-            .into());
-        }
-        if 12 + count * INDEX_ENTRY_LEN as u64 != end - io {
-            return Err(corrupt(place, "index size does not match the footer"));
-        }
-        if d.header.original_size != SIZE_UNKNOWN && d.header.original_size != f.original_size {
-            return Err(corrupt(
-                Place::Footer,
-                "original size differs from the file header's",
-            ));
-        }
-        d.reseek(io)?;
-        let mut head = [0u8; 8];
-        read_exact_or(&mut d.r, &mut head, place)?;
-        if head[..4] != INDEX_MAGIC {
-            return Err(corrupt(place, "index magic missing"));
-        }
-        if u64::from(u32::from_le_bytes([head[4], head[5], head[6], head[7]])) != count {
-            return Err(corrupt(place, "index count differs from the footer's"));
-        }
-        let mut crc = crc32fast::Hasher::new();
-        crc.update(&head);
-        let mut chunk = vec![0u8; INDEX_ENTRY_LEN * 64];
-        let mut left = count * INDEX_ENTRY_LEN as u64;
-        while left > 0 {
-            let k = left.min(chunk.len() as u64) as usize;
-            read_exact_or(&mut d.r, &mut chunk[..k], place)?;
-            crc.update(&chunk[..k]);
-            left -= k as u64;
-        }
-        let mut c = [0u8; 4];
-        read_exact_or(&mut d.r, &mut c, place)?;
-        if crc.finalize() != u32::from_le_bytes(c) {
-            return Err(gcz_codec::Error::Checksum {
-                place,
-                what: "index CRC32",
-            }
-            .into());
-        }
+            Err(e) => return Err(e.into()),
+        };
         d.index = Some(IndexInfo {
-            index_offset: io,
-            count,
+            index_offset: f.index_offset,
+            count: u64::from(f.blocks),
             original_size: f.original_size,
         });
         d.file_pos = HEADER_LEN as u64;
