@@ -12,6 +12,9 @@ use std::path::PathBuf;
 
 use gcz_stream::Decoder;
 
+mod common;
+use common::{move_z, trim};
+
 fn is_marker(line: &[u8]) -> bool {
     let t = trim(line);
     let Some(r) = t.strip_prefix(b";") else {
@@ -22,35 +25,6 @@ fn is_marker(line: &[u8]) -> bool {
         || r.starts_with(b"LAYER:")
         || r.starts_with(b"LAYER_START")
         || (r.len() > 6 && r[..6].eq_ignore_ascii_case(b"layer ") && r[6].is_ascii_digit())
-}
-
-fn trim(s: &[u8]) -> &[u8] {
-    let i = s
-        .iter()
-        .position(|c| *c != b' ' && *c != b'\t')
-        .unwrap_or(s.len());
-    &s[i..]
-}
-
-fn move_z(line: &[u8]) -> Option<f64> {
-    let s = String::from_utf8_lossy(line);
-    let mut t = s.trim_start_matches([' ', '\t']);
-    if t.starts_with(['N', 'n']) {
-        t = t[t.find(' ').unwrap_or(t.len())..].trim_start_matches([' ', '\t']);
-    }
-    let t = t.split(';').next().unwrap_or("");
-    let rest = t.strip_prefix(['G', 'g'])?;
-    let digits: String = rest.chars().take_while(|c| c.is_ascii_digit()).collect();
-    if !["0", "1", "00", "01"].contains(&digits.as_str()) {
-        return None;
-    }
-    let body = &rest[digits.len()..];
-    let zi = body.find(['Z', 'z'])?;
-    let v: String = body[zi + 1..]
-        .chars()
-        .take_while(|c| c.is_ascii_digit() || ".+-".contains(*c))
-        .collect();
-    v.parse().ok()
 }
 
 fn legacy_starts(orig: &[u8], block_size: usize) -> Vec<usize> {

@@ -20,6 +20,9 @@ use gcz_codec::{encode, EncodeOptions, ModelChoice};
 use gcz_stream::{Decoder, Error, Position};
 use proptest::prelude::*;
 
+mod common;
+use common::{move_z, trim};
+
 const PROBE: usize = 2 << 20;
 const MAX_LINE: usize = 4096;
 
@@ -34,36 +37,6 @@ fn is_marker(line: &[u8]) -> bool {
         || r.starts_with(b"LAYER_START")
         || r.starts_with(b"CHANGE_LAYER")
         || (r.len() > 6 && r[..6].eq_ignore_ascii_case(b"layer ") && r[6].is_ascii_digit())
-}
-
-fn trim(s: &[u8]) -> &[u8] {
-    let i = s
-        .iter()
-        .position(|c| *c != b' ' && *c != b'\t')
-        .unwrap_or(s.len());
-    &s[i..]
-}
-
-/// Z of a G0/G1 (G00/G01) move, optional `N..` first, before any `;`.
-fn move_z(line: &[u8]) -> Option<f64> {
-    let s = String::from_utf8_lossy(line);
-    let mut t = s.trim_start_matches([' ', '\t']);
-    if t.starts_with(['N', 'n']) {
-        t = t[t.find(' ').unwrap_or(t.len())..].trim_start_matches([' ', '\t']);
-    }
-    let t = t.split(';').next().unwrap_or("");
-    let rest = t.strip_prefix(['G', 'g'])?;
-    let digits: String = rest.chars().take_while(|c| c.is_ascii_digit()).collect();
-    if !["0", "1", "00", "01"].contains(&digits.as_str()) {
-        return None;
-    }
-    let body = &rest[digits.len()..];
-    let zi = body.find(['Z', 'z'])?;
-    let v: String = body[zi + 1..]
-        .chars()
-        .take_while(|c| c.is_ascii_digit() || ".+-".contains(*c))
-        .collect();
-    v.parse().ok()
 }
 
 /// A small E/XY tracker (Marlin 2 modes: G90/G91 set E too, M82/M83 set E
