@@ -291,6 +291,16 @@ fn frame_tight(n: u64, line: &[u8]) -> Vec<u8> {
     out
 }
 
+/// A halt the printer reported while connecting, before any line of the
+/// file was sent (hence line 0).
+fn fatal_before_print(message: String) -> SendError {
+    SendError::Printer {
+        file_line: 0,
+        n: 0,
+        message,
+    }
+}
+
 fn is_timeout(e: &io::Error) -> bool {
     matches!(
         e.kind(),
@@ -452,13 +462,7 @@ impl<'a, P: Read + Write> Host<'a, P> {
                         self.quiet_for(Duration::from_millis(50), Duration::from_secs(2))?;
                         return Ok(());
                     }
-                    Reply::FatalError(message) => {
-                        return Err(SendError::Printer {
-                            file_line: 0,
-                            n: 0,
-                            message,
-                        })
-                    }
+                    Reply::FatalError(message) => return Err(fatal_before_print(message)),
                     Reply::Ok { .. } | Reply::Busy | Reply::Wait | Reply::Temperature { .. } => {
                         return Ok(())
                     }
@@ -482,13 +486,7 @@ impl<'a, P: Read + Write> Host<'a, P> {
             }
             for r in rs {
                 match r {
-                    Reply::FatalError(message) => {
-                        return Err(SendError::Printer {
-                            file_line: 0,
-                            n: 0,
-                            message,
-                        })
-                    }
+                    Reply::FatalError(message) => return Err(fatal_before_print(message)),
                     Reply::MeatPack { on, no_spaces } => {
                         self.meatpack_on = on;
                         self.no_spaces = no_spaces;
@@ -521,13 +519,7 @@ impl<'a, P: Read + Write> Host<'a, P> {
                         self.no_spaces = no_spaces;
                         seen = true;
                     }
-                    Reply::FatalError(message) => {
-                        return Err(SendError::Printer {
-                            file_line: 0,
-                            n: 0,
-                            message,
-                        })
-                    }
+                    Reply::FatalError(message) => return Err(fatal_before_print(message)),
                     _ => {}
                 }
             }
@@ -562,13 +554,7 @@ impl<'a, P: Read + Write> Host<'a, P> {
                             self.last_activity = Instant::now();
                             return Ok(());
                         }
-                        Reply::FatalError(message) => {
-                            return Err(SendError::Printer {
-                                file_line: 0,
-                                n: 0,
-                                message,
-                            })
-                        }
+                        Reply::FatalError(message) => return Err(fatal_before_print(message)),
                         Reply::MeatPack { on, no_spaces } => {
                             self.meatpack_on = on;
                             self.no_spaces = no_spaces;
@@ -619,13 +605,7 @@ impl<'a, P: Read + Write> Host<'a, P> {
                         // It executed the line: no line-number checking.
                         return Ok(());
                     }
-                    Reply::FatalError(message) => {
-                        return Err(SendError::Printer {
-                            file_line: 0,
-                            n: 0,
-                            message,
-                        })
-                    }
+                    Reply::FatalError(message) => return Err(fatal_before_print(message)),
                     _ => {}
                 }
             }
