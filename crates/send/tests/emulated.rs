@@ -85,6 +85,24 @@ fn assert_exact(text: &str, report: &Report, log: &EmuLog) {
     assert_eq!(report.lines, want.len() as u64);
 }
 
+/// [`run`], which must succeed with exactly the program executed
+/// ([`assert_exact`]).
+#[track_caller]
+fn run_exact(text: &str, cfg: Config, emu: EmuConfig) -> (Report, EmuLog) {
+    let (r, log) = run(text, cfg, emu);
+    let r = r.unwrap();
+    assert_exact(text, &r, &log);
+    (r, log)
+}
+
+/// The default emulator with `faults`.
+fn with_faults(faults: Vec<Fault>) -> EmuConfig {
+    EmuConfig {
+        faults,
+        ..EmuConfig::default()
+    }
+}
+
 #[test]
 fn clean_run() {
     let text = gcode(200);
@@ -110,9 +128,7 @@ fn corrupted_bytes_both_resend_styles() {
             ],
             ..EmuConfig::default()
         };
-        let (r, log) = run(&text, Config::fast(), emu);
-        let r = r.unwrap();
-        assert_exact(&text, &r, &log);
+        let (r, log) = run_exact(&text, Config::fast(), emu);
         assert_eq!(r.resend_requests, 7, "{r:?}");
         assert!(log
             .errors
@@ -129,16 +145,11 @@ fn corrupted_bytes_both_resend_styles() {
 #[test]
 fn lost_lines_are_asked_again() {
     let text = gcode(60);
-    let emu = EmuConfig {
-        faults: vec![
-            Fault::Lose { n: 10, times: 1 },
-            Fault::Lose { n: 30, times: 2 },
-        ],
-        ..EmuConfig::default()
-    };
-    let (r, log) = run(&text, Config::fast(), emu);
-    let r = r.unwrap();
-    assert_exact(&text, &r, &log);
+    let emu = with_faults(vec![
+        Fault::Lose { n: 10, times: 1 },
+        Fault::Lose { n: 30, times: 2 },
+    ]);
+    let (r, log) = run_exact(&text, Config::fast(), emu);
     assert!(r.timeouts >= 3, "{r:?}");
     assert!(
         log.errors
@@ -152,35 +163,25 @@ fn lost_lines_are_asked_again() {
 #[test]
 fn dropped_and_garbled_oks() {
     let text = gcode(60);
-    let emu = EmuConfig {
-        faults: vec![
-            Fault::DropOk { n: 7 },
-            Fault::GarbleOk { n: 20 },
-            Fault::DropOk { n: 63 },
-        ],
-        ..EmuConfig::default()
-    };
-    let (r, log) = run(&text, Config::fast(), emu);
-    let r = r.unwrap();
-    assert_exact(&text, &r, &log);
+    let emu = with_faults(vec![
+        Fault::DropOk { n: 7 },
+        Fault::GarbleOk { n: 20 },
+        Fault::DropOk { n: 63 },
+    ]);
+    let (r, _) = run_exact(&text, Config::fast(), emu);
     assert!(r.timeouts >= 3, "{r:?}");
 }
 
 #[test]
 fn busy_storm_extends_the_timeout() {
     let text = gcode(30);
-    let emu = EmuConfig {
-        faults: vec![Fault::Busy {
-            n: 3,
-            count: 20,
-            interval: Duration::from_millis(60),
-        }],
-        ..EmuConfig::default()
-    };
+    let emu = with_faults(vec![Fault::Busy {
+        n: 3,
+        count: 20,
+        interval: Duration::from_millis(60),
+    }]);
     // 1.26 s of busy (every 60 ms) against a 300 ms timeout.
-    let (r, log) = run(&text, Config::fast(), emu);
-    let r = r.unwrap();
-    assert_exact(&text, &r, &log);
+    let (r, _) = run_exact(&text, Config::fast(), emu);
     assert_eq!(r.timeouts, 0, "{r:?}");
     assert!(r.busy >= 18, "{r:?}");
 }
@@ -188,16 +189,11 @@ fn busy_storm_extends_the_timeout() {
 #[test]
 fn silence_sends_m105() {
     let text = gcode(30);
-    let emu = EmuConfig {
-        faults: vec![Fault::Silence {
-            n: 4,
-            duration: Duration::from_millis(700),
-        }],
-        ..EmuConfig::default()
-    };
-    let (r, log) = run(&text, Config::fast(), emu);
-    let r = r.unwrap();
-    assert_exact(&text, &r, &log);
+    let emu = with_faults(vec![Fault::Silence {
+        n: 4,
+        duration: Duration::from_millis(700),
+    }]);
+    let (r, log) = run_exact(&text, Config::fast(), emu);
     assert!(r.timeouts >= 1, "{r:?}");
     assert!(log
         .executed
@@ -218,9 +214,7 @@ fn wait_is_a_prompt() {
         ..EmuConfig::default()
     };
     let t = Instant::now();
-    let (r, log) = run(&text, cfg, emu);
-    let r = r.unwrap();
-    assert_exact(&text, &r, &log);
+    let (r, _) = run_exact(&text, cfg, emu);
     assert!(r.waits >= 2, "{r:?}");
     assert_eq!(r.timeouts, 0);
     assert!(t.elapsed() < Duration::from_secs(3));
@@ -229,13 +223,10 @@ fn wait_is_a_prompt() {
 #[test]
 fn halt_stops_with_the_printers_words() {
     let text = gcode(50);
-    let emu = EmuConfig {
-        faults: vec![Fault::Halt {
-            n: 20,
-            message: "Thermal Runaway, system stopped! Heater_ID: 0".into(),
-        }],
-        ..EmuConfig::default()
-    };
+    let emu = with_faults(vec![Fault::Halt {
+        n: 20,
+        message: "Thermal Runaway, system stopped! Heater_ID: 0".into(),
+    }]);
     let (r, log) = run(&text, Config::fast(), emu);
     let e = r.unwrap_err();
     let msg = e.to_string();
@@ -247,10 +238,7 @@ fn halt_stops_with_the_printers_words() {
 #[test]
 fn endless_corruption_gives_up() {
     let text = gcode(20);
-    let emu = EmuConfig {
-        faults: vec![Fault::Corrupt { n: 6, times: 1000 }],
-        ..EmuConfig::default()
-    };
+    let emu = with_faults(vec![Fault::Corrupt { n: 6, times: 1000 }]);
     let (r, log) = run(&text, Config::fast(), emu);
     let e = r.unwrap_err();
     assert!(
@@ -271,13 +259,10 @@ fn endless_corruption_gives_up() {
 #[test]
 fn no_answer_gives_up() {
     let text = gcode(20);
-    let emu = EmuConfig {
-        faults: vec![Fault::Silence {
-            n: 3,
-            duration: Duration::from_secs(30),
-        }],
-        ..EmuConfig::default()
-    };
+    let emu = with_faults(vec![Fault::Silence {
+        n: 3,
+        duration: Duration::from_secs(30),
+    }]);
     let cfg = Config {
         max_timeouts: 2,
         timeout: Duration::from_millis(150),
@@ -300,9 +285,7 @@ fn reboot_on_open_and_temperature_reports() {
         startup_wait: Duration::from_secs(2),
         ..Config::fast()
     };
-    let (r, log) = run(&text, cfg, emu);
-    let r = r.unwrap();
-    assert_exact(&text, &r, &log);
+    let (r, _) = run_exact(&text, cfg, emu);
     assert_eq!(r.timeouts, 0);
 }
 
@@ -362,9 +345,7 @@ fn meatpack_on_the_wire() {
         meatpack: true,
         ..Config::fast()
     };
-    let (r, log) = run(&text, cfg, emu);
-    let r = r.unwrap();
-    assert_exact(&text, &r, &log);
+    let (r, log) = run_exact(&text, cfg, emu);
     assert!(r.meatpack && log.meatpack_on);
     // Packed G-code of these lines is ~60% of the plain bytes.
     assert!(r.wire_bytes * 10 < r.plain_bytes * 7, "{r:?}");
@@ -400,9 +381,7 @@ fn pipelined_with_advanced_ok_respects_the_receive_buffer() {
         pipeline: true,
         ..Config::fast()
     };
-    let (r, log) = run(&text, cfg, emu);
-    let r = r.unwrap();
-    assert_exact(&text, &r, &log);
+    let (r, log) = run_exact(&text, cfg, emu);
     assert!(r.advanced_ok);
     assert_eq!(log.rx_overflow, 0);
     assert!(log.rx_peak <= 127, "peak {}", log.rx_peak);
@@ -531,9 +510,7 @@ fn garbled_resend_requests() {
             ],
             ..EmuConfig::default()
         };
-        let (r, log) = run(&text, Config::fast(), emu);
-        let r = r.unwrap();
-        assert_exact(&text, &r, &log);
+        run_exact(&text, Config::fast(), emu);
     }
 }
 
