@@ -62,6 +62,24 @@ struct Cur {
 }
 
 impl Cur {
+    /// The position of the next byte, from the layer starts (`layers`,
+    /// computed by the caller; without them, the block's first layer).
+    fn position(&mut self) -> Position {
+        let pos = self.pos;
+        let line = self.h.first_line + self.newlines_before(pos);
+        let layer = self
+            .layers
+            .as_ref()
+            .map_or(self.h.first_layer, |l| l.layer_at(self.h.first_layer, pos));
+        Position {
+            block: self.h.n,
+            offset_in_block: pos as u64,
+            offset: self.h.decoded_offset + pos as u64,
+            line,
+            layer,
+        }
+    }
+
     fn newlines_before(&mut self, p: usize) -> u64 {
         if p < self.nl_upto {
             self.nl_upto = 0;
@@ -643,19 +661,7 @@ impl<R: Read> Decoder<R> {
                 .and_then(|e| expected_starts(c.h.first_layer, e.first_layer.into(), e.flags));
             c.layers = Some(block_layers(&c.h, &c.data, c.markers_before, exp));
         }
-        let pos = c.pos;
-        let line = c.h.first_line + c.newlines_before(pos);
-        let layer = c
-            .layers
-            .as_ref()
-            .map_or(c.h.first_layer, |l| l.layer_at(c.h.first_layer, pos));
-        Ok(Position {
-            block: c.h.n,
-            offset_in_block: pos as u64,
-            offset: c.h.decoded_offset + pos as u64,
-            line,
-            layer,
-        })
+        Ok(c.position())
     }
 
     /// [`Decoder::position`] for files whose header names the layer rule.
@@ -680,19 +686,7 @@ impl<R: Read> Decoder<R> {
         let Some(c) = self.cur.as_mut() else {
             return Ok(Position::default());
         };
-        let pos = c.pos;
-        let line = c.h.first_line + c.newlines_before(pos);
-        let layer = c
-            .layers
-            .as_ref()
-            .map_or(c.h.first_layer, |l| l.layer_at(c.h.first_layer, pos));
-        Ok(Position {
-            block: c.h.n,
-            offset_in_block: pos as u64,
-            offset: c.h.decoded_offset + pos as u64,
-            line,
-            layer,
-        })
+        Ok(c.position())
     }
 
     /// The Z-mode rule with where layer 1 starts (FORMAT.md section 6: from
@@ -715,19 +709,7 @@ impl<R: Read> Decoder<R> {
             let mut p = Probe::new();
             let mut k = 0;
             while k < ix.count && !p.z_decided() {
-                let e = self.entry(k)?;
-                self.reseek(e.block_offset)?;
-                self.r_moved = true;
-                let place = Place::Block {
-                    n: k,
-                    offset: e.block_offset,
-                };
-                let Some((h, data, _)) = self.fetch(k, e.block_offset, false)? else {
-                    return Err(corrupt(place, "the index points past the last block"));
-                };
-                if !h.index_entry(e.block_offset).same(&e) {
-                    return Err(corrupt(place, "block does not match its index entry"));
-                }
+                let (_, data) = self.peek_block(k)?;
                 p.push(&data);
                 k += 1;
             }
@@ -770,19 +752,7 @@ impl<R: Read> Decoder<R> {
         let mut k = i;
         while k > 0 && i - k < MAX_BACK {
             k -= 1;
-            let e = self.entry(k)?;
-            self.reseek(e.block_offset)?;
-            self.r_moved = true;
-            let place = Place::Block {
-                n: k,
-                offset: e.block_offset,
-            };
-            let Some((h, data, _)) = self.fetch(k, e.block_offset, false)? else {
-                return Err(corrupt(place, "the index points past the last block"));
-            };
-            if !h.index_entry(e.block_offset).same(&e) {
-                return Err(corrupt(place, "block does not match its index entry"));
-            }
+            let (h, data) = self.peek_block(k)?;
             if layers::has_marker(&data, h.flags & BLOCK_MID_LINE != 0) {
                 return Ok(Some(true));
             }
@@ -797,6 +767,25 @@ impl<R: Read> Decoder<R> {
             }
         }
         Ok(None)
+    }
+
+    /// Reads and decodes block `k` through the index (seekable decoders),
+    /// without disturbing the current block; checks it against its entry.
+    fn peek_block(&mut self, k: u64) -> Result<(BlockHeader, Vec<u8>)> {
+        let e = self.entry(k)?;
+        self.reseek(e.block_offset)?;
+        self.r_moved = true;
+        let place = Place::Block {
+            n: k,
+            offset: e.block_offset,
+        };
+        let Some((h, data, _)) = self.fetch(k, e.block_offset, false)? else {
+            return Err(corrupt(place, "the index points past the last block"));
+        };
+        if !h.index_entry(e.block_offset).same(&e) {
+            return Err(corrupt(place, "block does not match its index entry"));
+        }
+        Ok((h, data))
     }
 
     /// Index entry `i` (seekable decoders), read from the file.
