@@ -15,7 +15,7 @@
 //! ([`bucket`] computes it). The full `i64` / `u64` range is supported.
 
 use crate::range::{BitModel, RangeDecoder, RangeEncoder};
-use alloc::{vec, vec::Vec};
+use alloc::{boxed::Box, vec, vec::Vec};
 
 /// Number of context-coded mantissa bits right below the leading one.
 const CODED_MANTISSA_BITS: u32 = 2;
@@ -111,7 +111,10 @@ impl Ctx {
 /// last context (so an index derived from corrupt decoded data is harmless).
 #[derive(Clone, Debug)]
 pub struct IntModel {
-    ctx: Vec<Ctx>,
+    /// Each context's models, allocated when the context is first used: a
+    /// stream touches few of its contexts, so the untouched ones cost a
+    /// pointer each instead of a zeroed kilobyte (memory and time per block).
+    ctx: Vec<Option<Box<Ctx>>>,
 }
 
 impl Default for IntModel {
@@ -140,16 +143,16 @@ impl IntModel {
     }
 
     /// A model with `n` contexts (`n` is raised to 1 if 0). Each context
-    /// costs about 1 KiB.
+    /// costs a pointer, and about 1 KiB more once it is used.
     pub fn with_contexts(n: usize) -> Self {
         IntModel {
-            ctx: vec![Ctx::new(); n.max(1)],
+            ctx: vec![None; n.max(1)],
         }
     }
 
     /// Forgets all statistics (as if new), keeping the allocation.
     pub fn reset(&mut self) {
-        self.ctx.fill(Ctx::new());
+        self.ctx.fill(None);
     }
 
     /// Number of contexts.
@@ -160,7 +163,7 @@ impl IntModel {
     #[inline(always)]
     fn ctx_mut(&mut self, ctx: usize) -> &mut Ctx {
         let last = self.ctx.len() - 1;
-        &mut self.ctx[ctx.min(last)]
+        self.ctx[ctx.min(last)].get_or_insert_with(|| Box::new(Ctx::new()))
     }
 
     /// Codes a signed value in context `ctx`.

@@ -38,6 +38,24 @@ fn mix(h: u64, v: i64) -> u64 {
         .rotate_left(29)
 }
 
+/// Asks the CPU to bring the cache line of `r` in (a hint: no effect on
+/// results). The hash tables are read at random places; a model reads its
+/// next slot only when its stream comes round again, after other streams'
+/// values, so the line is usually there by then.
+#[inline(always)]
+fn prefetch<T>(r: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults and reads nothing the program sees;
+    // the pointer comes from a reference.
+    unsafe {
+        core::arch::x86_64::_mm_prefetch::<{ core::arch::x86_64::_MM_HINT_T0 }>(
+            (r as *const T).cast::<i8>(),
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = r;
+}
+
 impl RepeatPredictor {
     /// A predictor with `1 << log2_size` slots (16 bytes each;
     /// `log2_size` is clamped to 4..=24) over the last `order` values
@@ -64,6 +82,7 @@ impl RepeatPredictor {
         }
         self.slot = (h as usize) & self.mask;
         self.tag = ((h >> 40) as u32) | 1;
+        prefetch(&self.table[self.slot]);
     }
 
     /// The value that followed the current context last time, if any.
@@ -114,6 +133,18 @@ pub struct MatchModel {
     long_prefix: u64,
     /// The same for the last `min_len - 1` values (started from `min_len`).
     short_prefix: u64,
+    /// The table work of the last [`Self::update`] not yet done (see
+    /// [`Self::settle`]).
+    pending: Option<Pending>,
+}
+
+/// The hashes and slots of an update whose table work is deferred.
+#[derive(Clone, Copy, Debug)]
+struct Pending {
+    hl: u64,
+    hs: u64,
+    il: usize,
+    is: usize,
 }
 
 /// Context length of the match model's second hash.
@@ -146,6 +177,7 @@ impl MatchModel {
             len: 0,
             long_prefix: LONG_LEN as u64,
             short_prefix: min_len as u64,
+            pending: None,
         }
     }
 
@@ -164,6 +196,7 @@ impl MatchModel {
         self.len = 0;
         self.long_prefix = LONG_LEN as u64;
         self.short_prefix = self.min_len as u64;
+        self.pending = None;
     }
 
     #[inline(always)]
@@ -173,15 +206,17 @@ impl MatchModel {
 
     /// Predicted next value and the current match length (0 = no match).
     #[inline(always)]
-    pub fn predict(&self) -> Option<(i64, usize)> {
+    pub fn predict(&mut self) -> Option<(i64, usize)> {
+        self.settle();
         let (some, v, len) = self.guess();
         some.then_some((v, len))
     }
 
     /// [`predict`](Self::predict) without the `Option`: (has a
-    /// prediction, value, match length).
+    /// prediction, value, match length). Call [`Self::settle`] first.
     #[inline(always)]
     fn guess(&self) -> (bool, i64, usize) {
+        debug_assert!(self.pending.is_none());
         // ptr < hist.len() whenever ptr > 0 (update keeps it so).
         match self.hist.get(self.ptr) {
             Some(&v) if self.ptr > 0 => (true, v, self.len),
@@ -224,8 +259,15 @@ impl MatchModel {
     /// Appends `v` to the history and moves the match on. After a miss the
     /// match keeps going (like LZMA's "rep0" after a literal) unless a hash
     /// finds a longer verified match.
+    ///
+    /// Only the cheap part happens here: the two hash-table slots are
+    /// computed and prefetched, and the lookup that may move the match
+    /// ([`Self::settle`]) waits until the model is used again, by which
+    /// time the slots are usually in cache. The predictions are the same as
+    /// doing everything at once.
     #[inline(always)]
     pub fn update(&mut self, v: i64) {
+        self.settle();
         // ptr == 0 implies len == 0, and ptr < hist.len() otherwise. The
         // decisions below are written as few branches as possible (`&` on
         // bools, selects): whether a guess hit is unpredictable.
@@ -240,6 +282,30 @@ impl MatchModel {
             self.len = 0;
             return;
         }
+        let (hl, hs) = (mix(self.long_prefix, v), mix(self.short_prefix, v));
+        let (il, is) = (self.slot(hl), self.slot(hs));
+        prefetch(&self.long[il]);
+        prefetch(&self.table[is]);
+        self.pending = Some(Pending { hl, hs, il, is });
+        // Hash prefixes for the next update (they depend on the history
+        // only, not on the table work).
+        if let Some(t) = self.hist.get(pos.wrapping_sub(LONG_LEN - 1)..) {
+            self.long_prefix = chain(LONG_LEN as u64, t);
+        }
+        if let Some(t) = self.hist.get(pos.wrapping_sub(self.min_len - 1)..) {
+            self.short_prefix = chain(self.min_len as u64, t);
+        }
+    }
+
+    /// Does the table work of the last [`Self::update`], if not done yet:
+    /// stores the new position in both tables and takes a longer verified
+    /// match from them. Every method that reads the match calls it first.
+    #[inline(always)]
+    pub fn settle(&mut self) {
+        let Some(Pending { hl, hs, il, is }) = self.pending.take() else {
+            return;
+        };
+        let pos = self.hist.len();
         // Both table slots are read (and rewritten) first, so the two
         // cache misses overlap. Each slot also keeps the low half of the
         // full hash of the context it was stored for: if that differs from
@@ -247,8 +313,6 @@ impl MatchModel {
         // `LONG_LEN` (resp. `min_len`) common values and reject the
         // candidate; checking the tag first gives the same decisions
         // without reading the history at a random place.
-        let (hl, hs) = (mix(self.long_prefix, v), mix(self.short_prefix, v));
-        let (il, is) = (self.slot(hl), self.slot(hs));
         let mut el = 0u64;
         if pos >= LONG_LEN {
             el = core::mem::replace(&mut self.long[il], pos as u64 | (hl as u32 as u64) << 32);
@@ -286,13 +350,6 @@ impl MatchModel {
         if self.ptr >= pos {
             self.ptr = 0;
             self.len = 0;
-        }
-        // Hash prefixes for the next update.
-        if let Some(t) = self.hist.get(pos.wrapping_sub(LONG_LEN - 1)..) {
-            self.long_prefix = chain(LONG_LEN as u64, t);
-        }
-        if let Some(t) = self.hist.get(pos.wrapping_sub(self.min_len - 1)..) {
-            self.short_prefix = chain(self.min_len as u64, t);
         }
     }
 }
@@ -465,6 +522,14 @@ impl IntStreamModel {
 
     /// The two guesses: (match model has one, its value, match length,
     /// repeat predictor has one that differs from the first, its value).
+    /// Finishes the match model's deferred work ([`MatchModel::settle`]).
+    #[inline(always)]
+    fn settle(&mut self) {
+        if let Some(m) = self.mm.as_mut() {
+            m.settle();
+        }
+    }
+
     #[inline(always)]
     fn guesses(&self) -> Guesses {
         let (has1, p1, len) = match &self.mm {
@@ -505,6 +570,7 @@ impl IntStreamModel {
     #[inline]
     pub fn encode_ext(&mut self, enc: &mut RangeEncoder, e: usize, v: i64) {
         let e = e.min(self.ext - 1);
+        self.settle();
         let g = self.guesses();
         'coded: {
             if g.has1 {
@@ -538,6 +604,7 @@ impl IntStreamModel {
     #[inline]
     pub fn decode_ext(&mut self, dec: &mut RangeDecoder<'_>, e: usize) -> i64 {
         let e = e.min(self.ext - 1);
+        self.settle();
         let g = self.guesses();
         let v = 'decoded: {
             if g.has1 {

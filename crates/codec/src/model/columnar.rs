@@ -135,6 +135,25 @@ fn write_u64(out: &mut Vec<u8>, mut v: u64) {
     out.extend_from_slice(&buf[i..]);
 }
 
+/// `(a / 10^d, a % 10^d)` for `d <= MAX_DECIMALS`, each arm dividing by a
+/// constant (a multiplication, not a hardware division: this runs once per
+/// decoded number).
+#[inline(always)]
+fn divmod_pow10(a: u64, d: u8) -> (u64, u64) {
+    macro_rules! arms {
+        ($($d:literal)*) => {
+            match d {
+                $($d => (a / POW10[$d], a % POW10[$d]),)*
+                _ => {
+                    let p = POW10[(d as usize).min(POW10.len() - 1)];
+                    (a / p, a % p)
+                }
+            }
+        };
+    }
+    arms!(0 1 2 3 4 5 6 7 8 9 10 11 12)
+}
+
 /// Writes `v / 10^decimals` in format `f`.
 #[inline]
 pub fn write_num(out: &mut Vec<u8>, v: i64, f: NumFmt) {
@@ -147,9 +166,7 @@ pub fn write_num(out: &mut Vec<u8>, v: i64, f: NumFmt) {
         n = 1;
     }
     let a = v.unsigned_abs();
-    let p = POW10[f.decimals as usize];
-    let ip = a / p;
-    let mut fp = a % p;
+    let (ip, mut fp) = divmod_pow10(a, f.decimals);
     let mut nd = f.decimals as usize;
     if !f.fixed {
         while nd > 0 && fp.is_multiple_of(10) {
@@ -1991,7 +2008,10 @@ pub fn decode(
     let bs_idx = by_shape_index(&by_shape);
     let nbs = by_shape.iter().filter(|&&b| b).count();
     let mut shape_mem: Vec<Option<i64>> = vec![None; shape_at.len() * nbs];
-    let mut line_last: Vec<Option<i64>> = vec![None; nbs];
+    // The last value of each by-shape letter on this line, and which are
+    // set (bit k: `line_last[k]`); they go to `shape_mem` at the line end.
+    let mut line_last = [0i64; 26];
+    let mut line_set = 0u32;
     while !ic.is_empty() {
         let id = ic.varint()? as usize;
         let &(a, b, has_e) = shape_at
@@ -2033,7 +2053,9 @@ pub fn decode(
                     };
                     pred.update(li, v);
                     if li < 26 && by_shape[li] {
-                        line_last[bs_idx[li] as usize] = Some(v);
+                        let k = bs_idx[li] as usize;
+                        line_last[k] = v;
+                        line_set |= 1 << k;
                     }
                     write_num(out, v, fmts[li]);
                     if out.len() > decoded_size {
@@ -2060,10 +2082,10 @@ pub fn decode(
             }
         }
         pred.line_end(has_e);
-        for (k, v) in line_last.iter_mut().enumerate() {
-            if let Some(v) = v.take() {
-                shape_mem[mem_at + k] = Some(v);
-            }
+        while line_set != 0 {
+            let k = line_set.trailing_zeros() as usize;
+            line_set &= line_set - 1;
+            shape_mem[mem_at + k] = Some(line_last[k]);
         }
         if out.len() > decoded_size {
             return Err(Error::corrupt(place, "decoded lines exceed the block size"));
