@@ -101,9 +101,13 @@ pub struct UpdateStats {
     pub cells: usize,
     /// Edge traversals taken over from the previous walk.
     pub reused_steps: usize,
-    /// [`Proposed`]: chains of changed nodes with two neighbours each (the
-    /// outline between two wall crossings) that were spliced as one node.
-    pub chains: usize,
+    /// [`Proposed`]: changed nodes with two neighbours (on a sliced mesh,
+    /// the outline between two wall crossings): the splice's pairing there
+    /// is forced, straight through.
+    pub two_neighbour: usize,
+    /// [`Proposed`]: loops of the splice's first pairing that were merged
+    /// into a walk by a re-pairing at a changed node.
+    pub merges: usize,
     /// Subpaths the breaker produced (runs, for [`Proposed`]).
     pub subpaths: usize,
     /// [`ProposedCells`]: subpaths started from left-over connections.
@@ -344,7 +348,8 @@ impl Proposed {
             trusted: sp.trusted,
             replanned: sp.replanned,
             reused_steps: sp.reused_steps,
-            chains: sp.chains,
+            two_neighbour: sp.two_neighbour,
+            merges: sp.merges,
             subpaths: sp.runs,
             identical: sp.changed_nodes == 0,
             ..Default::default()

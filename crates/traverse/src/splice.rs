@@ -16,20 +16,23 @@
 //!    left are *runs*: maximal pieces that traverse only edges both layers
 //!    have and turn only at unchanged nodes. They are copied as they are;
 //!    every pairing at an unchanged node is kept.
-//! 3. **Splice** (subpath enlarger and path generator in one): the changed
-//!    nodes, the new edges (two copies each) and the runs (as edges from
-//!    one end to the other) form a small Eulerian multigraph. Modified
-//!    Hierholzer runs on it: a run's end is continued through a new edge or
-//!    another run, never straight back along the edge it arrived by where
-//!    another is left, preferring edges with both copies unused; closed
-//!    subwalks are inserted where they fit without a U-turn, reversed if
-//!    need be. Expanding the runs gives the next walk.
+//! 3. **Splice** (subpath enlarger and path generator in one): at every
+//!    changed node the ends of its runs and of its new edges (two copies
+//!    each) are paired directly, copy 0 of the j-th neighbour's edge with
+//!    copy 1 of the next neighbour's, so no pair is a U-turn (a chain of
+//!    changed two-neighbour nodes, the outline between two wall crossings,
+//!    is gone straight through). That is a set of closed walks (loops);
+//!    the loops through a common changed node are merged there by
+//!    re-pairing two of its pairs (the `transitions` module's loop change:
+//!    one of the two re-pairings is always U-turn-free), while the walk is
+//!    written out: the first time the walk reaches a node, every other
+//!    loop through it is claimed and spliced in there. No multigraph is
+//!    built and nothing is searched: O(ends) for the changed region.
 //!
 //! So the work is one merge of the edge keys and one pass over the previous
 //! walk (both linear with a small constant: no cells, no hashing), plus
-//! planning proportional to the changed region. What the splice cannot
-//! make U-turn-free, and several pieces of one island (which can only meet
-//! at unchanged nodes), go to the transition repair of the `transitions`
+//! planning proportional to the changed region. Several pieces of one
+//! island (which can only meet at unchanged nodes) go to the transition repair of the `transitions`
 //! module, which always succeeds.
 //!
 //! The previous walk may be anything: the cut pass checks every step
@@ -60,11 +63,13 @@ pub(crate) struct SpliceStats {
     /// More than half the nodes changed: planned afresh (modified
     /// Hierholzer) instead.
     pub replanned: bool,
-    /// Closed walks the splice made, and the U-turns at their joins.
+    /// Closed walks the splice made.
     pub circuits: usize,
-    pub join_u_turns: usize,
-    /// Chains of changed two-neighbour nodes spliced as one node each.
-    pub chains: usize,
+    /// Splice nodes with two neighbours (the pairing there is forced:
+    /// straight through).
+    pub two_neighbour: usize,
+    /// Loops of the first pairing merged into a walk by a re-pairing.
+    pub merges: usize,
 }
 
 /// A run: positions `a.0..=a.1` of the previous walk's steps, then (for a
@@ -182,35 +187,21 @@ struct Bufs {
     runs: Vec<Run>,
     /// Whole segments of the previous walk kept as they are: `[lo, hi)`.
     closed: Vec<(u32, u32)>,
-    /// Edges of `g` to re-plan: ends (splice nodes) and copies left.
-    h_end: Vec<[u32; 2]>,
-    /// Their ends as nodes of `g` (a chain's splice node has two).
+    /// Edges of `g` to re-plan (nodes of `g`) and their copies left.
     h_phys: Vec<[u32; 2]>,
     h_rem: Vec<u8>,
-    /// Chains of changed two-neighbour nodes, each one splice node: their
-    /// nodes of `g` in order (CSR: chain c is `chain_nodes[chain_start[c]..
-    /// chain_start[c + 1]]`), the chain of each splice node (NIL: a single
-    /// node), and each chain node's position in its chain (by node of `g`,
-    /// valid for the nodes of this update's chains only).
-    chain_nodes: Vec<u32>,
-    chain_start: Vec<u32>,
-    chain_of: Vec<u32>,
-    cpos: Vec<u32>,
-    /// New splice number of each splice node while chains are merged.
-    remap: Vec<u32>,
-    node2: Vec<u32>,
-    run_used: Vec<bool>,
-    /// For the dart of run k leaving by direction dir (index 2k + dir): the
-    /// run dart leaving the same node along the other copy of the same
-    /// edge, if it is a run's (NIL otherwise).
-    twin: Vec<u32>,
-    /// Darts per splice node (CSR), see [`Splice::far`] for the coding.
-    dstart: Vec<u32>,
-    darts: Vec<u32>,
-    /// Far node id of each entry of `darts`.
-    dfar: Vec<NodeId>,
-    fill: Vec<u32>,
-    remdeg: Vec<u32>,
+    /// Per end (`2 * adjacency entry + copy`, see [`Splice::pair_ends`]):
+    /// the end across its run or new edge copy, its run (`2k`: from the
+    /// run's start, `2k + 1`: from its end; NIL: a new edge), the end it is
+    /// paired with at its node, its loop.
+    elink: Vec<u32>,
+    eleg: Vec<u32>,
+    epair: Vec<u32>,
+    elab: Vec<u32>,
+    /// Copies of each adjacency entry taken so far.
+    scnt: Vec<u8>,
+    /// Whether each splice node's loops were merged into the walk.
+    scanned: Vec<bool>,
     /// Splice number (or NIL, or ABSENT) by node id, for the trusted cut.
     mark: Vec<u32>,
     specials: Vec<(u32, u32)>,
@@ -219,14 +210,6 @@ struct Bufs {
     /// The diff's keys only the previous / the next layer has.
     gone: Vec<u64>,
     new: Vec<u64>,
-    /// The splice's circuit entries: node, dart out, links; pending
-    /// entries; a subwalk.
-    enode: Vec<u32>,
-    eout: Vec<u32>,
-    enext: Vec<u32>,
-    eprev: Vec<u32>,
-    pending: Vec<u32>,
-    sub: Vec<u32>,
 }
 
 thread_local! {
@@ -641,531 +624,213 @@ impl<'a> Splice<'a> {
         });
     }
 
-    // Darts: bit 0 = run (1) or edge (0); bit 1 = direction (run: 0 from
-    // its start, 1 from its end; edge: 0 from h_end[k][0], 1 from [1]).
-    #[inline]
-    fn far(&self, d: u32) -> NodeId {
-        let (k, dir) = ((d >> 2) as usize, (d >> 1) & 1);
-        if d & 1 == 1 {
-            let r = &self.b.runs[k];
-            if dir == 0 {
-                r.second
-            } else {
-                r.penult
-            }
-        } else {
-            self.g.ids[self.b.h_phys[k][(dir ^ 1) as usize] as usize]
+    /// Step 3 (the splice): pairs the edge ends at every splice node and
+    /// joins the closed walks that gives into one per connected piece of
+    /// the re-planned region; pushes them to `circuits`. Returns false when
+    /// the ends do not add up (cannot happen: every traversal at a splice
+    /// node ends a run there, every new edge has its two copies).
+    ///
+    /// An end is one copy of one adjacency entry of a splice node: end
+    /// `2a + c` is copy `c` of entry `a` (`g.adj[a]`). Across an end (`link`)
+    /// is the end the walk arrives by at the far side of a run or of a new
+    /// edge copy; at the node (`pair`) is the end it leaves by next. The two
+    /// pairings are perfect matchings of the ends, so following them
+    /// alternately gives closed walks (the loops). Every node with `d >= 2`
+    /// neighbours pairs copy 0 of its j-th entry with copy 1 of entry
+    /// `j + 1 mod d`: no U-turn. Loops through a common splice node are then
+    /// merged along a union-find by re-pairing two of its pairs (the
+    /// `transitions` module's fact 2: one of the two re-pairings is U-turn
+    /// free). No multigraph is built, and a chain of changed two-neighbour
+    /// nodes costs four ends a node (its pairing is forced: straight on).
+    fn pair_ends(&mut self, circuits: &mut Vec<Circuit>, merges: &mut usize) -> bool {
+        let g = self.g;
+        let b = &mut self.b;
+        let nends = 2 * g.adj.len();
+        if b.elink.len() < nends {
+            b.elink.resize(nends, NIL);
+            b.eleg.resize(nends, NIL);
+            b.epair.resize(nends, NIL);
+            b.elab.resize(nends, NIL);
         }
-    }
-    /// Id of the node of `g` the dart leaves from (for a chain's splice
-    /// node: the chain end it leaves by).
-    #[inline]
-    fn start_id(&self, d: u32) -> NodeId {
-        let (k, dir) = ((d >> 2) as usize, (d >> 1) & 1);
-        if d & 1 == 1 {
-            let r = &self.b.runs[k];
-            if dir == 0 {
-                id_at(self.steps, r.a.0)
-            } else {
-                id_at(self.steps, r.b.map_or(r.a.1, |b| b.1))
-            }
-        } else {
-            self.g.ids[self.b.h_phys[k][dir as usize] as usize]
+        if b.scnt.len() < g.adj.len() {
+            b.scnt.resize(g.adj.len(), 0);
         }
-    }
-    /// Id of the node the dart arrives from at its far end.
-    #[inline]
-    fn last(&self, d: u32) -> NodeId {
-        self.far(d ^ 2)
-    }
-    /// Splice node the dart leaves from.
-    #[inline]
-    fn from(&self, d: u32) -> u32 {
-        let (k, dir) = ((d >> 2) as usize, (d >> 1) & 1);
-        if d & 1 == 1 {
-            let r = &self.b.runs[k];
-            if dir == 0 {
-                r.s
-            } else {
-                r.t
-            }
-        } else {
-            self.b.h_end[k][dir as usize]
+        b.scanned.resize(b.node.len(), false);
+        let range = |v: u32| {
+            (
+                g.adj_start[v as usize] as usize,
+                g.adj_start[v as usize + 1] as usize,
+            )
+        };
+        for &v in &b.node {
+            let (lo, hi) = range(v);
+            b.scnt[lo..hi].fill(0);
         }
-    }
-    #[inline]
-    fn to(&self, d: u32) -> u32 {
-        self.from(d ^ 2)
-    }
-    /// None if the dart is used up, else whether the other copy of its
-    /// first edge is still unused too ("the bridges must not be burned").
-    #[inline]
-    fn avail(&self, d: u32) -> Option<bool> {
-        let k = (d >> 2) as usize;
-        if d & 1 == 1 {
-            if self.b.run_used[k] {
+        // the next free copy of entry `a`
+        fn take(scnt: &mut [u8], a: usize) -> Option<usize> {
+            let c = scnt[a];
+            if c >= 2 {
                 return None;
             }
-            let t = self.b.twin[(d >> 1) as usize];
-            Some(t == NIL || !self.b.run_used[(t >> 2) as usize])
-        } else {
-            let r = self.b.h_rem[k];
-            (r > 0).then_some(r == 2)
+            scnt[a] = c + 1;
+            Some(2 * a + c as usize)
         }
-    }
-    fn take(&mut self, d: u32) {
-        let k = (d >> 2) as usize;
-        if d & 1 == 1 {
-            self.b.run_used[k] = true;
-        } else {
-            self.b.h_rem[k] -= 1;
-        }
-        let (a, b) = (self.from(d), self.to(d));
-        self.b.remdeg[a as usize] -= 1;
-        self.b.remdeg[b as usize] -= 1;
-    }
-
-    /// Merges every chain of two or more splice nodes that have exactly two
-    /// neighbours in `g` (the outline between two wall crossings, for
-    /// instance) into one splice node. A walk without U-turns goes straight
-    /// through such a node, so each of its two passes through the chain
-    /// enters at one end and leaves at the other: the chain behaves like
-    /// one node with two neighbours, its inner edges (new ones, and the
-    /// single steps the cut left between two of its nodes) need no
-    /// planning, and [`Splice::expand`] writes them when a pass goes
-    /// through. Only the chain's ends keep darts (towards the two outside
-    /// neighbours, which must differ so that the far node still tells the
-    /// sides apart). Cycles made of such nodes only (a whole island) are
-    /// left as they are.
-    fn contract_chains(&mut self) {
-        let g = self.g;
-        let m = self.b.node.len();
-        let b = &mut self.b;
-        b.chain_nodes.clear();
-        b.chain_start.clear();
-        b.chain_start.push(0);
-        b.chain_of.clear();
-        b.remap.clear();
-        b.remap.resize(m, NIL);
-        if b.cpos.len() < g.node_count() {
-            b.cpos.resize(g.node_count(), 0);
-        }
-        let mut node2 = std::mem::take(&mut b.node2);
-        node2.clear();
-        let mut loc = std::mem::take(&mut b.loc);
-        let l = &loc;
-        // a splice node with two neighbours
-        let link = |v: u32| l[v as usize] != NIL && g.deg(v) == 2;
-        // the neighbour of two-neighbour node `v` that is not `p`
-        let other = |v: u32, p: u32| {
-            let nb = g.nbrs(v);
-            if nb[0].0 == p {
-                nb[1].0
-            } else {
-                nb[0].0
-            }
+        // the entry of `v` towards the node with id `w`
+        let entry = |v: u32, w: NodeId| -> Option<usize> {
+            let wi = g.index_of(w)?;
+            let (lo, hi) = range(v);
+            (lo..hi).find(|&a| g.adj[a].0 == wi)
         };
-        let mut merged = 0usize;
-        for s in 0..m {
-            if b.remap[s] != NIL {
-                continue;
-            }
-            let v = b.node[s];
-            let single = |b: &mut Bufs, node2: &mut Vec<u32>, v: u32| {
-                b.remap[l[v as usize] as usize] = node2.len() as u32;
-                node2.push(v);
-                b.chain_of.push(NIL);
+        for (k, r) in b.runs.iter().enumerate() {
+            let (Some(&s), Some(&t)) = (b.node.get(r.s as usize), b.node.get(r.t as usize)) else {
+                return false;
             };
-            if g.deg(v) != 2 {
-                single(b, &mut node2, v);
-                continue;
+            let Some(es) = entry(s, r.second).and_then(|a| take(&mut b.scnt, a)) else {
+                return false;
+            };
+            let Some(et) = entry(t, r.penult).and_then(|a| take(&mut b.scnt, a)) else {
+                return false;
+            };
+            b.elink[es] = et as u32;
+            b.elink[et] = es as u32;
+            b.eleg[es] = (k as u32) << 1;
+            b.eleg[et] = ((k as u32) << 1) | 1;
+        }
+        for (&[p, q], &rem) in b.h_phys.iter().zip(&b.h_rem) {
+            let (lo, hi) = range(p);
+            let Some(ap) = (lo..hi).find(|&a| g.adj[a].0 == q) else {
+                return false;
+            };
+            let aq = g.twin[ap] as usize;
+            for _ in 0..rem {
+                let (Some(ep), Some(eq)) = (take(&mut b.scnt, ap), take(&mut b.scnt, aq)) else {
+                    return false;
+                };
+                b.elink[ep] = eq as u32;
+                b.elink[eq] = ep as u32;
+                b.eleg[ep] = NIL;
+                b.eleg[eq] = NIL;
             }
-            let nb = g.nbrs(v);
-            let (c, outer0) = match (link(nb[0].0), link(nb[1].0)) {
-                (false, false) => {
-                    single(b, &mut node2, v);
-                    continue;
+        }
+        // every end taken once (then `link` is a perfect matching), and
+        // the pairing at each node
+        for (l, &v) in b.node.iter().enumerate() {
+            let (lo, hi) = range(v);
+            if b.scnt[lo..hi].iter().any(|&c| c != 2) {
+                return false;
+            }
+            b.elab[2 * lo..2 * hi].fill(0);
+            b.scanned[l] = false;
+            if hi - lo == 1 {
+                // a leaf: the forced U-turn
+                b.epair[2 * lo] = (2 * lo + 1) as u32;
+                b.epair[2 * lo + 1] = (2 * lo) as u32;
+            } else {
+                for a in lo..hi {
+                    let a2 = if a + 1 == hi { lo } else { a + 1 };
+                    b.epair[2 * a] = (2 * a2 + 1) as u32;
+                    b.epair[2 * a2 + 1] = (2 * a) as u32;
                 }
-                // inside a chain: taken from one of its ends (or, on a
-                // cycle of such nodes, after this loop)
-                (true, true) => continue,
-                // an end: towards its neighbour in the chain
-                (true, false) => (v, nb[1].0),
-                (false, true) => (v, nb[0].0),
-            };
-            // from that end to the other, collecting
-            let first = b.chain_nodes.len();
-            let mut c = c;
-            let mut prev = outer0;
-            let mut outer1 = outer0;
-            for _ in 0..m {
-                b.chain_nodes.push(c);
-                let x = other(c, prev);
-                if !link(x) {
-                    outer1 = x;
+            }
+        }
+        let far = |e: usize| g.adj[e >> 1].0;
+        // marks the loop through end `z` as part of the walk being written
+        fn claim(b: &mut Bufs, z: usize) {
+            let mut t = z;
+            loop {
+                b.elab[t] = 1;
+                let u = b.elink[t] as usize;
+                b.elab[u] = 1;
+                t = b.epair[u] as usize;
+                if t == z {
                     break;
                 }
-                (prev, c) = (c, x);
-            }
-            if outer0 == outer1 {
-                // both ends at one node: the far node would not tell the
-                // sides apart
-                let nodes: Vec<u32> = b.chain_nodes.drain(first..).collect();
-                for c in nodes {
-                    single(b, &mut node2, c);
-                }
-                continue;
-            }
-            let x = node2.len() as u32;
-            node2.push(b.chain_nodes[first]);
-            b.chain_of.push((b.chain_start.len() - 1) as u32);
-            for (i, &c) in b.chain_nodes[first..].iter().enumerate() {
-                b.remap[l[c as usize] as usize] = x;
-                b.cpos[c as usize] = i as u32;
-            }
-            merged += b.chain_nodes.len() - first;
-            b.chain_start.push(b.chain_nodes.len() as u32);
-        }
-        // the nodes left are on islands that are cycles of such nodes: no
-        // end to keep darts at, so they stay single nodes
-        for s in 0..m {
-            if b.remap[s] == NIL {
-                let v = b.node[s];
-                b.remap[s] = node2.len() as u32;
-                node2.push(v);
-                b.chain_of.push(NIL);
             }
         }
-        if merged == 0 {
-            b.node2 = node2;
-            b.loc = loc;
-            return;
-        }
-        // relabel; drop what lies inside one chain
-        let remap = &b.remap;
-        let chain_of = &b.chain_of;
-        let inner = |s: u32, t: u32| s == t && chain_of[s as usize] != NIL;
-        let mut dropped = 0usize;
-        b.runs.retain_mut(|r| {
-            (r.s, r.t) = (remap[r.s as usize], remap[r.t as usize]);
-            let len = (r.a.1 - r.a.0) + r.b.map_or(0, |b| b.1 - b.0);
-            let keep = !(len == 1 && inner(r.s, r.t));
-            dropped += usize::from(!keep);
-            keep
-        });
-        self.kept_steps -= dropped;
-        let mut k = 0;
-        for i in 0..b.h_end.len() {
-            let [s, t] = b.h_end[i];
-            let (s, t) = (remap[s as usize], remap[t as usize]);
-            if inner(s, t) {
-                continue;
-            }
-            b.h_end[k] = [s, t];
-            b.h_phys[k] = b.h_phys[i];
-            b.h_rem[k] = b.h_rem[i];
-            k += 1;
-        }
-        b.h_end.truncate(k);
-        b.h_phys.truncate(k);
-        b.h_rem.truncate(k);
-        for (&v, &x) in b.node.iter().zip(remap.iter()) {
-            loc[v as usize] = x;
-        }
-        b.loc = loc;
-        std::mem::swap(&mut b.node, &mut node2);
-        b.node2 = node2;
-    }
-
-    /// Appends the ids of chain `x`'s nodes after `a` up to `b` (both
-    /// nodes of the chain).
-    fn interior(&self, x: u32, a: NodeId, b: NodeId, out: &mut Vec<Step>) {
-        let c = self.b.chain_of.get(x as usize).copied().unwrap_or(NIL);
-        let (Some(va), Some(vb)) = (self.g.index_of(a), self.g.index_of(b)) else {
-            debug_assert!(false, "chain ends not in the graph");
-            return;
-        };
-        if c == NIL {
-            debug_assert!(false, "a pass through a single node changed node");
-            return;
-        }
-        let nodes = &self.b.chain_nodes
-            [self.b.chain_start[c as usize] as usize..self.b.chain_start[c as usize + 1] as usize];
-        let (pa, pb) = (
-            self.b.cpos[va as usize] as usize,
-            self.b.cpos[vb as usize] as usize,
-        );
-        let ids = &self.g.ids;
-        if pa < pb {
-            out.extend(
-                nodes[pa + 1..=pb]
-                    .iter()
-                    .map(|&v| Step::Node(ids[v as usize])),
-            );
-        } else {
-            out.extend(
-                nodes[pb..pa]
-                    .iter()
-                    .rev()
-                    .map(|&v| Step::Node(ids[v as usize])),
-            );
-        }
-    }
-
-    fn build_darts(&mut self) {
-        let m = self.b.node.len();
-        let b = &mut self.b;
-        b.dstart.clear();
-        b.dstart.resize(m + 1, 0);
-        for e in &b.h_end {
-            b.dstart[e[0] as usize + 1] += 1;
-            b.dstart[e[1] as usize + 1] += 1;
-        }
-        for r in &b.runs {
-            b.dstart[r.s as usize + 1] += 1;
-            b.dstart[r.t as usize + 1] += 1;
-        }
-        for v in 0..m {
-            b.dstart[v + 1] += b.dstart[v];
-        }
-        b.fill.clear();
-        b.fill.extend_from_slice(&b.dstart[..m]);
-        b.darts.clear();
-        b.darts.resize(b.dstart[m] as usize, 0);
-        b.remdeg.clear();
-        b.remdeg.resize(m, 0);
-        for (k, e) in b.h_end.iter().enumerate() {
-            for dir in 0..2u32 {
-                let v = e[dir as usize] as usize;
-                b.darts[b.fill[v] as usize] = ((k as u32) << 2) | (dir << 1);
-                b.fill[v] += 1;
-                b.remdeg[v] += b.h_rem[k] as u32;
-            }
-        }
-        for (k, r) in b.runs.iter().enumerate() {
-            for (dir, v) in [(0u32, r.s), (1, r.t)] {
-                b.darts[b.fill[v as usize] as usize] = ((k as u32) << 2) | (dir << 1) | 1;
-                b.fill[v as usize] += 1;
-                b.remdeg[v as usize] += 1;
-            }
-        }
-        b.run_used.clear();
-        b.run_used.resize(b.runs.len(), false);
-        let mut dfar = std::mem::take(&mut self.b.dfar);
-        dfar.clear();
-        dfar.extend(self.b.darts.iter().map(|&d| self.far(d)));
-        // the two traversals of a kept edge at a splice node are two runs'
-        // ends there with the same far node
-        let mut twin = std::mem::take(&mut self.b.twin);
-        twin.clear();
-        twin.resize(2 * self.b.runs.len(), NIL);
-        for c in 0..m {
-            let (lo, hi) = (self.b.dstart[c] as usize, self.b.dstart[c + 1] as usize);
-            for i in lo..hi {
-                let d = self.b.darts[i];
-                if d & 1 == 0 || twin[(d >> 1) as usize] != NIL {
+        // at node `w` (splice number `l`), reached by end `y` of the walk:
+        // every other loop through `w` is merged into the walk by re-pairing
+        // one of its pairs with y's (so the walk's part already written
+        // stays as it is)
+        let scan = |b: &mut Bufs, l: usize, w: u32, y: usize, merges: &mut usize| {
+            b.scanned[l] = true;
+            let (lo, hi) = range(w);
+            for z in 2 * lo..2 * hi {
+                if b.elab[z] != 0 {
                     continue;
                 }
-                if let Some(j) =
-                    (i + 1..hi).find(|&j| self.b.darts[j] & 1 == 1 && dfar[j] == dfar[i])
-                {
-                    let o = self.b.darts[j];
-                    twin[(d >> 1) as usize] = o;
-                    twin[(o >> 1) as usize] = d;
+                claim(b, z);
+                *merges += 1;
+                let y2 = b.epair[y] as usize;
+                let z2 = b.epair[z] as usize;
+                let (p1, p2) = if far(y) != far(z) && far(y2) != far(z2) {
+                    ((y, z), (y2, z2))
+                } else {
+                    ((y, z2), (y2, z))
+                };
+                for (u, x) in [p1, p2] {
+                    b.epair[u] = x as u32;
+                    b.epair[x] = u as u32;
                 }
             }
-        }
-        self.b.twin = twin;
-        self.b.dfar = dfar;
-    }
-
-    /// The dart to leave `c` by: not towards `avoid` if possible, then one
-    /// that leaves an edge with both copies unused; first in order.
-    fn choose(&self, c: u32, avoid: [NodeId; 2]) -> Option<u32> {
-        let mut best: Option<(u8, u32)> = None;
-        let (lo, hi) = (
-            self.b.dstart[c as usize] as usize,
-            self.b.dstart[c as usize + 1] as usize,
-        );
-        for i in lo..hi {
-            let d = self.b.darts[i];
-            let Some(fresh) = self.avail(d) else { continue };
-            let f = self.b.dfar[i];
-            let rank = (u8::from(f == avoid[0] || f == avoid[1]) << 1) | u8::from(!fresh);
-            if rank == 0 {
-                return Some(d);
-            }
-            if !matches!(best, Some((b, _)) if rank >= b) {
-                best = Some((rank, d));
-            }
-        }
-        best.map(|(_, d)| d)
-    }
-
-    /// Walks from splice node `v` until stuck (back at `v`, the multigraph
-    /// being Eulerian); the first dart avoids both `avoid` ids.
-    fn walk_closed(&mut self, v: u32, avoid: [NodeId; 2], out: &mut Vec<u32>) {
-        out.clear();
-        let mut c = v;
-        let mut av = avoid;
-        while let Some(d) = self.choose(c, av) {
-            self.take(d);
-            out.push(d);
-            av = [self.last(d), NIL];
-            c = self.to(d);
-        }
-    }
-
-    /// Modified Hierholzer on the splice multigraph from splice node `s`:
-    /// the darts of a closed walk.
-    fn circuit(&mut self, s: u32) -> Vec<u32> {
-        // entries: node, dart out, links
-        let mut enode = std::mem::take(&mut self.b.enode);
-        let mut eout = std::mem::take(&mut self.b.eout);
-        let mut enext = std::mem::take(&mut self.b.enext);
-        let mut eprev = std::mem::take(&mut self.b.eprev);
-        let mut pending = std::mem::take(&mut self.b.pending);
-        let mut sub = std::mem::take(&mut self.b.sub);
-        for v in [&mut enode, &mut eout, &mut enext, &mut eprev, &mut pending] {
-            v.clear();
-        }
-        enode.push(s);
-        eout.push(NIL);
-        enext.push(NIL);
-        eprev.push(NIL);
-        self.walk_closed(s, [NIL, NIL], &mut sub);
-        for &d in &sub {
-            let i = enode.len() as u32;
-            eout[i as usize - 1] = d;
-            enode.push(self.to(d));
-            eout.push(NIL);
-            enext.push(NIL);
-            eprev.push(i - 1);
-            enext[i as usize - 1] = i;
-        }
-        pending.extend(0..enode.len() as u32);
-        while let Some(ent) = pending.pop() {
-            let v = enode[ent as usize];
-            if self.b.remdeg[v as usize] == 0 {
-                continue;
-            }
-            let pe = eprev[ent as usize];
-            let pnode = if pe == NIL {
-                NIL
-            } else {
-                self.last(eout[pe as usize])
-            };
-            let out = eout[ent as usize];
-            let qnode = if out == NIL { NIL } else { self.far(out) };
-            self.walk_closed(v, [pnode, qnode], &mut sub);
-            if sub.is_empty() {
-                continue;
-            }
-            let x1 = self.far(sub[0]);
-            let xk = self.last(sub[sub.len() - 1]);
-            let fwd_ok = x1 != pnode && xk != qnode;
-            let rev_ok = xk != pnode && x1 != qnode;
-            if !fwd_ok && rev_ok {
-                sub.reverse();
-                for d in sub.iter_mut() {
-                    *d ^= 2;
-                }
-            }
-            let ne = enext[ent as usize];
-            eout[ent as usize] = sub[0];
-            let mut last = ent;
-            for j in 0..sub.len() {
-                let i = enode.len() as u32;
-                enode.push(self.to(sub[j]));
-                eout.push(if j + 1 < sub.len() { sub[j + 1] } else { out });
-                eprev.push(last);
-                enext.push(NIL);
-                enext[last as usize] = i;
-                last = i;
-                pending.push(i);
-            }
-            enext[last as usize] = ne;
-            if ne != NIL {
-                eprev[ne as usize] = last;
-            }
-        }
-        let mut darts = Vec::with_capacity(enode.len());
-        let mut e = 0u32;
-        while e != NIL && eout[e as usize] != NIL {
-            darts.push(eout[e as usize]);
-            e = enext[e as usize];
-        }
-        self.b.enode = enode;
-        self.b.eout = eout;
-        self.b.enext = enext;
-        self.b.eprev = eprev;
-        self.b.pending = pending;
-        self.b.sub = sub;
-        darts
-    }
-
-    /// The node ids of a circuit (closed) and its avoidable U-turns at the
-    /// joins (runs and the steps of the splice have none inside).
-    fn expand(&self, darts: &[u32], out: &mut Vec<Step>) -> usize {
-        let Some(&d0) = darts.first() else {
-            return 0;
         };
-        let start = self.start_id(d0);
-        out.push(Step::Node(start));
-        let mut uturns = 0;
-        let mut prev: Option<u32> = None;
         let steps = self.steps;
-        for &d in darts {
-            if let Some(p) = prev {
-                if self.last(p) == self.far(d) && self.g.deg(self.b.node[self.from(d) as usize]) > 1
-                {
-                    uturns += 1;
+        let ids = &g.ids;
+        let b = &mut self.b;
+        for l0 in 0..b.node.len() {
+            let v0 = b.node[l0];
+            let (lo, hi) = range(v0);
+            for e in 2 * lo..2 * hi {
+                if b.elab[e] != 0 {
+                    continue;
                 }
-            }
-            prev = Some(d);
-            // through a chain: from the end the walk arrived at to the one
-            // it leaves by
-            let x = self.from(d);
-            if self.b.chain_of.get(x as usize).is_some_and(|&c| c != NIL) {
-                let s = self.start_id(d);
-                if let Some(&Step::Node(a)) = out.last() {
-                    if a != s {
-                        self.interior(x, a, s, out);
+                // a new closed walk, from end e
+                claim(b, e);
+                scan(b, l0, v0, e, merges);
+                let mut out = Vec::with_capacity(2 * g.edge_count() + 1);
+                out.push(Step::Node(ids[v0 as usize]));
+                let mut x = e;
+                loop {
+                    let leg = b.eleg[x];
+                    let w = far(x);
+                    if leg == NIL {
+                        out.push(Step::Node(ids[w as usize]));
+                    } else {
+                        let r = &b.runs[(leg >> 1) as usize];
+                        // positions x.0 + 1 ..= x.1, forwards or backwards
+                        let part = |x: (u32, u32)| &steps[x.0 as usize + 1..=x.1 as usize];
+                        let back = |x: (u32, u32)| &steps[x.0 as usize..x.1 as usize];
+                        if leg & 1 == 0 {
+                            out.extend_from_slice(part(r.a));
+                            if let Some(rb) = r.b {
+                                out.extend_from_slice(part(rb));
+                            }
+                        } else {
+                            if let Some(rb) = r.b {
+                                out.extend(back(rb).iter().rev());
+                            }
+                            out.extend(back(r.a).iter().rev());
+                        }
+                    }
+                    let y = b.elink[x] as usize;
+                    // the node arrived at: a run's far end, or the edge's
+                    let w = if leg == NIL {
+                        w
+                    } else {
+                        far(g.twin[y >> 1] as usize * 2)
+                    };
+                    let lw = b.loc[w as usize] as usize;
+                    if !b.scanned[lw] {
+                        scan(b, lw, w, y, merges);
+                    }
+                    x = b.epair[y] as usize;
+                    if x == e {
+                        break;
                     }
                 }
-            }
-            let k = (d >> 2) as usize;
-            if d & 1 == 0 {
-                // an edge: to its far end (a chain end for a chain's node)
-                out.push(Step::Node(self.far(d)));
-                continue;
-            }
-            let r = &self.b.runs[k];
-            // positions x.0 + 1 ..= x.1, forwards or backwards
-            let part = |x: (u32, u32)| &steps[x.0 as usize + 1..=x.1 as usize];
-            let back = |x: (u32, u32)| &steps[x.0 as usize..x.1 as usize];
-            if d & 2 == 0 {
-                out.extend_from_slice(part(r.a));
-                if let Some(b) = r.b {
-                    out.extend_from_slice(part(b));
-                }
-            } else {
-                match r.b {
-                    Some(b) => {
-                        out.extend(back(b).iter().rev());
-                        out.extend(back(r.a).iter().rev());
-                    }
-                    None => out.extend(back(r.a).iter().rev()),
-                }
+                circuits.push(Circuit::Ids(out, 0));
             }
         }
-        // closed through the chain the circuit started at
-        if let Some(&Step::Node(a)) = out.last() {
-            if a != start {
-                self.interior(self.from(d0), a, start, out);
-            }
-        }
-        uturns
+        true
     }
 }
 
@@ -1183,22 +848,12 @@ pub(crate) fn update(
     let mut b = BUFS.with(|b| std::mem::take(&mut *b.borrow_mut()));
     b.loc.clear();
     b.loc.resize(n, NIL);
-    for v in [
-        &mut b.node,
-        &mut b.dstart,
-        &mut b.darts,
-        &mut b.remdeg,
-        &mut b.twin,
-    ] {
-        v.clear();
-    }
+    b.node.clear();
     b.absent.clear();
     b.runs.clear();
     b.closed.clear();
-    b.h_end.clear();
     b.h_phys.clear();
     b.h_rem.clear();
-    b.run_used.clear();
     let mut sp = Splice {
         g: next,
         steps: &prev_walk.steps,
@@ -1298,38 +953,36 @@ pub(crate) fn update(
     if whole_edges {
         for (e, &[a, b]) in next.edges.iter().enumerate() {
             if used[e] < 2 {
-                sp.b.h_end
-                    .push([sp.b.loc[a as usize], sp.b.loc[b as usize]]);
                 sp.b.h_phys.push([a, b]);
                 sp.b.h_rem.push(2 - used[e]);
             }
         }
     } else {
         for &[a, b] in &added {
-            sp.b.h_end
-                .push([sp.b.loc[a as usize], sp.b.loc[b as usize]]);
             sp.b.h_phys.push([a, b]);
             sp.b.h_rem.push(2);
         }
     }
     st.runs = sp.b.runs.len() + sp.b.closed.len();
-    sp.contract_chains();
-    st.chains = sp.b.chain_start.len() - 1;
     st.reused_steps = sp.kept_steps;
-    sp.build_darts();
+    st.two_neighbour = sp.b.node.iter().filter(|&&v| next.deg(v) == 2).count();
     // circuits: the splice's, then the kept closed segments
     let mut circuits: Vec<Circuit> = Vec::new();
-    for s in 0..sp.b.node.len() as u32 {
-        if sp.b.remdeg[s as usize] == 0 {
-            continue;
-        }
-        let darts = sp.circuit(s);
-        let mut ids = Vec::with_capacity(2 * next.edge_count() + 1);
-        let u = sp.expand(&darts, &mut ids);
-        st.circuits += 1;
-        st.join_u_turns += u;
-        circuits.push(Circuit::Ids(ids, u));
+    if !sp.pair_ends(&mut circuits, &mut st.merges) {
+        // cannot happen (every end is accounted for); plan from scratch
+        // rather than fail
+        debug_assert!(false, "the ends of the splice do not add up");
+        sp.b.used = used;
+        sp.b.added = added;
+        BUFS.with(|b| *b.borrow_mut() = sp.b);
+        let w = crate::modified_hierholzer::ModifiedHierholzer
+            .plan_report(next, start)
+            .map(|p| p.walk)
+            .unwrap_or_default();
+        st.repaired = true;
+        return (w, st);
     }
+    st.circuits = circuits.len();
     for &(lo, hi) in &sp.b.closed {
         circuits.push(Circuit::Kept(lo, hi));
     }
@@ -1601,13 +1254,45 @@ mod tests {
             .unwrap();
         check(&l1, &p.walk);
         assert!(st.trusted && !st.repaired && !st.replanned, "{st:?}");
-        assert!(st.chains >= 2, "{st:?}");
+        assert!(st.two_neighbour >= 8, "{st:?}");
         let common = l1.edges().filter(|&(a, b)| l0.has_edge(a, b)).count();
         assert_eq!(st.reused_steps, 2 * common);
         // every new node's two passes go straight through
         for w in p.walk.steps.windows(3) {
             assert_ne!(w[0], w[2]);
         }
+    }
+
+    #[test]
+    fn the_pairing_merges_its_loops_into_one_walk() {
+        // a 10 x 10 grid whose middle 4 x 4 block of nodes is renamed: every
+        // node there and its neighbours outside are splice nodes, and the
+        // first pairing (neighbour j's copy 0 with neighbour j + 1's copy
+        // 1) gives many small loops, which the scan must merge into one
+        // closed walk without a U-turn
+        let g = grid(10);
+        let inner = |p: Point| (2.5..=6.5).contains(&p.x) && (2.5..=6.5).contains(&p.y);
+        let f = |id: NodeId| {
+            if inner(g.position(id).unwrap()) {
+                id + 1000
+            } else {
+                id
+            }
+        };
+        let next = Graph::new(
+            g.nodes().map(|(id, p)| (f(id), p)),
+            g.edges().map(|(a, b)| (f(a), f(b))),
+        )
+        .unwrap();
+        let w0 = Proposed.plan(&g, None).unwrap();
+        let (p, st) = Proposed.update_report(&g, &w0, &next, None).unwrap();
+        check(&next, &p.walk);
+        assert!(st.trusted && !st.replanned && !st.repaired, "{st:?}");
+        assert!(st.merges >= 5, "{st:?}");
+        // one closed walk of the one island: no travel
+        assert!(!p.walk.steps.contains(&crate::Step::Travel));
+        let common = next.edges().filter(|&(a, b)| g.has_edge(a, b)).count();
+        assert_eq!(st.reused_steps, 2 * common);
     }
 
     #[test]

@@ -413,7 +413,7 @@ proptest! {
             }
             if !st.replanned && st.changed_nodes > 0 {
                 // every changed chain has two nodes or more
-                prop_assert!(st.chains > 0, "{:?}", st);
+                prop_assert!(st.two_neighbour >= 2, "{:?}", st);
             }
             prev = next;
             walk = p.walk;
