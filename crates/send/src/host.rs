@@ -73,23 +73,16 @@ impl Default for Config {
 }
 
 impl Config {
-    /// Short timeouts for tests against the emulator.
+    /// Short timeouts for tests against the emulator (otherwise the
+    /// defaults).
     pub fn fast() -> Self {
         Config {
             timeout: Duration::from_millis(300),
             max_timeouts: 5,
             startup_wait: Duration::from_millis(500),
-            hello_tries: 5,
-            resend_ok_grace: Duration::from_millis(100),
-            max_resends: 10,
-            history: 1024,
-            pipeline: false,
-            rx_budget: 127,
-            pipeline_lines: 4,
-            meatpack: false,
-            meatpack_no_spaces: false,
             meatpack_wait: Duration::from_millis(500),
             drain_timeout: Duration::from_secs(3),
+            ..Config::default()
         }
     }
 }
