@@ -38,10 +38,7 @@ fn expected(text: &str) -> Vec<String> {
 
 fn run(text: &str, cfg: Config, emu: EmuConfig) -> (Result<Report, SendError>, EmuLog) {
     let (printer, port) = Emulator::spawn(emu).unwrap();
-    let program = Program::new(
-        lines_from_reader(Cursor::new(text.as_bytes().to_vec())),
-        StartAt::Beginning,
-    );
+    let program = program_of(text, StartAt::Beginning);
     let t = Instant::now();
     let r = send(
         cfg,
@@ -57,6 +54,25 @@ fn run(text: &str, cfg: Config, emu: EmuConfig) -> (Result<Report, SendError>, E
     );
     std::thread::sleep(Duration::from_millis(20));
     (r, printer.finish())
+}
+
+/// The program of `text`, from `start`.
+fn program_of(text: &str, start: StartAt) -> Program {
+    Program::new(
+        lines_from_reader(Cursor::new(text.as_bytes().to_vec())),
+        start,
+    )
+}
+
+/// A stop flag that a thread raises after `d`.
+fn stop_after(d: Duration) -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s2 = stop.clone();
+    std::thread::spawn(move || {
+        std::thread::sleep(d);
+        s2.store(true, std::sync::atomic::Ordering::SeqCst);
+    });
+    stop
 }
 
 /// Exactly the expected lines, numbered 1.., with the confirming M105 at
@@ -297,16 +313,8 @@ fn stop_flag_finishes_cleanly() {
         ..EmuConfig::default()
     })
     .unwrap();
-    let program = Program::new(
-        lines_from_reader(Cursor::new(text.as_bytes().to_vec())),
-        StartAt::Beginning,
-    );
-    let stop = Arc::new(AtomicBool::new(false));
-    let s2 = stop.clone();
-    std::thread::spawn(move || {
-        std::thread::sleep(Duration::from_millis(300));
-        s2.store(true, std::sync::atomic::Ordering::SeqCst);
-    });
+    let program = program_of(&text, StartAt::Beginning);
+    let stop = stop_after(Duration::from_millis(300));
     let e = send(Config::fast(), port, program, stop, &mut Quiet).unwrap_err();
     let log = printer.finish();
     let SendError::Interrupted { file_line, n } = e else {
@@ -320,10 +328,7 @@ fn stop_flag_finishes_cleanly() {
     );
     assert!(n > 5 && n < 2000);
     // Resuming from that input line sends exactly the rest.
-    let rest = Program::new(
-        lines_from_reader(Cursor::new(text.as_bytes().to_vec())),
-        StartAt::Line(file_line),
-    );
+    let rest = program_of(&text, StartAt::Line(file_line));
     let (printer2, port2) = Emulator::spawn(EmuConfig::default()).unwrap();
     let r2 = send(Config::fast(), port2, rest, Default::default(), &mut Quiet).unwrap();
     let log2 = printer2.finish();
@@ -442,16 +447,8 @@ fn too_big_a_budget_overflows_the_emulated_buffer() {
         ..Config::fast()
     };
     let (printer, port) = Emulator::spawn(emu).unwrap();
-    let program = Program::new(
-        lines_from_reader(Cursor::new(text.as_bytes().to_vec())),
-        StartAt::Beginning,
-    );
-    let stop = Arc::new(AtomicBool::new(false));
-    let s2 = stop.clone();
-    std::thread::spawn(move || {
-        std::thread::sleep(Duration::from_secs(1));
-        s2.store(true, std::sync::atomic::Ordering::SeqCst);
-    });
+    let program = program_of(&text, StartAt::Beginning);
+    let stop = stop_after(Duration::from_secs(1));
     let t = Instant::now();
     let _ = send(cfg, port, program, stop, &mut Quiet);
     assert!(t.elapsed() < Duration::from_secs(3));
