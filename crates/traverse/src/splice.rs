@@ -791,8 +791,11 @@ impl<'a> Splice<'a> {
                 let mut x = e;
                 loop {
                     let leg = b.eleg[x];
-                    let w = far(x);
+                    // the node arrived at (and its splice number)
+                    let (w, lw);
                     if leg == NIL {
+                        w = far(x);
+                        lw = b.loc[w as usize] as usize;
                         out.push(Step::Node(ids[w as usize]));
                     } else {
                         let r = &b.runs[(leg >> 1) as usize];
@@ -804,21 +807,17 @@ impl<'a> Splice<'a> {
                             if let Some(rb) = r.b {
                                 out.extend_from_slice(part(rb));
                             }
+                            lw = r.t as usize;
                         } else {
                             if let Some(rb) = r.b {
                                 out.extend(back(rb).iter().rev());
                             }
                             out.extend(back(r.a).iter().rev());
+                            lw = r.s as usize;
                         }
+                        w = b.node[lw];
                     }
                     let y = b.elink[x] as usize;
-                    // the node arrived at: a run's far end, or the edge's
-                    let w = if leg == NIL {
-                        w
-                    } else {
-                        far(g.twin[y >> 1] as usize * 2)
-                    };
-                    let lw = b.loc[w as usize] as usize;
                     if !b.scanned[lw] {
                         scan(b, lw, w, y, merges);
                     }
@@ -994,6 +993,21 @@ pub(crate) fn update(
     (walk, st)
 }
 
+/// [`Graph::nearest`] (the same node: the nearest to `p` with edges that
+/// `ok` accepts, ties to the lowest index), with the distance compared
+/// first: `ok` and the degree are only looked at for a node nearer than
+/// the best so far.
+fn nearest(g: &Graph, p: Point, ok: &dyn Fn(u32) -> bool) -> Option<u32> {
+    let mut best = (f64::INFINITY, NIL);
+    for (v, q) in g.pos.iter().enumerate() {
+        let d = (q.x - p.x) * (q.x - p.x) + (q.y - p.y) * (q.y - p.y);
+        if (d < best.0 || (best.1 == NIL && d == best.0)) && g.deg(v as u32) > 0 && ok(v as u32) {
+            best = (d, v as u32);
+        }
+    }
+    (best.1 != NIL).then_some(best.1)
+}
+
 /// A closed walk of one island, before it is re-started.
 enum Circuit {
     /// Its steps (nodes only), and the avoidable U-turns at the splice's
@@ -1015,13 +1029,13 @@ fn assemble(
     st: &mut SpliceStats,
 ) -> Walk {
     let first_start = |p: Option<Point>, ok: &dyn Fn(u32) -> bool| match p {
-        Some(p) => g.nearest(p, ok),
+        Some(p) => nearest(g, p, ok),
         None => (0..g.node_count() as u32).find(|&v| g.deg(v) > 0 && ok(v)),
     };
     let cap = 2 * g.edge_count() + 2 * circuits.len();
     if circuits.len() == 1 {
         let s = match start {
-            Some(p) => g.nearest_any(p),
+            Some(p) => nearest(g, p, &|_| true),
             None => first_start(None, &|_| true),
         };
         let Some(s) = s else {
@@ -1293,6 +1307,28 @@ mod tests {
         assert!(!p.walk.steps.contains(&crate::Step::Travel));
         let common = next.edges().filter(|&(a, b)| g.has_edge(a, b)).count();
         assert_eq!(st.reused_steps, 2 * common);
+    }
+
+    #[test]
+    fn nearest_is_the_graphs() {
+        // also with isolated nodes and ties (grid points at equal distance)
+        let g = grid(5);
+        let mut nodes: Vec<(NodeId, Point)> = g.nodes().collect();
+        nodes.push((900, Point::new(2.5, 2.5)));
+        nodes.push((901, Point::new(0.0, 0.0)));
+        let nodes: Vec<_> = nodes.into_iter().filter(|&(id, _)| id != 0).collect();
+        let g = Graph::new(nodes, g.edges().filter(|&(a, b)| a != 0 && b != 0)).unwrap();
+        let mut rng = crate::generate::SplitMix64(3);
+        for i in 0..200 {
+            let p = if i < 50 {
+                Point::new(f64::from(i % 7) * 0.5, f64::from(i / 7) * 0.5)
+            } else {
+                Point::new(rng.next_f64() * 7.0 - 1.0, rng.next_f64() * 7.0 - 1.0)
+            };
+            let odd = |v: u32| v % 2 == 1;
+            assert_eq!(super::nearest(&g, p, &|_| true), g.nearest_any(p));
+            assert_eq!(super::nearest(&g, p, &odd), g.nearest(p, odd));
+        }
     }
 
     #[test]
