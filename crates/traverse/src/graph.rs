@@ -442,6 +442,7 @@ impl Graph {
 
     /// The node with edges nearest to `p` (ties: lowest index): what
     /// [`Graph::nearest`] gives when every node is accepted.
+    #[cfg(test)]
     pub(crate) fn nearest_any(&self, p: Point) -> Option<u32> {
         let mut best = (f64::INFINITY, NIL);
         for (v, (q, w)) in self.pos.iter().zip(self.adj_start.windows(2)).enumerate() {
