@@ -26,7 +26,7 @@ use std::collections::HashMap;
 use gcz_entropy::bucket;
 use gcz_gcode::{lines, Ending, Number, Parser, TokenKind};
 
-use super::numcoder::NumModels;
+use super::numcoder::{NumModels, KEYS};
 use super::{Kind, RawStream};
 use crate::bytes::{put_varint, zigzag, Cursor};
 use crate::{Error, Limits, Place, Result};
@@ -344,7 +344,47 @@ fn parse_f64(b: &[u8]) -> f64 {
 }
 
 /// One letter's residuals under each X/Y predictor variant.
-type VariantValues = [Vec<i64>; 4];
+type VariantValues = [Residuals; 4];
+
+/// Residuals in 4 bytes each (the encoder holds a block's X and Y
+/// residuals under all four variants until it has chosen one): those that
+/// do not fit an `i32` (or are `i32::MIN`, the marker) are kept aside with
+/// their index.
+#[derive(Default)]
+struct Residuals {
+    small: Vec<i32>,
+    /// (index, value) of the marked entries, in index order.
+    big: Vec<(usize, i64)>,
+}
+
+impl Residuals {
+    fn push(&mut self, r: i64) {
+        match i32::try_from(r) {
+            Ok(x) if x != i32::MIN => self.small.push(x),
+            _ => {
+                self.big.push((self.small.len(), r));
+                self.small.push(i32::MIN);
+            }
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.small.len()
+    }
+
+    #[inline]
+    fn get(&self, i: usize) -> i64 {
+        match self.small[i] {
+            i32::MIN => self.big[self.big.partition_point(|&(j, _)| j < i)].1,
+            x => i64::from(x),
+        }
+    }
+
+    /// Entries `at..at + n` as `i64`s.
+    fn run(&self, at: usize, n: usize) -> Vec<i64> {
+        (at..at + n).map(|i| self.get(i)).collect()
+    }
+}
 
 /// A number of a block as the encoder holds it until the X/Y variants are
 /// chosen: its key, X hits (for a Y), context under each variant, and its
@@ -364,7 +404,7 @@ impl NumEntry {
     fn residual(&self, xy: &[[VariantValues; 2]; 2], w: usize) -> i64 {
         let (class, li) = (self.key as usize / NL, self.key as usize % NL);
         if li == LX || li == LY {
-            xy[li - LX][class][w][self.v as usize]
+            xy[li - LX][class][w].get(self.v as usize)
         } else {
             self.v
         }
@@ -1380,8 +1420,8 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
     // variant w.
     let mut line_res: Vec<(usize, [i64; 4], [u8; 4], u8)> = Vec::with_capacity(8);
     // Every number of the block in order: (key, residuals, contexts, X hits).
-    // (16 bytes a number: X and Y residuals are in `xy_vals`, `v` is
-    // their index there.)
+    // (16 bytes a number: X and Y residuals are in `xy_vals`, 4 bytes
+    // each, `v` is their index there.)
     let mut all: Vec<NumEntry> = Vec::new();
     // For X (k = 0) and Y (k = 1), per class (with E, without E) and
     // variant: the residuals, to choose the variant by trial coding.
@@ -1641,12 +1681,12 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
                     let c = &c[w];
                     let run = TRIAL / TRIAL_CHUNKS;
                     if c.len() <= TRIAL {
-                        gcz_entropy::encode_ints_adaptive(c).len()
+                        gcz_entropy::encode_ints_adaptive(&c.run(0, c.len())).len()
                     } else {
                         (0..TRIAL_CHUNKS)
                             .map(|i| {
                                 let at = (c.len() - run) * i / (TRIAL_CHUNKS - 1);
-                                gcz_entropy::encode_ints_adaptive(&c[at..at + run]).len()
+                                gcz_entropy::encode_ints_adaptive(&c.run(at, run)).len()
                             })
                             .sum()
                     }
@@ -1674,6 +1714,15 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
         if !all.is_empty() {
             let mut enc = RangeEncoder::with_capacity(all.len() + 16);
             let mut models = NumModels::new();
+            let mut count = [0usize; KEYS];
+            for n in &all {
+                count[n.key as usize % KEYS] += 1;
+            }
+            for (k, &c) in count.iter().enumerate() {
+                if c > 0 {
+                    models.reserve(k, c);
+                }
+            }
             for n in &all {
                 let w = pick(n.key);
                 let mut e = n.ext[w] as usize;
@@ -2174,6 +2223,32 @@ mod tests {
             }
             out.extend_from_slice(&buf[..nd]);
         }
+    }
+
+    #[test]
+    fn residuals_keep_every_i64() {
+        let vals = [
+            0,
+            -1,
+            i64::from(i32::MAX),
+            i64::from(i32::MIN),
+            i64::from(i32::MIN) + 1,
+            i64::from(i32::MAX) + 1,
+            i64::MIN,
+            i64::MAX,
+            7,
+            i64::from(i32::MIN),
+        ];
+        let mut r = Residuals::default();
+        for &v in &vals {
+            r.push(v);
+        }
+        assert_eq!(r.len(), vals.len());
+        assert_eq!(r.big.len(), 5);
+        for (i, &v) in vals.iter().enumerate() {
+            assert_eq!(r.get(i), v, "index {i}");
+        }
+        assert_eq!(r.run(3, 4), vals[3..7].to_vec());
     }
 
     #[test]

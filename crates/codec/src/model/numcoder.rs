@@ -51,6 +51,12 @@ impl NumModels {
         })
     }
 
+    /// Reserves match history for `n` values of `key` (an encoder that
+    /// knows its counts avoids the history's growth by doubling).
+    pub fn reserve(&mut self, key: usize, n: usize) {
+        self.key(key).reserve(n)
+    }
+
     /// Codes residual `v` of `key` (0..KEYS) in external context `ext` (0..EXT).
     #[inline]
     pub fn encode(&mut self, enc: &mut RangeEncoder, key: usize, ext: usize, v: i64) {
