@@ -6,11 +6,11 @@
 
 use std::path::Path;
 
-mod common;
-use common::{assert_ok, encode, inputs, run};
+use gcz_stream::gcz_core::compact::EMBEDDED_MAX_STORED;
+use gcz_stream::gcz_core::{GczFile, Limits};
 
-use gcz_stream::gcz_core::compact::{Model, EMBEDDED_MAX_STORED};
-use gcz_stream::gcz_core::{self, FileReader, GczFile, Limits};
+mod common;
+use common::{assert_ok, core_decode, encode, inputs, run};
 
 /// testdata/*.gcode and two corpus files (when the corpus is there).
 fn embedded_inputs() -> Vec<std::path::PathBuf> {
@@ -22,22 +22,6 @@ fn embedded_inputs() -> Vec<std::path::PathBuf> {
 
 fn encode_embedded(src: &Path, dst: &Path) {
     encode(src, dst, &["--profile", "embedded"]);
-}
-
-/// Decodes with gcz-core only, through a 7-byte output buffer.
-fn core_decode(gcz: &[u8]) -> Result<Vec<u8>, gcz_core::Error> {
-    let f = GczFile::open(gcz, Limits::EMBEDDED)?;
-    let mut m = Model::new();
-    let mut r = FileReader::new(f, &mut m, 0);
-    let mut out = Vec::new();
-    let mut buf = [0u8; 7];
-    loop {
-        let n = r.read(&mut buf)?;
-        if n == 0 {
-            return Ok(out);
-        }
-        out.extend_from_slice(&buf[..n]);
-    }
 }
 
 #[test]
@@ -62,7 +46,7 @@ fn embedded_profile_end_to_end() {
             compact += usize::from(b.header.model == 3);
         }
         assert!(compact > 0 || orig.is_empty());
-        assert_eq!(core_decode(&bytes).unwrap(), orig, "{src:?}: gcz-core");
+        assert_eq!(core_decode(&bytes, 7).unwrap(), orig, "{src:?}: gcz-core");
         // The CLI paths: decode, cat, cat with seeks, info.
         let out = dir.path().join("out.gcode");
         let o = run(&[
@@ -164,7 +148,7 @@ fn damaged_embedded_file_names_the_block() {
     // A flipped byte inside block 2's payload.
     let mut bad = good.clone();
     bad[e.block_offset as usize + 40] ^= 0x20;
-    let err = core_decode(&bad).unwrap_err();
+    let err = core_decode(&bad, 7).unwrap_err();
     assert_eq!(err.block(), Some(2), "{err}");
     let p = dir.path().join("bad.gcz");
     std::fs::write(&p, &bad).unwrap();
@@ -173,5 +157,5 @@ fn damaged_embedded_file_names_the_block() {
     let cut = &good[..e.block_offset as usize + 30];
     std::fs::write(&p, cut).unwrap();
     decode_fails_at_block_2(&p, &dir.path().join("x"));
-    assert!(core_decode(cut).is_err());
+    assert!(core_decode(cut, 7).is_err());
 }

@@ -5,24 +5,11 @@
 //! damaged files never panic and fail with the block named.
 
 use gcz_codec::{decode, encode, EncodeOptions};
-use gcz_stream::gcz_core::compact::Model;
-use gcz_stream::gcz_core::{FileReader, GczFile, Limits};
+use gcz_stream::gcz_core::{GczFile, Limits};
 use proptest::prelude::*;
 
-fn core_decode(gcz: &[u8], buf: usize) -> Result<Vec<u8>, gcz_stream::gcz_core::Error> {
-    let f = GczFile::open(gcz, Limits::EMBEDDED)?;
-    let mut m = Model::new();
-    let mut r = FileReader::new(f, &mut m, 0);
-    let mut out = Vec::new();
-    let mut b = vec![0u8; buf];
-    loop {
-        let n = r.read(&mut b)?;
-        if n == 0 {
-            return Ok(out);
-        }
-        out.extend_from_slice(&b[..n]);
-    }
-}
+mod common;
+use common::core_decode;
 
 fn opts(block: usize) -> EncodeOptions {
     EncodeOptions {

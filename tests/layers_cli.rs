@@ -27,7 +27,7 @@ use std::process::Output;
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{assert_ok, run, testdata};
+use common::{assert_ok, layer_change_offsets, run, testdata};
 
 /// Byte offset of 1-based line `n`.
 fn line_offset(orig: &[u8], n: usize) -> usize {
@@ -200,16 +200,7 @@ fn from_paths_output_counts_each_layer_once() {
     ]);
     assert_ok(&o);
     let text = std::fs::read(&back).unwrap();
-    let changes: Vec<usize> = text
-        .split_inclusive(|c| *c == b'\n')
-        .scan(0usize, |at, l| {
-            let s = *at;
-            *at += l.len();
-            Some((s, l))
-        })
-        .filter(|(_, l)| l.starts_with(b";LAYER_CHANGE"))
-        .map(|(s, _)| s)
-        .collect();
+    let changes = layer_change_offsets(&text);
     assert_eq!(changes.len(), 49);
     let z = dir.path().join("back.gcz");
     encode(&back, &z, "4K");

@@ -6,7 +6,7 @@ use std::path::Path;
 use std::process::Stdio;
 
 mod common;
-use common::{assert_ok, gcz, inputs, run, testdata};
+use common::{assert_ok, gcz, inputs, layer_change_offsets, run, testdata};
 
 /// `gcz encode -l 3 --block-size BLOCK`.
 fn encode(src: &Path, dst: &Path, block: &str) {
@@ -60,16 +60,7 @@ fn cat_from_layer_line_offset() {
     let zs = z.to_str().unwrap();
     // PrusaSlicer marks layers with ";LAYER_CHANGE": the k-th marker starts
     // layer k (the start G-code's Z lift before the first one is layer 0).
-    let markers: Vec<usize> = orig
-        .split_inclusive(|c| *c == b'\n')
-        .scan(0usize, |at, l| {
-            let s = *at;
-            *at += l.len();
-            Some((s, l))
-        })
-        .filter(|(_, l)| l.starts_with(b";LAYER_CHANGE"))
-        .map(|(s, _)| s)
-        .collect();
+    let markers = layer_change_offsets(&orig);
     assert!(markers.len() > 5);
     for (k, &at) in markers.iter().enumerate() {
         let layer = (k + 1).to_string();

@@ -1,9 +1,12 @@
-//! Helpers shared by the integration tests that run the `gcz` binary
-//! (`mod common;` in each; every test file uses only some of them).
+//! Helpers shared by the workspace's integration tests: running the `gcz`
+//! binary, test inputs, decoding with gcz-core alone (`mod common;` in
+//! each; every test file uses only some of them).
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+use gcz_stream::gcz_core::{self, compact::Model, FileReader, GczFile, Limits};
 
 /// The `gcz` binary under test.
 pub const GCZ: &str = env!("CARGO_BIN_EXE_gcz");
@@ -63,4 +66,36 @@ pub fn inputs(corpus_files: &[&str]) -> Vec<PathBuf> {
         eprintln!("corpus not found; testdata only");
     }
     v
+}
+
+/// Byte offsets of the lines of `text` that start with `;LAYER_CHANGE`
+/// (PrusaSlicer's layer marker).
+pub fn layer_change_offsets(text: &[u8]) -> Vec<usize> {
+    text.split_inclusive(|c| *c == b'\n')
+        .scan(0usize, |at, l| {
+            let s = *at;
+            *at += l.len();
+            Some((s, l))
+        })
+        .filter(|(_, l)| l.starts_with(b";LAYER_CHANGE"))
+        .map(|(s, _)| s)
+        .collect()
+}
+
+/// Decodes an embedded-profile `.gcz` with gcz-core only (the board's
+/// path: `Limits::EMBEDDED`, one `Model`), through an output buffer of `buf`
+/// bytes.
+pub fn core_decode(gcz: &[u8], buf: usize) -> Result<Vec<u8>, gcz_core::Error> {
+    let f = GczFile::open(gcz, Limits::EMBEDDED)?;
+    let mut m = Model::new();
+    let mut r = FileReader::new(f, &mut m, 0);
+    let mut out = Vec::new();
+    let mut b = vec![0u8; buf];
+    loop {
+        let n = r.read(&mut b)?;
+        if n == 0 {
+            return Ok(out);
+        }
+        out.extend_from_slice(&b[..n]);
+    }
 }
