@@ -242,17 +242,11 @@ impl<R: Read> Decoder<R> {
 
     /// Like [`Decoder::open`] with explicit decoder limits.
     pub fn with_limits(mut r: R, limits: Limits) -> Result<Self> {
-        let mut b = [0u8; HEADER_LEN];
-        let mut got = 0;
-        while got < HEADER_LEN {
-            match r.read(&mut b[got..]) {
-                Ok(0) => break,
-                Ok(n) => got += n,
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(e.into()),
-            }
-        }
-        let header = FileHeader::parse(&b[..got])?;
+        // Up to the header's 32 bytes (fewer in a short file: `parse` tells
+        // a truncated header from one that is not a .gcz).
+        let mut b = Vec::with_capacity(HEADER_LEN);
+        r.by_ref().take(HEADER_LEN as u64).read_to_end(&mut b)?;
+        let header = FileHeader::parse(&b)?;
         let layer_mode = mode_from_header_flags(header.flags);
         Ok(Decoder {
             r,
