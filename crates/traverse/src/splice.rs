@@ -697,6 +697,9 @@ impl<'a> Splice<'a> {
             b.eleg[et] = ((k as u32) << 1) | 1;
         }
         for (&[p, q], &rem) in b.h_phys.iter().zip(&b.h_rem) {
+            if b.loc[p as usize] == NIL || b.loc[q as usize] == NIL {
+                return false;
+            }
             let (lo, hi) = range(p);
             let Some(ap) = (lo..hi).find(|&a| g.adj[a].0 == q) else {
                 return false;
