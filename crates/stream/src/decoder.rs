@@ -1171,3 +1171,63 @@ impl<R: Read> Read for Decoder<R> {
         Ok(n)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Cursor;
+
+    /// A file whose reads starting in `bad` fail: with an I/O error, or
+    /// (`eof`) as if the file ended there.
+    struct Failing {
+        c: Cursor<Vec<u8>>,
+        bad: std::ops::Range<u64>,
+        eof: bool,
+    }
+
+    impl Read for Failing {
+        fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+            if !self.bad.contains(&self.c.position()) {
+                self.c.read(buf)
+            } else if self.eof {
+                Ok(0)
+            } else {
+                Err(io::Error::other("the card was pulled"))
+            }
+        }
+    }
+
+    impl Seek for Failing {
+        fn seek(&mut self, to: SeekFrom) -> io::Result<u64> {
+            self.c.seek(to)
+        }
+    }
+
+    #[test]
+    fn open_seekable_reports_read_failures_in_the_index() {
+        let gcz = gcz_codec::encode(b"G1 X1\nG1 X2\n", &Default::default()).unwrap();
+        let end = gcz.len() as u64 - FOOTER_LEN as u64;
+        let f = Footer::parse(&gcz[end as usize..]).unwrap();
+        // Reads of the index entries (after its 8-byte head) fail.
+        let bad = f.index_offset + 8..end;
+        let open = |eof| {
+            let c = Cursor::new(gcz.clone());
+            let bad = bad.clone();
+            Decoder::open_seekable(Failing { c, bad, eof })
+        };
+        let e = open(false).err().unwrap();
+        assert!(!e.is_bad_input(), "an I/O error: {e}");
+        assert!(e.to_string().contains("the card was pulled"), "{e}");
+        let e = open(true).err().unwrap();
+        assert!(e.is_bad_input(), "{e}");
+        assert!(
+            e.to_string().contains(&format!(
+                "block index (at byte {}) is cut off",
+                f.index_offset
+            )),
+            "{e}"
+        );
+        // Without failures it opens.
+        assert!(Decoder::open_seekable(Cursor::new(&gcz)).is_ok());
+    }
+}
