@@ -21,6 +21,7 @@
 //! it back, so the model is exact by construction; FORMAT.md section 7.1 has
 //! the byte layout.
 
+use std::cell::Cell;
 use std::collections::HashMap;
 
 use gcz_entropy::bucket;
@@ -600,6 +601,9 @@ struct Predictor {
     feature: usize,
     /// The last two non-zero XY moves (`pos - start` at line end), newest first.
     hist: [[i64; 2]; 2],
+    /// The last [`Self::slopes`] call: `dx`, `hist` and the result (any
+    /// `hist` with `dx == 0` gives `[0, 0]`, so the start value is valid).
+    slope_memo: Cell<(i64, [[i64; 2]; 2], [i64; 2])>,
     /// Decayed costs of the Y predictors (0: no change, 1: slope of
     /// `hist[0]`, 2: slope of `hist[1]`).
     score: [u32; 3],
@@ -698,6 +702,7 @@ impl Predictor {
             rate: [0.0; FEATURES],
             feature: 0,
             hist: [[0; 2]; 2],
+            slope_memo: Cell::new((0, [[0; 2]; 2], [0, 0])),
             score: [0; 3],
             y_seen: false,
             x_score: [0; 4],
@@ -879,6 +884,11 @@ impl Predictor {
     /// 0 where `h.x == 0` or `dx == 0`).
     #[inline]
     fn slopes(&self, dx: i64) -> [i64; 2] {
+        // Predicting and then updating a Y asks twice with the same inputs.
+        let (cdx, ch, cr) = self.slope_memo.get();
+        if cdx == dx && ch == self.hist {
+            return cr;
+        }
         let slope = |h: [i64; 2]| -> i64 {
             if h[0] == 0 || dx == 0 {
                 return 0;
@@ -905,7 +915,9 @@ impl Predictor {
             }
             q.clamp(i128::from(i64::MIN), i128::from(i64::MAX)) as i64
         };
-        [slope(self.hist[0]), slope(self.hist[1])]
+        let r = [slope(self.hist[0]), slope(self.hist[1])];
+        self.slope_memo.set((dx, self.hist, r));
+        r
     }
 
     /// Candidate Y moves of the slope variant (after a non-zero X move on
