@@ -249,9 +249,12 @@ pub struct BlockHeader {
 }
 
 impl BlockHeader {
-    /// Sum of the stored stream lengths (= payload length).
+    /// Sum of the stored stream lengths (= payload length); `u64::MAX`
+    /// when the (damaged) lengths add up to more.
     pub fn payload_len(&self) -> u64 {
-        self.streams.iter().map(|s| s.coded_len).sum()
+        self.streams
+            .iter()
+            .fold(0u64, |a, s| a.saturating_add(s.coded_len))
     }
 
     /// Serialises the header fields (without the block magic and length).
@@ -624,6 +627,21 @@ mod tests {
             Err(Error::Limit { .. })
         ));
         assert!(BlockHeader::parse(&b[..b.len() - 1], p, &Limits::DEFAULT).is_err());
+        // Stored lengths whose sum overflows u64 are over the limit, not a
+        // panic (debug) or a small wrapped sum (release).
+        let half = StreamEntry {
+            coded_len: 1 << 63,
+            ..h.streams[0]
+        };
+        let huge = BlockHeader {
+            streams: vec![half, half],
+            ..h.clone()
+        };
+        assert_eq!(huge.payload_len(), u64::MAX);
+        assert!(matches!(
+            BlockHeader::parse(&huge.to_bytes(), p, &Limits::DEFAULT),
+            Err(Error::Limit { .. })
+        ));
     }
 
     #[test]
