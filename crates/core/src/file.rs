@@ -157,17 +157,22 @@ impl<'a> RawBlock<'a> {
             "block header size",
             place,
         )?;
-        let hb = s.get(8..8 + hlen).ok_or(Error::Truncated { place })?;
+        let hb = s
+            .get(8..)
+            .and_then(|r| r.get(..hlen))
+            .ok_or(Error::Truncated { place })?;
         let header = BlockHeader::parse(hb, place, limits)?;
-        let plen = usize::try_from(header.payload_len()).map_err(|_| Error::Truncated { place })?;
-        let end = 8 + hlen + plen;
-        Limits::check(
-            end as u64 + 4,
-            limits.max_block_stored,
-            "block stored size",
-            place,
-        )?;
-        let stored = s.get(..end + 4).ok_or(Error::Truncated { place })?;
+        // Magic, length, header, payload, CRC (saturating: damaged lengths
+        // may add up to more than any slice holds).
+        let total = (8 + hlen as u64)
+            .saturating_add(header.payload_len())
+            .saturating_add(4);
+        Limits::check(total, limits.max_block_stored, "block stored size", place)?;
+        let stored = usize::try_from(total)
+            .ok()
+            .and_then(|t| s.get(..t))
+            .ok_or(Error::Truncated { place })?;
+        let end = stored.len() - 4;
         let crc = u32::from_le_bytes([s[end], s[end + 1], s[end + 2], s[end + 3]]);
         if crc32fast::hash(&stored[..end]) != crc {
             return Err(Error::Checksum {
@@ -182,7 +187,7 @@ impl<'a> RawBlock<'a> {
             header,
             payload: &s[8 + hlen..end],
             place,
-            stored_size: end as u64 + 4,
+            stored_size: total,
         })
     }
 }
@@ -331,6 +336,35 @@ mod tests {
             }
             out.extend_from_slice(&b[..n]);
         }
+    }
+
+    #[test]
+    fn stored_lengths_past_any_slice_are_truncated() {
+        let bh = BlockHeader {
+            n: 0,
+            decoded_offset: 0,
+            decoded_size: 1,
+            first_line: 0,
+            lines: 0,
+            first_layer: 0,
+            first_z: f64::NAN,
+            flags: 0,
+            model: 0,
+            streams: vec![StreamEntry {
+                id: 0,
+                coding: 0,
+                raw_len: 1,
+                coded_len: u64::MAX - 3,
+            }],
+            xxh3: 0,
+        };
+        let b = frame_block(&bh.to_bytes(), &[b"x"]);
+        let place = Place::Block { n: 0, offset: 32 };
+        // Limits off: the sizes add up past the slice (no overflow panic).
+        let e = RawBlock::parse(&b, 0, 32, &Limits::UNLIMITED).unwrap_err();
+        assert_eq!(e, Error::Truncated { place });
+        let e = RawBlock::parse(&b, 0, 32, &Limits::DEFAULT).unwrap_err();
+        assert!(matches!(e, Error::Limit { .. }), "{e}");
     }
 
     #[test]
