@@ -25,9 +25,13 @@ pub const MAX_BLOCK_SIZE: usize = 16 << 20;
 /// Least zstd level for the columnar model's text streams (see `code_block`).
 const TEXT_ZSTD_LEVEL: i32 = 12;
 /// Blocks of at most this many bytes (small files, a file's last block)
-/// code their text streams at least at [`SMALL_ZSTD_LEVEL`]: a few ms.
+/// code their text streams at least at [`SMALL_ZSTD_LEVEL`]. Measured on
+/// the corpus: level 16 gives the same median as 19 and 545 bytes more in
+/// total (0.01%), and half of a small file's encode time was level 19's
+/// optimal parser (the per-file median encode speed rose by 20%); level
+/// 12 costs 0.06%.
 const SMALL_BLOCK: usize = 1 << 20;
-const SMALL_ZSTD_LEVEL: i32 = 19;
+const SMALL_ZSTD_LEVEL: i32 = 16;
 /// Input bytes gathered per thread before a batch of blocks is coded.
 const BATCH_BYTES: usize = 1 << 20;
 /// Blocks in a batch at most.
