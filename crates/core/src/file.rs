@@ -277,6 +277,29 @@ mod tests {
     use alloc::vec;
     use alloc::vec::Vec;
 
+    /// The header of block `n` (layer `n`, starting it), `b` stored
+    /// verbatim, at decoded offset `dec` after `line` line ends.
+    fn verbatim_header(n: u64, b: &[u8], dec: u64, line: u64) -> BlockHeader {
+        BlockHeader {
+            n,
+            decoded_offset: dec,
+            decoded_size: b.len() as u64,
+            first_line: line,
+            lines: b.iter().filter(|&&c| c == b'\n').count() as u64,
+            first_layer: n,
+            first_z: f64::NAN,
+            flags: BLOCK_LAYER_START,
+            model: 0,
+            streams: vec![StreamEntry {
+                id: 0,
+                coding: 0,
+                raw_len: b.len() as u64,
+                coded_len: b.len() as u64,
+            }],
+            xxh3: xxhash_rust::xxh3::xxh3_64(b),
+        }
+    }
+
     /// A file of verbatim stored blocks, built with the container writers.
     fn file(blocks: &[&[u8]]) -> Vec<u8> {
         let h = FileHeader {
@@ -289,24 +312,7 @@ mod tests {
         let (mut index, mut dec, mut lines) = (Vec::new(), 0u64, 0u64);
         for (i, b) in blocks.iter().enumerate() {
             let n = b.iter().filter(|&&c| c == b'\n').count() as u64;
-            let bh = BlockHeader {
-                n: i as u64,
-                decoded_offset: dec,
-                decoded_size: b.len() as u64,
-                first_line: lines,
-                lines: n,
-                first_layer: i as u64,
-                first_z: f64::NAN,
-                flags: BLOCK_LAYER_START,
-                model: 0,
-                streams: vec![StreamEntry {
-                    id: 0,
-                    coding: 0,
-                    raw_len: b.len() as u64,
-                    coded_len: b.len() as u64,
-                }],
-                xxh3: xxhash_rust::xxh3::xxh3_64(b),
-            };
+            let bh = verbatim_header(i as u64, b, dec, lines);
             index.push(bh.index_entry(out.len() as u64));
             out.extend(frame_block(&bh.to_bytes(), &[b]));
             dec += b.len() as u64;
@@ -340,24 +346,8 @@ mod tests {
 
     #[test]
     fn stored_lengths_past_any_slice_are_truncated() {
-        let bh = BlockHeader {
-            n: 0,
-            decoded_offset: 0,
-            decoded_size: 1,
-            first_line: 0,
-            lines: 0,
-            first_layer: 0,
-            first_z: f64::NAN,
-            flags: 0,
-            model: 0,
-            streams: vec![StreamEntry {
-                id: 0,
-                coding: 0,
-                raw_len: 1,
-                coded_len: u64::MAX - 3,
-            }],
-            xxh3: 0,
-        };
+        let mut bh = verbatim_header(0, b"x", 0, 0);
+        bh.streams[0].coded_len = u64::MAX - 3;
         let b = frame_block(&bh.to_bytes(), &[b"x"]);
         let place = Place::Block { n: 0, offset: 32 };
         // Limits off: the sizes add up past the slice (no overflow panic).
