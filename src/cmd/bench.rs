@@ -194,6 +194,9 @@ pub fn run(a: Args) -> CliResult {
     let mut ratios = Vec::new();
     let (mut t_orig, mut t_gcz, mut t_xz) = (0u64, 0u64, 0u64);
     let (mut enc_bytes, mut enc_secs, mut dec_secs) = (0u64, 0f64, 0f64);
+    // Per-file speeds, for the medians (the issue's targets are medians
+    // over the corpus; small files weigh as much as large ones there).
+    let (mut enc_speeds, mut dec_speeds) = (Vec::new(), Vec::new());
     for (i, f) in files.iter().enumerate() {
         let data = std::fs::read(f)
             .map_err(|e| CliError::other(format!("cannot read {}: {e}", f.display())))?;
@@ -232,6 +235,10 @@ pub fn run(a: Args) -> CliResult {
         enc_bytes += n;
         enc_secs += te;
         dec_secs += td;
+        if n > 0 {
+            enc_speeds.push(n as f64 / te.max(1e-9) / 1e6);
+            dec_speeds.push(n as f64 / td.max(1e-9) / 1e6);
+        }
         let name = f
             .strip_prefix(&a.paths[0])
             .unwrap_or(f)
@@ -256,7 +263,8 @@ pub fn run(a: Args) -> CliResult {
     let _ = writeln!(
         so,
         "\n{} files, {} bytes -> gcz {} bytes; xz -9e {} bytes; median gcz/xz {}; total gcz/xz {}; \
-         encode {:.1} MB/s, decode {:.1} MB/s (aggregate, one thread, best-of-runs wall clock)",
+         encode {:.1} MB/s, decode {:.1} MB/s (aggregate, one thread, best-of-runs wall clock); \
+         per-file median encode {} MB/s, decode {} MB/s",
         files.len(),
         t_orig,
         t_gcz,
@@ -268,7 +276,9 @@ pub fn run(a: Args) -> CliResult {
             "n/a".into()
         },
         enc_bytes as f64 / enc_secs.max(1e-9) / 1e6,
-        enc_bytes as f64 / dec_secs.max(1e-9) / 1e6
+        enc_bytes as f64 / dec_secs.max(1e-9) / 1e6,
+        median(enc_speeds).map_or("n/a".into(), |m| format!("{m:.1}")),
+        median(dec_speeds).map_or("n/a".into(), |m| format!("{m:.1}")),
     );
     Ok(())
 }

@@ -1692,7 +1692,12 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
                     // merit changes along a block).
                     let c = &c[w];
                     let run = TRIAL / TRIAL_CHUNKS;
-                    if c.len() <= TRIAL {
+                    if c.len() == 0 {
+                        // The same for every variant: it cannot change
+                        // the choice (and a trial coder costs ~320 KB of
+                        // zeroed tables).
+                        0
+                    } else if c.len() <= TRIAL {
                         gcz_entropy::encode_ints_adaptive(&c.run(0, c.len())).len()
                     } else {
                         (0..TRIAL_CHUNKS)
