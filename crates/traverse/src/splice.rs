@@ -838,6 +838,16 @@ impl<'a> Splice<'a> {
 
 /// Updates `prev_walk` (a walk of `prev`, or anything) into a walk of
 /// `next` started at the node nearest to `start`, islands nearest-first.
+/// Gives the buffers back for the next layer and plans `next` afresh with
+/// modified Hierholzer (the same guarantees as a splice).
+fn plan_afresh(b: Bufs, next: &Graph, start: Option<Point>) -> Walk {
+    BUFS.with(|c| *c.borrow_mut() = b);
+    crate::modified_hierholzer::ModifiedHierholzer
+        .plan_report(next, start)
+        .map(|p| p.walk)
+        .unwrap_or_default()
+}
+
 pub(crate) fn update(
     prev: &Graph,
     prev_walk: &Walk,
@@ -874,12 +884,7 @@ pub(crate) fn update(
         // planning it afresh, which gives the same guarantees
         st.replanned = true;
         sp.b.added = added;
-        BUFS.with(|b| *b.borrow_mut() = sp.b);
-        let w = crate::modified_hierholzer::ModifiedHierholzer
-            .plan_report(next, start)
-            .map(|p| p.walk)
-            .unwrap_or_default();
-        return (w, st);
+        return (plan_afresh(sp.b, next, start), st);
     }
     let mut used = std::mem::take(&mut sp.b.used);
     used.clear();
@@ -976,13 +981,8 @@ pub(crate) fn update(
         debug_assert!(false, "the ends of the splice do not add up");
         sp.b.used = used;
         sp.b.added = added;
-        BUFS.with(|b| *b.borrow_mut() = sp.b);
-        let w = crate::modified_hierholzer::ModifiedHierholzer
-            .plan_report(next, start)
-            .map(|p| p.walk)
-            .unwrap_or_default();
         st.repaired = true;
-        return (w, st);
+        return (plan_afresh(sp.b, next, start), st);
     }
     st.circuits = circuits.len();
     for &(lo, hi) in &sp.b.closed {
