@@ -4,15 +4,9 @@
 
 use crate::{Error, Place, Result};
 
-/// Appends an unsigned LEB128 varint.
-#[inline]
-pub fn put_varint(out: &mut Vec<u8>, mut v: u64) {
-    while v >= 0x80 {
-        out.push((v as u8) | 0x80);
-        v >>= 7;
-    }
-    out.push(v as u8);
-}
+/// Appends an unsigned LEB128 varint (the container's writer, shared with
+/// the block headers `gcz-core` writes).
+pub use gcz_core::container::put_varint;
 
 /// Zigzag mapping of a signed integer to an unsigned one (0,-1,1,-2 -> 0,1,2,3).
 #[inline]
