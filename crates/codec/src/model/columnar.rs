@@ -46,6 +46,9 @@ pub const S_FORMATS: u8 = 4;
 /// Every number residual of the block, context-coded in one range coder
 /// (FORMAT.md 7.2); when present, the per-letter streams are absent.
 pub const S_NUMBERS: u8 = 5;
+/// Thumbnail images as bytes (model 2): the base64 lines after a
+/// `; thumbnail begin` marker are stored decoded (FORMAT.md 7.2).
+pub const S_THUMBS: u8 = 6;
 /// Residuals of letter `A` on lines with an E number (`A + i` for the i-th letter).
 pub const S_LETTER0: u8 = 16;
 /// Residuals of letter `A` on lines without an E number (travel, setup).
@@ -60,6 +63,13 @@ const OP_COMMENT: u8 = 5;
 const OP_TEXT: u8 = 6;
 const OP_CHK: u8 = 7;
 const OP_MODE: u8 = 8;
+/// Model 2: a run of base64 lines, `prefix_len: u8, prefix, width: varint`
+/// (FORMAT.md 7.2); the image bytes come from [`S_THUMBS`].
+const OP_THUMB: u8 = 9;
+/// Longest line prefix (`; `) of a thumbnail run.
+const MAX_THUMB_PREFIX: usize = 16;
+/// Widest base64 line of a thumbnail run.
+const MAX_THUMB_WIDTH: u64 = 1 << 16;
 
 /// Number format flags of X and Y: bits 2-3 (`flags >> VARIANT_SHIFT`)
 /// name the predictor variant of the letter: 0 plain, 1 move (X) / slope
@@ -1321,6 +1331,87 @@ fn by_shape_index(by_shape: &[bool; 26]) -> [u8; 26] {
     idx
 }
 
+/// The id of shape `tpl`, added to the list if new; `None` past
+/// [`MAX_SHAPES`].
+fn intern(shapes: &mut HashMap<Vec<u8>, u32>, list: &mut Vec<Vec<u8>>, tpl: &[u8]) -> Option<u32> {
+    if let Some(&id) = shapes.get(tpl) {
+        return Some(id);
+    }
+    if list.len() >= MAX_SHAPES {
+        return None;
+    }
+    let id = list.len() as u32;
+    shapes.insert(tpl.to_vec(), id);
+    list.push(tpl.to_vec());
+    Some(id)
+}
+
+/// The thumbnail image whose base64 lines start at `it` (the line after a
+/// `; thumbnail begin` marker), if they can be rebuilt exactly from its
+/// bytes: every line is `prefix` + base64 text, `prefix` made of `;` and
+/// spaces (starting with `;`), all with the line ending `ending` (`\n` or
+/// `\r\n`), every line but the last `width` characters of text, the last
+/// at most `width`, and the text the canonical padded base64 of the bytes.
+/// Returns the prefix, the width, the number of lines and the bytes.
+fn thumb_run<'a>(
+    mut it: gcz_gcode::Lines<'a>,
+    ending: Ending,
+) -> Option<(&'a [u8], usize, usize, Vec<u8>)> {
+    use base64::Engine as _;
+    if ending == Ending::None {
+        return None;
+    }
+    let is_b64 = |b: u8| b.is_ascii_alphanumeric() || b == b'+' || b == b'/' || b == b'=';
+    let mut text: Vec<u8> = Vec::new();
+    let mut prefix: &[u8] = &[];
+    let mut width = 0usize;
+    let mut n = 0usize;
+    loop {
+        let mut look = it.clone();
+        let Some(line) = look.next() else { break };
+        let t = line.text;
+        let plen = t.iter().take_while(|&&b| b == b';' || b == b' ').count();
+        let chunk = &t[plen..];
+        let ok = line.ending == ending
+            && t.first() == Some(&b';')
+            && plen <= MAX_THUMB_PREFIX
+            && !chunk.is_empty()
+            && chunk.iter().all(|&b| is_b64(b))
+            && if n == 0 {
+                chunk.len() as u64 <= MAX_THUMB_WIDTH
+            } else {
+                t[..plen] == *prefix && chunk.len() <= width
+            };
+        if !ok {
+            break;
+        }
+        if n == 0 {
+            prefix = &t[..plen];
+            width = chunk.len();
+        }
+        text.extend_from_slice(chunk);
+        n += 1;
+        it = look;
+        // A short line, or the padding complete, ends the image.
+        if chunk.len() < width || (chunk.contains(&b'=') && text.len().is_multiple_of(4)) {
+            break;
+        }
+    }
+    if n == 0 {
+        return None;
+    }
+    let bytes = base64::engine::general_purpose::STANDARD
+        .decode(&text)
+        .ok()?;
+    // Canonical only: the bytes must give back exactly this text.
+    (!bytes.is_empty()
+        && base64::engine::general_purpose::STANDARD
+            .encode(&bytes)
+            .as_bytes()
+            == text)
+        .then_some((prefix, width, n, bytes))
+}
+
 /// Encodes a block with the columnar model; `None` if it does not fit the
 /// model's limits (too many distinct shapes).
 pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
@@ -1346,6 +1437,8 @@ pub(crate) struct Tweaks {
     pub key_step: bool,
     /// `TRAVEL_FOLLOW`: travels follow the previous layer's travels.
     pub travel: bool,
+    /// `OP_THUMB`: thumbnail images stored as bytes, not base64 lines.
+    pub thumbs: bool,
 }
 
 impl Tweaks {
@@ -1353,6 +1446,7 @@ impl Tweaks {
         by_shape: true,
         key_step: true,
         travel: true,
+        thumbs: true,
     };
 }
 
@@ -1468,9 +1562,47 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
             lit.clear();
         }
     }
-    for line in lines(data) {
+    let mut thumbs: Vec<u8> = Vec::new();
+    // The previous line was a `; thumbnail begin` marker.
+    let mut after_marker = false;
+    let mut it = lines(data);
+    while let Some(line) = it.next() {
         tpl.clear();
         lit.clear();
+        let run = if after_marker && v2 && tw.thumbs {
+            thumb_run(lines(&data[line.offset..]), line.ending)
+        } else {
+            None
+        };
+        after_marker = v2
+            && matches!(
+                gcz_gcode::thumbnail_marker(line.text),
+                Some(gcz_gcode::ThumbnailMarker::Begin { .. })
+            );
+        if let Some((prefix, width, n, bytes)) = run {
+            // The run becomes one line of shape [OP_THUMB prefix width, end]
+            // (FORMAT.md 7.2): no numbers, no comments for the predictor.
+            for _ in 1..n {
+                it.next();
+            }
+            pred.line_start(false);
+            pred.line_end(false);
+            tpl.push(OP_THUMB);
+            tpl.push(prefix.len() as u8);
+            tpl.extend_from_slice(prefix);
+            put_varint(&mut tpl, width as u64);
+            tpl.push(if line.ending == Ending::CrLf {
+                OP_END_CRLF
+            } else {
+                OP_END_LF
+            });
+            put_varint(&mut thumbs, bytes.len() as u64);
+            thumbs.extend_from_slice(&bytes);
+            let id = intern(&mut shapes, &mut shape_list, &tpl)?;
+            shape_mem.resize(shape_list.len() * nbs, None);
+            put_varint(&mut line_ids, u64::from(id));
+            continue;
+        }
         let toks = parser.parse(line.text);
         let lt = line.text;
         let mut seen_cmd = false;
@@ -1632,19 +1764,8 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
             Ending::None => OP_END_NONE,
         });
         debug_assert_eq!(has_e, line_res.iter().any(|&(li, _, _, _)| li == LE));
-        let id = match shapes.get(&tpl) {
-            Some(&id) => id,
-            None => {
-                if shape_list.len() >= MAX_SHAPES {
-                    return None;
-                }
-                let id = shape_list.len() as u32;
-                shapes.insert(tpl.clone(), id);
-                shape_list.push(tpl.clone());
-                shape_mem.extend(std::iter::repeat_n(None, nbs));
-                id
-            }
-        };
+        let id = intern(&mut shapes, &mut shape_list, &tpl)?;
+        shape_mem.resize(shape_list.len() * nbs, None);
         if !line_bs.is_empty() {
             // Every such number of the line is predicted by the shape's
             // last value of its letter (if the shape had one); the line's
@@ -1796,6 +1917,11 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
             kind: Kind::Coded,
             data: numbers,
         },
+        RawStream {
+            id: S_THUMBS,
+            kind: Kind::Bytes,
+            data: thumbs,
+        },
     ];
     for (i, n) in nums.into_iter().enumerate() {
         out.push(RawStream {
@@ -1824,6 +1950,9 @@ enum Elem {
     Chk,
     Mode(u8),
     End(u8),
+    /// A thumbnail run: prefix offset in the shape table, base64 line
+    /// width, prefix length, and whether its lines end in `\r\n`.
+    Thumb(u32, u32, u8, bool),
 }
 
 /// Human name of a stream of this model.
@@ -1868,6 +1997,7 @@ pub fn stream_name(id: u8) -> &'static str {
         S_TEXT => "other text",
         S_FORMATS => "number formats",
         S_NUMBERS => "numbers (context-coded)",
+        S_THUMBS => "thumbnails",
         i if (S_LETTER0..S_LETTER0 + 26).contains(&i) => LETTERS[(i - S_LETTER0) as usize],
         i if (S_LETTER1..S_LETTER1 + 26).contains(&i) => LETTERS1[(i - S_LETTER1) as usize],
         _ => "unknown",
@@ -1883,6 +2013,42 @@ fn take_text<'a>(s: &'a [u8], pos: &mut usize, place: Place, what: &str) -> Resu
         }
         None => Err(Error::corrupt(place, format!("{what} stream ends early"))),
     }
+}
+
+/// Writes the next thumbnail of `thumbs` (`count: varint`, `count` bytes)
+/// as base64 lines of `width` characters, each after `prefix`, separated by
+/// `end` (the last line's end is the shape's), within `limit` output bytes.
+fn write_thumb(
+    thumbs: &mut Cursor<'_>,
+    prefix: &[u8],
+    width: usize,
+    end: &[u8],
+    limit: usize,
+    out: &mut Vec<u8>,
+) -> Result<()> {
+    use base64::Engine as _;
+    let place = thumbs.place;
+    let n = thumbs.len(thumbs.remaining() as u64, "thumbnail size")?;
+    let bytes = thumbs.bytes(n)?;
+    if n == 0 {
+        return Err(Error::corrupt(place, "empty thumbnail"));
+    }
+    // Checked before anything is allocated: the text must fit the block.
+    let text_len = n.div_ceil(3) * 4;
+    let lines = text_len.div_ceil(width);
+    let total = text_len + lines * prefix.len() + (lines - 1) * end.len();
+    if total > limit.saturating_sub(out.len()) {
+        return Err(Error::corrupt(place, "decoded lines exceed the block size"));
+    }
+    let text = base64::engine::general_purpose::STANDARD.encode(bytes);
+    for (i, chunk) in text.as_bytes().chunks(width).enumerate() {
+        if i > 0 {
+            out.extend_from_slice(end);
+        }
+        out.extend_from_slice(prefix);
+        out.extend_from_slice(chunk);
+    }
+    Ok(())
 }
 
 /// Rebuilds a block from its streams.
@@ -2012,6 +2178,30 @@ pub fn decode(
                     }
                     Elem::Mode(m)
                 }
+                OP_THUMB if v2 && elems.len() as u32 == start_elems => {
+                    let plen = c.u8()?;
+                    if plen as usize > MAX_THUMB_PREFIX {
+                        return Err(Error::corrupt(place, "thumbnail line prefix too long"));
+                    }
+                    let at = c.pos;
+                    c.bytes(plen as usize)?;
+                    let width = c.len(MAX_THUMB_WIDTH, "thumbnail line width")?;
+                    // The shape is exactly [thumbnail, end of line].
+                    let crlf = match tb.get(c.pos) {
+                        Some(&OP_END_LF) if c.pos + 1 == body_end => false,
+                        Some(&OP_END_CRLF) if c.pos + 1 == body_end => true,
+                        _ => {
+                            return Err(Error::corrupt(
+                                place,
+                                "thumbnail shape without its line end",
+                            ))
+                        }
+                    };
+                    if width == 0 {
+                        return Err(Error::corrupt(place, "thumbnail line width 0"));
+                    }
+                    Elem::Thumb(at as u32, width as u32, plen, crlf)
+                }
                 _ => return Err(Error::corrupt(place, format!("bad shape opcode {op}"))),
             };
             elems.push(e);
@@ -2038,6 +2228,7 @@ pub fn decode(
     let ids = get(S_LINES);
     let comments = get(S_COMMENTS);
     let text = get(S_TEXT);
+    let mut thumbs = Cursor::new(get(S_THUMBS), place);
     let mut cpos = 0usize;
     let mut tpos = 0usize;
     let mut ic = Cursor::new(ids, place);
@@ -2140,6 +2331,11 @@ pub fn decode(
                     write_u64(out, u64::from(x));
                 }
                 Elem::Mode(m) => pred.mode(m),
+                Elem::Thumb(at, width, plen, crlf) => {
+                    let prefix = &tb[at as usize..at as usize + plen as usize];
+                    let end: &[u8] = if crlf { b"\r\n" } else { b"\n" };
+                    write_thumb(&mut thumbs, prefix, width as usize, end, decoded_size, out)?;
+                }
                 Elem::End(op) => match op {
                     OP_END_LF => out.push(b'\n'),
                     OP_END_CRLF => out.extend_from_slice(b"\r\n"),
@@ -2161,7 +2357,11 @@ pub fn decode(
         dec.finish()
             .map_err(|e| Error::corrupt(place, format!("numbers stream: {e}")))?;
     }
-    if cpos != comments.len() || tpos != text.len() || ncur.iter().any(|c| !c.is_empty()) {
+    if cpos != comments.len()
+        || tpos != text.len()
+        || !thumbs.is_empty()
+        || ncur.iter().any(|c| !c.is_empty())
+    {
         return Err(Error::corrupt(
             place,
             "streams hold more values than the lines use",
@@ -2478,6 +2678,138 @@ mod tests {
         }
     }
 
+    /// A thumbnail block as slicers write it: `; thumbnail begin`, the
+    /// base64 of `img` in lines of `width` characters after `prefix`, the
+    /// end marker, each line ended by `nl`.
+    fn thumb_text(img: &[u8], width: usize, prefix: &str, nl: &str) -> String {
+        use base64::Engine as _;
+        let b64 = base64::engine::general_purpose::STANDARD.encode(img);
+        let mut s = format!("G1 X1 Y2 E3{nl}; thumbnail begin 16x16 {}{nl}", b64.len());
+        for c in b64.as_bytes().chunks(width) {
+            s.push_str(prefix);
+            s.push_str(std::str::from_utf8(c).unwrap());
+            s.push_str(nl);
+        }
+        s.push_str(&format!("; thumbnail end{nl}G1 X2 Y3 E4{nl}"));
+        s
+    }
+
+    /// The thumbnails stream of model 2 for `data` (empty if absent).
+    fn thumbs_of(data: &[u8]) -> Vec<u8> {
+        encode(data)
+            .unwrap()
+            .into_iter()
+            .find(|s| s.id == S_THUMBS)
+            .map_or(Vec::new(), |s| s.data)
+    }
+
+    #[test]
+    fn thumbnails_are_stored_as_bytes() {
+        // PNG-like bytes (incompressible), 1000 of them: 1336 base64
+        // characters in lines of 78, the last shorter, padded with `=`.
+        let img: Vec<u8> = (0..1000u32)
+            .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8)
+            .collect();
+        for (w, prefix, nl) in [
+            (78, "; ", "\n"),
+            (76, ";", "\r\n"),
+            (4, ";  ", "\n"),
+            (1336, "; ", "\n"),
+        ] {
+            let t = thumb_text(&img, w, prefix, nl);
+            rt(t.as_bytes());
+            let th = thumbs_of(t.as_bytes());
+            // count 1000 as a varint (2 bytes), then the image itself.
+            assert_eq!(th.len(), 2 + img.len(), "width {w} prefix {prefix:?}");
+            assert_eq!(&th[2..], &img[..]);
+        }
+        // Sizes 1, 2 and 3 (two, one and no `=`), and a last line of full width.
+        for n in [1usize, 2, 3, 57, 58, 59] {
+            let t = thumb_text(&img[..n], 76, "; ", "\n");
+            rt(t.as_bytes());
+            assert_eq!(thumbs_of(t.as_bytes()).len(), 1 + n, "size {n}");
+        }
+        // Two thumbnails in one block.
+        let t = thumb_text(&img[..300], 78, "; ", "\n") + &thumb_text(&img, 78, "; ", "\n");
+        rt(t.as_bytes());
+        assert_eq!(thumbs_of(t.as_bytes()).len(), 2 + 300 + 2 + 1000);
+        // Without the step (the measured baseline) nothing changes but the
+        // streams.
+        let tw = Tweaks {
+            thumbs: false,
+            ..Tweaks::ALL
+        };
+        let off = encode_tweaked(t.as_bytes(), true, tw).unwrap();
+        assert!(off.iter().all(|s| s.id != S_THUMBS));
+    }
+
+    #[test]
+    fn odd_thumbnail_text_stays_text() {
+        let img: Vec<u8> = (0..200u8).collect();
+        let good = thumb_text(&img, 78, "; ", "\n");
+        // The character before `=` with its unused bits set.
+        let at = good.find("=\n").unwrap() - 1;
+        let mut bad = good.clone().into_bytes();
+        bad[at] += 1;
+        let cases = [
+            // Not canonical: the last character carries non-zero padding bits.
+            String::from_utf8(bad).unwrap(),
+            // Unpadded base64.
+            good.replace("=\n", "\n"),
+            // A short line in the middle.
+            good.replacen("AAECAwQFBgcI", "AAECAwQFBgc\n; I", 1),
+            // Mixed line endings.
+            good.replacen("\n;", "\r\n;", 3),
+            // A prefix that changes.
+            good.replacen("\n; ", "\n;", 3),
+            // The block ends inside the run, without a line end.
+            good[..good.find("; thumbnail end").unwrap() - 1].to_string(),
+        ];
+        for (i, t) in cases.iter().enumerate() {
+            assert_ne!(t, &good, "case {i} changes the text");
+            rt(t.as_bytes());
+        }
+        // The non-canonical case is coded as comments, not as bytes.
+        assert!(thumbs_of(cases[0].as_bytes()).is_empty());
+        assert!(thumbs_of(cases[1].as_bytes()).is_empty());
+        // Base64-looking comments without a marker are left alone.
+        let t = good.replace("; thumbnail begin", "; thumbnail start");
+        rt(t.as_bytes());
+        assert!(thumbs_of(t.as_bytes()).is_empty());
+    }
+
+    #[test]
+    fn damaged_thumbnails_are_errors() {
+        let img: Vec<u8> = (0..200u8).collect();
+        let t = thumb_text(&img, 78, "; ", "\n");
+        let s = encode(t.as_bytes()).unwrap();
+        let streams: Vec<(u8, Vec<u8>)> = s.into_iter().map(|s| (s.id, s.data)).collect();
+        let p = Place::Block { n: 0, offset: 0 };
+        let run = |streams: &[(u8, Vec<u8>)], size: usize| {
+            let mut out = Vec::new();
+            decode(streams, true, size, p, &Limits::DEFAULT, &mut out).map(|_| out)
+        };
+        assert_eq!(run(&streams, t.len()).unwrap(), t.as_bytes());
+        // The block size bounds the text before it is written.
+        let e = run(&streams, t.len() - 1).unwrap_err().to_string();
+        assert!(e.contains("exceed the block size"), "{e}");
+        // A thumbnail count past its stream, or a stream left over.
+        let i = streams.iter().position(|s| s.0 == S_THUMBS).unwrap();
+        for (data, what) in [
+            (vec![0x80, 0x80, 0x01], "thumbnail size"),
+            (vec![0], "empty thumbnail"),
+            ([&streams[i].1[..], &[1, 7]].concat(), "more values"),
+        ] {
+            let mut d = streams.clone();
+            d[i].1 = data;
+            let e = run(&d, t.len() + 10).unwrap_err().to_string();
+            assert!(e.contains(what), "{what}: {e}");
+        }
+        // Model 1 has no thumbnail opcode.
+        let mut out = Vec::new();
+        assert!(decode(&streams, false, t.len(), p, &Limits::DEFAULT, &mut out).is_err());
+    }
+
     /// `n` layers of a closed 64-gon (an ellipse) whose radii grow by
     /// `grow` units per layer (a cone: every move differs a little from the
     /// one below it, so exact repeats do not help), with extrusion.
@@ -2740,6 +3072,17 @@ mod tests {
                 }
             }
             rt(s.as_bytes());
+        }
+
+        /// Thumbnails of any bytes, line width and prefix round-trip, and
+        /// are stored as their bytes.
+        #[test]
+        fn thumbnails(img in prop::collection::vec(any::<u8>(), 1..600), w in 1usize..100, p in 0usize..3, crlf: bool) {
+            let prefix = ["; ", ";", ";  "][p];
+            let t = thumb_text(&img, w, prefix, if crlf { "\r\n" } else { "\n" });
+            rt(t.as_bytes());
+            let th = thumbs_of(t.as_bytes());
+            prop_assert!(th.ends_with(&img));
         }
 
         #[test]
