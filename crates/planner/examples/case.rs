@@ -148,6 +148,7 @@ fn main() {
             let (mut ch, mut nodes, mut rep, mut untrusted, mut runs, mut comps) =
                 (0, 0, 0, 0, 0, 0);
             let mut replanned = 0;
+            let (mut two, mut merges, mut added, mut upd, mut chained) = (0, 0, 0, 0, 0);
             for k in 1..graphs.len() {
                 let s = graphs[k - 1].position(w.last().expect("walk"));
                 let (p, st) = Proposed
@@ -160,8 +161,23 @@ fn main() {
                 runs += st.subpaths;
                 comps += graphs[k].component_count();
                 replanned += usize::from(st.replanned);
+                if !st.replanned {
+                    upd += 1;
+                    two += st.two_neighbour;
+                    merges += st.merges;
+                    chained += st.chained;
+                    added += st.added_edges;
+                }
                 w = p.walk;
             }
+            let per = |x: usize| x as f64 / upd.max(1) as f64;
+            println!(
+                "{name:24} spliced layers {upd}: per layer {:.1} two-neighbour splice nodes ({:.1} in chains), {:.1} new edges, {:.1} merges",
+                per(two),
+                per(chained),
+                per(added),
+                per(merges)
+            );
             println!("{name:24} changed nodes {:.1}% of {nodes}, runs/layer {:.1}, islands/layer {:.2}, repaired {rep}, untrusted {untrusted}, replanned {replanned}", 100.0 * ch as f64 / nodes as f64, runs as f64 / graphs.len() as f64, comps as f64 / graphs.len() as f64);
         }
         let mut best = [f64::INFINITY; 2];

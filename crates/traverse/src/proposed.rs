@@ -108,6 +108,9 @@ pub struct UpdateStats {
     /// [`Proposed`]: loops of the splice's first pairing that were merged
     /// into a walk by a re-pairing at a changed node.
     pub merges: usize,
+    /// [`Proposed`]: changed two-neighbour nodes whose both edges are new
+    /// (chain nodes: the walk goes straight through, no pairing there).
+    pub chained: usize,
     /// Subpaths the breaker produced (runs, for [`Proposed`]).
     pub subpaths: usize,
     /// [`ProposedCells`]: subpaths started from left-over connections.
@@ -350,6 +353,7 @@ impl Proposed {
             reused_steps: sp.reused_steps,
             two_neighbour: sp.two_neighbour,
             merges: sp.merges,
+            chained: sp.chained,
             subpaths: sp.runs,
             identical: sp.changed_nodes == 0,
             ..Default::default()

@@ -70,6 +70,8 @@ pub(crate) struct SpliceStats {
     pub two_neighbour: usize,
     /// Loops of the first pairing merged into a walk by a re-pairing.
     pub merges: usize,
+    /// Free splice nodes (in chains, see [`Splice::pair_ends`]).
+    pub chained: usize,
 }
 
 /// A run: positions `a.0..=a.1` of the previous walk's steps, then (for a
@@ -88,6 +90,23 @@ struct Run {
 
 /// In the trusted cut's marks: a node of the previous graph only.
 const ABSENT: u32 = NIL - 1;
+
+/// In a leg number: a chain (else a run).
+const CHAIN: u32 = 1 << 31;
+/// A free splice node (see [`Splice::pair_ends`]) not yet in a chain, and
+/// one already in a chain.
+const FREE: u8 = 255;
+const VISITED: u8 = 254;
+
+/// A chain of free nodes between splice nodes `x` and `y` (splice
+/// numbers): its nodes from `x` on are `chain_steps[lo..hi]`.
+#[derive(Clone, Copy, Debug)]
+struct Chain {
+    lo: u32,
+    hi: u32,
+    x: u32,
+    y: u32,
+}
 
 #[inline]
 fn id_at(steps: &[Step], q: u32) -> NodeId {
@@ -202,6 +221,12 @@ struct Bufs {
     scnt: Vec<u8>,
     /// Whether each splice node's loops were merged into the walk.
     scanned: Vec<bool>,
+    /// Per splice node: FREE / VISITED for a free one (a chain node), else 0.
+    free: Vec<u8>,
+    /// The splice nodes that are not free (splice numbers).
+    jn: Vec<u32>,
+    chains: Vec<Chain>,
+    chain_steps: Vec<Step>,
     /// Splice number (or NIL, or ABSENT) by node id, for the trusted cut.
     mark: Vec<u32>,
     specials: Vec<(u32, u32)>,
@@ -632,16 +657,25 @@ impl<'a> Splice<'a> {
     ///
     /// An end is one copy of one adjacency entry of a splice node: end
     /// `2a + c` is copy `c` of entry `a` (`g.adj[a]`). Across an end (`link`)
-    /// is the end the walk arrives by at the far side of a run or of a new
-    /// edge copy; at the node (`pair`) is the end it leaves by next. The two
-    /// pairings are perfect matchings of the ends, so following them
-    /// alternately gives closed walks (the loops). Every node with `d >= 2`
-    /// neighbours pairs copy 0 of its j-th entry with copy 1 of entry
-    /// `j + 1 mod d`: no U-turn. Loops through a common splice node are then
-    /// merged along a union-find by re-pairing two of its pairs (the
-    /// `transitions` module's fact 2: one of the two re-pairings is U-turn
-    /// free). No multigraph is built, and a chain of changed two-neighbour
-    /// nodes costs four ends a node (its pairing is forced: straight on).
+    /// is the end the walk arrives by at the far side of a run, of a new
+    /// edge copy or of a chain copy; at the node (`pair`) is the end it
+    /// leaves by next. The two pairings are perfect matchings of the ends,
+    /// so following them alternately gives closed walks (the loops). Every
+    /// node with `d >= 2` neighbours pairs copy 0 of its j-th entry with
+    /// copy 1 of entry `j + 1 mod d`: no U-turn. Loops through a common
+    /// splice node are then merged along the walk by re-pairing two of its
+    /// pairs (the `transitions` module's fact 2: one of the two re-pairings
+    /// is U-turn free). No multigraph is built.
+    ///
+    /// *Chains*: a splice node with two neighbours whose two edges are both
+    /// new (both copies to plan; on a sliced mesh the outline between two
+    /// wall crossings) is *free*: any U-turn-free walk goes straight
+    /// through it. A maximal path of free nodes between two other splice
+    /// nodes `x` and `y` is one link with two copies, like a new edge from
+    /// `x` to `y`, written node by node when the walk passes: free nodes
+    /// have no ends, no pairing and no merging. Two loops through a chain
+    /// both pass `x`, where they are merged. A cycle of free nodes is a
+    /// whole island: it is walked twice round.
     fn pair_ends(&mut self, circuits: &mut Vec<Circuit>, merges: &mut usize) -> bool {
         let g = self.g;
         let b = &mut self.b;
@@ -655,16 +689,42 @@ impl<'a> Splice<'a> {
         if b.scnt.len() < g.adj.len() {
             b.scnt.resize(g.adj.len(), 0);
         }
-        b.scanned.resize(b.node.len(), false);
+        // (leg numbers: runs `2k`/`2k + 1`, chains the same with CHAIN set)
+        if b.runs.len() >= (CHAIN >> 1) as usize || b.h_phys.len() >= (CHAIN >> 1) as usize {
+            return false;
+        }
+        let ns = b.node.len();
+        b.scanned.clear();
+        b.scanned.resize(ns, false);
         let range = |v: u32| {
             (
                 g.adj_start[v as usize] as usize,
                 g.adj_start[v as usize + 1] as usize,
             )
         };
-        for &v in &b.node {
-            let (lo, hi) = range(v);
-            b.scnt[lo..hi].fill(0);
+        // free nodes: two neighbours, both edges new with both copies
+        b.free.clear();
+        b.free.resize(ns, 0);
+        for (&[p, q], &rem) in b.h_phys.iter().zip(&b.h_rem) {
+            let (lp, lq) = (b.loc[p as usize], b.loc[q as usize]);
+            if lp == NIL || lq == NIL {
+                return false;
+            }
+            if rem == 2 {
+                b.free[lp as usize] = b.free[lp as usize].saturating_add(1);
+                b.free[lq as usize] = b.free[lq as usize].saturating_add(1);
+            }
+        }
+        b.jn.clear();
+        for (l, &v) in b.node.iter().enumerate() {
+            if b.free[l] == 2 && g.deg(v) == 2 {
+                b.free[l] = FREE;
+            } else {
+                b.free[l] = 0;
+                b.jn.push(l as u32);
+                let (lo, hi) = range(v);
+                b.scnt[lo..hi].fill(0);
+            }
         }
         // the next free copy of entry `a`
         fn take(scnt: &mut [u8], a: usize) -> Option<usize> {
@@ -685,6 +745,9 @@ impl<'a> Splice<'a> {
             let (Some(&s), Some(&t)) = (b.node.get(r.s as usize), b.node.get(r.t as usize)) else {
                 return false;
             };
+            if b.free[r.s as usize] != 0 || b.free[r.t as usize] != 0 {
+                return false;
+            }
             let Some(es) = entry(s, r.second).and_then(|a| take(&mut b.scnt, a)) else {
                 return false;
             };
@@ -696,34 +759,125 @@ impl<'a> Splice<'a> {
             b.eleg[es] = (k as u32) << 1;
             b.eleg[et] = ((k as u32) << 1) | 1;
         }
+        b.chains.clear();
+        b.chain_steps.clear();
+        let ids = &g.ids;
         for (&[p, q], &rem) in b.h_phys.iter().zip(&b.h_rem) {
-            if b.loc[p as usize] == NIL || b.loc[q as usize] == NIL {
-                return false;
+            let (lp, lq) = (b.loc[p as usize] as usize, b.loc[q as usize] as usize);
+            let (fp, fq) = (b.free[lp] != 0, b.free[lq] != 0);
+            if fp && fq {
+                continue; // inside a chain
             }
             let (lo, hi) = range(p);
             let Some(ap) = (lo..hi).find(|&a| g.adj[a].0 == q) else {
                 return false;
             };
-            let aq = g.twin[ap] as usize;
-            for _ in 0..rem {
-                let (Some(ep), Some(eq)) = (take(&mut b.scnt, ap), take(&mut b.scnt, aq)) else {
+            if !fp && !fq {
+                let aq = g.twin[ap] as usize;
+                for _ in 0..rem {
+                    let (Some(ep), Some(eq)) = (take(&mut b.scnt, ap), take(&mut b.scnt, aq))
+                    else {
+                        return false;
+                    };
+                    b.elink[ep] = eq as u32;
+                    b.elink[eq] = ep as u32;
+                    b.eleg[ep] = NIL;
+                    b.eleg[eq] = NIL;
+                }
+                continue;
+            }
+            // a chain from the splice node x through free nodes
+            let (lx, ax, first) = if fq {
+                (lp, ap, q)
+            } else {
+                (lq, g.twin[ap] as usize, p)
+            };
+            if b.free[b.loc[first as usize] as usize] != FREE {
+                continue; // found from its other end
+            }
+            let lo_steps = b.chain_steps.len() as u32;
+            let mut cur = first;
+            let mut a_in = g.twin[ax] as usize; // cur's entry back
+            let (ly, ay) = loop {
+                let lc = b.loc[cur as usize] as usize;
+                b.free[lc] = VISITED;
+                b.chain_steps.push(Step::Node(ids[cur as usize]));
+                let s0 = g.adj_start[cur as usize] as usize;
+                let a_out = if a_in == s0 { s0 + 1 } else { s0 };
+                let nx = g.adj[a_out].0;
+                let a_back = g.twin[a_out] as usize;
+                let ln = b.loc[nx as usize];
+                if ln == NIL {
+                    return false;
+                }
+                match b.free[ln as usize] {
+                    FREE => {
+                        cur = nx;
+                        a_in = a_back;
+                    }
+                    0 => break (ln as usize, a_back),
+                    _ => return false, // (a free node twice: cannot be)
+                }
+            };
+            let k = b.chains.len() as u32;
+            b.chains.push(Chain {
+                lo: lo_steps,
+                hi: b.chain_steps.len() as u32,
+                x: lx as u32,
+                y: ly as u32,
+            });
+            for _ in 0..2 {
+                let (Some(ex), Some(ey)) = (take(&mut b.scnt, ax), take(&mut b.scnt, ay)) else {
                     return false;
                 };
-                b.elink[ep] = eq as u32;
-                b.elink[eq] = ep as u32;
-                b.eleg[ep] = NIL;
-                b.eleg[eq] = NIL;
+                b.elink[ex] = ey as u32;
+                b.elink[ey] = ex as u32;
+                b.eleg[ex] = CHAIN | (k << 1);
+                b.eleg[ey] = CHAIN | (k << 1) | 1;
             }
+        }
+        // cycles of free nodes (whole islands): twice round
+        for l in 0..ns {
+            if b.free[l] != FREE {
+                continue;
+            }
+            let v0 = b.node[l];
+            let mut round: Vec<Step> = Vec::new();
+            let mut cur = v0;
+            let mut a_in = g.adj_start[v0 as usize] as usize;
+            loop {
+                let lc = b.loc[cur as usize] as usize;
+                if b.free[lc] != FREE {
+                    return false;
+                }
+                b.free[lc] = VISITED;
+                round.push(Step::Node(ids[cur as usize]));
+                let s0 = g.adj_start[cur as usize] as usize;
+                let a_out = if a_in == s0 { s0 + 1 } else { s0 };
+                let nx = g.adj[a_out].0;
+                a_in = g.twin[a_out] as usize;
+                if nx == v0 {
+                    break;
+                }
+                if b.loc[nx as usize] == NIL {
+                    return false;
+                }
+                cur = nx;
+            }
+            let mut out = Vec::with_capacity(2 * round.len() + 1);
+            out.extend_from_slice(&round);
+            out.extend_from_slice(&round);
+            out.push(round[0]);
+            circuits.push(Circuit::Ids(out, 0));
         }
         // every end taken once (then `link` is a perfect matching), and
         // the pairing at each node
-        for (l, &v) in b.node.iter().enumerate() {
-            let (lo, hi) = range(v);
+        for &l in &b.jn {
+            let (lo, hi) = range(b.node[l as usize]);
             if b.scnt[lo..hi].iter().any(|&c| c != 2) {
                 return false;
             }
             b.elab[2 * lo..2 * hi].fill(0);
-            b.scanned[l] = false;
             if hi - lo == 1 {
                 // a leaf: the forced U-turn
                 b.epair[2 * lo] = (2 * lo + 1) as u32;
@@ -777,9 +931,10 @@ impl<'a> Splice<'a> {
             }
         };
         let steps = self.steps;
-        let ids = &g.ids;
         let b = &mut self.b;
-        for l0 in 0..b.node.len() {
+        let jn = std::mem::take(&mut b.jn);
+        for &l0 in &jn {
+            let l0 = l0 as usize;
             let v0 = b.node[l0];
             let (lo, hi) = range(v0);
             for e in 2 * lo..2 * hi {
@@ -799,6 +954,18 @@ impl<'a> Splice<'a> {
                     if leg == NIL {
                         w = far(x);
                         lw = b.loc[w as usize] as usize;
+                        out.push(Step::Node(ids[w as usize]));
+                    } else if leg & CHAIN != 0 {
+                        let c = &b.chains[((leg & !CHAIN) >> 1) as usize];
+                        let part = &b.chain_steps[c.lo as usize..c.hi as usize];
+                        if leg & 1 == 0 {
+                            out.extend_from_slice(part);
+                            lw = c.y as usize;
+                        } else {
+                            out.extend(part.iter().rev());
+                            lw = c.x as usize;
+                        }
+                        w = b.node[lw];
                         out.push(Step::Node(ids[w as usize]));
                     } else {
                         let r = &b.runs[(leg >> 1) as usize];
@@ -832,6 +999,7 @@ impl<'a> Splice<'a> {
                 circuits.push(Circuit::Ids(out, 0));
             }
         }
+        b.jn = jn;
         true
     }
 }
@@ -985,6 +1153,7 @@ pub(crate) fn update(
         return (plan_afresh(sp.b, next, start), st);
     }
     st.circuits = circuits.len();
+    st.chained = sp.b.node.len() - sp.b.jn.len();
     for &(lo, hi) in &sp.b.closed {
         circuits.push(Circuit::Kept(lo, hi));
     }
@@ -1272,6 +1441,9 @@ mod tests {
         check(&l1, &p.walk);
         assert!(st.trusted && !st.repaired && !st.replanned, "{st:?}");
         assert!(st.two_neighbour >= 8, "{st:?}");
+        // the 3 x 4 new nodes of the bottom side are free: three chains
+        // between the corners and the walls at x = 1 and x = 2
+        assert_eq!(st.chained, 12, "{st:?}");
         let common = l1.edges().filter(|&(a, b)| l0.has_edge(a, b)).count();
         assert_eq!(st.reused_steps, 2 * common);
         // every new node's two passes go straight through
@@ -1433,6 +1605,10 @@ mod tests {
         let (pb, stb) = Proposed.update_report(&a, &wa, &b, None).unwrap();
         check(&b, &pb.walk);
         assert_eq!(stb.changed_nodes, 3);
+        // a cycle of free nodes: the new island is walked twice round
+        assert_eq!(stb.chained, 3);
+        let tri = |s: &crate::Step| matches!(s, crate::Step::Node(id) if *id >= 100);
+        assert_eq!(pb.walk.steps.iter().filter(|s| tri(s)).count(), 7);
         assert_eq!(stb.reused_steps, 2 * a.edge_count());
         let (pa, sta) = Proposed.update_report(&b, &pb.walk, &a, None).unwrap();
         check(&a, &pa.walk);

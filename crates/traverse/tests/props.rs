@@ -414,6 +414,8 @@ proptest! {
             if !st.replanned && st.changed_nodes > 0 {
                 // every changed chain has two nodes or more
                 prop_assert!(st.two_neighbour >= 2, "{:?}", st);
+                // and its nodes, new with new edges, are chain nodes
+                prop_assert!(st.chained >= 2, "{:?}", st);
             }
             prev = next;
             walk = p.walk;
