@@ -8,6 +8,8 @@ use std::io::{Read, Write};
 
 use xxhash_rust::xxh3::{xxh3_64, Xxh3};
 
+use gcz_core::{GczFile, RawBlock};
+
 use crate::container::{
     parse_index, BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_MAGIC, FOOTER_LEN, HEADER_LEN,
     INDEX_ENTRY_LEN, INDEX_MAGIC, SIZE_UNKNOWN,
@@ -37,56 +39,41 @@ fn read_exact_or<R: Read>(r: &mut R, buf: &mut [u8], place: Place) -> Result<()>
     })
 }
 
-/// Reads `n` bytes into a new vector, growing it in steps so that a lying
-/// length field on a short file cannot make us allocate the claimed size up front.
-fn read_vec<R: Read>(r: &mut R, n: u64, place: Place) -> Result<Vec<u8>> {
-    let mut v = Vec::new();
-    let got = r.by_ref().take(n).read_to_end(&mut v)?;
+/// Appends `n` bytes to `v`, growing it in steps so that a lying length
+/// field on a short file cannot make us allocate the claimed size up front.
+fn read_append<R: Read>(r: &mut R, v: &mut Vec<u8>, n: u64, place: Place) -> Result<()> {
+    let got = r.by_ref().take(n).read_to_end(v)?;
     if (got as u64) < n {
         return Err(Error::Truncated { place });
     }
-    Ok(v)
+    Ok(())
 }
 
-/// Reads the rest of a block whose 4-byte magic has been consumed; checks its CRC.
-/// Returns the header, the payload and the stored size.
-fn read_block_body<R: Read>(
+/// Reads block `n`, stored at `offset`, whose 4-byte magic `r` has just
+/// yielded: the whole stored block (magic to CRC) into `buf` (cleared
+/// first), read as its lengths become known (each checked against `limits`
+/// before it is read), then checked by gcz-core's block framing,
+/// [`RawBlock::parse`] (header, limits, CRC32, number). The same checks as
+/// for a block in memory; the payload is not copied again.
+pub fn read_raw_block<'b, R: Read>(
     r: &mut R,
+    buf: &'b mut Vec<u8>,
     n: u64,
     offset: u64,
     limits: &Limits,
-) -> Result<(BlockHeader, Vec<u8>, u64)> {
+) -> Result<RawBlock<'b>> {
     let place = Place::Block { n, offset };
-    let mut crc = crc32fast::Hasher::new();
-    crc.update(&BLOCK_MAGIC);
-    let mut l = [0u8; 4];
-    read_exact_or(r, &mut l, place)?;
-    crc.update(&l);
-    let hlen = u64::from(u32::from_le_bytes(l));
-    Limits::check(hlen, limits.max_block_header, "block header size", place)?;
-    let hb = read_vec(r, hlen, place)?;
-    crc.update(&hb);
+    buf.clear();
+    buf.extend_from_slice(&BLOCK_MAGIC);
+    read_append(r, buf, 4, place)?;
+    let hlen = RawBlock::header_len(buf, place, limits)?;
+    read_append(r, buf, hlen as u64, place)?;
     // The header is parsed before the CRC check only to learn the payload
-    // size (bounded by the limits); the CRC then covers header and payload.
-    let h = BlockHeader::parse(&hb, place, limits)?;
-    let payload = read_vec(r, h.payload_len(), place)?;
-    crc.update(&payload);
-    let mut c = [0u8; 4];
-    read_exact_or(r, &mut c, place)?;
-    if crc.finalize() != u32::from_le_bytes(c) {
-        return Err(Error::Checksum {
-            place,
-            what: "block CRC32",
-        });
-    }
-    if h.n != n {
-        return Err(Error::corrupt(
-            place,
-            format!("block says it is number {}", h.n),
-        ));
-    }
-    let stored = 12 + hlen + h.payload_len();
-    Ok((h, payload, stored))
+    // size (bounded by the limits); `RawBlock::parse` checks it again with
+    // the CRC over header and payload.
+    let plen = BlockHeader::parse(&buf[8..], place, limits)?.payload_len();
+    read_append(r, buf, plen.saturating_add(4), place)?;
+    Ok(RawBlock::parse(buf, n, offset, limits)?)
 }
 
 /// Decodes a block's payload into its original bytes, checking the block's xxh3.
@@ -147,17 +134,39 @@ pub struct Reader<R: Read> {
     decoded: u64,
     lines: u64,
     footer: Option<Footer>,
+    /// A buffer for the next stored block (the last one's, once decoded).
+    spare: Vec<u8>,
     /// The caller hashes the decoded content itself (blocks decoded out of
     /// this reader): the footer's content xxh3 is not checked here.
     defer_content: bool,
 }
 
-/// A block read and checked (CRC, number, position) but not decoded.
-struct RawBlock {
+/// A block read and checked (CRC, number, position) but not decoded: its
+/// stored bytes, magic to CRC.
+struct StoredBlock {
     header: BlockHeader,
-    payload: Vec<u8>,
+    stored: Vec<u8>,
+    /// Where the coded streams lie in `stored`.
+    payload: std::ops::Range<usize>,
     offset: u64,
-    stored: u64,
+}
+
+impl StoredBlock {
+    /// The coded streams (what the header's stream table describes).
+    fn payload(&self) -> &[u8] {
+        self.stored.get(self.payload.clone()).unwrap_or_default()
+    }
+
+    fn place(&self) -> Place {
+        Place::Block {
+            n: self.header.n,
+            offset: self.offset,
+        }
+    }
+
+    fn decode(&self, limits: &Limits) -> Result<Vec<u8>> {
+        decode_payload(&self.header, self.payload(), self.place(), limits)
+    }
 }
 
 impl<R: Read> Reader<R> {
@@ -184,6 +193,7 @@ impl<R: Read> Reader<R> {
             decoded: 0,
             lines: 0,
             footer: None,
+            spare: Vec::new(),
             defer_content: false,
         })
     }
@@ -209,23 +219,22 @@ impl<R: Read> Reader<R> {
         let Some(raw) = self.next_raw()? else {
             return Ok(None);
         };
-        let place = Place::Block {
-            n: raw.header.n,
-            offset: raw.offset,
-        };
-        let data = decode_payload(&raw.header, &raw.payload, place, &self.limits)?;
+        let data = raw.decode(&self.limits)?;
         self.hasher.update(&data);
+        let stored_size = raw.stored.len() as u64;
+        // The next block is read into the same buffer.
+        self.spare = raw.stored;
         Ok(Some(Block {
             header: raw.header,
             offset: raw.offset,
-            stored_size: raw.stored,
+            stored_size,
             data,
         }))
     }
 
     /// Reads the next block without decoding it; `Ok(None)` after the last
     /// one, once the index and footer have been checked.
-    fn next_raw(&mut self) -> Result<Option<RawBlock>> {
+    fn next_raw(&mut self) -> Result<Option<StoredBlock>> {
         if self.footer.is_some() {
             return Ok(None);
         }
@@ -243,7 +252,13 @@ impl<R: Read> Reader<R> {
         if tag != BLOCK_MAGIC {
             return Err(Error::corrupt(place, "block magic missing"));
         }
-        let (h, payload, stored) = read_block_body(&mut self.r, n, self.pos, &self.limits)?;
+        let mut stored = std::mem::take(&mut self.spare);
+        let raw = read_raw_block(&mut self.r, &mut stored, n, self.pos, &self.limits)?;
+        let (h, payload_len) = (raw.header, raw.payload.len());
+        // `stored` holds exactly the block, which ends with the payload and
+        // the CRC.
+        let end = stored.len() - 4;
+        let payload = end - payload_len..end;
         if h.decoded_offset != self.decoded || h.first_line != self.lines {
             return Err(Error::corrupt(
                 place,
@@ -253,13 +268,13 @@ impl<R: Read> Reader<R> {
         self.decoded += h.decoded_size;
         self.lines += h.lines;
         self.seen.push(h.index_entry(self.pos));
-        let b = RawBlock {
+        let b = StoredBlock {
             header: h,
+            stored,
             payload,
             offset: self.pos,
-            stored,
         };
-        self.pos += stored;
+        self.pos += b.stored.len() as u64;
         Ok(Some(b))
     }
 
@@ -278,11 +293,12 @@ impl<R: Read> Reader<R> {
         let mut b = Vec::with_capacity(12 + self.seen.len() * INDEX_ENTRY_LEN);
         b.extend_from_slice(&INDEX_MAGIC);
         b.extend_from_slice(&c);
-        b.extend(read_vec(
+        read_append(
             &mut self.r,
+            &mut b,
             count * INDEX_ENTRY_LEN as u64 + 4,
             place,
-        )?);
+        )?;
         let entries = parse_index(&b, offset, &self.limits)?;
         for (i, (a, s)) in entries.iter().zip(&self.seen).enumerate() {
             if !a.same(s) {
@@ -389,7 +405,7 @@ pub fn decode_to_threads<R: Read, W: Write>(
     let mut hasher = Xxh3::new();
     let mut st = DecodeStats::default();
     loop {
-        let mut batch: Vec<RawBlock> = Vec::with_capacity(threads);
+        let mut batch: Vec<StoredBlock> = Vec::with_capacity(threads);
         // A block that cannot be read is reported after the blocks before
         // it, as the sequential decoder would.
         let mut read_err = None;
@@ -405,7 +421,7 @@ pub fn decode_to_threads<R: Read, W: Write>(
                 Ok(Some(b)) => {
                     // Stored bytes count too: a file may claim small
                     // decoded sizes for large payloads.
-                    let held = b.header.decoded_size.max(b.payload.len() as u64);
+                    let held = b.header.decoded_size.max(b.payload().len() as u64);
                     bytes = bytes.saturating_add(held);
                     batch.push(b);
                 }
@@ -433,11 +449,7 @@ pub fn decode_to_threads<R: Read, W: Write>(
                         loop {
                             let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                             let Some(b) = batch.get(i) else { break };
-                            let place = Place::Block {
-                                n: b.header.n,
-                                offset: b.offset,
-                            };
-                            done.push((i, decode_payload(&b.header, &b.payload, place, limits)));
+                            done.push((i, b.decode(limits)));
                         }
                         done
                     })
@@ -452,13 +464,7 @@ pub fn decode_to_threads<R: Read, W: Write>(
         });
         for (b, data) in batch.iter().zip(decoded) {
             // Every index was taken by a worker.
-            let data = data.unwrap_or_else(|| {
-                let place = Place::Block {
-                    n: b.header.n,
-                    offset: b.offset,
-                };
-                decode_payload(&b.header, &b.payload, place, limits)
-            })?;
+            let data = data.unwrap_or_else(|| b.decode(limits))?;
             hasher.update(&data);
             w.write_all(&data)?;
             st.original_size += data.len() as u64;
@@ -492,29 +498,13 @@ pub struct FileIndex {
     pub blocks: Vec<IndexEntry>,
 }
 
-/// Reads header, footer and index from the ends of `gcz` without touching the blocks.
+/// Reads header, footer and index from the ends of `gcz` without touching
+/// the blocks: gcz-core's checks ([`GczFile::open`]: header, footer, index
+/// position, size, count and CRC32).
 pub fn read_index(gcz: &[u8], limits: &Limits) -> Result<FileIndex> {
-    let header = FileHeader::parse(&gcz[..gcz.len().min(HEADER_LEN)])?;
-    if gcz.len() < HEADER_LEN + FOOTER_LEN {
-        return Err(Error::Truncated {
-            place: Place::Footer,
-        });
-    }
-    let footer = Footer::parse(&gcz[gcz.len() - FOOTER_LEN..])?;
-    let io = footer.index_offset;
-    let end = (gcz.len() - FOOTER_LEN) as u64;
-    if io < HEADER_LEN as u64 || io > end {
-        return Err(Error::corrupt(Place::Footer, "index offset out of range"));
-    }
-    let blocks = parse_index(&gcz[io as usize..end as usize], io, limits)?;
-    if 12 + blocks.len() as u64 * INDEX_ENTRY_LEN as u64 != end - io
-        || blocks.len() as u64 != u64::from(footer.blocks)
-    {
-        return Err(Error::corrupt(
-            Place::Index { offset: io },
-            "index size does not match the footer",
-        ));
-    }
+    let f = GczFile::open(gcz, *limits)?;
+    let blocks = (0..f.block_count()).filter_map(|i| f.entry(i)).collect();
+    let GczFile { header, footer, .. } = f;
     Ok(FileIndex {
         header,
         footer,
@@ -529,37 +519,27 @@ pub fn read_block_header(
     offset: u64,
     limits: &Limits,
 ) -> Result<(BlockHeader, u64)> {
-    let (h, _, stored) = read_block_raw(gcz, n, offset, limits)?;
-    Ok((h, stored))
+    let b = block_at(gcz, n, offset, limits)?;
+    Ok((b.header, b.stored_size))
 }
 
-fn read_block_raw(
-    gcz: &[u8],
-    n: u64,
-    offset: u64,
-    limits: &Limits,
-) -> Result<(BlockHeader, Vec<u8>, u64)> {
+/// Block `n` stored at `offset` of a `.gcz` in memory, checked by
+/// gcz-core's block framing ([`RawBlock::parse`]) but not decoded.
+fn block_at<'a>(gcz: &'a [u8], n: u64, offset: u64, limits: &Limits) -> Result<RawBlock<'a>> {
     let place = Place::Block { n, offset };
     let start = usize::try_from(offset).map_err(|_| Error::Truncated { place })?;
-    let mut s = gcz.get(start..).ok_or(Error::Truncated { place })?;
-    if s.len() < 4 {
-        return Err(Error::Truncated { place });
-    }
-    if s[..4] != BLOCK_MAGIC {
-        return Err(Error::corrupt(place, "block magic missing"));
-    }
-    s = &s[4..];
-    read_block_body(&mut s, n, offset, limits)
+    let s = gcz.get(start..).ok_or(Error::Truncated { place })?;
+    Ok(RawBlock::parse(s, n, offset, limits)?)
 }
 
 /// Decodes block `n` stored at `offset` (from the index) of a `.gcz` in memory.
 pub fn decode_block_at(gcz: &[u8], n: u64, offset: u64, limits: &Limits) -> Result<Block> {
-    let (h, payload, stored) = read_block_raw(gcz, n, offset, limits)?;
-    let data = decode_payload(&h, &payload, Place::Block { n, offset }, limits)?;
+    let b = block_at(gcz, n, offset, limits)?;
+    let data = decode_payload(&b.header, b.payload, b.place, limits)?;
     Ok(Block {
-        header: h,
+        header: b.header,
         offset,
-        stored_size: stored,
+        stored_size: b.stored_size,
         data,
     })
 }
@@ -586,22 +566,13 @@ pub fn salvage<W: Write>(gcz: &[u8], mut w: W, limits: &Limits) -> Result<Salvag
     let finder = memchr::memmem::Finder::new(&BLOCK_MAGIC);
     while let Some(i) = finder.find(&gcz[pos..]) {
         let off = (pos + i) as u64;
-        let mut s = &gcz[pos + i + 4..];
         // The block number is unknown while scanning: take the header's own.
         let n = peek_block_number(&gcz[pos + i + 4..]).unwrap_or(u64::MAX);
-        let attempt = read_block_body(&mut s, n, off, limits);
-        match attempt.and_then(|(h, p, stored)| {
-            let d = decode_payload(
-                &h,
-                &p,
-                Place::Block {
-                    n: h.n,
-                    offset: off,
-                },
-                limits,
-            )?;
-            Ok((h, d, stored))
-        }) {
+        let attempt = block_at(gcz, n, off, limits).and_then(|b| {
+            let d = decode_payload(&b.header, b.payload, b.place, limits)?;
+            Ok((b.header, d, b.stored_size))
+        });
+        match attempt {
             Ok((h, data, stored)) if h.decoded_offset >= expect_decoded => {
                 if h.decoded_offset > expect_decoded {
                     rep.lost.push((

@@ -137,6 +137,28 @@ impl<'a> GczFile<'a> {
 }
 
 impl<'a> RawBlock<'a> {
+    /// The header length of the block at the start of `s`, from its first
+    /// 8 bytes (magic and length; the rest of `s` is not looked at),
+    /// checked against `limits`. The first step of [`RawBlock::parse`],
+    /// for a reader that reads a block from a stream in pieces as its
+    /// lengths become known, and must not read a length past the limits.
+    pub fn header_len(s: &[u8], place: Place, limits: &Limits) -> Result<usize> {
+        let Some(&[m0, m1, m2, m3, l0, l1, l2, l3]) = s.get(..8) else {
+            return Err(Error::Truncated { place });
+        };
+        if [m0, m1, m2, m3] != BLOCK_MAGIC {
+            return Err(Error::corrupt(place, "block magic missing"));
+        }
+        let hlen = u32::from_le_bytes([l0, l1, l2, l3]);
+        Limits::check(
+            u64::from(hlen),
+            limits.max_block_header,
+            "block header size",
+            place,
+        )?;
+        Ok(hlen as usize)
+    }
+
     /// Parses and checks (magic, header against `limits`, CRC32, number
     /// `n`) the block at the start of `s`, stored at file offset `offset`;
     /// `s` may extend past the block. The board's path: read the stored
@@ -144,19 +166,7 @@ impl<'a> RawBlock<'a> {
     /// [`crate::compact::BlockReader::open`].
     pub fn parse(s: &'a [u8], n: u64, offset: u64, limits: &Limits) -> Result<Self> {
         let place = Place::Block { n, offset };
-        if s.len() < 8 {
-            return Err(Error::Truncated { place });
-        }
-        if s[..4] != BLOCK_MAGIC {
-            return Err(Error::corrupt(place, "block magic missing"));
-        }
-        let hlen = u32::from_le_bytes([s[4], s[5], s[6], s[7]]) as usize;
-        Limits::check(
-            hlen as u64,
-            limits.max_block_header,
-            "block header size",
-            place,
-        )?;
+        let hlen = Self::header_len(s, place, limits)?;
         let hb = s
             .get(8..)
             .and_then(|r| r.get(..hlen))
