@@ -64,6 +64,8 @@
 //! assert_eq!(rule, LayerRule { mode: LayerMode::ZMoves, layer1_at: Some(17) });
 //! ```
 
+use alloc::vec::Vec;
+
 use crate::{MachineState, Parser};
 
 /// How many bytes at the start of a file decide its [`LayerMode`] (and, in
@@ -173,7 +175,7 @@ fn parse_f64(v: &[u8]) -> Option<f64> {
         .iter()
         .position(|c| !(c.is_ascii_digit() || *c == b'.' || *c == b'-' || *c == b'+'))
         .unwrap_or(v.len());
-    std::str::from_utf8(&v[..e]).ok()?.parse::<f64>().ok()
+    core::str::from_utf8(&v[..e]).ok()?.parse::<f64>().ok()
 }
 
 /// The Z word of a `G0`/`G1` line (optionally after an `N` line number), as
@@ -285,7 +287,7 @@ impl Probe {
                     }
                 }
                 if done {
-                    let mut line = std::mem::take(&mut self.carry);
+                    let mut line = core::mem::take(&mut self.carry);
                     if !self.carry_long {
                         self.examine(self.line_start, &line);
                     }
@@ -333,7 +335,7 @@ impl Probe {
     /// pushed).
     pub fn finish(mut self, at_eof: bool) -> LayerRule {
         if at_eof && !self.overflow && !self.carry.is_empty() && !self.carry_long {
-            let line = std::mem::take(&mut self.carry);
+            let line = core::mem::take(&mut self.carry);
             let start = self.line_start;
             self.examine(start, &line);
         }

@@ -48,9 +48,18 @@
 //! assert_eq!(t[4].number.unwrap().value(), -0.5);
 //! ```
 //!
+//! Without its default `std` feature the crate is `#![no_std]` + `alloc`:
+//! everything above except [`LineReader`] and its `Error` (they read an
+//! `io::BufRead`). gcz-core depends on it that way to run the layer rule on
+//! a board.
+//!
 //! Tokenizing is hand-written byte scanning (it must run at hundreds of
 //! MB/s); nom is used for the small structured sub-grammars (thumbnail
 //! markers).
+
+#![cfg_attr(not(feature = "std"), no_std)]
+
+extern crate alloc;
 
 pub mod layers;
 mod lines;
@@ -59,7 +68,9 @@ mod state;
 mod thumbnail;
 mod token;
 
-pub use lines::{lines, Ending, Error, Line, LineReader, Lines, DEFAULT_MAX_LINE};
+pub use lines::{lines, Ending, Line, Lines, DEFAULT_MAX_LINE};
+#[cfg(feature = "std")]
+pub use lines::{Error, LineReader};
 pub use number::Number;
 pub use state::{ArcParams, Layer, LayerTracker, MachineState, Motion, MotionKind};
 pub use thumbnail::{thumbnail_marker, ThumbnailMarker};

@@ -1,6 +1,8 @@
 //! Lossless line splitting: zero-copy over a buffer ([`lines`]) or streaming
 //! with bounded memory ([`LineReader`]).
 
+use alloc::vec::Vec;
+#[cfg(feature = "std")]
 use std::io::BufRead;
 
 /// How a line was terminated in the source.
@@ -136,9 +138,10 @@ impl<'a> Iterator for Lines<'a> {
     }
 }
 
-impl std::iter::FusedIterator for Lines<'_> {}
+impl core::iter::FusedIterator for Lines<'_> {}
 
 /// Errors of the streaming [`LineReader`].
+#[cfg(feature = "std")]
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A line longer than the configured maximum (memory bound).
@@ -183,6 +186,7 @@ pub const DEFAULT_MAX_LINE: usize = 16 << 20;
 /// assert_eq!(buf, b"M2");
 /// assert_eq!(r.next_line(&mut buf).unwrap(), None);
 /// ```
+#[cfg(feature = "std")]
 #[derive(Debug)]
 pub struct LineReader<R: BufRead> {
     inner: R,
@@ -192,6 +196,7 @@ pub struct LineReader<R: BufRead> {
     done: bool,
 }
 
+#[cfg(feature = "std")]
 impl<R: BufRead> LineReader<R> {
     /// Reader with the default limit ([`DEFAULT_MAX_LINE`]).
     pub fn new(inner: R) -> Self {
@@ -306,7 +311,7 @@ impl<R: BufRead> LineReader<R> {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "std"))]
 mod tests {
     use super::*;
 

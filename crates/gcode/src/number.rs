@@ -1,5 +1,7 @@
 //! Numbers that remember their exact text.
 
+use alloc::vec::Vec;
+
 /// A decimal number as written in G-code, e.g. `-0.0421`, `+5`, `007`, `-.5`, `5.`.
 ///
 /// The value is `(-1)^negative * mantissa / 10^decimals`; the format flags
@@ -198,7 +200,7 @@ impl Number {
                 ..*self
             }
             .write(&mut s);
-            std::str::from_utf8(&s)
+            core::str::from_utf8(&s)
                 .ok()
                 .and_then(|s| s.parse::<f64>().ok())
                 .unwrap_or(f64::NAN)
@@ -243,11 +245,11 @@ impl Number {
     }
 }
 
-impl std::fmt::Display for Number {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl core::fmt::Display for Number {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         let v = self.to_vec();
         // only ASCII digits, signs and '.'
-        f.write_str(std::str::from_utf8(&v).map_err(|_| std::fmt::Error)?)
+        f.write_str(core::str::from_utf8(&v).map_err(|_| core::fmt::Error)?)
     }
 }
 

@@ -1,5 +1,7 @@
 //! Lossless tokenizer for one line of G-code.
 
+use alloc::vec::Vec;
+
 use crate::Number;
 
 /// What a [`Token`] is. Every byte of a line belongs to exactly one token.
