@@ -69,9 +69,11 @@ pub mod container;
 mod error;
 pub mod file;
 mod limits;
+pub mod seek;
 pub mod source;
 
 pub use error::{Error, Place, Result};
 pub use file::{FileReader, GczFile, RawBlock};
 pub use limits::Limits;
+pub use seek::{LayerReader, LineBuf, SourceSeek, SEEK_LINE};
 pub use source::{GczSource, ReadAt};
