@@ -3,10 +3,13 @@
 //! the way a board does (header, footer and index entries read from
 //! storage on demand, each stored block read into one fixed buffer of
 //! `Limits::EMBEDDED.max_block_stored` bytes, one `Model`, a 96-byte output
-//! buffer) never holds more than 32 KiB of heap, whatever the file's size.
+//! buffer) never holds more than 32 KiB of heap, whatever the file's size;
+//! nor does the layer seek (`GczSource::seek_layer`, plus its 4,097-byte
+//! line buffer, here on the stack).
 //! (One test in this file: the allocator counts the whole process.)
 
 use gcz_stream::gcz_core::compact::{BlockReader, Model};
+use gcz_stream::gcz_core::seek::{LineBuf, SEEK_LINE};
 use gcz_stream::gcz_core::{GczSource, Limits};
 
 /// The counting global allocator (shared with the other heap measurements).
@@ -87,4 +90,46 @@ fn board_style_decode_stays_within_32k() {
         limits.max_block_stored
     );
     assert!(peak <= 32 << 10, "peak heap {peak} bytes");
+
+    // The layer seek (gcz-core's seek.rs) the same way, with its line
+    // buffer on the stack (not counted, like `out`: 4,097 bytes): a marker
+    // file (the one above) at layers inside blocks, and a Z-mode file at
+    // layers of layer 0's blocks, which run the rule's probe from block 0.
+    let zmode = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/testdata/slic3r_pyramid.gcode"
+    ))
+    .unwrap();
+    let zgcz = gcz_codec::encode(&zmode, &gcz_codec::EncodeOptions::embedded()).unwrap();
+    for (name, gcode, gcz, layers) in [
+        ("markers", &gcode, &gcz, [1u64, 17, 150, 290]),
+        ("z-moves", &zmode, &zgcz, [1, 2, 3, 20]),
+    ] {
+        let mut line: LineBuf = [0; SEEK_LINE];
+        let base = counting_alloc::start();
+        let mut file = GczSource::open(&gcz[..], limits).unwrap();
+        let mut input = vec![0u8; limits.max_block_stored as usize];
+        let mut model = Model::new();
+        for &layer in &layers {
+            let mut s = file
+                .seek_layer(layer, &mut input, &mut model, &mut line)
+                .unwrap()
+                .unwrap_or_else(|| panic!("{name}: layer {layer}"));
+            let at = s.offset as usize;
+            let mut total = 0;
+            loop {
+                let k = s.read(&mut out).unwrap();
+                if k == 0 {
+                    break;
+                }
+                assert_eq!(&out[..k], &gcode[at + total..at + total + k]);
+                total += k;
+            }
+        }
+        let peak = counting_alloc::peak_above(base);
+        drop(model);
+        drop(input);
+        eprintln!("{name}: seek peak heap {peak} bytes (+ line buffer {SEEK_LINE} on the stack)");
+        assert!(peak <= 32 << 10, "{name}: seek peak heap {peak} bytes");
+    }
 }
