@@ -10,9 +10,9 @@ use gcz_codec::container::{
     BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_LAYER1, BLOCK_LAYER_START, BLOCK_MAGIC,
     BLOCK_MID_LINE, FOOTER_LEN, HEADER_LEN, INDEX_ENTRY_LEN, INDEX_MAGIC, SIZE_UNKNOWN,
 };
-use gcz_codec::decoder::decode_payload;
+use gcz_codec::decoder::{decode_payload, read_raw_block};
 use gcz_codec::{Limits, Place};
-use gcz_core::{GczSource, RawBlock, ReadAt};
+use gcz_core::{GczSource, ReadAt};
 use xxhash_rust::xxh3::Xxh3;
 
 use crate::layers::{self, block_layers, exact_block_layers, expected_starts, BlockLayers};
@@ -204,16 +204,6 @@ impl<R: Read + Seek> ReadAt for ReaderAt<'_, R> {
     }
 }
 
-/// Appends exactly `n` bytes to `v`, growing it as the bytes arrive, so a
-/// lying length on a short file allocates nothing up front.
-fn read_append<R: Read>(r: &mut R, v: &mut Vec<u8>, n: u64, place: Place) -> Result<()> {
-    let got = r.by_ref().take(n).read_to_end(v)?;
-    if (got as u64) < n {
-        return Err(gcz_codec::Error::Truncated { place }.into());
-    }
-    Ok(())
-}
-
 fn corrupt(place: Place, what: impl Into<String>) -> Error {
     gcz_codec::Error::Corrupt {
         place,
@@ -334,12 +324,12 @@ impl<R: Read> Decoder<R> {
         free_cur: bool,
     ) -> Result<Option<(BlockHeader, Vec<u8>, u64)>> {
         let place = Place::Block { n, offset };
-        let mut head = [0u8; 8];
-        read_exact_or(&mut self.r, &mut head[..4], place)?;
-        if head[..4] == INDEX_MAGIC {
+        let mut head = [0u8; 4];
+        read_exact_or(&mut self.r, &mut head, place)?;
+        if head == INDEX_MAGIC {
             return Ok(None);
         }
-        if head[..4] != BLOCK_MAGIC {
+        if head != BLOCK_MAGIC {
             return Err(corrupt(place, "block magic missing"));
         }
         // The previous block is used up: free its bytes before decoding this
@@ -354,27 +344,7 @@ impl<R: Read> Decoder<R> {
         }
         // The stored block (magic to CRC) is read into `payload` as its
         // lengths become known, then checked by gcz-core's block framing.
-        read_exact_or(&mut self.r, &mut head[4..], place)?;
-        let hlen = u64::from(u32::from_le_bytes([head[4], head[5], head[6], head[7]]));
-        Limits::check(
-            hlen,
-            self.limits.max_block_header,
-            "block header size",
-            place,
-        )?;
-        self.payload.clear();
-        self.payload.extend_from_slice(&head);
-        read_append(&mut self.r, &mut self.payload, hlen, place)?;
-        // The header is parsed here only to learn the payload size (bounded
-        // by the limits); `RawBlock::parse` checks it again with the CRC.
-        let plen = BlockHeader::parse(&self.payload[8..], place, &self.limits)?.payload_len();
-        read_append(
-            &mut self.r,
-            &mut self.payload,
-            plen.saturating_add(4),
-            place,
-        )?;
-        let b = RawBlock::parse(&self.payload, n, offset, &self.limits)?;
+        let b = read_raw_block(&mut self.r, &mut self.payload, n, offset, &self.limits)?;
         let data = decode_payload(&b.header, b.payload, place, &self.limits)?;
         // The header's line count feeds line seeking and positions; the
         // xxh3 covers the bytes, not this field, so check it here.
