@@ -21,7 +21,11 @@
 //!   (`block_for_layer`/`_line`/`_offset`), one block at a time read into
 //!   the caller's buffer and checked;
 //! * [`GczFile`] / [`FileReader`]: the same over a file in memory (mapped
-//!   flash), front to back with the whole-content xxh3.
+//!   flash), front to back with the whole-content xxh3;
+//! * [`GczSource::seek_layer`] / [`GczFile::seek_layer`] ([`seek`]): from
+//!   the first line of a layer (a print resumed at layer N), found inside
+//!   its block with gcz-gcode's layer rule (gcz-gcode without `std`) and
+//!   one line buffer of [`SEEK_LINE`] bytes.
 //!
 //! Model 0 blocks with a stored stream are decoded too (the embedded encoder
 //! writes them for data the G-code model does not fit); other models and
