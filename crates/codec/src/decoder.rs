@@ -439,32 +439,9 @@ pub fn decode_to_threads<R: Read, W: Write>(
             }
         }
         // Each thread takes the next block not yet taken.
-        let next = std::sync::atomic::AtomicUsize::new(0);
-        let mut decoded: Vec<Option<Result<Vec<u8>>>> = (0..batch.len()).map(|_| None).collect();
-        std::thread::scope(|s| {
-            let workers: Vec<_> = (0..threads.min(batch.len()))
-                .map(|_| {
-                    s.spawn(|| {
-                        let mut done = Vec::new();
-                        loop {
-                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                            let Some(b) = batch.get(i) else { break };
-                            done.push((i, b.decode(limits)));
-                        }
-                        done
-                    })
-                })
-                .collect();
-            for w in workers {
-                let done = w.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
-                for (i, r) in done {
-                    decoded[i] = Some(r);
-                }
-            }
-        });
-        for (b, data) in batch.iter().zip(decoded) {
-            // Every index was taken by a worker.
-            let data = data.unwrap_or_else(|| b.decode(limits))?;
+        let decoded = crate::par::map_in_order(&batch, threads, |b| b.decode(limits));
+        for data in decoded {
+            let data = data?;
             hasher.update(&data);
             w.write_all(&data)?;
             st.original_size += data.len() as u64;

@@ -321,33 +321,8 @@ impl<W: Write> Encoder<W> {
             return Ok(());
         }
         let opts = self.opts;
-        let next = std::sync::atomic::AtomicUsize::new(0);
-        let jobs: &[Pending<'_>] = pending;
-        let mut coded: Vec<Option<CodedBlock>> = (0..jobs.len()).map(|_| None).collect();
-        std::thread::scope(|s| {
-            let workers: Vec<_> = (0..self.threads.min(jobs.len()))
-                .map(|_| {
-                    s.spawn(|| {
-                        let mut done = Vec::new();
-                        loop {
-                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                            let Some(p) = jobs.get(i) else { break };
-                            done.push((i, code_block(&opts, p.data)));
-                        }
-                        done
-                    })
-                })
-                .collect();
-            for w in workers {
-                let done = w.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
-                for (i, c) in done {
-                    coded[i] = Some(c);
-                }
-            }
-        });
-        for (p, c) in pending.drain(..).zip(coded) {
-            // Every index was taken by a worker, so every block is coded.
-            let (model_id, streams) = c.unwrap_or_else(|| code_block(&opts, p.data));
+        let coded = crate::par::map_in_order(pending, self.threads, |p| code_block(&opts, p.data));
+        for (p, (model_id, streams)) in pending.drain(..).zip(coded) {
             self.write_coded(p.data, p.first_layer, p.first_z, p.flags, model_id, streams)?;
         }
         Ok(())

@@ -38,6 +38,7 @@ pub mod info;
 pub mod layers;
 mod limits;
 pub mod model;
+mod par;
 pub mod streams;
 
 pub use decoder::{
