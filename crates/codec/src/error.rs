@@ -109,3 +109,54 @@ impl From<gcz_core::Error> for Error {
 
 /// Result alias of this crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The two error types print the same messages (gcz-core's are what a
+    /// board shows, this crate's what `gcz` prints): every core error but
+    /// the two without a counterpart keeps its text through the conversion.
+    #[test]
+    fn core_errors_keep_their_text() {
+        use gcz_core::Error as C;
+        let place = Place::Block { n: 7, offset: 4242 };
+        for e in [
+            C::NotGcz,
+            C::UnsupportedVersion {
+                found: 9,
+                supported: 2,
+            },
+            C::Truncated { place },
+            C::Checksum {
+                place,
+                what: "block CRC32",
+            },
+            C::Corrupt {
+                place,
+                what: "block magic missing",
+            },
+            C::Limit {
+                place,
+                what: "block stored size",
+                value: 10,
+                limit: 5,
+            },
+            C::ContentChecksum,
+        ] {
+            let text = e.to_string();
+            let ours = Error::from(e);
+            assert_eq!(ours.to_string(), text);
+            assert!(ours.is_bad_input());
+        }
+        assert_eq!(Error::from(C::Truncated { place }).block(), Some(7));
+        // A model this build cannot decode is damage to it; a failed read is I/O.
+        let e = Error::from(C::Unsupported {
+            place,
+            model: 9,
+            coding: 0,
+        });
+        assert!(e.to_string().contains("block 7 (at byte 4242)"), "{e}");
+        assert!(matches!(Error::from(C::Read { place }), Error::Io(_)));
+    }
+}
