@@ -108,7 +108,7 @@ fn scan_to_layer(
             skip = true;
             continue;
         }
-        if t.feed(h.decoded_offset + at, &line[..n]) && t.layer() == layer {
+        if t.feed(h.decoded_offset.saturating_add(at), &line[..n]) && t.layer() == layer {
             return Ok(Some((n, at)));
         }
     }
@@ -275,7 +275,7 @@ impl<R: ReadAt> GczSource<R> {
         };
         Ok(Some(SourceSeek {
             block: b,
-            offset: h.decoded_offset + at,
+            offset: h.decoded_offset.saturating_add(at),
             head,
             reader,
         }))
@@ -390,7 +390,7 @@ impl<'a> GczFile<'a> {
         };
         let line: &'l LineBuf = line;
         Ok(Some(reader(
-            blk.header.decoded_offset + at,
+            blk.header.decoded_offset.saturating_add(at),
             &line[..n],
             Some((r, b)),
             None,
