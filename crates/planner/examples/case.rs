@@ -15,6 +15,7 @@ use gcz_traverse::{LayerUpdater, Traversal};
 fn main() {
     let mut runs = 5usize;
     let mut stats = false;
+    let mut cg = false;
     let mut prof = 0usize;
     let mut pair = 0usize;
     let mut filters: Vec<String> = Vec::new();
@@ -29,6 +30,8 @@ fn main() {
             prof = args.next().and_then(|s| s.parse().ok()).unwrap_or(100);
         } else if a == "--stats" {
             stats = true;
+        } else if a == "--cg" {
+            cg = true;
         } else if a == "--runs" {
             runs = args.next().and_then(|s| s.parse().ok()).unwrap_or(5);
         } else {
@@ -142,6 +145,27 @@ fn main() {
             );
             continue;
         }
+        if cg {
+            // for callgrind: the layer loops of the bench (fresh graphs,
+            // each layer's start where the last one ended) in functions of
+            // their own, so that their inclusive costs are the planning
+            let fresh =
+                || -> Vec<_> { geoms.iter().map(|g| g.to_graph().expect("graph")).collect() };
+            let gm = fresh();
+            let t = gcz_traverse::thread_cpu_seconds();
+            let a = mh_layers(&gm);
+            let tm = gcz_traverse::thread_cpu_seconds() - t;
+            let gp = fresh();
+            let t = gcz_traverse::thread_cpu_seconds();
+            let b = proposed_layers(&gp);
+            let tp = gcz_traverse::thread_cpu_seconds() - t;
+            println!(
+                "{name}: MH {:.2} ms ({a} steps), proposed {:.2} ms ({b} steps)",
+                tm * 1e3,
+                tp * 1e3
+            );
+            continue;
+        }
         if stats {
             let graphs: Vec<_> = geoms.iter().map(|g| g.to_graph().expect("graph")).collect();
             let mut w = Proposed.plan(&graphs[0], None).expect("plan");
@@ -205,4 +229,38 @@ fn main() {
             totals[1].min_fast_travels
         );
     }
+}
+
+/// Modified Hierholzer on every layer, as the bench runs it.
+#[inline(never)]
+fn mh_layers(graphs: &[gcz_traverse::Graph]) -> usize {
+    let mh = gcz_traverse::modified_hierholzer::ModifiedHierholzer;
+    let mut end = None;
+    let mut n = 0;
+    for g in graphs {
+        let w = mh.plan(g, end).expect("plan");
+        end = w.last().and_then(|id| g.position(id));
+        n += w.steps.len();
+    }
+    n
+}
+
+/// proposed on every layer (the first planned, the others updated), as
+/// the bench runs it.
+#[inline(never)]
+fn proposed_layers(graphs: &[gcz_traverse::Graph]) -> usize {
+    let mut end = None;
+    let mut n = 0;
+    let mut prev: Option<gcz_traverse::Walk> = None;
+    for (k, g) in graphs.iter().enumerate() {
+        let w = match &prev {
+            Some(pw) => Proposed.update(&graphs[k - 1], pw, g, end),
+            None => Proposed.plan(g, end),
+        }
+        .expect("plan");
+        end = w.last().and_then(|id| g.position(id));
+        n += w.steps.len();
+        prev = Some(w);
+    }
+    n
 }

@@ -119,7 +119,7 @@ pub struct Graph {
     /// same walk comes back as the previous layer's, it is known to be a
     /// valid double tracing of this graph without U-turns but forced ones,
     /// and the updater need not check its steps.
-    issued: Mutex<Option<std::sync::Arc<[NodeId]>>>,
+    issued: Mutex<Option<std::sync::Arc<Vec<NodeId>>>>,
 }
 
 impl Clone for Graph {
@@ -388,25 +388,23 @@ impl Graph {
     /// with [`NIL`] for a travel (so a walk through a node with that id is
     /// not recorded).
     pub(crate) fn issue(&self, steps: &[crate::Step]) {
-        if steps.contains(&crate::Step::Node(NIL)) {
-            if let Ok(mut g) = self.issued.lock() {
-                *g = None;
-            }
-            return;
-        }
-        let ids: std::sync::Arc<[NodeId]> = steps
+        // one pass that maps (vectorised), then a count of the NIL entries:
+        // as many as travels unless a step names a node NIL
+        let ids: Vec<NodeId> = steps
             .iter()
             .map(|s| match *s {
                 crate::Step::Node(id) => id,
                 crate::Step::Travel => NIL,
             })
             .collect();
+        let nils = ids.iter().filter(|&&x| x == NIL).count();
+        let ok = nils == 0 || !steps.contains(&crate::Step::Node(NIL));
         if let Ok(mut g) = self.issued.lock() {
-            *g = Some(ids);
+            *g = ok.then(|| std::sync::Arc::new(ids));
         }
     }
     /// The walk last recorded by [`Graph::issue`].
-    pub(crate) fn issued(&self) -> Option<std::sync::Arc<[NodeId]>> {
+    pub(crate) fn issued(&self) -> Option<std::sync::Arc<Vec<NodeId>>> {
         self.issued.lock().ok().and_then(|g| g.clone())
     }
 

@@ -249,7 +249,7 @@ struct Splice<'a> {
     /// previous walk: then a step from an unchanged node follows an edge
     /// both layers have, and every such edge is traversed exactly twice
     /// (the trusted cut checks that the steps are the issued ones).
-    cert: Option<std::sync::Arc<[NodeId]>>,
+    cert: Option<std::sync::Arc<Vec<NodeId>>>,
     trusted: bool,
     kept_steps: usize,
     b: Bufs,
