@@ -209,16 +209,20 @@ struct Bufs {
     /// Edges of `g` to re-plan (nodes of `g`) and their copies left.
     h_phys: Vec<[u32; 2]>,
     h_rem: Vec<u8>,
-    /// Per end (`2 * adjacency entry + copy`, see [`Splice::pair_ends`]):
-    /// the end across its run or new edge copy, its run (`2k`: from the
-    /// run's start, `2k + 1`: from its end; NIL: a new edge), the end it is
-    /// paired with at its node, its loop.
+    /// Per end (`2 * local entry + copy`, see [`Splice::pair_ends`]): the
+    /// end across its run, new edge copy or chain copy, its leg (run `2k`:
+    /// from the run's start, `2k + 1`: from its end; the same with CHAIN
+    /// for a chain; NIL: a new edge), the end it is paired with at its
+    /// node, its loop, the node across its entry.
     elink: Vec<u32>,
     eleg: Vec<u32>,
     epair: Vec<u32>,
     elab: Vec<u32>,
-    /// Copies of each adjacency entry taken so far.
-    scnt: Vec<u8>,
+    efar: Vec<u32>,
+    /// Per splice node: local entry minus adjacency entry (wrapping).
+    shift: Vec<u32>,
+    /// Copies of each local entry taken so far.
+    ecnt: Vec<u8>,
     /// Whether each splice node's loops were merged into the walk.
     scanned: Vec<bool>,
     /// Per splice node: FREE / VISITED for a free one (a chain node), else 0.
@@ -679,16 +683,6 @@ impl<'a> Splice<'a> {
     fn pair_ends(&mut self, circuits: &mut Vec<Circuit>, merges: &mut usize) -> bool {
         let g = self.g;
         let b = &mut self.b;
-        let nends = 2 * g.adj.len();
-        if b.elink.len() < nends {
-            b.elink.resize(nends, NIL);
-            b.eleg.resize(nends, NIL);
-            b.epair.resize(nends, NIL);
-            b.elab.resize(nends, NIL);
-        }
-        if b.scnt.len() < g.adj.len() {
-            b.scnt.resize(g.adj.len(), 0);
-        }
         // (leg numbers: runs `2k`/`2k + 1`, chains the same with CHAIN set)
         if b.runs.len() >= (CHAIN >> 1) as usize || b.h_phys.len() >= (CHAIN >> 1) as usize {
             return false;
@@ -696,12 +690,6 @@ impl<'a> Splice<'a> {
         let ns = b.node.len();
         b.scanned.clear();
         b.scanned.resize(ns, false);
-        let range = |v: u32| {
-            (
-                g.adj_start[v as usize] as usize,
-                g.adj_start[v as usize + 1] as usize,
-            )
-        };
         // free nodes: two neighbours, both edges new with both copies
         b.free.clear();
         b.free.resize(ns, 0);
@@ -715,43 +703,73 @@ impl<'a> Splice<'a> {
                 b.free[lq as usize] = b.free[lq as usize].saturating_add(1);
             }
         }
+        // the other splice nodes' ends, numbered node after node: node l's
+        // entry a (of g.adj) is local entry `a + shift[l]`, its copy c the
+        // end `2 (a + shift[l]) + c`
         b.jn.clear();
+        b.shift.clear();
+        b.shift.resize(ns, 0);
+        let mut nent = 0u32;
         for (l, &v) in b.node.iter().enumerate() {
             if b.free[l] == 2 && g.deg(v) == 2 {
                 b.free[l] = FREE;
             } else {
                 b.free[l] = 0;
                 b.jn.push(l as u32);
-                let (lo, hi) = range(v);
-                b.scnt[lo..hi].fill(0);
+                b.shift[l] = nent.wrapping_sub(g.adj_start[v as usize]);
+                nent += g.deg(v) as u32;
             }
         }
-        // the next free copy of entry `a`
-        fn take(scnt: &mut [u8], a: usize) -> Option<usize> {
-            let c = scnt[a];
+        let nends = 2 * nent as usize;
+        b.ecnt.clear();
+        b.ecnt.resize(nent as usize, 0);
+        for a in [
+            &mut b.elink,
+            &mut b.eleg,
+            &mut b.epair,
+            &mut b.elab,
+            &mut b.efar,
+        ] {
+            if a.len() < nends {
+                a.resize(nends, NIL);
+            }
+        }
+        // the next free copy of entry `a` of splice node `l` (towards `w`)
+        fn take(b: &mut Bufs, l: u32, a: usize, w: u32) -> Option<usize> {
+            let k = (a as u32).wrapping_add(*b.shift.get(l as usize)?) as usize;
+            let c = *b.ecnt.get(k)?;
             if c >= 2 {
                 return None;
             }
-            scnt[a] = c + 1;
-            Some(2 * a + c as usize)
+            b.ecnt[k] = c + 1;
+            let e = 2 * k + c as usize;
+            b.efar[e] = w;
+            Some(e)
         }
         // the entry of `v` towards the node with id `w`
-        let entry = |v: u32, w: NodeId| -> Option<usize> {
+        let range = |v: u32| {
+            (
+                g.adj_start[v as usize] as usize,
+                g.adj_start[v as usize + 1] as usize,
+            )
+        };
+        let entry = |v: u32, w: NodeId| -> Option<(usize, u32)> {
             let wi = g.index_of(w)?;
             let (lo, hi) = range(v);
-            (lo..hi).find(|&a| g.adj[a].0 == wi)
+            (lo..hi).find(|&a| g.adj[a].0 == wi).map(|a| (a, wi))
         };
-        for (k, r) in b.runs.iter().enumerate() {
+        for k in 0..b.runs.len() {
+            let r = b.runs[k];
             let (Some(&s), Some(&t)) = (b.node.get(r.s as usize), b.node.get(r.t as usize)) else {
                 return false;
             };
             if b.free[r.s as usize] != 0 || b.free[r.t as usize] != 0 {
                 return false;
             }
-            let Some(es) = entry(s, r.second).and_then(|a| take(&mut b.scnt, a)) else {
+            let Some(es) = entry(s, r.second).and_then(|(a, w)| take(b, r.s, a, w)) else {
                 return false;
             };
-            let Some(et) = entry(t, r.penult).and_then(|a| take(&mut b.scnt, a)) else {
+            let Some(et) = entry(t, r.penult).and_then(|(a, w)| take(b, r.t, a, w)) else {
                 return false;
             };
             b.elink[es] = et as u32;
@@ -762,9 +780,10 @@ impl<'a> Splice<'a> {
         b.chains.clear();
         b.chain_steps.clear();
         let ids = &g.ids;
-        for (&[p, q], &rem) in b.h_phys.iter().zip(&b.h_rem) {
-            let (lp, lq) = (b.loc[p as usize] as usize, b.loc[q as usize] as usize);
-            let (fp, fq) = (b.free[lp] != 0, b.free[lq] != 0);
+        for h in 0..b.h_phys.len() {
+            let ([p, q], rem) = (b.h_phys[h], b.h_rem[h]);
+            let (lp, lq) = (b.loc[p as usize], b.loc[q as usize]);
+            let (fp, fq) = (b.free[lp as usize] != 0, b.free[lq as usize] != 0);
             if fp && fq {
                 continue; // inside a chain
             }
@@ -775,8 +794,7 @@ impl<'a> Splice<'a> {
             if !fp && !fq {
                 let aq = g.twin[ap] as usize;
                 for _ in 0..rem {
-                    let (Some(ep), Some(eq)) = (take(&mut b.scnt, ap), take(&mut b.scnt, aq))
-                    else {
+                    let (Some(ep), Some(eq)) = (take(b, lp, ap, q), take(b, lq, aq, p)) else {
                         return false;
                     };
                     b.elink[ep] = eq as u32;
@@ -798,7 +816,7 @@ impl<'a> Splice<'a> {
             let lo_steps = b.chain_steps.len() as u32;
             let mut cur = first;
             let mut a_in = g.twin[ax] as usize; // cur's entry back
-            let (ly, ay) = loop {
+            let (ly, ay, last) = loop {
                 let lc = b.loc[cur as usize] as usize;
                 b.free[lc] = VISITED;
                 b.chain_steps.push(Step::Node(ids[cur as usize]));
@@ -815,7 +833,7 @@ impl<'a> Splice<'a> {
                         cur = nx;
                         a_in = a_back;
                     }
-                    0 => break (ln as usize, a_back),
+                    0 => break (ln, a_back, cur),
                     _ => return false, // (a free node twice: cannot be)
                 }
             };
@@ -823,11 +841,11 @@ impl<'a> Splice<'a> {
             b.chains.push(Chain {
                 lo: lo_steps,
                 hi: b.chain_steps.len() as u32,
-                x: lx as u32,
-                y: ly as u32,
+                x: lx,
+                y: ly,
             });
             for _ in 0..2 {
-                let (Some(ex), Some(ey)) = (take(&mut b.scnt, ax), take(&mut b.scnt, ay)) else {
+                let (Some(ex), Some(ey)) = (take(b, lx, ax, first), take(b, ly, ay, last)) else {
                     return false;
                 };
                 b.elink[ex] = ey as u32;
@@ -871,13 +889,18 @@ impl<'a> Splice<'a> {
             circuits.push(Circuit::Ids(out, 0));
         }
         // every end taken once (then `link` is a perfect matching), and
-        // the pairing at each node
+        // the pairing at each node: local entries lo..hi
+        if b.ecnt.iter().any(|&c| c != 2) {
+            return false;
+        }
+        b.elab[..nends].fill(0);
+        let lrange = |b: &Bufs, l: u32| {
+            let v = b.node[l as usize] as usize;
+            let lo = g.adj_start[v].wrapping_add(b.shift[l as usize]) as usize;
+            (lo, lo + g.deg(v as u32))
+        };
         for &l in &b.jn {
-            let (lo, hi) = range(b.node[l as usize]);
-            if b.scnt[lo..hi].iter().any(|&c| c != 2) {
-                return false;
-            }
-            b.elab[2 * lo..2 * hi].fill(0);
+            let (lo, hi) = lrange(b, l);
             if hi - lo == 1 {
                 // a leaf: the forced U-turn
                 b.epair[2 * lo] = (2 * lo + 1) as u32;
@@ -890,7 +913,6 @@ impl<'a> Splice<'a> {
                 }
             }
         }
-        let far = |e: usize| g.adj[e >> 1].0;
         // marks the loop through end `z` as part of the walk being written
         fn claim(b: &mut Bufs, z: usize) {
             let mut t = z;
@@ -904,13 +926,13 @@ impl<'a> Splice<'a> {
                 }
             }
         }
-        // at node `w` (splice number `l`), reached by end `y` of the walk:
-        // every other loop through `w` is merged into the walk by re-pairing
-        // one of its pairs with y's (so the walk's part already written
-        // stays as it is)
-        let scan = |b: &mut Bufs, l: usize, w: u32, y: usize, merges: &mut usize| {
-            b.scanned[l] = true;
-            let (lo, hi) = range(w);
+        // at splice node `l`, reached by end `y` of the walk: every other
+        // loop through it is merged into the walk by re-pairing one of its
+        // pairs with y's (so the walk's part already written stays as it
+        // is)
+        let scan = |b: &mut Bufs, l: u32, y: usize, merges: &mut usize| {
+            b.scanned[l as usize] = true;
+            let (lo, hi) = lrange(b, l);
             for z in 2 * lo..2 * hi {
                 if b.elab[z] != 0 {
                     continue;
@@ -919,6 +941,7 @@ impl<'a> Splice<'a> {
                 *merges += 1;
                 let y2 = b.epair[y] as usize;
                 let z2 = b.epair[z] as usize;
+                let far = |e: usize| b.efar[e];
                 let (p1, p2) = if far(y) != far(z) && far(y2) != far(z2) {
                     ((y, z), (y2, z2))
                 } else {
@@ -934,39 +957,37 @@ impl<'a> Splice<'a> {
         let b = &mut self.b;
         let jn = std::mem::take(&mut b.jn);
         for &l0 in &jn {
-            let l0 = l0 as usize;
-            let v0 = b.node[l0];
-            let (lo, hi) = range(v0);
+            let v0 = b.node[l0 as usize];
+            let (lo, hi) = lrange(b, l0);
             for e in 2 * lo..2 * hi {
                 if b.elab[e] != 0 {
                     continue;
                 }
                 // a new closed walk, from end e
                 claim(b, e);
-                scan(b, l0, v0, e, merges);
+                scan(b, l0, e, merges);
                 let mut out = Vec::with_capacity(2 * g.edge_count() + 1);
                 out.push(Step::Node(ids[v0 as usize]));
                 let mut x = e;
                 loop {
                     let leg = b.eleg[x];
-                    // the node arrived at (and its splice number)
-                    let (w, lw);
+                    // the splice number of the node arrived at
+                    let lw;
                     if leg == NIL {
-                        w = far(x);
-                        lw = b.loc[w as usize] as usize;
+                        let w = b.efar[x];
+                        lw = b.loc[w as usize];
                         out.push(Step::Node(ids[w as usize]));
                     } else if leg & CHAIN != 0 {
                         let c = &b.chains[((leg & !CHAIN) >> 1) as usize];
                         let part = &b.chain_steps[c.lo as usize..c.hi as usize];
                         if leg & 1 == 0 {
                             out.extend_from_slice(part);
-                            lw = c.y as usize;
+                            lw = c.y;
                         } else {
                             out.extend(part.iter().rev());
-                            lw = c.x as usize;
+                            lw = c.x;
                         }
-                        w = b.node[lw];
-                        out.push(Step::Node(ids[w as usize]));
+                        out.push(Step::Node(ids[b.node[lw as usize] as usize]));
                     } else {
                         let r = &b.runs[(leg >> 1) as usize];
                         // positions x.0 + 1 ..= x.1, forwards or backwards
@@ -977,19 +998,18 @@ impl<'a> Splice<'a> {
                             if let Some(rb) = r.b {
                                 out.extend_from_slice(part(rb));
                             }
-                            lw = r.t as usize;
+                            lw = r.t;
                         } else {
                             if let Some(rb) = r.b {
                                 out.extend(back(rb).iter().rev());
                             }
                             out.extend(back(r.a).iter().rev());
-                            lw = r.s as usize;
+                            lw = r.s;
                         }
-                        w = b.node[lw];
                     }
                     let y = b.elink[x] as usize;
-                    if !b.scanned[lw] {
-                        scan(b, lw, w, y, merges);
+                    if !b.scanned[lw as usize] {
+                        scan(b, lw, y, merges);
                     }
                     x = b.epair[y] as usize;
                     if x == e {
