@@ -21,7 +21,9 @@
 //!    each) are paired directly, copy 0 of the j-th neighbour's edge with
 //!    copy 1 of the next neighbour's, so no pair is a U-turn (a chain of
 //!    changed two-neighbour nodes, the outline between two wall crossings,
-//!    is gone straight through). That is a set of closed walks (loops);
+//!    is gone straight through; one whose two edges are both new is not
+//!    paired at all: a path of them is one link with two copies, written
+//!    node by node). That is a set of closed walks (loops);
 //!    the loops through a common changed node are merged there by
 //!    re-pairing two of its pairs (the `transitions` module's loop change:
 //!    one of the two re-pairings is always U-turn-free), while the walk is
