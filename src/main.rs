@@ -51,7 +51,24 @@ enum Command {
     Send(cmd::send::Args),
 }
 
+/// glibc's malloc raises its mmap threshold to the largest block freed so
+/// far, so after the first block the encoder's per-block buffers (up to
+/// ~8 MiB each) come from its per-thread heaps, whose resident size creeps up
+/// with the length of the file (measured: `encode -T 2` of a 1 GB file
+/// 63-67 MB resident with the default, 52 MB with this). A fixed threshold
+/// keeps buffers of 1 MiB and more in their own mappings, returned to the
+/// system when freed.
+fn tune_allocator() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes a malloc parameter; it is called before
+    // any other thread exists.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
+    }
+}
+
 fn main() -> ExitCode {
+    tune_allocator();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Encode(a) => cmd::encode::run(a),
