@@ -55,7 +55,7 @@ enum Command {
 /// far, so after the first block the encoder's per-block buffers (up to
 /// ~8 MiB each) come from its per-thread heaps, whose resident size creeps up
 /// with the length of the file (measured: `encode -T 2` of a 1 GB file
-/// 63-67 MB resident with the default, 52 MB with this). A fixed threshold
+/// 60-67 MB resident with the default, 50-52 MB with this). A fixed threshold
 /// keeps buffers of 1 MiB and more in their own mappings, returned to the
 /// system when freed.
 fn tune_allocator() {
