@@ -1305,26 +1305,9 @@ mod tests {
 
     #[test]
     fn verbatim_block_through_open() {
-        use crate::container::{BlockHeader, StreamEntry};
         let data = b"hello\x00world";
-        let h = BlockHeader {
-            n: 0,
-            decoded_offset: 0,
-            decoded_size: data.len() as u64,
-            first_line: 0,
-            lines: 0,
-            first_layer: 0,
-            first_z: f64::NAN,
-            flags: 0,
-            model: 0,
-            streams: vec![StreamEntry {
-                id: 0,
-                coding: 0,
-                raw_len: data.len() as u64,
-                coded_len: data.len() as u64,
-            }],
-            xxh3: xxhash_rust::xxh3::xxh3_64(data),
-        };
+        // Block 0 stored verbatim (layer 0, no line ends).
+        let h = crate::file::tests::verbatim_header(0, data, 0, 0);
         let mut m = Model::new();
         let mut r = BlockReader::open(&mut m, &h, data, P).unwrap();
         let mut b = [0u8; 4];

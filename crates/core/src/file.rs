@@ -281,7 +281,7 @@ impl<'a, 'm> FileReader<'a, 'm> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::container::{frame_block, index_bytes, StreamEntry, BLOCK_LAYER_START, VERSION};
     use alloc::vec;
@@ -289,7 +289,7 @@ mod tests {
 
     /// The header of block `n` (layer `n`, starting it), `b` stored
     /// verbatim, at decoded offset `dec` after `line` line ends.
-    fn verbatim_header(n: u64, b: &[u8], dec: u64, line: u64) -> BlockHeader {
+    pub(crate) fn verbatim_header(n: u64, b: &[u8], dec: u64, line: u64) -> BlockHeader {
         BlockHeader {
             n,
             decoded_offset: dec,
