@@ -111,7 +111,7 @@ pub struct Graph {
     /// For each adjacency entry (a dart u->w), the entry of the reverse dart w->u.
     pub(crate) twin: Vec<u32>,
     index: IdIndex,
-    /// [`edge_key`] of every edge, sorted.
+    /// [`edge_key`] of every edge, sorted, then [`KEY_END`].
     pub(crate) keys: Vec<u64>,
     pub(crate) faces: OnceLock<crate::faces::Faces>,
     comps: OnceLock<(Vec<u32>, usize)>,
@@ -139,6 +139,10 @@ impl Clone for Graph {
         }
     }
 }
+
+/// After the keys of a graph: no key (a key joins two different ids, so its
+/// low half differs from its high half), a stopper for the merges.
+pub(crate) const KEY_END: u64 = u64::MAX;
 
 /// An undirected edge as one number: the smaller id in the high half.
 #[inline]
@@ -243,7 +247,7 @@ impl Graph {
                 });
             }
         }
-        let keys: Vec<u64> = norm.iter().map(|&(k, _)| k).collect();
+        let keys: Vec<u64> = norm.iter().map(|&(k, _)| k).chain([KEY_END]).collect();
         // CSR adjacency sorted counter-clockwise
         let mut deg = vec![0u32; n + 1];
         for &[a, b] in &es {

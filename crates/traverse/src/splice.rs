@@ -44,7 +44,7 @@
 //! walk left unused, splice nodes too (a second pass; never needed for a
 //! walk that the updater produced for the previous layer).
 
-use crate::graph::{Graph, NIL};
+use crate::graph::{Graph, KEY_END, NIL};
 use crate::transitions::{finish, repaired, rotation_point};
 use crate::{NodeId, Point, Step, Traversal, Walk};
 
@@ -120,7 +120,9 @@ fn id_at(steps: &[Step], q: u32) -> NodeId {
 }
 
 /// One step of a branchless merge: both keys are written, the one missing
-/// on the other side is kept (`ng <= i`, `nn <= j`: in bounds).
+/// on the other side is kept. No bounds checks: the callers' stoppers
+/// (see [`merge_diff`]) keep `i` and `j` in their slices and `ng <= i`,
+/// `nn <= j`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn merge_step(
@@ -133,9 +135,14 @@ fn merge_step(
     ng: &mut usize,
     nn: &mut usize,
 ) {
-    let (x, y) = (p[*i], n[*j]);
-    g[*ng] = x;
-    w[*nn] = y;
+    debug_assert!(*i < p.len() && *j < n.len() && *ng < g.len() && *nn < w.len());
+    // SAFETY: the bounds are the callers' invariants, checked above in
+    // debug builds (see merge_diff)
+    let (x, y) = unsafe { (*p.get_unchecked(*i), *n.get_unchecked(*j)) };
+    unsafe {
+        *g.get_unchecked_mut(*ng) = x;
+        *w.get_unchecked_mut(*nn) = y;
+    }
     *ng += usize::from(x < y);
     *nn += usize::from(y < x);
     *i += usize::from(x <= y);
@@ -143,56 +150,45 @@ fn merge_step(
 }
 
 /// The keys only `pk` has to `gone[..ng]` and those only `nk` has to
-/// `new[..nn]` (both sorted, no key twice); returns `(ng, nn)`. `gone` and
-/// `new` need room for `pk.len() + 1` and `nk.len() + 1` keys (every slot
-/// is written before it is read: no clearing). Each step of a merge waits
-/// for the loads the previous one chose, so the two halves (split at
-/// `pk`'s middle key) are merged side by side.
+/// `new[..nn]`; returns `(ng, nn)`. Both are sorted, without a key twice,
+/// and end with [`KEY_END`] (which is not a key). `gone` and `new` need
+/// room for `pk.len() + 1` and `nk.len() + 1` keys (every slot is written
+/// before it is read: no clearing).
+///
+/// Each step of a merge waits for the loads the previous one chose, so two
+/// halves (split at `pk`'s middle key `m`) are merged side by side. No
+/// step needs a bounds check: in the first half, `m` stops `pk` (every
+/// key of `nk` there is below it) and the first key of `nk`'s second half
+/// stops `nk` (it is at least `m`, above every key of `pk` there); the
+/// second half runs to the two [`KEY_END`]s.
 fn merge_diff(pk: &[u64], nk: &[u64], gone: &mut [u64], new: &mut [u64]) -> (usize, usize) {
-    let ha = pk.len() / 2;
-    let (pa, pb) = pk.split_at(ha);
-    let hb = pb
-        .first()
-        .map_or(nk.len(), |&p| nk.partition_point(|&k| k < p));
-    let (na, nb) = nk.split_at(hb);
-    let (g1, n1, g2, n2);
-    {
-        let (ga, gb) = gone[..=pk.len()].split_at_mut(ha);
-        let (wa, wb) = new[..=nk.len()].split_at_mut(hb);
-        let (mut i1, mut j1, mut a1, mut b1) = (0, 0, 0, 0);
-        let (mut i2, mut j2, mut a2, mut b2) = (0, 0, 0, 0);
-        while i1 < pa.len() && j1 < na.len() && i2 < pb.len() && j2 < nb.len() {
-            merge_step(pa, na, ga, wa, &mut i1, &mut j1, &mut a1, &mut b1);
-            merge_step(pb, nb, gb, wb, &mut i2, &mut j2, &mut a2, &mut b2);
-        }
-        while i1 < pa.len() && j1 < na.len() {
-            merge_step(pa, na, ga, wa, &mut i1, &mut j1, &mut a1, &mut b1);
-        }
-        while i2 < pb.len() && j2 < nb.len() {
-            merge_step(pb, nb, gb, wb, &mut i2, &mut j2, &mut a2, &mut b2);
-        }
-        // the tails: one side has no key left
-        for (&x, slot) in pa[i1..].iter().zip(&mut ga[a1..]) {
-            *slot = x;
-        }
-        a1 += pa.len() - i1;
-        for (&y, slot) in na[j1..].iter().zip(&mut wa[b1..]) {
-            *slot = y;
-        }
-        b1 += na.len() - j1;
-        for (&x, slot) in pb[i2..].iter().zip(&mut gb[a2..]) {
-            *slot = x;
-        }
-        a2 += pb.len() - i2;
-        for (&y, slot) in nb[j2..].iter().zip(&mut wb[b2..]) {
-            *slot = y;
-        }
-        b2 += nb.len() - j2;
-        (g1, n1, g2, n2) = (a1, b1, a2, b2);
+    assert!(pk.last() == Some(&KEY_END) && nk.last() == Some(&KEY_END));
+    assert!(gone.len() > pk.len() && new.len() > nk.len());
+    // the first half: pk[..h] and nk[..hb], stopped by pk[h] and nk[hb]
+    let h = (pk.len() - 1) / 2;
+    let m = pk[h];
+    let hb = nk.partition_point(|&k| k < m);
+    debug_assert!(hb < nk.len());
+    let (ga, gb) = gone.split_at_mut(h + 1);
+    let (wa, wb) = new.split_at_mut(hb + 1);
+    let (pb, nb) = (&pk[h..], &nk[hb..]);
+    let (mut i1, mut j1, mut a1, mut b1) = (0, 0, 0, 0);
+    let (mut i2, mut j2, mut a2, mut b2) = (0, 0, 0, 0);
+    let (ep, en) = (pb.len() - 1, nb.len() - 1);
+    while (i1 != h || j1 != hb) && (i2 != ep || j2 != en) {
+        merge_step(pk, nk, ga, wa, &mut i1, &mut j1, &mut a1, &mut b1);
+        merge_step(pb, nb, gb, wb, &mut i2, &mut j2, &mut a2, &mut b2);
     }
-    gone.copy_within(ha..ha + g2, g1);
-    new.copy_within(hb..hb + n2, n1);
-    (g1 + g2, n1 + n2)
+    while i1 != h || j1 != hb {
+        merge_step(pk, nk, ga, wa, &mut i1, &mut j1, &mut a1, &mut b1);
+    }
+    while i2 != ep || j2 != en {
+        merge_step(pb, nb, gb, wb, &mut i2, &mut j2, &mut a2, &mut b2);
+    }
+    // (the stoppers were written at a1 and b1 and not kept)
+    gone.copy_within(h + 1..h + 1 + a2, a1);
+    new.copy_within(hb + 1..hb + 1 + b2, b1);
+    (a1 + a2, b1 + b2)
 }
 
 /// Buffers of an update, kept per thread between calls (an update of a
@@ -258,6 +254,9 @@ struct Splice<'a> {
     cert: Option<std::sync::Arc<Vec<NodeId>>>,
     trusted: bool,
     kept_steps: usize,
+    /// Edges of the previous layer the next lacks (counted by the diff
+    /// until it stops).
+    removed: usize,
     b: Bufs,
 }
 
@@ -286,43 +285,67 @@ impl<'a> Splice<'a> {
             new.resize(nk.len() + 1, 0);
         }
         let (ng, nn) = merge_diff(pk, nk, &mut gone, &mut new);
-        let half = self.g.node_count() / 2;
-        let mut removed = 0;
-        for &x in &gone[..ng] {
-            self.removed_edge(x);
-            removed += 1;
-            if self.b.node.len() > half {
-                break;
+        let g = self.g;
+        let n = g.node_count();
+        let half = n / 2;
+        // the flags, without branches on them: `loc` gets the next splice
+        // number where it has none, `node` is written at every flag and
+        // kept only where it was new (room for every node, and one more)
+        let mut node = std::mem::take(&mut self.b.node);
+        node.clear();
+        node.resize(n + 1, 0);
+        let mut absent = std::mem::take(&mut self.b.absent);
+        absent.clear();
+        absent.resize(2 * ng + 1, 0);
+        let (mut len, mut nabs) = (0usize, 0usize);
+        {
+            let loc = &mut self.b.loc[..];
+            let (node, absent) = (&mut node[..], &mut absent[..]);
+            let idx = |id: NodeId| g.index_of(id).unwrap_or(NIL);
+            let mut flag = |v: u32, len: &mut usize| {
+                let l = &mut loc[v as usize];
+                let fresh = *l == NIL;
+                *l = if fresh { *len as u32 } else { *l };
+                node[*len] = v;
+                *len += usize::from(fresh);
+            };
+            let mut removed = 0;
+            for &x in &gone[..ng] {
+                for id in [(x >> 32) as NodeId, x as NodeId] {
+                    let v = idx(id);
+                    if v != NIL {
+                        flag(v, &mut len);
+                    } else {
+                        absent[nabs] = id;
+                        nabs += 1;
+                    }
+                }
+                removed += 1;
+                if len > half {
+                    break;
+                }
+            }
+            self.removed = removed;
+            for &y in &new[..nn] {
+                if len > half {
+                    // the layer will be planned afresh: the rest does not matter
+                    break;
+                }
+                let (p, q) = (idx((y >> 32) as NodeId), idx(y as NodeId));
+                if p != NIL && q != NIL {
+                    flag(p, &mut len);
+                    flag(q, &mut len);
+                    added.push([p, q]);
+                }
             }
         }
-        for &y in &new[..nn] {
-            if self.b.node.len() > half {
-                // the layer will be planned afresh: the rest does not matter
-                break;
-            }
-            self.added_edge(y, added);
-        }
+        node.truncate(len);
+        absent.truncate(nabs);
+        self.b.node = node;
+        self.b.absent = absent;
         self.b.gone = gone;
         self.b.new = new;
-        removed
-    }
-
-    fn removed_edge(&mut self, key: u64) {
-        for id in [(key >> 32) as NodeId, key as NodeId] {
-            match self.g.index_of(id) {
-                Some(v) => self.flag(v),
-                None => self.b.absent.push(id),
-            }
-        }
-    }
-
-    fn added_edge(&mut self, key: u64, added: &mut Vec<[u32; 2]>) {
-        let g = self.g;
-        if let (Some(p), Some(q)) = (g.index_of((key >> 32) as NodeId), g.index_of(key as NodeId)) {
-            self.flag(p);
-            self.flag(q);
-            added.push([p, q]);
-        }
+        self.removed
     }
 
     /// Step 2: one pass over the previous walk. Returns false when it cut
@@ -542,15 +565,22 @@ impl<'a> Splice<'a> {
                 // room for every position of the segment, so that the
                 // marks are kept without a branch on them
                 specials.resize(steps.len() - p + 1, (0, 0));
+                // (a local slice, so that its pointer and length stay in
+                // registers: stores through the vector would make the
+                // loop reload them)
+                let slots = &mut specials[..];
                 let mut ns = 0;
+                let mut q = p;
                 for (s, &c) in steps[p..].iter().zip(&cert[p..]) {
                     let Step::Node(id) = *s else { break };
                     diff |= c ^ id;
                     let m = mark.get(id as usize).copied().unwrap_or(ABSENT);
-                    specials[ns] = (p as u32, m);
+                    // (ns <= q - p < slots.len())
+                    slots[ns] = (q as u32, m);
                     ns += usize::from(m != NIL);
-                    p += 1;
+                    q += 1;
                 }
+                p = q;
                 specials.truncate(ns);
             } else {
                 for (s, &c) in steps[p..].iter().zip(&cert[p..]) {
@@ -1062,6 +1092,7 @@ pub(crate) fn update(
         trusted: cert.is_some(),
         cert,
         kept_steps: 0,
+        removed: 0,
         b,
     };
     let mut added = std::mem::take(&mut sp.b.added);
@@ -1535,8 +1566,10 @@ mod tests {
         let keys = proptest::collection::btree_set(0u64..200, 0..60);
         runner
             .run(&(keys.clone(), keys), |(a, b)| {
-                let (pk, nk): (Vec<u64>, Vec<u64>) =
+                let (mut pk, mut nk): (Vec<u64>, Vec<u64>) =
                     (a.iter().copied().collect(), b.iter().copied().collect());
+                pk.push(super::KEY_END);
+                nk.push(super::KEY_END);
                 let (mut gone, mut new) = (vec![7; pk.len() + 1], vec![7; nk.len() + 1]);
                 let (ng, nn) = super::merge_diff(&pk, &nk, &mut gone, &mut new);
                 let want_gone: Vec<u64> = a.difference(&b).copied().collect();
