@@ -357,6 +357,15 @@ impl Graph {
             IdIndex::Sparse(_) => None,
         }
     }
+    /// The id-to-index table when ids are dense (a NIL entry: no such
+    /// node), for loops that look up many ids.
+    #[inline]
+    pub(crate) fn dense_index(&self) -> Option<&[u32]> {
+        match &self.index {
+            IdIndex::Dense(t) => Some(t),
+            IdIndex::Sparse(_) => None,
+        }
+    }
     pub(crate) fn index_of(&self, id: NodeId) -> Option<u32> {
         match &self.index {
             IdIndex::Dense(t) => t.get(id as usize).copied().filter(|&v| v != NIL),

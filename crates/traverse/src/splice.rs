@@ -1286,7 +1286,8 @@ fn assemble(
     }
     // several: group by island
     let mut steps: Vec<Step> = Vec::with_capacity(cap);
-    let (comp, ncomp) = g.components();
+    let (comp, ncomp) = islands_of(g, steps_prev, &circuits);
+    let comp = &comp[..];
     let mut by_comp: Vec<Vec<Circuit>> = Vec::new();
     by_comp.resize_with(ncomp, Vec::new);
     for c in circuits {
@@ -1339,6 +1340,69 @@ fn assemble(
         }
     }
     Walk { steps }
+}
+
+/// The islands of `g` from the circuits, which traverse every edge: a
+/// node's island number (NIL for a node without edges) and their count.
+/// Circuits that share a node are in one island, and circuits of one
+/// island share nodes (every edge of it is in one of them), so this is
+/// [`Graph::components`] up to the numbering, for one pass over the
+/// circuits' steps instead of a search of the graph.
+fn islands_of(g: &Graph, steps_prev: &[Step], circuits: &[Circuit]) -> (Vec<u32>, usize) {
+    let n = g.node_count();
+    let mut owner = vec![NIL; n];
+    // union-find over the circuits
+    let mut up: Vec<u32> = (0..circuits.len() as u32).collect();
+    fn root(up: &mut [u32], mut c: u32) -> u32 {
+        while up[c as usize] != c {
+            let p = up[c as usize];
+            up[c as usize] = up[p as usize];
+            c = p;
+        }
+        c
+    }
+    let dense = g.dense_index();
+    for (ci, c) in circuits.iter().enumerate() {
+        let part: &[Step] = match c {
+            Circuit::Ids(ids, _) => ids,
+            Circuit::Kept(lo, hi) => &steps_prev[*lo as usize..*hi as usize],
+        };
+        let ci = ci as u32;
+        for st in part {
+            let Step::Node(id) = *st else { continue };
+            let v = match dense {
+                Some(t) => t.get(id as usize).copied().unwrap_or(NIL),
+                None => g.index_of(id).unwrap_or(NIL),
+            };
+            if v == NIL {
+                continue;
+            }
+            let o = owner[v as usize];
+            if o == NIL {
+                owner[v as usize] = ci;
+            } else if o != ci {
+                let (a, b) = (root(&mut up, o), root(&mut up, ci));
+                up[a.max(b) as usize] = a.min(b);
+            }
+        }
+    }
+    // islands numbered in the order of their first circuit
+    let mut label = vec![NIL; circuits.len()];
+    let mut count = 0u32;
+    for c in 0..circuits.len() as u32 {
+        let r = root(&mut up, c) as usize;
+        if label[r] == NIL {
+            label[r] = count;
+            count += 1;
+        }
+        label[c as usize] = label[r];
+    }
+    for o in owner.iter_mut() {
+        if *o != NIL {
+            *o = label[*o as usize];
+        }
+    }
+    (owner, count as usize)
 }
 
 fn circuit_ids(steps_prev: &[Step], c: Circuit) -> (Vec<Step>, usize) {
@@ -1669,6 +1733,73 @@ mod tests {
         check(&a, &pa.walk);
         assert!(sta.trusted);
         assert_eq!(sta.reused_steps, 2 * a.edge_count());
+    }
+
+    /// The islands found from the circuits are the graph's components: on
+    /// random graphs of several islands, with the walk's closed segments
+    /// (some kept from a previous walk, some as steps) and with one island
+    /// in two circuits.
+    #[test]
+    fn islands_of_circuits_are_the_components() {
+        use super::{islands_of, Circuit};
+        use crate::Step;
+        let same_partition = |g: &Graph, got: &[u32], want: &[u32]| {
+            for v in 0..g.node_count() {
+                for w in 0..g.node_count() {
+                    assert_eq!(got[v] == got[w], want[v] == want[w], "nodes {v} {w}");
+                }
+                assert_eq!(got[v] == super::NIL, want[v] == super::NIL);
+            }
+        };
+        let mut several = 0;
+        for seed in 0..40u32 {
+            // two to four random planar islands side by side
+            let (mut nodes, mut edges) = (Vec::new(), Vec::new());
+            for k in 0..2 + seed % 3 {
+                let part = crate::generate::random_planar(
+                    3 + (seed + k) as usize % 5,
+                    (seed * 7 + k) as u64,
+                );
+                let shift = 1000 * k;
+                nodes.extend(
+                    part.nodes()
+                        .map(|(id, p)| (id + shift, Point::new(p.x + 100.0 * k as f64, p.y))),
+                );
+                edges.extend(part.edges().map(|(a, b)| (a + shift, b + shift)));
+            }
+            let g = Graph::new(nodes, edges).unwrap();
+            let w = by_name("modified-hierholzer")
+                .unwrap()
+                .plan(&g, None)
+                .unwrap();
+            let segs: Vec<&[Step]> = w.steps.split(|s| *s == Step::Travel).collect();
+            // every other segment as positions of the walk, the rest as steps
+            let mut circuits = Vec::new();
+            let mut lo = 0u32;
+            for (k, seg) in segs.iter().enumerate() {
+                let hi = lo + seg.len() as u32;
+                circuits.push(if k % 2 == 0 {
+                    Circuit::Kept(lo, hi)
+                } else {
+                    Circuit::Ids(seg.to_vec(), 0)
+                });
+                lo = hi + 1;
+            }
+            // one island's walk in two pieces sharing its first node
+            if let Some(first) = segs.first().filter(|s| s.len() >= 5) {
+                let cut = (1..first.len() - 1).find(|&i| first[i] == first[0]);
+                if let Some(i) = cut {
+                    circuits[0] = Circuit::Ids(first[..=i].to_vec(), 0);
+                    circuits.push(Circuit::Ids(first[i..].to_vec(), 0));
+                }
+            }
+            let (got, n) = islands_of(&g, &w.steps, &circuits);
+            let (want, m) = g.components();
+            assert_eq!(n, m, "seed {seed}");
+            same_partition(&g, &got, want);
+            several += usize::from(m > 1);
+        }
+        assert!(several > 30);
     }
 
     #[test]
