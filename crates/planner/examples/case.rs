@@ -66,20 +66,37 @@ fn main() {
                         .expect("update"),
                 );
             }
+            // the updater trusts only the walk it returned last on this
+            // thread (it then skips checking its steps), as in a print's
+            // layer loop; so before each timed update of layers k-1 -> k,
+            // a walk of layer k-1 is made again, untimed (planned for the
+            // first layer, updated from layer k-2 for the others)
+            let reissue = |k: usize| {
+                if k == 1 {
+                    Proposed.plan(&graphs[0], None).expect("plan")
+                } else {
+                    let s = graphs[k - 2].position(walks[k - 2].last().expect("walk"));
+                    Proposed
+                        .update(&graphs[k - 2], &walks[k - 2], &graphs[k - 1], s)
+                        .expect("update")
+                }
+            };
             if pair == usize::MAX {
                 // every pair of layers, each `prof` times in a row (warm)
                 let (mut tp, mut tm) = (0.0, 0.0);
                 for k in 1..graphs.len() {
-                    let s = graphs[k - 1].position(walks[k - 1].last().expect("walk"));
-                    let t = gcz_traverse::thread_cpu_seconds();
                     for _ in 0..prof {
+                        let w = reissue(k);
+                        let s = graphs[k - 1].position(w.last().expect("walk"));
+                        let t = gcz_traverse::thread_cpu_seconds();
                         std::hint::black_box(
                             Proposed
-                                .update(&graphs[k - 1], &walks[k - 1], &graphs[k], s)
+                                .update(&graphs[k - 1], &w, &graphs[k], s)
                                 .expect("update"),
                         );
+                        tp += gcz_traverse::thread_cpu_seconds() - t;
                     }
-                    tp += gcz_traverse::thread_cpu_seconds() - t;
+                    let s = graphs[k - 1].position(walks[k - 1].last().expect("walk"));
                     let t = gcz_traverse::thread_cpu_seconds();
                     for _ in 0..prof {
                         std::hint::black_box(
@@ -102,15 +119,17 @@ fn main() {
                 // one pair of layers over and over (warm caches)
                 let k = pair;
                 let s = graphs[k - 1].position(walks[k - 1].last().expect("walk"));
-                let t = gcz_traverse::thread_cpu_seconds();
+                let mut tp = 0.0;
                 for _ in 0..prof {
+                    let w = reissue(k);
+                    let t = gcz_traverse::thread_cpu_seconds();
                     std::hint::black_box(
                         Proposed
-                            .update(&graphs[k - 1], &walks[k - 1], &graphs[k], s)
+                            .update(&graphs[k - 1], &w, &graphs[k], s)
                             .expect("update"),
                     );
+                    tp += gcz_traverse::thread_cpu_seconds() - t;
                 }
-                let tp = gcz_traverse::thread_cpu_seconds() - t;
                 let t = gcz_traverse::thread_cpu_seconds();
                 for _ in 0..prof {
                     std::hint::black_box(

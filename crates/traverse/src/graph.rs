@@ -2,7 +2,8 @@
 //! identities and 2D positions, undirected simple edges.
 
 use crate::Error;
-use std::sync::{Mutex, OnceLock};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::OnceLock;
 
 /// A node's identity, chosen by the caller. The planner uses topological ids
 /// that persist from layer to layer; a robot planner may use anything.
@@ -115,11 +116,11 @@ pub struct Graph {
     pub(crate) keys: Vec<u64>,
     pub(crate) faces: OnceLock<crate::faces::Faces>,
     comps: OnceLock<(Vec<u32>, usize)>,
-    /// The last walk `proposed` returned for this graph (a copy). When the
-    /// same walk comes back as the previous layer's, it is known to be a
-    /// valid double tracing of this graph without U-turns but forced ones,
-    /// and the updater need not check its steps.
-    issued: Mutex<Option<std::sync::Arc<Vec<NodeId>>>>,
+    /// This graph's own number (every graph and every clone gets another):
+    /// the updater records the walk it returned with the number of its
+    /// graph, so that it knows the walk again when it comes back as the
+    /// previous layer's (see `splice::issue`).
+    pub(crate) serial: u64,
 }
 
 impl Clone for Graph {
@@ -135,9 +136,15 @@ impl Clone for Graph {
             keys: self.keys.clone(),
             faces: OnceLock::new(),
             comps: OnceLock::new(),
-            issued: Mutex::new(None),
+            serial: next_serial(),
         }
     }
+}
+
+/// A number no graph had before (0 is none).
+fn next_serial() -> u64 {
+    static NEXT: AtomicU64 = AtomicU64::new(1);
+    NEXT.fetch_add(1, Ordering::Relaxed)
 }
 
 /// After the keys of a graph: no key (a key joins two different ids, so its
@@ -301,7 +308,7 @@ impl Graph {
             keys,
             faces: OnceLock::new(),
             comps: OnceLock::new(),
-            issued: Mutex::new(None),
+            serial: next_serial(),
         })
     }
 
@@ -394,31 +401,6 @@ impl Graph {
     pub(crate) fn components(&self) -> (&[u32], usize) {
         let c = self.comps.get_or_init(|| self.compute_components());
         (&c.0, c.1)
-    }
-
-    /// Records `steps` as a walk the updater may trust for this graph (call
-    /// only with walks that passed every guarantee for it), as node ids
-    /// with [`NIL`] for a travel (so a walk through a node with that id is
-    /// not recorded).
-    pub(crate) fn issue(&self, steps: &[crate::Step]) {
-        // one pass that maps (vectorised), then a count of the NIL entries:
-        // as many as travels unless a step names a node NIL
-        let ids: Vec<NodeId> = steps
-            .iter()
-            .map(|s| match *s {
-                crate::Step::Node(id) => id,
-                crate::Step::Travel => NIL,
-            })
-            .collect();
-        let nils = ids.iter().filter(|&&x| x == NIL).count();
-        let ok = nils == 0 || !steps.contains(&crate::Step::Node(NIL));
-        if let Ok(mut g) = self.issued.lock() {
-            *g = ok.then(|| std::sync::Arc::new(ids));
-        }
-    }
-    /// The walk last recorded by [`Graph::issue`].
-    pub(crate) fn issued(&self) -> Option<std::sync::Arc<Vec<NodeId>>> {
-        self.issued.lock().ok().and_then(|g| g.clone())
     }
 
     /// Whether `other` is the same drawing: same ids, positions and edges in

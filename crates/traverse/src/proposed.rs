@@ -358,7 +358,7 @@ impl Proposed {
             identical: sp.changed_nodes == 0,
             ..Default::default()
         };
-        next.issue(&walk.steps);
+        crate::splice::issue(next, &walk.steps);
         Ok((Planned::without_fallback(next, walk), stats))
     }
 }
@@ -382,7 +382,7 @@ impl Traversal for Proposed {
     }
     fn plan_report(&self, g: &Graph, start: Option<Point>) -> Result<Planned, Error> {
         let p = crate::modified_hierholzer::ModifiedHierholzer.plan_report(g, start)?;
-        g.issue(&p.walk.steps);
+        crate::splice::issue(g, &p.walk.steps);
         Ok(p)
     }
 }

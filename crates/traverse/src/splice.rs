@@ -241,6 +241,58 @@ struct Bufs {
 
 thread_local! {
     static BUFS: std::cell::RefCell<Bufs> = std::cell::RefCell::new(Bufs::default());
+    /// The walk this thread's updater last returned (node ids, NIL for a
+    /// travel) and the [`Graph::serial`] of its graph (0: none).
+    static ISSUED: std::cell::RefCell<(u64, Vec<NodeId>)> = const { std::cell::RefCell::new((0, Vec::new())) };
+}
+
+/// Records `steps` as the walk the updater may trust for `g` (call only
+/// with walks that passed every guarantee for it): when it comes back as
+/// the previous layer's walk, it is known to be a valid double tracing of
+/// `g` without U-turns but forced ones, and the updater need not check its
+/// steps, only that they are these. One walk per thread, the last one, in
+/// a buffer that is reused: a walk through a node with id NIL (the
+/// copy's mark for a travel) is not recorded.
+pub(crate) fn issue(g: &Graph, steps: &[Step]) {
+    ISSUED.with(|c| {
+        let mut c = c.borrow_mut();
+        let (serial, ids) = &mut *c;
+        ids.clear();
+        // one pass that maps (vectorised), then a count of the NIL
+        // entries: as many as travels unless a step names a node NIL
+        ids.extend(steps.iter().map(|s| match *s {
+            Step::Node(id) => id,
+            Step::Travel => NIL,
+        }));
+        let nils = ids.iter().filter(|&&x| x == NIL).count();
+        let ok = nils == 0 || !steps.contains(&Step::Node(NIL));
+        *serial = if ok { g.serial } else { 0 };
+    })
+}
+
+/// The recorded walk, if it was recorded for `g` and has `len` steps (the
+/// record is taken: [`give_back`] returns its buffer).
+fn take_issued(g: &Graph, len: usize) -> Option<Vec<NodeId>> {
+    ISSUED.with(|c| {
+        let mut c = c.borrow_mut();
+        if c.0 != 0 && c.0 == g.serial && c.1.len() == len {
+            c.0 = 0;
+            Some(std::mem::take(&mut c.1))
+        } else {
+            None
+        }
+    })
+}
+
+/// Returns a taken record's buffer for the next [`issue`].
+fn give_back(ids: Vec<NodeId>) {
+    ISSUED.with(|c| {
+        let mut c = c.borrow_mut();
+        if c.1.capacity() < ids.capacity() {
+            c.0 = 0;
+            c.1 = ids;
+        }
+    })
 }
 
 /// Working state of one update.
@@ -251,7 +303,7 @@ struct Splice<'a> {
     /// previous walk: then a step from an unchanged node follows an edge
     /// both layers have, and every such edge is traversed exactly twice
     /// (the trusted cut checks that the steps are the issued ones).
-    cert: Option<std::sync::Arc<Vec<NodeId>>>,
+    cert: Option<Vec<NodeId>>,
     trusted: bool,
     kept_steps: usize,
     /// Edges of the previous layer the next lacks (counted by the diff
@@ -512,7 +564,7 @@ impl<'a> Splice<'a> {
         let Some(bound) = self.g.dense_id_bound() else {
             return Some(NIL);
         };
-        let Some(cert) = self.cert.clone() else {
+        let Some(cert) = self.cert.take() else {
             return Some(NIL);
         };
         let mut mark = std::mem::take(&mut self.b.mark);
@@ -527,6 +579,7 @@ impl<'a> Splice<'a> {
             }
         }
         let r = self.cut_trusted_scan(&mark, &cert);
+        self.cert = Some(cert);
         self.b.mark = mark;
         r
     }
@@ -1076,7 +1129,7 @@ pub(crate) fn update(
 ) -> (Walk, SpliceStats) {
     let mut st = SpliceStats::default();
     let n = next.node_count();
-    let cert = prev.issued().filter(|c| c.len() == prev_walk.steps.len());
+    let cert = take_issued(prev, prev_walk.steps.len());
     let mut b = BUFS.with(|b| std::mem::take(&mut *b.borrow_mut()));
     b.loc.clear();
     b.loc.resize(n, NIL);
@@ -1214,6 +1267,9 @@ pub(crate) fn update(
     st.trusted = sp.trusted;
     sp.b.used = used;
     sp.b.added = added;
+    if let Some(c) = sp.cert.take() {
+        give_back(c);
+    }
     BUFS.with(|b| *b.borrow_mut() = sp.b);
     (walk, st)
 }
