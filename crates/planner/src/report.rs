@@ -48,9 +48,13 @@ pub struct RunOptions<'a> {
 pub type PlanOutput = (Plan, gcz_paths::PathFile);
 
 /// Plans `solid`/`cells` with each algorithm and measures it. The geometry
-/// is built once; each traversal is timed `repeats` times (fastest kept).
-/// The plans themselves are returned only with `keep_plans`
-/// (a 16-case benchmark would otherwise hold gigabytes).
+/// is built once; each traversal is timed `repeats` times and the fastest
+/// kept. The repeats go round the algorithms (all of them once, then all
+/// again), so that every algorithm's fastest run is taken under the same
+/// conditions of a shared machine, not in a stretch of its own; the walks
+/// are deterministic, so every run gives the same plan and only the first
+/// one is measured for sizes. The plans themselves are returned only with
+/// `keep_plans` (a 16-case benchmark would otherwise hold gigabytes).
 pub fn run_case(
     case: &str,
     solid: &Solid,
@@ -72,15 +76,7 @@ pub fn run_case(
     let mut reports = Vec::new();
     let mut plans = Vec::new();
     for &alg in algorithms {
-        // the traversal is timed `repeats` times and the fastest kept (the
-        // walks are deterministic, so every run gives the same plan)
-        let mut plan = plan_layers(&geoms, alg)?;
-        for _ in 1..repeats.max(1) {
-            let again = plan_layers(&geoms, alg)?;
-            if again.plan_time < plan.plan_time {
-                plan = again;
-            }
-        }
+        let plan = plan_layers(&geoms, alg)?;
         let pf = to_path_file_with(&plan, &tables)?;
         let (sizes, _, _) = file_sizes(&pf)?;
         let gcode_bytes = match gcode {
@@ -98,6 +94,18 @@ pub fn run_case(
         });
         if keep_plans {
             plans.push((plan, pf));
+        }
+    }
+    for _ in 1..repeats.max(1) {
+        for (i, &alg) in algorithms.iter().enumerate() {
+            let again = plan_layers(&geoms, alg)?;
+            let t = again.plan_time;
+            if t.as_secs_f64() < reports[i].plan_s {
+                reports[i].plan_s = t.as_secs_f64();
+                if let Some((p, _)) = plans.get_mut(i) {
+                    p.plan_time = t;
+                }
+            }
         }
     }
     Ok((reports, plans))
