@@ -19,8 +19,13 @@ valgrind --tool=callgrind --branch-sim=yes --cache-sim=yes --callgrind-out-file=
 callgrind_annotate --inclusive=yes "$out" 2>/dev/null | grep -E "case::(mh|proposed)_layers \[" | python3 -c "
 import sys,re
 for l in sys.stdin:
-    head=re.sub(r'\([^)]*\)','',l.split('  /')[0])
-    nums=[int(x.replace(',','')) if x != '.' else 0 for x in head.split()]
+    toks=re.sub(r'\([^)]*\)','',l).split()
+    nums=[]
+    for x in toks:
+        if x == '.' or re.fullmatch(r'[0-9,]+', x):
+            nums.append(int(x.replace(',','')) if x != '.' else 0)
+        else:
+            break
     name='MH' if 'mh_layers' in l else 'proposed'
     # Ir Dr Dw I1mr D1mr D1mw ILmr DLmr DLmw Bc Bcm Bi Bim
     ir,d1=nums[0],nums[4]+nums[5]; ll=nums[7]+nums[8]; bcm=nums[10]+nums[12]

@@ -353,7 +353,11 @@ impl<'a> Splice<'a> {
         {
             let loc = &mut self.b.loc[..];
             let (node, absent) = (&mut node[..], &mut absent[..]);
-            let idx = |id: NodeId| g.index_of(id).unwrap_or(NIL);
+            let dense = g.dense_index();
+            let idx = |id: NodeId| match dense {
+                Some(t) => t.get(id as usize).copied().unwrap_or(NIL),
+                None => g.index_of(id).unwrap_or(NIL),
+            };
             let mut flag = |v: u32, len: &mut usize| {
                 let l = &mut loc[v as usize];
                 let fresh = *l == NIL;
@@ -838,8 +842,12 @@ impl<'a> Splice<'a> {
                 g.adj_start[v as usize + 1] as usize,
             )
         };
+        let dense = g.dense_index();
         let entry = |v: u32, w: NodeId| -> Option<(usize, u32)> {
-            let wi = g.index_of(w)?;
+            let wi = match dense {
+                Some(t) => t.get(w as usize).copied().filter(|&x| x != NIL)?,
+                None => g.index_of(w)?,
+            };
             let (lo, hi) = range(v);
             (lo..hi).find(|&a| g.adj[a].0 == wi).map(|a| (a, wi))
         };
