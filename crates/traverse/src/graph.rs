@@ -147,6 +147,24 @@ fn next_serial() -> u64 {
     NEXT.fetch_add(1, Ordering::Relaxed)
 }
 
+/// See [`Graph::lookup`].
+#[derive(Clone, Copy)]
+pub(crate) struct IdLookup<'a> {
+    dense: Option<&'a [u32]>,
+    g: &'a Graph,
+}
+
+impl IdLookup<'_> {
+    /// The index of the node with id `id`, or NIL.
+    #[inline]
+    pub(crate) fn get(&self, id: NodeId) -> u32 {
+        match self.dense {
+            Some(t) => t.get(id as usize).copied().unwrap_or(NIL),
+            None => self.g.index_of(id).unwrap_or(NIL),
+        }
+    }
+}
+
 /// After the keys of a graph: no key (a key joins two different ids, so its
 /// low half differs from its high half), a stopper for the merges.
 pub(crate) const KEY_END: u64 = u64::MAX;
@@ -364,13 +382,15 @@ impl Graph {
             IdIndex::Sparse(_) => None,
         }
     }
-    /// The id-to-index table when ids are dense (a NIL entry: no such
-    /// node), for loops that look up many ids.
-    #[inline]
-    pub(crate) fn dense_index(&self) -> Option<&[u32]> {
-        match &self.index {
-            IdIndex::Dense(t) => Some(t),
-            IdIndex::Sparse(_) => None,
+    /// [`Graph::index_of`] for a loop over many ids: the kind of table is
+    /// chosen once, not at every look-up.
+    pub(crate) fn lookup(&self) -> IdLookup<'_> {
+        IdLookup {
+            dense: match &self.index {
+                IdIndex::Dense(t) => Some(t),
+                IdIndex::Sparse(_) => None,
+            },
+            g: self,
         }
     }
     pub(crate) fn index_of(&self, id: NodeId) -> Option<u32> {

@@ -306,9 +306,6 @@ struct Splice<'a> {
     cert: Option<Vec<NodeId>>,
     trusted: bool,
     kept_steps: usize,
-    /// Edges of the previous layer the next lacks (counted by the diff
-    /// until it stops).
-    removed: usize,
     b: Bufs,
 }
 
@@ -349,15 +346,12 @@ impl<'a> Splice<'a> {
         let mut absent = std::mem::take(&mut self.b.absent);
         absent.clear();
         absent.resize(2 * ng + 1, 0);
-        let (mut len, mut nabs) = (0usize, 0usize);
+        let (mut len, mut nabs, mut removed) = (0usize, 0usize, 0usize);
         {
             let loc = &mut self.b.loc[..];
             let (node, absent) = (&mut node[..], &mut absent[..]);
-            let dense = g.dense_index();
-            let idx = |id: NodeId| match dense {
-                Some(t) => t.get(id as usize).copied().unwrap_or(NIL),
-                None => g.index_of(id).unwrap_or(NIL),
-            };
+            let ix = g.lookup();
+            let idx = |id: NodeId| ix.get(id);
             let mut flag = |v: u32, len: &mut usize| {
                 let l = &mut loc[v as usize];
                 let fresh = *l == NIL;
@@ -365,7 +359,6 @@ impl<'a> Splice<'a> {
                 node[*len] = v;
                 *len += usize::from(fresh);
             };
-            let mut removed = 0;
             for &x in &gone[..ng] {
                 for id in [(x >> 32) as NodeId, x as NodeId] {
                     let v = idx(id);
@@ -381,7 +374,6 @@ impl<'a> Splice<'a> {
                     break;
                 }
             }
-            self.removed = removed;
             for &y in &new[..nn] {
                 if len > half {
                     // the layer will be planned afresh: the rest does not matter
@@ -401,7 +393,7 @@ impl<'a> Splice<'a> {
         self.b.absent = absent;
         self.b.gone = gone;
         self.b.new = new;
-        self.removed
+        removed
     }
 
     /// Step 2: one pass over the previous walk. Returns false when it cut
@@ -842,12 +834,9 @@ impl<'a> Splice<'a> {
                 g.adj_start[v as usize + 1] as usize,
             )
         };
-        let dense = g.dense_index();
+        let ix = g.lookup();
         let entry = |v: u32, w: NodeId| -> Option<(usize, u32)> {
-            let wi = match dense {
-                Some(t) => t.get(w as usize).copied().filter(|&x| x != NIL)?,
-                None => g.index_of(w)?,
-            };
+            let wi = Some(ix.get(w)).filter(|&x| x != NIL)?;
             let (lo, hi) = range(v);
             (lo..hi).find(|&a| g.adj[a].0 == wi).map(|a| (a, wi))
         };
@@ -1153,7 +1142,6 @@ pub(crate) fn update(
         trusted: cert.is_some(),
         cert,
         kept_steps: 0,
-        removed: 0,
         b,
     };
     let mut added = std::mem::take(&mut sp.b.added);
@@ -1425,7 +1413,7 @@ fn islands_of(g: &Graph, steps_prev: &[Step], circuits: &[Circuit]) -> (Vec<u32>
         }
         c
     }
-    let dense = g.dense_index();
+    let ix = g.lookup();
     for (ci, c) in circuits.iter().enumerate() {
         let part: &[Step] = match c {
             Circuit::Ids(ids, _) => ids,
@@ -1434,10 +1422,7 @@ fn islands_of(g: &Graph, steps_prev: &[Step], circuits: &[Circuit]) -> (Vec<u32>
         let ci = ci as u32;
         for st in part {
             let Step::Node(id) = *st else { continue };
-            let v = match dense {
-                Some(t) => t.get(id as usize).copied().unwrap_or(NIL),
-                None => g.index_of(id).unwrap_or(NIL),
-            };
+            let v = ix.get(id);
             if v == NIL {
                 continue;
             }
