@@ -254,16 +254,7 @@ pub fn run(a: Args) -> CliResult {
             all.extend(reports);
         }
         if !a.json && !ratios.is_empty() {
-            println!("planning time, proposed / modified-hierholzer (thread CPU time, fastest of {repeats}):");
-            for (case, p, m) in &ratios {
-                let ratio = if *m > 0.0 { p / m } else { f64::NAN };
-                println!(
-                    "  {case:<24} {:8.2} ms / {:8.2} ms = {ratio:.2}{}",
-                    p * 1e3,
-                    m * 1e3,
-                    if ratio <= 0.5 { "  (<= 0.5)" } else { "" }
-                );
-            }
+            print!("{}", gcz_planner::report::ratio_summary(&ratios, repeats));
         }
         if a.json {
             print_reports(&all, true)?;

@@ -157,6 +157,68 @@ pub fn table(reports: &[RunReport]) -> String {
     s
 }
 
+/// The seed thesis's planning times, seconds, of modified Hierholzer and
+/// of proposed on each of its 16 cases, by the names of [`thesis_cases`]:
+/// (name, table, modified Hierholzer, proposed), from the rows "Modified
+/// Hierholzer's" and "Proposed (w/o 2.5D Enc.)" of Tables 4.4-4.19 (read
+/// by hand from the text; the tables are the source, because the prose
+/// beside three of them says "less time" where they give more: 4.12, 4.16
+/// and 4.17).
+pub const THESIS_TIMES: [(&str, &str, f64, f64); 16] = [
+    ("cube random:100", "4.4", 21.651, 19.688),
+    ("cube random:400", "4.5", 63.777, 57.238),
+    ("cube grid:8 (64)", "4.6", 32.826, 25.091),
+    ("cube grid:21 (441)", "4.7", 452.468, 187.233),
+    ("sphere random:100", "4.8", 104.161, 102.194),
+    ("sphere random:400", "4.9", 282.767, 211.797),
+    ("sphere grid:9 (81)", "4.10", 100.098, 92.377),
+    ("sphere grid:21 (441)", "4.11", 392.131, 252.690),
+    ("block random:100", "4.12", 44.338, 45.385),
+    ("block random:400", "4.13", 97.060, 102.572),
+    ("block grid:13x8 (104)", "4.14", 77.450, 56.299),
+    ("block grid:26x16 (416)", "4.15", 396.337, 194.781),
+    ("bunny random:100", "4.16", 577.707, 724.346),
+    ("bunny random:400", "4.17", 1062.393, 1415.850),
+    ("bunny grid:10x8 (80)", "4.18", 489.035, 670.110),
+    ("bunny grid:23x18 (414)", "4.19", 1128.900, 1347.482),
+];
+
+/// The thesis's proposed / modified Hierholzer time ratio on `case` (a
+/// name of [`thesis_cases`]) and the table it comes from.
+pub fn thesis_ratio(case: &str) -> Option<(&'static str, f64)> {
+    THESIS_TIMES
+        .iter()
+        .find(|t| t.0 == case)
+        .map(|&(_, table, mh, p)| (table, p / mh))
+}
+
+/// The bench's summary: per case, proposed's and modified Hierholzer's
+/// planning times (seconds), their ratio, whether it meets the issue's
+/// target (at most 0.5), and the thesis's ratio on the same case.
+pub fn ratio_summary(ratios: &[(String, f64, f64)], repeats: usize) -> String {
+    let mut s = format!(
+        "planning time, proposed / modified-hierholzer (thread CPU time, fastest of {repeats}; \
+         the thesis's ratio from its table):\n"
+    );
+    for (case, p, m) in ratios {
+        let ratio = if *m > 0.0 { p / m } else { f64::NAN };
+        let thesis = thesis_ratio(case)
+            .map(|(t, r)| format!("   thesis {r:.2} (Table {t})"))
+            .unwrap_or_default();
+        s.push_str(&format!(
+            "  {case:<24} {:8.2} ms / {:8.2} ms = {ratio:.2}{}{thesis}\n",
+            p * 1e3,
+            m * 1e3,
+            if ratio <= 0.5 {
+                " (<= 0.5)"
+            } else {
+                "         "
+            },
+        ));
+    }
+    s
+}
+
 /// The thesis's 16 cases: (name, solid, cells). Grid counts are cells over
 /// the whole box: cube 8x8 and 21x21, sphere 9x9 and 21x21, holed block
 /// 13x8 = 104 and 26x16 = 416 (65 x 40 mm block), bunny 10x8 = 80 and
@@ -198,4 +260,66 @@ pub fn thesis_cases(bunny: Option<&Solid>, seed: u64) -> Vec<(String, Solid, Cel
         v.push(("bunny grid:23x18 (414)".into(), b.clone(), g(23, 18)));
     }
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_thesis_case_has_the_thesis_times() {
+        let bunny = Solid::cube(1.0);
+        let cases = thesis_cases(Some(&bunny), 7);
+        assert_eq!(cases.len(), THESIS_TIMES.len());
+        for ((name, _, _), t) in cases.iter().zip(THESIS_TIMES.iter()) {
+            assert_eq!(name, t.0, "the table follows the cases' order");
+            assert!(thesis_ratio(name).is_some());
+        }
+        assert_eq!(thesis_ratio("cube random:1000"), None);
+    }
+
+    #[test]
+    fn thesis_ratios_are_the_tables() {
+        // by hand: Table 4.18, 670.110 s / 489.035 s; Table 4.7, 187.233 s
+        // / 452.468 s
+        let (t, r) = thesis_ratio("bunny grid:10x8 (80)").unwrap();
+        assert_eq!(t, "4.18");
+        assert!((r - 1.3703).abs() < 1e-4, "{r}");
+        let (t, r) = thesis_ratio("cube grid:21 (441)").unwrap();
+        assert_eq!(t, "4.7");
+        assert!((r - 0.4138).abs() < 1e-4, "{r}");
+    }
+
+    #[test]
+    fn the_summary_marks_the_target_and_names_the_table() {
+        let s = ratio_summary(
+            &[
+                ("cube grid:21 (441)".into(), 0.0025, 0.005),
+                ("bunny grid:10x8 (80)".into(), 0.030, 0.040),
+                ("my case".into(), 0.001, 0.0),
+            ],
+            3,
+        );
+        let lines: Vec<&str> = s.lines().collect();
+        assert_eq!(lines.len(), 4, "{s}");
+        assert!(lines[0].contains("fastest of 3"));
+        assert!(
+            lines[1].contains("2.50 ms /     5.00 ms = 0.50 (<= 0.5)"),
+            "{}",
+            lines[1]
+        );
+        assert!(
+            lines[1].ends_with("thesis 0.41 (Table 4.7)"),
+            "{}",
+            lines[1]
+        );
+        assert!(lines[2].contains("= 0.75 "), "{}", lines[2]);
+        assert!(!lines[2].contains("<= 0.5"));
+        assert!(
+            lines[2].ends_with("thesis 1.37 (Table 4.18)"),
+            "{}",
+            lines[2]
+        );
+        assert!(lines[3].contains("= NaN") && !lines[3].contains("thesis"));
+    }
 }
