@@ -1,17 +1,13 @@
 //! Small planar geometry kit: points, robust orientation, segment crossing
-//! with a consistent tie rule, intersection points that stay exact on
+//! with a consistent tie rule (the section moved by an infinitesimal
+//! translation against the cell diagram), intersection points that stay exact on
 //! axis-parallel segments, ring area and point-in-rings.
 
 /// A point in the plane, millimetres.
 pub type Pt = [f64; 2];
 
-/// Sign of the orientation of `c` relative to the directed line `a -> b`
-/// (exact, via Shewchuk's adaptive predicates from the `robust` crate):
-/// `true` when `c` is strictly left **or on the line**. Treating "on the line"
-/// as "left" is the tie rule used everywhere: it is the same as perturbing a
-/// point that lies exactly on a line by an infinitesimal amount to its left,
-/// so crossing counts stay consistent (parity of crossings along an edge
-/// equals the change of insideness).
+/// Whether `c` is left of or on the directed line `a -> b` (exact, via
+/// Shewchuk's adaptive predicates from the `robust` crate).
 #[inline]
 pub fn left_or_on(a: Pt, b: Pt, c: Pt) -> bool {
     robust::orient2d(
@@ -21,10 +17,55 @@ pub fn left_or_on(a: Pt, b: Pt, c: Pt) -> bool {
     ) >= 0.0
 }
 
-/// Do segments `p-q` and `c-d` cross (under the tie rule of [`left_or_on`])?
+/// The tie rule between the two sets of segments a layer is built from
+/// (cell-diagram edges and section segments): the section is taken as
+/// moved by an infinitesimal translation `(e, e^2)` (`e -> 0+`) against
+/// the diagram. That is one motion of every section point at once, so the
+/// moved section is a closed set of rings like the real one and crossing
+/// parities along diagram edges stay those of its winding ([`winding`]
+/// uses the same motion), and it is generic: no section point then lies
+/// on a diagram line and no diagram point on a section line. (Testing
+/// "on the line counts as left" per predicate is not one motion: a
+/// diagram vertex exactly at a section vertex could then be outside for
+/// one of its edges and inside for another.)
+///
+/// Whether diagram point `x` is strictly left of the moved section line
+/// `a -> b`. False when `a == b`.
+#[inline]
+pub fn diagram_point_left(a: Pt, b: Pt, x: Pt) -> bool {
+    // orient(a + t, b + t, x) = orient(a, b, x) + (b.y - a.y) e - (b.x - a.x) e^2
+    let o = orient(a, b, x);
+    if o != 0.0 {
+        return o > 0.0;
+    }
+    if b[1] != a[1] {
+        return b[1] > a[1];
+    }
+    a[0] > b[0]
+}
+
+/// Whether the moved section point `c` is strictly left of the diagram
+/// line `p -> q` (see [`diagram_point_left`]). False when `p == q`.
+#[inline]
+pub fn section_point_left(p: Pt, q: Pt, c: Pt) -> bool {
+    // orient(p, q, c + t) = orient(p, q, c) - (q.y - p.y) e + (q.x - p.x) e^2
+    let o = orient(p, q, c);
+    if o != 0.0 {
+        return o > 0.0;
+    }
+    if q[1] != p[1] {
+        return q[1] < p[1];
+    }
+    q[0] > p[0]
+}
+
+/// Does diagram segment `p-q` cross section segment `c-d` (the section
+/// moved as [`diagram_point_left`] says)? A zero-length segment crosses
+/// nothing.
 #[inline]
 pub fn crosses(p: Pt, q: Pt, c: Pt, d: Pt) -> bool {
-    left_or_on(c, d, p) != left_or_on(c, d, q) && left_or_on(p, q, c) != left_or_on(p, q, d)
+    diagram_point_left(c, d, p) != diagram_point_left(c, d, q)
+        && section_point_left(p, q, c) != section_point_left(p, q, d)
 }
 
 /// Intersection of the lines through `p-q` and `c-d`, returned with the
@@ -74,20 +115,24 @@ pub fn ring_area(pts: &[Pt]) -> f64 {
     a * 0.5
 }
 
-/// Non-zero-winding point-in-region test over a set of oriented rings
-/// (outer rings counter-clockwise, holes clockwise).
+/// Non-zero-winding point-in-region test of a diagram point over a set of
+/// oriented section rings (outer rings counter-clockwise, holes
+/// clockwise), the rings moved as [`diagram_point_left`] says: so a point
+/// on a ring is inside or outside as the crossings along diagram edges
+/// count it, never both.
 pub fn winding(rings: &[&[Pt]], p: Pt) -> i32 {
+    // the moved ring's vertex a is below p's horizontal iff a.y < p.y
     let mut w = 0;
     for ring in rings {
         let n = ring.len();
         for i in 0..n {
             let a = ring[i];
             let b = ring[(i + 1) % n];
-            if a[1] <= p[1] {
-                if b[1] > p[1] && orient(a, b, p) > 0.0 {
+            if a[1] < p[1] {
+                if b[1] >= p[1] && diagram_point_left(a, b, p) {
                     w += 1;
                 }
-            } else if b[1] <= p[1] && orient(a, b, p) < 0.0 {
+            } else if b[1] < p[1] && !diagram_point_left(a, b, p) {
                 w -= 1;
             }
         }
@@ -151,5 +196,76 @@ mod tests {
         assert_eq!(winding(&rings, [5.0, 5.0]), 0);
         assert_eq!(winding(&rings, [11.0, 5.0]), 0);
         assert!(ring_area(&outer) > 0.0 && ring_area(&hole) < 0.0);
+    }
+
+    /// Crossings of `p-q` with the rings.
+    fn crossings(rings: &[&[Pt]], p: Pt, q: Pt) -> i32 {
+        let mut n = 0;
+        for r in rings {
+            for i in 0..r.len() {
+                n += i32::from(crosses(p, q, r[i], r[(i + 1) % r.len()]));
+            }
+        }
+        n
+    }
+
+    #[test]
+    fn a_diagram_vertex_on_a_ring_vertex_is_inside_or_outside_for_all_its_edges() {
+        // the fuzz case of session 7, in small numbers: a grid node exactly
+        // at a convex vertex of a hexagon-like ring, edges to four sides
+        let ring = [
+            [0.0, 2.0],
+            [1.0, 0.0],
+            [3.0, 0.0],
+            [4.0, 2.0],
+            [3.0, 4.0],
+            [1.0, 4.0],
+        ];
+        let rings: [&[Pt]; 1] = [&ring];
+        for v in ring.iter().copied().chain([[2.0, 0.0], [2.0, 2.0]]) {
+            let wv = winding(&rings, v);
+            for far in [
+                [-9.0, v[1]],
+                [9.0, v[1]],
+                [v[0], -9.0],
+                [v[0], 9.0],
+                [-9.0, -9.0],
+            ] {
+                assert_eq!(winding(&rings, far), 0);
+                assert_eq!(
+                    crossings(&rings, v, far) % 2,
+                    wv.rem_euclid(2),
+                    "{v:?} -> {far:?}"
+                );
+                assert_eq!(
+                    crossings(&rings, far, v) % 2,
+                    wv.rem_euclid(2),
+                    "{far:?} -> {v:?}"
+                );
+            }
+        }
+    }
+
+    proptest::proptest! {
+        /// On a tiny integer lattice (so that points on lines, shared
+        /// points and collinear overlaps are everywhere), the crossings of
+        /// any segment with any closed rings change the winding's parity
+        /// as they must: the tie rule is one motion of the rings.
+        #[test]
+        fn crossing_parity_is_the_winding_change(
+            rings in proptest::collection::vec(
+                proptest::collection::vec((0i32..5, 0i32..5), 1..7), 1..3),
+            p in (0i32..5, 0i32..5),
+            q in (0i32..5, 0i32..5),
+        ) {
+            let rings: Vec<Vec<Pt>> = rings
+                .iter()
+                .map(|r| r.iter().map(|&(x, y)| [f64::from(x), f64::from(y)]).collect())
+                .collect();
+            let refs: Vec<&[Pt]> = rings.iter().map(|r| r.as_slice()).collect();
+            let (p, q) = ([f64::from(p.0), f64::from(p.1)], [f64::from(q.0), f64::from(q.1)]);
+            let change = (winding(&refs, p) - winding(&refs, q)).rem_euclid(2);
+            proptest::prop_assert_eq!(crossings(&refs, p, q) % 2, change);
+        }
     }
 }

@@ -3,7 +3,8 @@
 //! The graph is built as an arrangement of two sets of segments whose
 //! provenance is known: diagram edges (a cell pair) and section edges (a
 //! source id). Crossings are found with exact orientation predicates and a
-//! consistent tie rule ([`crate::geom::left_or_on`]); which diagram vertices
+//! consistent tie rule ([`crate::geom::diagram_point_left`]: the section
+//! moved by an infinitesimal translation against the diagram); which diagram vertices
 //! lie inside the solid follows by parity along the diagram edges, starting
 //! from the grown box (always outside). Every node of the result is named
 //! topologically ([`NodeKey`]), which is what a polygon-clipping crate
@@ -13,6 +14,7 @@
 use crate::cells::{is_side, Cells, Diagram, VKey};
 use crate::geom::{crosses, intersect, left_or_on, winding, Pt};
 use crate::solid::Section;
+use crate::PlanError;
 use rustc_hash::FxHashMap as HashMap;
 
 /// The topological name of a node, stable from layer to layer while the
@@ -126,7 +128,7 @@ impl Bins {
 
 /// Builds the layer graph of `section` cut by `diagram` (made by `cells` at
 /// the same height).
-pub fn build(section: &Section, diagram: &Diagram, cells: &Cells) -> LayerGraph {
+pub fn build(section: &Section, diagram: &Diagram, cells: &Cells) -> Result<LayerGraph, PlanError> {
     let mut g = LayerGraph {
         z: section.z,
         ..Default::default()
@@ -157,7 +159,7 @@ pub fn build(section: &Section, diagram: &Diagram, cells: &Cells) -> LayerGraph 
         }
     }
     if segs.is_empty() {
-        return g;
+        return Ok(g);
     }
     let bins = Bins::new(&segs);
     // 2. crossings of every diagram edge: (t along edge, segment, u, point)
@@ -311,8 +313,20 @@ pub fn build(section: &Section, diagram: &Diagram, cells: &Cells) -> LayerGraph 
             prev = n;
         }
     }
+    // (cannot happen with the tie rule of `geom`: every wall piece that
+    // is inside ends at a node; refused rather than trusted)
+    let n = g.nodes.len();
+    if g.edges
+        .iter()
+        .any(|e| e.a as usize >= n || e.b as usize >= n)
+    {
+        return Err(PlanError::Invalid(format!(
+            "layer z={}: the section and the cell walls could not be overlaid (a wall piece has no end node)",
+            g.z
+        )));
+    }
     g.cells = trace_cells(&g, cells);
-    g
+    Ok(g)
 }
 
 /// Traces the faces of the graph and keeps those inside the solid, each
@@ -455,7 +469,7 @@ mod tests {
         let b = solid.bbox();
         let cells = Cells::new(spec, b.min, b.max);
         let sec = &solid.sections(&[z])[0];
-        build(sec, &cells.diagram(z), &cells)
+        build(sec, &cells.diagram(z), &cells).unwrap()
     }
 
     fn degrees(g: &LayerGraph) -> Vec<usize> {

@@ -15,7 +15,7 @@
 //! let b = cube.bbox();
 //! let cells = Cells::new(&CellSpec::Grid { nx: 8, ny: 8 }, b.min, b.max);
 //! let sec = &cube.sections(&[0.05])[0];
-//! let g = layer::build(sec, &cells.diagram(0.05), &cells);
+//! let g = layer::build(sec, &cells.diagram(0.05), &cells).unwrap();
 //! assert_eq!(g.nodes.len(), 81); // the 9 x 9 lattice of an 8 x 8 grid
 //! assert_eq!(g.cells.len(), 64);
 //!

@@ -156,7 +156,7 @@ pub fn build_geometry_with(
                 g
             }
             _ => {
-                let g = layer::build(sec, &cells.diagram(z_cut), cells);
+                let g = layer::build(sec, &cells.diagram(z_cut), cells)?;
                 if same_every_layer {
                     first[slot] = Some(g.clone());
                 }

@@ -71,7 +71,7 @@ fn bunny_layer_graphs_cover_the_sections() {
         let cells = gcz_planner::Cells::new(&spec, b.min, b.max);
         for z in [0.25, 10.05, 40.05, 52.05, 68.25, 75.05, 85.55] {
             let sec = &solid.sections(&[z])[0];
-            let g = gcz_planner::layer::build(sec, &cells.diagram(z), &cells);
+            let g = gcz_planner::layer::build(sec, &cells.diagram(z), &cells).unwrap();
             let area: f64 = g
                 .cells
                 .iter()

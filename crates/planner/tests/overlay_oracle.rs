@@ -55,7 +55,7 @@ fn wall_length_inside_matches_i_overlay() {
         for z in zs {
             let sec = &solid.sections(&[z])[0];
             let d = cells.diagram(z);
-            let g = build(sec, &d, &cells);
+            let g = build(sec, &d, &cells).unwrap();
             let mine: f64 = g
                 .edges
                 .iter()

@@ -114,9 +114,9 @@ fn prism_copy_matches_real_slicing() {
     let cells = gcz_planner::Cells::new(&CellSpec::Grid { nx: 13, ny: 8 }, b.min, b.max);
     let zs = [0.05, 7.35, 20.05, 34.95];
     let secs = solid.sections(&zs);
-    let first = gcz_planner::layer::build(&secs[0], &cells.diagram(zs[0]), &cells);
+    let first = gcz_planner::layer::build(&secs[0], &cells.diagram(zs[0]), &cells).unwrap();
     for (s, z) in secs.iter().zip(zs) {
-        let g = gcz_planner::layer::build(s, &cells.diagram(z), &cells);
+        let g = gcz_planner::layer::build(s, &cells.diagram(z), &cells).unwrap();
         assert_eq!(g.nodes, first.nodes);
         assert_eq!(g.edges, first.edges);
     }

@@ -1,0 +1,91 @@
+//! Meshes whose sections meet the cell walls in degenerate ways: a section
+//! vertex exactly on a wall, or exactly at a grid node. The first is the
+//! crash `fuzz/regressions/stl_plan/` keeps (session 7): a closed mesh of
+//! two apexes and three hexagonal rings whose bottom apex is pulled 50 mm
+//! out sideways; sliced at 5 mm with a 2 x 2 grid, the layer at z = 7.5 has
+//! a section vertex at (30, 8.66...), exactly the grid's middle node, and
+//! the crossing rule then put that node inside the solid for one of its
+//! walls and outside for another (an edge to no node: index out of bounds).
+use gcz_planner::plan::{build_geometry, plan_layers};
+use gcz_planner::{CellSpec, Mesh, Solid};
+use gcz_traverse::validate;
+
+/// The fuzz target's mesh: vertex 0 the bottom apex, then three rings of
+/// six, then the top apex; `moves` (three signed bytes a vertex, /8 mm)
+/// move the first vertices, which are then scaled by `scale`.
+fn closed_mesh(moves: &[u8], scale: f32) -> Vec<u8> {
+    const RINGS: usize = 3;
+    const SIDES: usize = 6;
+    let mut v = vec![[0.0f32, 0.0, 0.0]];
+    for r in 0..RINGS {
+        for s in 0..SIDES {
+            let a = s as f32 * std::f32::consts::TAU / SIDES as f32;
+            v.push([10.0 * a.cos(), 10.0 * a.sin(), 10.0 * (r + 1) as f32]);
+        }
+    }
+    v.push([0.0, 0.0, 10.0 * (RINGS + 1) as f32]);
+    for (p, m) in v.iter_mut().zip(moves.chunks(3)) {
+        for (c, &d) in p.iter_mut().zip(m) {
+            *c = (*c + f32::from(d as i8) / 8.0) * scale;
+        }
+    }
+    let top = v.len() - 1;
+    let at = |r: usize, s: usize| 1 + r * SIDES + s % SIDES;
+    let mut f = Vec::new();
+    for s in 0..SIDES {
+        f.push([0, at(0, s + 1), at(0, s)]);
+        f.push([top, at(RINGS - 1, s), at(RINGS - 1, s + 1)]);
+        for r in 0..RINGS - 1 {
+            f.push([at(r, s), at(r, s + 1), at(r + 1, s + 1)]);
+            f.push([at(r, s), at(r + 1, s + 1), at(r + 1, s)]);
+        }
+    }
+    let mut b = vec![0u8; 80];
+    b.extend_from_slice(&(f.len() as u32).to_le_bytes());
+    for t in &f {
+        b.extend_from_slice(&[0u8; 12]);
+        for &i in t {
+            for c in v[i] {
+                b.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        b.extend_from_slice(&[0u8; 2]);
+    }
+    b
+}
+
+fn plan_ok(stl: &[u8], cells: &CellSpec, layer_height: f64) -> usize {
+    let mut m = Mesh::from_stl_bytes(stl).unwrap();
+    m.to_origin();
+    let solid = Solid::Mesh(m);
+    let geoms = build_geometry(&solid, cells, layer_height).unwrap();
+    let plan = plan_layers(&geoms, "proposed").unwrap();
+    for l in &plan.layers {
+        validate(&l.graph, &l.walk).unwrap();
+        assert_eq!(l.metrics.u_turns, 0, "z={}", l.z);
+    }
+    plan.layers.len()
+}
+
+#[test]
+fn a_section_vertex_at_the_grid_node_is_planned() {
+    // the fuzz input 0x90 0x04: scale 100, vertex 0's x moved +0.5 mm
+    let stl = closed_mesh(&[4], 100.0);
+    assert_eq!(plan_ok(&stl, &CellSpec::Grid { nx: 2, ny: 2 }, 5.0), 8);
+    // and at every layer height that puts a layer near z = 7.5
+    for lh in [2.5, 3.0, 7.5, 15.0] {
+        assert!(plan_ok(&stl, &CellSpec::Grid { nx: 2, ny: 2 }, lh) > 0);
+    }
+}
+
+#[test]
+fn sections_with_vertices_on_the_walls_are_planned() {
+    // the unmoved mesh: ring vertices at y = +-8.66 and x = +-5, +-10;
+    // grids whose walls go through them (2 x 2: the walls at x = 10,
+    // y = 8.66 after the move to the origin) and others
+    let stl = closed_mesh(&[], 1.0);
+    for (nx, ny) in [(2, 2), (4, 2), (2, 4), (4, 4), (3, 3)] {
+        let n = plan_ok(&stl, &CellSpec::Grid { nx, ny }, 1.25);
+        assert_eq!(n, 32, "grid {nx}x{ny}");
+    }
+}
