@@ -260,3 +260,37 @@ fn bad_input_is_reported() {
     let st = gcz().arg("render").arg(dir.path()).output().unwrap();
     assert_ne!(st.status.code(), Some(0));
 }
+
+#[test]
+fn a_mesh_without_a_closed_outline_is_refused_and_writes_nothing() {
+    // one triangle standing on its edge: every layer cuts it into an open
+    // piece of outline
+    let dir = tempfile::tempdir().unwrap();
+    let stl = dir.path().join("open.stl");
+    let mut b = vec![0u8; 80];
+    b.extend_from_slice(&1u32.to_le_bytes());
+    b.extend_from_slice(&[0u8; 12]);
+    for v in [[0.0f32, 0.0, 0.0], [10.0, 0.0, 0.0], [5.0, 0.0, 10.0]] {
+        for c in v {
+            b.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    b.extend_from_slice(&[0u8; 2]);
+    std::fs::write(&stl, &b).unwrap();
+    let out = dir.path().join("plan");
+    let st = gcz()
+        .args(["plan", "--cells", "grid:2", "--layer-height", "1", "-o"])
+        .arg(&out)
+        .arg("--stl")
+        .arg(&stl)
+        .output()
+        .unwrap();
+    assert!(!st.status.success());
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(
+        err.contains("no layer has a closed outline") && err.contains("on 10 of 10 layers"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(!out.exists(), "a failed plan left {}", out.display());
+}

@@ -184,6 +184,23 @@ pub fn build_geometry_with(
             numbers,
         });
     }
+    // a mesh whose outline never closes (not watertight: holes, or edges
+    // shared by more than two triangles) would otherwise give an empty
+    // plan without a word
+    if out.is_empty() {
+        if let Some((sec, _)) = sections
+            .iter()
+            .zip(&heights)
+            .find(|(s, _)| s.open_chains > 0)
+        {
+            let layers = sections.iter().filter(|s| s.open_chains > 0).count();
+            return Err(PlanError::Invalid(format!(
+                "no layer has a closed outline: the mesh is not a closed surface (it has holes, or edges of more than two triangles; open outline pieces on {layers} of {} layers, the first at z={:.3})",
+                sections.len(),
+                sec.z
+            )));
+        }
+    }
     Ok(out)
 }
 

@@ -14,6 +14,11 @@ use gcz_traverse::validate;
 /// six, then the top apex; `moves` (three signed bytes a vertex, /8 mm)
 /// move the first vertices, which are then scaled by `scale`.
 fn closed_mesh(moves: &[u8], scale: f32) -> Vec<u8> {
+    mesh(moves, scale, |_| true)
+}
+
+/// [`closed_mesh`] with only the faces that `keep` keeps (by index).
+fn mesh(moves: &[u8], scale: f32, keep: impl Fn(usize) -> bool) -> Vec<u8> {
     const RINGS: usize = 3;
     const SIDES: usize = 6;
     let mut v = vec![[0.0f32, 0.0, 0.0]];
@@ -40,6 +45,12 @@ fn closed_mesh(moves: &[u8], scale: f32) -> Vec<u8> {
             f.push([at(r, s), at(r + 1, s + 1), at(r + 1, s)]);
         }
     }
+    let f: Vec<[usize; 3]> = f
+        .into_iter()
+        .enumerate()
+        .filter(|&(i, _)| keep(i))
+        .map(|(_, t)| t)
+        .collect();
     let mut b = vec![0u8; 80];
     b.extend_from_slice(&(f.len() as u32).to_le_bytes());
     for t in &f {
@@ -88,4 +99,25 @@ fn sections_with_vertices_on_the_walls_are_planned() {
         let n = plan_ok(&stl, &CellSpec::Grid { nx, ny }, 1.25);
         assert_eq!(n, 32, "grid {nx}x{ny}");
     }
+}
+
+#[test]
+fn a_mesh_open_on_every_layer_is_refused_with_a_reason() {
+    // no apex fans and every other triangle of the bands (face i of side
+    // s is 6 s + k: k = 0, 1 the fans, 2-5 the bands): what is left is
+    // 20 mm tall, and each of its 20 layers has its outline in pieces
+    let stl = mesh(&[], 1.0, |i| i % 6 == 2 || i % 6 == 4);
+    let mut m = Mesh::from_stl_bytes(&stl).unwrap();
+    m.to_origin();
+    let e = build_geometry(&Solid::Mesh(m), &CellSpec::Grid { nx: 2, ny: 2 }, 1.0)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("not a closed surface") && e.contains("on 20 of 20 layers"),
+        "{e}"
+    );
+    // one triangle missing: the layers it crosses are left out, the rest
+    // is planned
+    let stl = mesh(&[], 1.0, |i| i != 2);
+    assert!(plan_ok(&stl, &CellSpec::Grid { nx: 2, ny: 2 }, 1.0) > 0);
 }
