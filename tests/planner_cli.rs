@@ -294,3 +294,59 @@ fn a_mesh_without_a_closed_outline_is_refused_and_writes_nothing() {
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(!out.exists(), "a failed plan left {}", out.display());
 }
+
+#[test]
+fn open_pieces_beside_a_closed_outline_are_planned_with_a_warning() {
+    // a 10 mm cube and, beside it, one lone triangle as tall
+    let mut tris: Vec<[[f32; 3]; 3]> = Vec::new();
+    let c = |x: f32, y: f32, z: f32| [x * 10.0, y * 10.0, z * 10.0];
+    for (a, b, cc, d) in [
+        (c(0., 0., 0.), c(0., 1., 0.), c(1., 1., 0.), c(1., 0., 0.)), // bottom, outward
+        (c(0., 0., 1.), c(1., 0., 1.), c(1., 1., 1.), c(0., 1., 1.)), // top
+        (c(0., 0., 0.), c(1., 0., 0.), c(1., 0., 1.), c(0., 0., 1.)), // y = 0
+        (c(1., 0., 0.), c(1., 1., 0.), c(1., 1., 1.), c(1., 0., 1.)), // x = 1
+        (c(1., 1., 0.), c(0., 1., 0.), c(0., 1., 1.), c(1., 1., 1.)), // y = 1
+        (c(0., 1., 0.), c(0., 0., 0.), c(0., 0., 1.), c(0., 1., 1.)), // x = 0
+    ] {
+        tris.push([a, b, cc]);
+        tris.push([a, cc, d]);
+    }
+    tris.push([[20.0, 0.0, 0.0], [30.0, 0.0, 0.0], [25.0, 0.0, 10.0]]);
+    let mut b = vec![0u8; 80];
+    b.extend_from_slice(&(tris.len() as u32).to_le_bytes());
+    for t in &tris {
+        b.extend_from_slice(&[0u8; 12]);
+        for v in t {
+            for x in v {
+                b.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+        b.extend_from_slice(&[0u8; 2]);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let stl = dir.path().join("cube_and_triangle.stl");
+    std::fs::write(&stl, &b).unwrap();
+    let st = gcz()
+        .args([
+            "plan",
+            "--cells",
+            "grid:2",
+            "--layer-height",
+            "1",
+            "--no-gcode",
+            "--json",
+        ])
+        .arg("--stl")
+        .arg(&stl)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(st.status.success(), "{err}");
+    assert!(
+        err.contains("warning: the mesh is not a closed surface: 10 layers"),
+        "{err}"
+    );
+    let report: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert_eq!(report[0]["totals"]["layers"], 10);
+    assert_eq!(report[0]["open_outline"]["layers"], 10);
+}

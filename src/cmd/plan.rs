@@ -324,6 +324,12 @@ pub fn run(a: Args) -> CliResult {
     };
     let (reports, plans) = run_case(&case, &solid, &cells, &chosen, &opts)
         .map_err(|e| CliError::other(e.to_string()))?;
+    if let Some(o) = reports.first().and_then(|r| r.open_outline) {
+        eprintln!(
+            "gcz plan: warning: the mesh is not a closed surface: {} layers had outline pieces that do not close, and those pieces were left out (the first at z={:.3})",
+            o.layers, o.first_z
+        );
+    }
     if let Some(dir) = &a.output {
         std::fs::create_dir_all(dir)
             .map_err(|e| CliError::other(format!("cannot create {}: {e}", dir.display())))?;

@@ -94,6 +94,28 @@ pub fn build_geometry_with(
     layer_height: f64,
     opts: &GeomOptions<'_>,
 ) -> Result<Vec<LayerGeom>, PlanError> {
+    build_geometry_noting(solid, spec, layer_height, opts).map(|(g, _)| g)
+}
+
+/// Layers whose section had pieces of outline that do not close (a mesh
+/// that is not a closed surface): those pieces are left out of the plan.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct OpenOutline {
+    /// How many layers had open pieces.
+    pub layers: usize,
+    /// The lowest of them (slicing height, mm).
+    pub first_z: f64,
+}
+
+/// [`build_geometry_with`], and which layers lost open outline pieces
+/// (None for a closed surface). A plan with no closed outline at all is
+/// an error.
+pub fn build_geometry_noting(
+    solid: &Solid,
+    spec: &CellSpec,
+    layer_height: f64,
+    opts: &GeomOptions<'_>,
+) -> Result<(Vec<LayerGeom>, Option<OpenOutline>), PlanError> {
     let base = opts.base;
     if !(layer_height.is_finite() && layer_height > 0.0) {
         return Err(PlanError::Invalid(format!(
@@ -184,24 +206,25 @@ pub fn build_geometry_with(
             numbers,
         });
     }
-    // a mesh whose outline never closes (not watertight: holes, or edges
-    // shared by more than two triangles) would otherwise give an empty
-    // plan without a word
+    // a mesh whose outline never closes (holes, or edges shared by more
+    // than two triangles) would otherwise give an empty plan without a word
+    let open = sections
+        .iter()
+        .find(|s| s.open_chains > 0)
+        .map(|first| OpenOutline {
+            layers: sections.iter().filter(|s| s.open_chains > 0).count(),
+            first_z: first.z,
+        });
     if out.is_empty() {
-        if let Some((sec, _)) = sections
-            .iter()
-            .zip(&heights)
-            .find(|(s, _)| s.open_chains > 0)
-        {
-            let layers = sections.iter().filter(|s| s.open_chains > 0).count();
+        if let Some(OpenOutline { layers, first_z }) = open {
             return Err(PlanError::Invalid(format!(
                 "no layer has a closed outline: the mesh is not a closed surface (it has holes, or edges of more than two triangles; open outline pieces on {layers} of {} layers, the first at z={:.3})",
                 sections.len(),
-                sec.z
+                first_z
             )));
         }
     }
-    Ok(out)
+    Ok((out, open))
 }
 
 /// Per-layer numbers of a planned layer.

@@ -4,7 +4,7 @@
 
 use crate::cells::CellSpec;
 use crate::plan::{
-    build_geometry_with, file_sizes, node_tables, plan_layers, to_path_file_with, FileSizes,
+    build_geometry_noting, file_sizes, node_tables, plan_layers, to_path_file_with, FileSizes,
     GeomOptions, Plan, Totals,
 };
 use crate::solid::Solid;
@@ -25,6 +25,9 @@ pub struct RunReport {
     pub gcode_bytes: Option<usize>,
     pub sizes: FileSizes,
     pub totals: Totals,
+    /// Layers that lost open pieces of outline (the mesh is not a closed
+    /// surface there).
+    pub open_outline: Option<crate::plan::OpenOutline>,
 }
 
 /// A G-code generator for a finished plan (returns the G-code bytes).
@@ -70,7 +73,7 @@ pub fn run_case(
         geom,
     } = *opts;
     let t0 = Instant::now();
-    let geoms = build_geometry_with(solid, cells, layer_height, &geom)?;
+    let (geoms, open_outline) = build_geometry_noting(solid, cells, layer_height, &geom)?;
     let geometry_s = t0.elapsed().as_secs_f64();
     let tables = node_tables(&geoms, 3)?;
     let mut reports = Vec::new();
@@ -91,6 +94,7 @@ pub fn run_case(
             gcode_bytes,
             sizes,
             totals: plan.totals,
+            open_outline,
         });
         if keep_plans {
             plans.push((plan, pf));

@@ -6,7 +6,7 @@
 //! a section vertex at (30, 8.66...), exactly the grid's middle node, and
 //! the crossing rule then put that node inside the solid for one of its
 //! walls and outside for another (an edge to no node: index out of bounds).
-use gcz_planner::plan::{build_geometry, plan_layers};
+use gcz_planner::plan::{build_geometry, build_geometry_noting, plan_layers, GeomOptions};
 use gcz_planner::{CellSpec, Mesh, Solid};
 use gcz_traverse::validate;
 
@@ -116,8 +116,29 @@ fn a_mesh_open_on_every_layer_is_refused_with_a_reason() {
         e.contains("not a closed surface") && e.contains("on 20 of 20 layers"),
         "{e}"
     );
-    // one triangle missing: the layers it crosses are left out, the rest
-    // is planned
+    // one triangle missing (face 2: side 0's band between z = 10 and 20):
+    // the outline of the ten layers it crosses is left out and reported,
+    // the rest is planned
     let stl = mesh(&[], 1.0, |i| i != 2);
-    assert!(plan_ok(&stl, &CellSpec::Grid { nx: 2, ny: 2 }, 1.0) > 0);
+    assert_eq!(plan_ok(&stl, &CellSpec::Grid { nx: 2, ny: 2 }, 1.0), 30);
+    let mut m = Mesh::from_stl_bytes(&stl).unwrap();
+    m.to_origin();
+    let (geoms, open) = build_geometry_noting(
+        &Solid::Mesh(m),
+        &CellSpec::Grid { nx: 2, ny: 2 },
+        1.0,
+        &GeomOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(geoms.len(), 30);
+    let open = open.expect("reported");
+    assert_eq!(open.layers, 10);
+    assert!((open.first_z - 10.5).abs() < 1e-9, "{}", open.first_z);
+    // a closed surface reports nothing
+    let mut m = Mesh::from_stl_bytes(&closed_mesh(&[], 1.0)).unwrap();
+    m.to_origin();
+    let cells = CellSpec::Grid { nx: 2, ny: 2 };
+    let (_, open) =
+        build_geometry_noting(&Solid::Mesh(m), &cells, 1.0, &GeomOptions::default()).unwrap();
+    assert_eq!(open, None);
 }
