@@ -10,59 +10,13 @@ use gcz_planner::plan::{build_geometry, build_geometry_noting, plan_layers, Geom
 use gcz_planner::{CellSpec, Mesh, Solid};
 use gcz_traverse::validate;
 
-/// The fuzz target's mesh: vertex 0 the bottom apex, then three rings of
-/// six, then the top apex; `moves` (three signed bytes a vertex, /8 mm)
-/// move the first vertices, which are then scaled by `scale`.
+#[path = "support/closed_mesh.rs"]
+mod support;
+use support::closed_mesh_stl as mesh;
+
+/// The whole mesh.
 fn closed_mesh(moves: &[u8], scale: f32) -> Vec<u8> {
     mesh(moves, scale, |_| true)
-}
-
-/// [`closed_mesh`] with only the faces that `keep` keeps (by index).
-fn mesh(moves: &[u8], scale: f32, keep: impl Fn(usize) -> bool) -> Vec<u8> {
-    const RINGS: usize = 3;
-    const SIDES: usize = 6;
-    let mut v = vec![[0.0f32, 0.0, 0.0]];
-    for r in 0..RINGS {
-        for s in 0..SIDES {
-            let a = s as f32 * std::f32::consts::TAU / SIDES as f32;
-            v.push([10.0 * a.cos(), 10.0 * a.sin(), 10.0 * (r + 1) as f32]);
-        }
-    }
-    v.push([0.0, 0.0, 10.0 * (RINGS + 1) as f32]);
-    for (p, m) in v.iter_mut().zip(moves.chunks(3)) {
-        for (c, &d) in p.iter_mut().zip(m) {
-            *c = (*c + f32::from(d as i8) / 8.0) * scale;
-        }
-    }
-    let top = v.len() - 1;
-    let at = |r: usize, s: usize| 1 + r * SIDES + s % SIDES;
-    let mut f = Vec::new();
-    for s in 0..SIDES {
-        f.push([0, at(0, s + 1), at(0, s)]);
-        f.push([top, at(RINGS - 1, s), at(RINGS - 1, s + 1)]);
-        for r in 0..RINGS - 1 {
-            f.push([at(r, s), at(r, s + 1), at(r + 1, s + 1)]);
-            f.push([at(r, s), at(r + 1, s + 1), at(r + 1, s)]);
-        }
-    }
-    let f: Vec<[usize; 3]> = f
-        .into_iter()
-        .enumerate()
-        .filter(|&(i, _)| keep(i))
-        .map(|(_, t)| t)
-        .collect();
-    let mut b = vec![0u8; 80];
-    b.extend_from_slice(&(f.len() as u32).to_le_bytes());
-    for t in &f {
-        b.extend_from_slice(&[0u8; 12]);
-        for &i in t {
-            for c in v[i] {
-                b.extend_from_slice(&c.to_le_bytes());
-            }
-        }
-        b.extend_from_slice(&[0u8; 2]);
-    }
-    b
 }
 
 fn plan_ok(stl: &[u8], cells: &CellSpec, layer_height: f64) -> usize {
