@@ -78,8 +78,11 @@ fn python_decoder_from_the_spec_agrees() {
         b"G1 X-0 Y+1 E01 X1. x2\r\nG91\nG1 X1 Y-.5\nM83\nG1 E-.8 ;c\n ;d\n\nX-9223372036854775808\n;",
     );
     check("mix", &mix, 1 << 10, dir.path());
-    let corpus = root.join("../shared/corpus/generated/curaengine/benchy_0.3_cubic20_relE.gcode");
-    if let Ok(d) = std::fs::read(corpus) {
+    if let Some(corpus) = gcz_testkit::corpus_file(
+        "python_decoder_from_the_spec_agrees",
+        "generated/curaengine/benchy_0.3_cubic20_relE.gcode",
+    ) {
+        let d = std::fs::read(corpus).unwrap();
         check(
             "cura prefix",
             &d[..d.len().min(400_000)],

@@ -241,11 +241,9 @@ fn help_has_examples() {
 /// all). Skips when the corpus is absent.
 #[test]
 fn corpus_converts_or_refuses_clearly() {
-    let corpus = root().join("../shared/corpus");
-    if !corpus.is_dir() {
-        eprintln!("skipping: {} not found", corpus.display());
+    let Some(corpus) = gcz_testkit::corpus("corpus_converts_or_refuses_clearly") else {
         return;
-    }
+    };
     let all = !cfg!(debug_assertions) || std::env::var_os("GCZ_CORPUS_ALL").is_some();
     let mut files = Vec::new();
     let mut stack = vec![corpus];

@@ -54,16 +54,10 @@ pub fn inputs(corpus_files: &[&str]) -> Vec<PathBuf> {
         .filter(|p| p.extension().is_some_and(|x| x == "gcode"))
         .collect();
     v.sort();
-    let corpus = root.join("../shared/corpus");
-    if corpus.is_dir() {
-        for f in corpus_files {
-            let p = corpus.join(f);
-            if p.is_file() {
-                v.push(p);
-            }
+    for f in corpus_files {
+        if let Some(p) = gcz_testkit::corpus_file("testdata and corpus inputs", f) {
+            v.push(p);
         }
-    } else {
-        eprintln!("corpus not found; testdata only");
     }
     v
 }

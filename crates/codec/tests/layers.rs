@@ -103,15 +103,14 @@ fn index_agrees_with_the_rule_on_testdata() {
     }
 }
 
-/// The corpus (skipped when ../shared is absent): the header's mode for
+/// The corpus (skipped when absent, unless GCZ_REQUIRE_CORPUS is set): the header's mode for
 /// each generator, and the index against the rule at two block sizes.
 #[test]
 fn index_agrees_with_the_rule_on_the_corpus() {
-    let root = workspace().join("../shared/corpus");
-    let Ok(manifest) = std::fs::read_to_string(root.join("MANIFEST.tsv")) else {
-        eprintln!("corpus not found, skipped");
+    let Some(root) = gcz_testkit::corpus("index_agrees_with_the_rule_on_the_corpus") else {
         return;
     };
+    let manifest = std::fs::read_to_string(root.join("MANIFEST.tsv")).unwrap();
     let mut seen = 0;
     for row in manifest.lines().skip(1) {
         let f: Vec<&str> = row.split('\t').collect();

@@ -190,11 +190,9 @@ fn testdata_gcode_keeps_its_geometry() {
 /// Skips when the corpus is absent.
 #[test]
 fn corpus_gcode_keeps_its_geometry() {
-    let corpus = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/corpus");
-    if !corpus.is_dir() {
-        eprintln!("skipping: {} not found", corpus.display());
+    let Some(corpus) = gcz_testkit::corpus("corpus_gcode_keeps_its_geometry") else {
         return;
-    }
+    };
     let all = !cfg!(debug_assertions) || std::env::var_os("GCZ_CORPUS_ALL").is_some();
     let limit = if all { u64::MAX } else { 3 << 20 };
     let mut stack = vec![corpus];

@@ -1,12 +1,10 @@
-//! Slicing the Stanford bunny from the shared corpus (skipped when absent).
+//! Slicing the Stanford bunny from the shared corpus (skipped when absent, unless GCZ_REQUIRE_CORPUS is set).
 
 use gcz_planner::Mesh;
-use std::path::PathBuf;
 
 fn bunny() -> Option<Mesh> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/corpus/stl/stanford_bunny_JerryAZR.stl");
-    let bytes = std::fs::read(&p).ok()?;
+    let p = gcz_testkit::corpus_file("bunny", "stl/stanford_bunny_JerryAZR.stl")?;
+    let bytes = std::fs::read(&p).unwrap();
     let mut m = Mesh::from_stl_bytes(&bytes).expect("the corpus bunny parses");
     m.to_origin();
     Some(m)
@@ -15,7 +13,6 @@ fn bunny() -> Option<Mesh> {
 #[test]
 fn bunny_slices_are_closed_and_islands_appear_at_the_ears() {
     let Some(m) = bunny() else {
-        eprintln!("corpus absent: skipped");
         return;
     };
     let h = m.bbox.max[2];
@@ -56,7 +53,6 @@ fn bunny_slices_are_closed_and_islands_appear_at_the_ears() {
 #[test]
 fn bunny_layer_graphs_cover_the_sections() {
     let Some(m) = bunny() else {
-        eprintln!("corpus absent: skipped");
         return;
     };
     let b = m.bbox;
@@ -102,7 +98,6 @@ fn bunny_layer_graphs_cover_the_sections() {
 #[test]
 fn proposed_walks_of_the_bunny_grids_are_valid() {
     let Some(m) = bunny() else {
-        eprintln!("corpus absent: skipped");
         return;
     };
     let solid = gcz_planner::Solid::Mesh(m);

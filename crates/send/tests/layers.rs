@@ -98,12 +98,12 @@ fn move_rule_without_markers() {
 
 #[test]
 fn corpus_cura_markers() {
-    let f = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/corpus/generated/curaengine/benchy_0.3_cubic20_relE.gcode");
-    if !f.exists() {
-        eprintln!("corpus absent, skipped");
+    let Some(f) = gcz_testkit::corpus_file(
+        "corpus_cura_markers",
+        "generated/curaengine/benchy_0.3_cubic20_relE.gcode",
+    ) else {
         return;
-    }
+    };
     let n = check_file(&f, &[";LAYER:"]);
     assert!(n > 100);
 }

@@ -390,28 +390,18 @@ fn testdata_every_layer_line_and_offset() {
     }
 }
 
-fn corpus_dir() -> Option<PathBuf> {
-    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/corpus");
-    d.is_dir().then_some(d)
-}
-
 #[test]
 fn corpus_every_layer() {
-    let Some(dir) = corpus_dir() else {
-        eprintln!("corpus not found; skipped");
-        return;
-    };
     for f in [
         "generated/prusaslicer/benchy_0.2_rectilinear.gcode",
         "generated/curaengine/benchy_0.3_cubic20_relE.gcode",
         "generated/slic3r/calibration_cube25_0.2_rectilinear.gcode",
         "public/demestav__3D-Printing/freecad_motor_mount_kisslicer.gcode",
     ] {
-        let p = dir.join(f);
-        let Ok(orig) = std::fs::read(&p) else {
-            eprintln!("{f} missing; skipped");
+        let Some(p) = gcz_testkit::corpus_file("corpus_every_layer", f) else {
             continue;
         };
+        let orig = std::fs::read(&p).unwrap();
         eprintln!("{f}");
         check(&orig, 64 << 10, ModelChoice::Verbatim, false);
     }
