@@ -1,19 +1,18 @@
-//! The decoder: reads a `.gcz` sequentially from any `io::Read` (blocks are
-//! self-delimiting, the index is only needed for seeking), checks every
-//! checksum, and yields one decoded block at a time, so memory stays bounded
-//! by one block. Also: random access to blocks through the index, salvage of
+//! The host decoder: the decode engine of `gcz-core`
+//! ([`gcz_core::engine::Blocks`]: blocks read front to back from any
+//! `io::Read`, every block and the whole file checked) with the block
+//! decoder of every model ([`HostDecoder`]); memory stays bounded by one
+//! block. Also: random access to blocks through the index, salvage of
 //! intact blocks from a damaged file, and the summary `gcz info` prints.
 
-use std::io::{Read, Write};
+use std::io::{self, Read, Write};
 
 use xxhash_rust::xxh3::{xxh3_64, Xxh3};
 
+use gcz_core::engine::{BlockDecoder, Blocks, ReadStop, SeqRead, StoredBlock};
 use gcz_core::{GczFile, RawBlock};
 
-use crate::container::{
-    parse_index, BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_MAGIC, FOOTER_LEN, HEADER_LEN,
-    INDEX_ENTRY_LEN, INDEX_MAGIC, SIZE_UNKNOWN,
-};
+use crate::container::{BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_MAGIC};
 use crate::streams::decode_stream_capped;
 use crate::{model, Error, Limits, Place, Result};
 
@@ -29,327 +28,214 @@ pub struct Block {
     pub data: Vec<u8>,
 }
 
-fn read_exact_or<R: Read>(r: &mut R, buf: &mut [u8], place: Place) -> Result<()> {
-    r.read_exact(buf).map_err(|e| {
-        if e.kind() == std::io::ErrorKind::UnexpectedEof {
-            Error::Truncated { place }
-        } else {
-            Error::Io(e)
-        }
-    })
+/// gcz-core's byte source over an `io::Read`: the end of the input is a
+/// truncated file, any other failure keeps its `io::Error` (which the
+/// engine's error cannot carry) for [`IoRead::error`].
+pub struct IoRead<R> {
+    r: R,
+    failed: Option<io::Error>,
 }
 
-/// Appends `n` bytes to `v`, growing it in steps so that a lying length
-/// field on a short file cannot make us allocate the claimed size up front.
-fn read_append<R: Read>(r: &mut R, v: &mut Vec<u8>, n: u64, place: Place) -> Result<()> {
-    let got = r.by_ref().take(n).read_to_end(v)?;
-    if (got as u64) < n {
-        return Err(Error::Truncated { place });
+impl<R: Read> IoRead<R> {
+    /// Wraps a reader.
+    pub fn new(r: R) -> Self {
+        IoRead { r, failed: None }
     }
-    Ok(())
+
+    /// The reader.
+    pub fn get_mut(&mut self) -> &mut R {
+        &mut self.r
+    }
+
+    /// Gives back the reader.
+    pub fn into_inner(self) -> R {
+        self.r
+    }
+
+    /// `e` with a failed read replaced by the `io::Error` behind it.
+    pub fn error(&mut self, e: Error) -> Error {
+        match e {
+            Error::Format(gcz_core::Error::Read { place }) => match self.failed.take() {
+                Some(io) => Error::Io(io),
+                None => Error::Format(gcz_core::Error::Read { place }),
+            },
+            e => e,
+        }
+    }
 }
 
-/// Reads block `n`, stored at `offset`, whose 4-byte magic `r` has just
-/// yielded: the whole stored block (magic to CRC) into `buf` (cleared
-/// first), read as its lengths become known (each checked against `limits`
-/// before it is read), then checked by gcz-core's block framing,
-/// [`RawBlock::parse`] (header, limits, CRC32, number). The same checks as
-/// for a block in memory; the payload is not copied again.
-pub fn read_raw_block<'b, R: Read>(
-    r: &mut R,
-    buf: &'b mut Vec<u8>,
-    n: u64,
-    offset: u64,
-    limits: &Limits,
-) -> Result<RawBlock<'b>> {
-    let place = Place::Block { n, offset };
-    buf.clear();
-    buf.extend_from_slice(&BLOCK_MAGIC);
-    read_append(r, buf, 4, place)?;
-    let hlen = RawBlock::header_len(buf, place, limits)?;
-    read_append(r, buf, hlen as u64, place)?;
-    // The header is parsed before the CRC check only to learn the payload
-    // size (bounded by the limits); `RawBlock::parse` checks it again with
-    // the CRC over header and payload.
-    let plen = BlockHeader::parse(&buf[8..], place, limits)?.payload_len();
-    read_append(r, buf, plen.saturating_add(4), place)?;
-    Ok(RawBlock::parse(buf, n, offset, limits)?)
+impl<R: Read> SeqRead for IoRead<R> {
+    fn read_exact(&mut self, buf: &mut [u8]) -> std::result::Result<(), ReadStop> {
+        self.r.read_exact(buf).map_err(|e| {
+            if e.kind() == io::ErrorKind::UnexpectedEof {
+                ReadStop::End
+            } else {
+                self.failed = Some(e);
+                ReadStop::Failed
+            }
+        })
+    }
+
+    fn read_some(&mut self, buf: &mut [u8]) -> std::result::Result<usize, ReadStop> {
+        loop {
+            match self.r.read(buf) {
+                Ok(n) => return Ok(n),
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(e) => {
+                    self.failed = Some(e);
+                    return Err(ReadStop::Failed);
+                }
+            }
+        }
+    }
 }
 
-/// Decodes a block's payload into its original bytes, checking the block's xxh3.
+/// The block decoder of every model (FORMAT.md section 7) and stream
+/// coding (section 4), for the engine.
+#[derive(Debug, Clone, Copy)]
+pub struct HostDecoder {
+    /// Bounds on what a block may make the decoder allocate.
+    pub limits: Limits,
+}
+
+impl BlockDecoder for HostDecoder {
+    type Error = Error;
+
+    fn decode(
+        &mut self,
+        h: &BlockHeader,
+        payload: &[u8],
+        place: Place,
+        out: &mut Vec<u8>,
+    ) -> Result<()> {
+        let mut streams = Vec::with_capacity(h.streams.len());
+        let mut at = 0usize;
+        for s in &h.streams {
+            let len = s.coded_len as usize;
+            let coded = at
+                .checked_add(len)
+                .and_then(|end| payload.get(at..end))
+                .ok_or_else(|| Error::corrupt(place, "stream table larger than payload"))?;
+            at += len;
+            streams.push((
+                s.id,
+                decode_stream_capped(
+                    s.coding,
+                    coded,
+                    s.raw_len,
+                    h.decoded_size.saturating_add(1),
+                    place,
+                    s.id,
+                    &self.limits,
+                )?,
+            ));
+        }
+        let size = h.decoded_size as usize;
+        let start = out.len();
+        out.reserve(size);
+        model::decode(h.model, &streams, size, place, &self.limits, out)?;
+        let got = &out[start..];
+        if got.len() != size {
+            return Err(Error::corrupt(
+                place,
+                format!("decoded {} bytes, header says {size}", got.len()),
+            ));
+        }
+        if xxh3_64(got) != h.xxh3 {
+            return Err(gcz_core::Error::Checksum {
+                place,
+                what: "decoded-content xxh3",
+            }
+            .into());
+        }
+        Ok(())
+    }
+}
+
+/// Decodes a block's payload into its original bytes, checking the block's
+/// size, xxh3 and line count.
 pub fn decode_payload(
     h: &BlockHeader,
     payload: &[u8],
     place: Place,
     limits: &Limits,
 ) -> Result<Vec<u8>> {
-    let mut streams = Vec::with_capacity(h.streams.len());
-    let mut at = 0usize;
-    for s in &h.streams {
-        let len = s.coded_len as usize;
-        let coded = payload
-            .get(at..at + len)
-            .ok_or_else(|| Error::corrupt(place, "stream table larger than payload"))?;
-        at += len;
-        streams.push((
-            s.id,
-            decode_stream_capped(
-                s.coding,
-                coded,
-                s.raw_len,
-                h.decoded_size.saturating_add(1),
-                place,
-                s.id,
-                limits,
-            )?,
-        ));
-    }
-    let size = h.decoded_size as usize;
-    let mut out = Vec::with_capacity(size);
-    model::decode(h.model, &streams, size, place, limits, &mut out)?;
-    if out.len() != size {
-        return Err(Error::corrupt(
-            place,
-            format!("decoded {} bytes, header says {size}", out.len()),
-        ));
-    }
-    if xxh3_64(&out) != h.xxh3 {
-        return Err(Error::Checksum {
-            place,
-            what: "decoded-content xxh3",
-        });
-    }
+    let mut out = Vec::new();
+    let mut d = HostDecoder { limits: *limits };
+    gcz_core::engine::decode_checked(&mut d, h, payload, place, &mut out)?;
     Ok(out)
 }
 
-/// Sequential reader of a `.gcz` stream.
+/// Sequential reader of a `.gcz` stream: the engine over an `io::Read`.
 pub struct Reader<R: Read> {
-    r: R,
-    limits: Limits,
+    blocks: Blocks<IoRead<R>, HostDecoder>,
     /// The file header.
     pub header: FileHeader,
-    pos: u64,
-    seen: Vec<IndexEntry>,
-    hasher: Xxh3,
-    decoded: u64,
-    lines: u64,
-    footer: Option<Footer>,
-    /// A buffer for the next stored block (the last one's, once decoded).
-    spare: Vec<u8>,
-    /// The caller hashes the decoded content itself (blocks decoded out of
-    /// this reader): the footer's content xxh3 is not checked here.
-    defer_content: bool,
-}
-
-/// A block read and checked (CRC, number, position) but not decoded: its
-/// stored bytes, magic to CRC.
-struct StoredBlock {
-    header: BlockHeader,
-    stored: Vec<u8>,
-    /// Where the coded streams lie in `stored`.
-    payload: std::ops::Range<usize>,
-    offset: u64,
-}
-
-impl StoredBlock {
-    /// The coded streams (what the header's stream table describes).
-    fn payload(&self) -> &[u8] {
-        self.stored.get(self.payload.clone()).unwrap_or_default()
-    }
-
-    fn place(&self) -> Place {
-        Place::Block {
-            n: self.header.n,
-            offset: self.offset,
-        }
-    }
-
-    fn decode(&self, limits: &Limits) -> Result<Vec<u8>> {
-        decode_payload(&self.header, self.payload(), self.place(), limits)
-    }
 }
 
 impl<R: Read> Reader<R> {
     /// Reads and checks the file header.
-    pub fn new(mut r: R, limits: Limits) -> Result<Self> {
-        let mut b = [0u8; HEADER_LEN];
-        let mut got = 0;
-        while got < HEADER_LEN {
-            match r.read(&mut b[got..]) {
-                Ok(0) => break,
-                Ok(n) => got += n,
-                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(e.into()),
-            }
-        }
-        let header = FileHeader::parse(&b[..got])?;
-        Ok(Reader {
-            r,
-            limits,
-            header,
-            pos: HEADER_LEN as u64,
-            seen: Vec::new(),
-            hasher: Xxh3::new(),
-            decoded: 0,
-            lines: 0,
-            footer: None,
-            spare: Vec::new(),
-            defer_content: false,
-        })
+    pub fn new(r: R, limits: Limits) -> Result<Self> {
+        let mut src = IoRead::new(r);
+        let header =
+            gcz_core::engine::read_file_header(&mut src).map_err(|e| src.error(e.into()))?;
+        let blocks = Blocks::with_header(src, HostDecoder { limits }, limits, header.clone());
+        Ok(Reader { blocks, header })
     }
 
     /// Number of blocks read so far.
     pub fn blocks_read(&self) -> u64 {
-        self.seen.len() as u64
+        self.blocks.sequencer().next_block()
     }
 
-    /// Bytes of the `.gcz` consumed so far.
+    /// Bytes of the `.gcz` consumed so far (up to the index; the whole
+    /// file once its end was checked).
     pub fn position(&self) -> u64 {
-        self.pos
+        match self.blocks.footer() {
+            Some(f) => {
+                f.index_offset
+                    + 12
+                    + u64::from(f.blocks) * crate::container::INDEX_ENTRY_LEN as u64
+                    + crate::container::FOOTER_LEN as u64
+            }
+            None => self.blocks.sequencer().offset(),
+        }
     }
 
     /// The footer, once the last block has been read.
     pub fn footer(&self) -> Option<&Footer> {
-        self.footer.as_ref()
+        self.blocks.footer()
     }
 
     /// Decodes the next block; `Ok(None)` after the last one, once the index,
     /// footer and whole-content checksum have been checked.
     pub fn next_block(&mut self) -> Result<Option<Block>> {
-        let Some(raw) = self.next_raw()? else {
+        let Some(b) = self.next_stored()? else {
             return Ok(None);
         };
-        let data = raw.decode(&self.limits)?;
-        self.hasher.update(&data);
-        let stored_size = raw.stored.len() as u64;
-        // The next block is read into the same buffer.
-        self.spare = raw.stored;
-        Ok(Some(Block {
-            header: raw.header,
-            offset: raw.offset,
-            stored_size,
+        let mut data = Vec::new();
+        let mut d = HostDecoder {
+            limits: *self.blocks.limits(),
+        };
+        b.decode(&mut d, &mut data)?;
+        self.blocks.sequencer_mut().content(&data);
+        let block = Block {
+            header: b.header.clone(),
+            offset: b.offset,
+            stored_size: b.stored.len() as u64,
             data,
-        }))
+        };
+        self.blocks.recycle(b);
+        Ok(Some(block))
     }
 
     /// Reads the next block without decoding it; `Ok(None)` after the last
     /// one, once the index and footer have been checked.
-    fn next_raw(&mut self) -> Result<Option<StoredBlock>> {
-        if self.footer.is_some() {
-            return Ok(None);
+    fn next_stored(&mut self) -> Result<Option<StoredBlock>> {
+        match self.blocks.next_stored() {
+            Ok(b) => Ok(b),
+            Err(e) => Err(self.blocks.source_mut().error(e)),
         }
-        let n = self.seen.len() as u64;
-        let place = Place::Block {
-            n,
-            offset: self.pos,
-        };
-        let mut tag = [0u8; 4];
-        read_exact_or(&mut self.r, &mut tag, place)?;
-        if tag == INDEX_MAGIC {
-            self.finish_index()?;
-            return Ok(None);
-        }
-        if tag != BLOCK_MAGIC {
-            return Err(Error::corrupt(place, "block magic missing"));
-        }
-        let mut stored = std::mem::take(&mut self.spare);
-        let raw = read_raw_block(&mut self.r, &mut stored, n, self.pos, &self.limits)?;
-        let (h, payload_len) = (raw.header, raw.payload.len());
-        // `stored` holds exactly the block, which ends with the payload and
-        // the CRC.
-        let end = stored.len() - 4;
-        let payload = end - payload_len..end;
-        if h.decoded_offset != self.decoded || h.first_line != self.lines {
-            return Err(Error::corrupt(
-                place,
-                "block position does not follow the previous block",
-            ));
-        }
-        self.decoded += h.decoded_size;
-        self.lines += h.lines;
-        self.seen.push(h.index_entry(self.pos));
-        let b = StoredBlock {
-            header: h,
-            stored,
-            payload,
-            offset: self.pos,
-        };
-        self.pos += b.stored.len() as u64;
-        Ok(Some(b))
-    }
-
-    fn finish_index(&mut self) -> Result<()> {
-        let offset = self.pos;
-        let place = Place::Index { offset };
-        let mut c = [0u8; 4];
-        read_exact_or(&mut self.r, &mut c, place)?;
-        let count = u64::from(u32::from_le_bytes(c));
-        if count != self.seen.len() as u64 {
-            return Err(Error::corrupt(
-                place,
-                format!("index lists {count} blocks, file has {}", self.seen.len()),
-            ));
-        }
-        let mut b = Vec::with_capacity(12 + self.seen.len() * INDEX_ENTRY_LEN);
-        b.extend_from_slice(&INDEX_MAGIC);
-        b.extend_from_slice(&c);
-        read_append(
-            &mut self.r,
-            &mut b,
-            count * INDEX_ENTRY_LEN as u64 + 4,
-            place,
-        )?;
-        let entries = parse_index(&b, offset, &self.limits)?;
-        for (i, (a, s)) in entries.iter().zip(&self.seen).enumerate() {
-            if !a.same(s) {
-                return Err(Error::corrupt(
-                    place,
-                    format!("entry {i} does not match block {i}"),
-                ));
-            }
-        }
-        self.pos += b.len() as u64;
-        let mut fb = [0u8; FOOTER_LEN];
-        read_exact_or(&mut self.r, &mut fb, Place::Footer)?;
-        let f = Footer::parse(&fb)?;
-        if f.index_offset != offset || u64::from(f.blocks) != count {
-            return Err(Error::corrupt(
-                Place::Footer,
-                "footer does not point at the index",
-            ));
-        }
-        if f.original_size != self.decoded
-            || (self.header.original_size != SIZE_UNKNOWN
-                && self.header.original_size != self.decoded)
-        {
-            return Err(Error::corrupt(
-                Place::Footer,
-                format!(
-                    "original size {} differs from the {} bytes decoded",
-                    f.original_size, self.decoded
-                ),
-            ));
-        }
-        if !self.defer_content && f.content_xxh3 != self.hasher.digest() {
-            return Err(Error::ContentChecksum);
-        }
-        self.pos += FOOTER_LEN as u64;
-        let mut extra = [0u8; 1];
-        loop {
-            match self.r.read(&mut extra) {
-                Ok(0) => break,
-                Ok(_) => {
-                    return Err(Error::corrupt(
-                        Place::Footer,
-                        "bytes follow the end of the .gcz file",
-                    ))
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(e.into()),
-            }
-        }
-        self.footer = Some(f);
-        Ok(())
     }
 }
 
@@ -401,7 +287,8 @@ pub fn decode_to_threads<R: Read, W: Write>(
         return decode_to(r, w, limits, progress);
     }
     let mut rd = Reader::new(r, *limits)?;
-    rd.defer_content = true;
+    // The blocks are decoded out of the engine: the content is hashed here.
+    rd.blocks.sequencer_mut().defer_content();
     let mut hasher = Xxh3::new();
     let mut st = DecodeStats::default();
     loop {
@@ -417,7 +304,7 @@ pub fn decode_to_threads<R: Read, W: Write>(
         while batch.len() < threads
             || (bytes < (threads as u64).saturating_mul(BATCH_BYTES) && batch.len() < MAX_BATCH)
         {
-            match rd.next_raw() {
+            match rd.next_stored() {
                 Ok(Some(b)) => {
                     // Stored bytes count too: a file may claim small
                     // decoded sizes for large payloads.
@@ -439,7 +326,11 @@ pub fn decode_to_threads<R: Read, W: Write>(
             }
         }
         // Each thread takes the next block not yet taken.
-        let decoded = crate::par::map_in_order(&batch, threads, |b| b.decode(limits));
+        let decoded = crate::par::map_in_order(&batch, threads, |b| {
+            let mut out = Vec::new();
+            b.decode(&mut HostDecoder { limits: *limits }, &mut out)
+                .map(|()| out)
+        });
         for data in decoded {
             let data = data?;
             hasher.update(&data);
@@ -454,7 +345,7 @@ pub fn decode_to_threads<R: Read, W: Write>(
     }
     match rd.footer() {
         Some(f) if f.content_xxh3 == hasher.digest() => {}
-        _ => return Err(Error::ContentChecksum),
+        _ => return Err(gcz_core::Error::ContentChecksum.into()),
     }
     w.flush()?;
     Ok(st)
@@ -504,8 +395,9 @@ pub fn read_block_header(
 /// gcz-core's block framing ([`RawBlock::parse`]) but not decoded.
 fn block_at<'a>(gcz: &'a [u8], n: u64, offset: u64, limits: &Limits) -> Result<RawBlock<'a>> {
     let place = Place::Block { n, offset };
-    let start = usize::try_from(offset).map_err(|_| Error::Truncated { place })?;
-    let s = gcz.get(start..).ok_or(Error::Truncated { place })?;
+    let cut = gcz_core::Error::Truncated { place };
+    let start = usize::try_from(offset).map_err(|_| cut.clone())?;
+    let s = gcz.get(start..).ok_or(cut)?;
     Ok(RawBlock::parse(s, n, offset, limits)?)
 }
 

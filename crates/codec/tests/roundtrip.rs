@@ -114,11 +114,8 @@ fn files_under(dir: &std::path::Path, out: &mut Vec<PathBuf>) {
 fn testdata_and_corpus_roundtrip() {
     let mut files = Vec::new();
     files_under(&workspace().join("testdata"), &mut files);
-    let corpus = workspace().join("../shared/corpus");
-    if corpus.is_dir() {
+    if let Some(corpus) = gcz_testkit::corpus("testdata_and_corpus_roundtrip") {
         files_under(&corpus, &mut files);
-    } else {
-        eprintln!("skipping corpus: {} not found", corpus.display());
     }
     let o = EncodeOptions {
         zstd_level: 1,
@@ -201,12 +198,18 @@ fn salvage_keeps_intact_blocks() {
 
 #[test]
 fn foreign_files_are_named() {
-    assert!(matches!(decode(b"G1 X1\n"), Err(gcz_codec::Error::NotGcz)));
+    assert!(matches!(
+        decode(b"G1 X1\n"),
+        Err(gcz_codec::Error::Format(gcz_core::Error::NotGcz))
+    ));
     let mut gcz = encode(b"G1 X1\n", &EncodeOptions::default()).unwrap();
     gcz[8] = 7;
     let e = decode(&gcz).unwrap_err();
     assert!(
-        matches!(e, gcz_codec::Error::UnsupportedVersion { found: 7, .. }),
+        matches!(
+            e,
+            gcz_codec::Error::Format(gcz_core::Error::UnsupportedVersion { found: 7, .. })
+        ),
         "{e}"
     );
 }
@@ -221,7 +224,10 @@ fn limits_refuse_big_blocks() {
     };
     let mut out = Vec::new();
     let e = gcz_codec::decode_to(&gcz[..], &mut out, &tight, |_| {}).unwrap_err();
-    assert!(matches!(e, gcz_codec::Error::Limit { .. }), "{e}");
+    assert!(
+        matches!(e, gcz_codec::Error::Format(gcz_core::Error::Limit { .. })),
+        "{e}"
+    );
 }
 
 #[test]

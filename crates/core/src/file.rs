@@ -1,14 +1,14 @@
 //! A `.gcz` held in memory (a slice: RAM, memory-mapped flash, or a whole
 //! file read by a host): header, footer and index checked at open without
 //! allocating, index entries read on demand (binary search for seeking),
-//! blocks checked (CRC32, number) and decoded by the core ([`FileReader`]).
-
-use xxhash_rust::xxh3::Xxh3;
+//! blocks checked (CRC32, number) and decoded by the core ([`FileReader`],
+//! with the engine's whole-file checks, [`crate::engine::Sequencer`]).
 
 use crate::compact::{BlockReader, Model};
 use crate::container::{
     BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_MAGIC, FOOTER_LEN, INDEX_ENTRY_LEN,
 };
+use crate::engine::Sequencer;
 use crate::source::{find_layer, find_line, find_offset, GczSource};
 use crate::{Error, Limits, Place, Result};
 
@@ -204,27 +204,38 @@ impl<'a> RawBlock<'a> {
 
 /// Streams the decoded G-code of a [`GczFile`] from a block on, through a
 /// [`Model`] the caller owns (so the caller decides where its 15 KiB live).
-/// Read from block 0 to the end, it also checks the footer's whole-content
-/// xxh3.
+/// The blocks are checked as they follow each other by the engine's
+/// [`Sequencer`]; read from block 0 to the end, it also checks the index
+/// against the blocks, the footer and the whole-content xxh3.
 pub struct FileReader<'a, 'm> {
     file: GczFile<'a>,
     next: usize,
     idle: Option<&'m mut Model>,
     cur: Option<BlockReader<'a, 'm>>,
-    whole: Option<Xxh3>,
-    decoded: u64,
+    seq: Option<Sequencer>,
+    done: bool,
 }
 
 impl<'a, 'm> FileReader<'a, 'm> {
     /// Starts at the first byte of block `block`.
     pub fn new(file: GczFile<'a>, model: &'m mut Model, block: usize) -> Self {
+        let seq = if block == 0 {
+            Some(Sequencer::new(&file.header))
+        } else {
+            file.entry(block)
+                .map(|e| Sequencer::resume(&file.header, block as u64, &e))
+        };
+        let mut seq = seq;
+        if let Some(s) = seq.as_mut() {
+            s.expect_index(file.footer.index_offset, file.block_count() as u64);
+        }
         FileReader {
             file,
             next: block,
             idle: Some(model),
             cur: None,
-            whole: (block == 0).then(Xxh3::new),
-            decoded: 0,
+            seq,
+            done: false,
         }
     }
 
@@ -247,25 +258,22 @@ impl<'a, 'm> FileReader<'a, 'm> {
             if let Some(r) = self.cur.as_mut() {
                 let n = r.read(out)?;
                 if n > 0 {
-                    if let Some(h) = self.whole.as_mut() {
-                        h.update(&out[..n]);
+                    if let Some(s) = self.seq.as_mut() {
+                        s.content(&out[..n]);
                     }
-                    self.decoded += n as u64;
                     return Ok(n);
                 }
                 let r = self.cur.take().map(BlockReader::into_model);
                 self.idle = r;
             }
             if self.next >= self.file.block_count() {
-                if let Some(h) = self.whole.take() {
-                    if self.decoded != self.file.footer.original_size {
-                        return Err(Error::corrupt(
-                            Place::Footer,
-                            "original size differs from the bytes decoded",
-                        ));
-                    }
-                    if h.digest() != self.file.footer.content_xxh3 {
-                        return Err(Error::ContentChecksum);
+                if !self.done {
+                    self.done = true;
+                    if let Some(s) = self.seq.as_mut() {
+                        // The index after its magic, then the footer.
+                        let at = self.file.footer.index_offset as usize + 4;
+                        let mut rest = self.file.data.get(at..).unwrap_or_default();
+                        s.finish(&mut rest)?;
                     }
                 }
                 return Ok(0);
@@ -274,6 +282,10 @@ impl<'a, 'm> FileReader<'a, 'm> {
             let Some(model) = self.idle.take() else {
                 return Ok(0);
             };
+            match self.seq.as_mut() {
+                Some(s) => s.block(&b.header, b.stored_size)?,
+                None => return Err(Error::corrupt(Place::Footer, "no such block")),
+            }
             self.next += 1;
             self.cur = Some(BlockReader::open(model, &b.header, b.payload, b.place)?);
         }

@@ -70,6 +70,7 @@ extern crate alloc;
 
 pub mod compact;
 pub mod container;
+pub mod engine;
 mod error;
 pub mod file;
 mod limits;
@@ -80,4 +81,4 @@ pub use error::{Error, Place, Result};
 pub use file::{FileReader, GczFile, RawBlock};
 pub use limits::Limits;
 pub use seek::{LayerReader, LineBuf, SourceSeek, SEEK_LINE};
-pub use source::{GczSource, ReadAt};
+pub use source::{find_layer, find_line, find_offset, GczSource, ReadAt};

@@ -41,11 +41,11 @@ impl ReadAt for &[u8] {
 
 /// The last index `i < count` with `key(i) <= target` (binary search over a
 /// non-decreasing key).
-pub(crate) fn last_at_or_before(
+pub fn last_at_or_before<E>(
     count: usize,
     target: u64,
-    mut key: impl FnMut(usize) -> Result<u64>,
-) -> Result<Option<usize>> {
+    mut key: impl FnMut(usize) -> Result<u64, E>,
+) -> Result<Option<usize>, E> {
     let (mut lo, mut hi) = (0usize, count);
     while lo < hi {
         let mid = lo + (hi - lo) / 2;
@@ -58,25 +58,29 @@ pub(crate) fn last_at_or_before(
     Ok(lo.checked_sub(1))
 }
 
-/// FORMAT.md section 6 and 5: the block where byte `offset`, line `line` or
-/// layer `layer` begins, from index entries read by `entry`.
-pub(crate) fn find_offset(
+/// FORMAT.md sections 5 and 6, the index look-ups every reader uses: the
+/// block holding byte `offset` of the decoded file (`None` at or past its
+/// end), from the `count` index entries read by `entry` (binary search: a
+/// few entries read).
+pub fn find_offset<E>(
     count: usize,
     original_size: u64,
     offset: u64,
-    mut entry: impl FnMut(usize) -> Result<IndexEntry>,
-) -> Result<Option<usize>> {
+    mut entry: impl FnMut(usize) -> Result<IndexEntry, E>,
+) -> Result<Option<usize>, E> {
     if offset >= original_size {
         return Ok(None);
     }
     last_at_or_before(count, offset, |i| entry(i).map(|e| e.decoded_offset))
 }
 
-pub(crate) fn find_line(
+/// The block holding the start of line `line` (0-based: the line after the
+/// `line`-th `\n`); see [`find_offset`].
+pub fn find_line<E>(
     count: usize,
     line: u64,
-    mut entry: impl FnMut(usize) -> Result<IndexEntry>,
-) -> Result<Option<usize>> {
+    mut entry: impl FnMut(usize) -> Result<IndexEntry, E>,
+) -> Result<Option<usize>, E> {
     let Some(mut j) = last_at_or_before(count, line, |i| entry(i).map(|e| e.first_line))? else {
         return Ok(None);
     };
@@ -93,11 +97,15 @@ pub(crate) fn find_line(
     Ok(Some(j))
 }
 
-pub(crate) fn find_layer(
+/// The block in which layer `layer` begins (FORMAT.md section 6): the block
+/// with `first_layer == layer` and `LAYER_START` (then the layer starts with
+/// it), else the last block with a lower `first_layer` (then the layer
+/// starts inside it, where the layer rule finds it); see [`find_offset`].
+pub fn find_layer<E>(
     count: usize,
     layer: u64,
-    mut entry: impl FnMut(usize) -> Result<IndexEntry>,
-) -> Result<Option<usize>> {
+    mut entry: impl FnMut(usize) -> Result<IndexEntry, E>,
+) -> Result<Option<usize>, E> {
     if layer == 0 {
         return Ok((count > 0).then_some(0));
     }

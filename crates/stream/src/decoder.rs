@@ -7,13 +7,13 @@
 use std::io::{self, BufRead, Read, Seek, SeekFrom};
 
 use gcz_codec::container::{
-    BlockHeader, FileHeader, Footer, IndexEntry, BLOCK_LAYER1, BLOCK_LAYER_START, BLOCK_MAGIC,
-    BLOCK_MID_LINE, FOOTER_LEN, HEADER_LEN, INDEX_ENTRY_LEN, INDEX_MAGIC, SIZE_UNKNOWN,
+    BlockHeader, FileHeader, IndexEntry, BLOCK_LAYER1, BLOCK_LAYER_START, BLOCK_MAGIC,
+    BLOCK_MID_LINE, INDEX_ENTRY_LEN, INDEX_MAGIC, SIZE_UNKNOWN,
 };
-use gcz_codec::decoder::{decode_payload, read_raw_block};
+use gcz_codec::decoder::{HostDecoder, IoRead};
 use gcz_codec::{Limits, Place};
+use gcz_core::engine::{self, Blocks, SeqRead};
 use gcz_core::{GczSource, ReadAt};
-use xxhash_rust::xxh3::Xxh3;
 
 use crate::layers::{self, block_layers, exact_block_layers, expected_starts, BlockLayers};
 use crate::{Error, Result};
@@ -91,12 +91,6 @@ impl Cur {
     }
 }
 
-/// Whole-file checks while reading from the start without a seek.
-struct SeqCheck {
-    content: Xxh3,
-    entries: Xxh3,
-}
-
 #[derive(Debug, Clone, Copy)]
 struct IndexInfo {
     index_offset: u64,
@@ -127,23 +121,20 @@ type SeekFn<R> = fn(&mut R, u64) -> io::Result<()>;
 /// and by [`Limits`], whatever the file's size. Reading via a `BufReader` is
 /// recommended for files (the decoder reads the block header in small pieces).
 pub struct Decoder<R> {
-    r: R,
-    limits: Limits,
-    header: FileHeader,
+    /// The decode engine: blocks read front to back from `R` and checked,
+    /// the whole file checked when read from the start.
+    blocks: Blocks<IoRead<R>, HostDecoder>,
     max_line: usize,
     seek: Option<SeekFn<R>>,
     index: Option<IndexInfo>,
-    /// File offset of the next unread byte (where `r` stands unless `r_moved`).
-    file_pos: u64,
+    /// The reader does not stand where the engine's next block is (an index
+    /// entry or another block was read since).
     r_moved: bool,
-    next_n: u64,
-    expect_decoded: u64,
-    expect_line: u64,
     cur: Option<Cur>,
-    seq: Option<SeqCheck>,
     eof: bool,
     stopped: Option<u64>,
-    payload: Vec<u8>,
+    /// The stored block of a look-up outside the sequence ([`Decoder::peek_block`]).
+    scratch: Vec<u8>,
     line_buf: Vec<u8>,
     /// The layer rule the header names (FORMAT.md section 2).
     layer_mode: LayerMode,
@@ -154,14 +145,10 @@ pub struct Decoder<R> {
     probe: Option<(Probe, u64)>,
 }
 
-fn read_exact_or<R: Read>(r: &mut R, buf: &mut [u8], place: Place) -> Result<()> {
-    r.read_exact(buf).map_err(|e| read_error(e, place))
-}
-
 /// A read error: the end of the file at `place` is a truncated file.
 fn read_error(e: io::Error, place: Place) -> Error {
     if e.kind() == io::ErrorKind::UnexpectedEof {
-        gcz_codec::Error::Truncated { place }.into()
+        gcz_codec::Error::from(gcz_core::Error::Truncated { place }).into()
     } else {
         e.into()
     }
@@ -212,12 +199,6 @@ fn corrupt(place: Place, what: impl Into<String>) -> Error {
     .into()
 }
 
-fn entry_bytes(e: &IndexEntry) -> Vec<u8> {
-    let mut v = Vec::with_capacity(INDEX_ENTRY_LEN);
-    e.write(&mut v);
-    v
-}
-
 enum LineEnd {
     None,
     Block(usize, usize),
@@ -231,33 +212,21 @@ impl<R: Read> Decoder<R> {
     }
 
     /// Like [`Decoder::open`] with explicit decoder limits.
-    pub fn with_limits(mut r: R, limits: Limits) -> Result<Self> {
-        // Up to the header's 32 bytes (fewer in a short file: `parse` tells
-        // a truncated header from one that is not a .gcz).
-        let mut b = Vec::with_capacity(HEADER_LEN);
-        r.by_ref().take(HEADER_LEN as u64).read_to_end(&mut b)?;
-        let header = FileHeader::parse(&b)?;
+    pub fn with_limits(r: R, limits: Limits) -> Result<Self> {
+        let mut src = IoRead::new(r);
+        let header =
+            engine::read_file_header(&mut src).map_err(|e| Error::from(src.error(e.into())))?;
         let layer_mode = mode_from_header_flags(header.flags);
         Ok(Decoder {
-            r,
-            limits,
-            header,
+            blocks: Blocks::with_header(src, HostDecoder { limits }, limits, header),
             max_line: DEFAULT_MAX_LINE,
             seek: None,
             index: None,
-            file_pos: HEADER_LEN as u64,
             r_moved: false,
-            next_n: 0,
-            expect_decoded: 0,
-            expect_line: 0,
             cur: None,
-            seq: Some(SeqCheck {
-                content: Xxh3::new(),
-                entries: Xxh3::new(),
-            }),
             eof: false,
             stopped: None,
-            payload: Vec::new(),
+            scratch: Vec::new(),
             line_buf: Vec::new(),
             layer_mode,
             z_rule: None,
@@ -272,7 +241,7 @@ impl<R: Read> Decoder<R> {
 
     /// The file header.
     pub fn header(&self) -> &FileHeader {
-        &self.header
+        self.blocks.header()
     }
 
     /// True if opened with [`Decoder::open_seekable`].
@@ -290,14 +259,16 @@ impl<R: Read> Decoder<R> {
     pub fn original_size(&self) -> Option<u64> {
         match self.index {
             Some(i) => Some(i.original_size),
-            None if self.header.original_size != SIZE_UNKNOWN => Some(self.header.original_size),
+            None if self.header().original_size != SIZE_UNKNOWN => {
+                Some(self.header().original_size)
+            }
             None => None,
         }
     }
 
     /// Gives back the reader.
     pub fn into_inner(self) -> R {
-        self.r
+        self.blocks.into_source().into_inner()
     }
 
     /// Moves the reader to file offset `to` (seekable decoders only); the
@@ -305,82 +276,48 @@ impl<R: Read> Decoder<R> {
     fn reseek(&mut self, to: u64) -> Result<()> {
         match self.seek {
             Some(f) => {
-                f(&mut self.r, to)?;
+                f(self.blocks.source_mut().get_mut(), to)?;
                 Ok(())
             }
             None => Err(io::Error::other("internal: seek on a sequential decoder").into()),
         }
     }
 
-    /// Reads the next block into `cur`. `Ok(false)` at the index (end of the
-    /// blocks), after the end-of-file checks; `cur` then keeps the last block.
-    /// Reads block `n` (stored at `offset`, where the reader stands) and
-    /// decodes it; `None` if the index starts there instead. With
-    /// `free_cur`, the current block's bytes are freed once a block follows.
-    fn fetch(
-        &mut self,
-        n: u64,
-        offset: u64,
-        free_cur: bool,
-    ) -> Result<Option<(BlockHeader, Vec<u8>, u64)>> {
-        let place = Place::Block { n, offset };
-        let mut head = [0u8; 4];
-        read_exact_or(&mut self.r, &mut head, place)?;
-        if head == INDEX_MAGIC {
-            return Ok(None);
+    /// `e` with a failed read replaced by the reader's `io::Error`.
+    fn io_error(&mut self, e: gcz_codec::Error) -> Error {
+        self.blocks.source_mut().error(e).into()
+    }
+
+    /// Reads the next block of the sequence into `cur`. `Ok(false)` at the
+    /// index (end of the blocks), after the engine's end checks; `cur` then
+    /// keeps the last block.
+    fn read_block(&mut self) -> Result<bool> {
+        if self.r_moved {
+            self.reseek(self.blocks.sequencer().offset())?;
+            self.r_moved = false;
         }
-        if head != BLOCK_MAGIC {
-            return Err(corrupt(place, "block magic missing"));
-        }
+        let b = match self.blocks.next_stored() {
+            Ok(Some(b)) => b,
+            Ok(None) => {
+                self.eof = true;
+                return Ok(false);
+            }
+            Err(e) => return Err(self.io_error(e)),
+        };
         // The previous block is used up: free its bytes before decoding this
         // one, so that only one decoded block is held. (Its header and marker
         // state stay for the chain; `position()` after a failure here fails
         // too, so it never needs the old bytes.)
-        if free_cur {
-            if let Some(c) = &mut self.cur {
-                c.data = Vec::new();
-                c.layers = None;
-            }
+        if let Some(c) = &mut self.cur {
+            c.data = Vec::new();
+            c.layers = None;
         }
-        // The stored block (magic to CRC) is read into `payload` as its
-        // lengths become known, then checked by gcz-core's block framing.
-        let b = read_raw_block(&mut self.r, &mut self.payload, n, offset, &self.limits)?;
-        let data = decode_payload(&b.header, b.payload, place, &self.limits)?;
-        // The header's line count feeds line seeking and positions; the
-        // xxh3 covers the bytes, not this field, so check it here.
-        if memchr::memchr_iter(b'\n', &data).count() as u64 != b.header.lines {
-            return Err(corrupt(place, "line count differs from the block's bytes"));
-        }
-        let (h, stored) = (b.header, b.stored_size);
-        if self.payload.capacity() > (1 << 20) && self.payload.capacity() > 2 * self.payload.len() {
-            self.payload = Vec::new();
-        }
-        Ok(Some((h, data, stored)))
-    }
-
-    fn read_block(&mut self) -> Result<bool> {
-        if self.r_moved {
-            self.reseek(self.file_pos)?;
-            self.r_moved = false;
-        }
-        let n = self.next_n;
-        let offset = self.file_pos;
-        let place = Place::Block { n, offset };
-        let Some((h, data, stored)) = self.fetch(n, offset, true)? else {
-            self.finish(offset)?;
-            self.eof = true;
-            return Ok(false);
-        };
-        if h.decoded_offset != self.expect_decoded || h.first_line != self.expect_line {
-            return Err(corrupt(
-                place,
-                "block position does not follow the previous block",
-            ));
-        }
-        if let Some(s) = &mut self.seq {
-            s.content.update(&data);
-            s.entries.update(&entry_bytes(&h.index_entry(offset)));
-        }
+        let mut data = Vec::new();
+        b.decode(self.blocks.decoder_mut(), &mut data)?;
+        self.blocks.sequencer_mut().content(&data);
+        let (h, offset) = (b.header.clone(), b.offset);
+        self.blocks.recycle(b);
+        let n = h.n;
         if self.z_rule.is_none() {
             if let Some((p, next)) = &mut self.probe {
                 if *next == n {
@@ -389,10 +326,6 @@ impl<R: Read> Decoder<R> {
                 }
             }
         }
-        self.file_pos += stored;
-        self.next_n += 1;
-        self.expect_decoded += h.decoded_size;
-        self.expect_line += h.lines;
         // The legacy layer rule's state, while the chain from block 0 is
         // unbroken (files that name their rule need none).
         let markers_before = if self.layer_mode != LayerMode::Legacy {
@@ -424,85 +357,6 @@ impl<R: Read> Decoder<R> {
         Ok(true)
     }
 
-    /// At the index magic (at `offset`): checks index, footer and content
-    /// checksum if the whole file was read from the start.
-    fn finish(&mut self, offset: u64) -> Result<()> {
-        let place = Place::Index { offset };
-        if let Some(ix) = self.index {
-            if offset != ix.index_offset || self.next_n != ix.count {
-                return Err(corrupt(place, "the blocks end before the index says"));
-            }
-        }
-        let Some(seq) = self.seq.take() else {
-            return Ok(());
-        };
-        let mut crc = crc32fast::Hasher::new();
-        crc.update(&INDEX_MAGIC);
-        let mut c = [0u8; 4];
-        read_exact_or(&mut self.r, &mut c, place)?;
-        crc.update(&c);
-        let count = u64::from(u32::from_le_bytes(c));
-        if count != self.next_n {
-            return Err(corrupt(
-                place,
-                format!("index lists {count} blocks, file has {}", self.next_n),
-            ));
-        }
-        let mut eh = Xxh3::new();
-        let mut e = [0u8; INDEX_ENTRY_LEN];
-        for _ in 0..count {
-            read_exact_or(&mut self.r, &mut e, place)?;
-            crc.update(&e);
-            eh.update(&e);
-        }
-        read_exact_or(&mut self.r, &mut c, place)?;
-        if crc.finalize() != u32::from_le_bytes(c) {
-            return Err(gcz_codec::Error::Checksum {
-                place,
-                what: "index CRC32",
-            }
-            .into());
-        }
-        if eh.digest() != seq.entries.digest() {
-            return Err(corrupt(place, "index entries do not match the blocks"));
-        }
-        let mut fb = [0u8; FOOTER_LEN];
-        read_exact_or(&mut self.r, &mut fb, Place::Footer)?;
-        let f = Footer::parse(&fb)?;
-        if f.index_offset != offset || u64::from(f.blocks) != count {
-            return Err(corrupt(Place::Footer, "footer does not point at the index"));
-        }
-        if f.original_size != self.expect_decoded
-            || (self.header.original_size != SIZE_UNKNOWN
-                && self.header.original_size != self.expect_decoded)
-        {
-            return Err(corrupt(
-                Place::Footer,
-                format!(
-                    "original size {} differs from the {} bytes decoded",
-                    f.original_size, self.expect_decoded
-                ),
-            ));
-        }
-        if f.content_xxh3 != seq.content.digest() {
-            return Err(gcz_codec::Error::ContentChecksum.into());
-        }
-        let mut extra = [0u8; 1];
-        loop {
-            match self.r.read(&mut extra) {
-                Ok(0) => return Ok(()),
-                Ok(_) => {
-                    return Err(corrupt(
-                        Place::Footer,
-                        "bytes follow the end of the .gcz file",
-                    ))
-                }
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(e.into()),
-            }
-        }
-    }
-
     /// Makes sure unread bytes are at hand; `Ok(false)` at the end.
     fn fill(&mut self) -> Result<bool> {
         loop {
@@ -521,7 +375,10 @@ impl<R: Read> Decoder<R> {
                 Ok(true) => {}
                 Ok(false) => return Ok(false),
                 Err(e) => {
-                    self.stopped = Some(self.next_n);
+                    // The block the error names (a block decoded badly has
+                    // already been counted by the engine), else the next.
+                    let next = self.blocks.sequencer().next_block();
+                    self.stopped = Some(e.block().unwrap_or(next));
                     return Err(e);
                 }
             }
@@ -734,7 +591,8 @@ impl<R: Read> Decoder<R> {
     }
 
     /// Reads and decodes block `k` through the index (seekable decoders),
-    /// without disturbing the current block; checks it against its entry.
+    /// without disturbing the current block or the sequence; checks it
+    /// against its entry.
     fn peek_block(&mut self, k: u64) -> Result<(BlockHeader, Vec<u8>)> {
         let e = self.entry(k)?;
         self.reseek(e.block_offset)?;
@@ -743,13 +601,45 @@ impl<R: Read> Decoder<R> {
             n: k,
             offset: e.block_offset,
         };
-        let Some((h, data, _)) = self.fetch(k, e.block_offset, false)? else {
-            return Err(corrupt(place, "the index points past the last block"));
-        };
-        if !h.index_entry(e.block_offset).same(&e) {
-            return Err(corrupt(place, "block does not match its index entry"));
+        let limits = *self.blocks.limits();
+        let mut tag = [0u8; 4];
+        let read = self
+            .blocks
+            .source_mut()
+            .read_exact(&mut tag)
+            .map_err(|s| gcz_codec::Error::from(engine::stop_error(s, place)));
+        if let Err(e) = read {
+            return Err(self.io_error(e));
         }
-        Ok((h, data))
+        if tag == INDEX_MAGIC {
+            return Err(corrupt(place, "the index points past the last block"));
+        }
+        if tag != BLOCK_MAGIC {
+            return Err(corrupt(place, "block magic missing"));
+        }
+        let mut stored = std::mem::take(&mut self.scratch);
+        let res = engine::read_stored_block(
+            self.blocks.source_mut(),
+            &mut stored,
+            k,
+            e.block_offset,
+            &limits,
+        )
+        .map_err(gcz_codec::Error::from)
+        .and_then(|raw| {
+            if !raw.header.index_entry(e.block_offset).same(&e) {
+                return Err(gcz_codec::Error::from(gcz_core::Error::Corrupt {
+                    place,
+                    what: "block does not match its index entry",
+                }));
+            }
+            let mut data = Vec::new();
+            let mut d = HostDecoder { limits };
+            engine::decode_checked(&mut d, &raw.header, raw.payload, place, &mut data)?;
+            Ok((raw.header, data))
+        });
+        self.scratch = stored;
+        res.map_err(|e| self.io_error(e))
     }
 
     /// Index entry `i` (seekable decoders), read from the file.
@@ -768,13 +658,17 @@ impl<R: Read> Decoder<R> {
         self.reseek(ix.index_offset + 8 + i * INDEX_ENTRY_LEN as u64)?;
         self.r_moved = true;
         let mut b = [0u8; INDEX_ENTRY_LEN];
-        read_exact_or(
-            &mut self.r,
-            &mut b,
-            Place::Index {
-                offset: ix.index_offset,
-            },
-        )?;
+        let place = Place::Index {
+            offset: ix.index_offset,
+        };
+        let read = self
+            .blocks
+            .source_mut()
+            .read_exact(&mut b)
+            .map_err(|s| gcz_codec::Error::from(engine::stop_error(s, place)));
+        if let Err(e) = read {
+            return Err(self.io_error(e));
+        }
         Ok(IndexEntry::parse_bytes(&b))
     }
 }
@@ -794,17 +688,18 @@ impl<R: Read + Seek> Decoder<R> {
         d.seek = Some(|r: &mut R, p: u64| r.seek(SeekFrom::Start(p)).map(|_| ()));
         // Header, footer and index (magic, counts, sizes, CRC32) are
         // checked by gcz-core's `GczSource::open`, reading through `r`.
-        let len = d.r.seek(SeekFrom::End(0))?;
+        let r = d.blocks.source_mut().get_mut();
+        let len = r.seek(SeekFrom::End(0))?;
         let mut io_error = None;
         let at = ReaderAt {
-            r: &mut d.r,
+            r,
             len,
             pos: Some(len),
             error: &mut io_error,
         };
         let f = match GczSource::open(at, limits) {
             Ok(src) => src.footer,
-            // A failed read: the reader's error, as `read_exact_or` gives it.
+            // A failed read: the reader's error (the end of the file: truncated).
             Err(gcz_core::Error::Read { place }) => {
                 let e = io_error.unwrap_or_else(|| io::ErrorKind::UnexpectedEof.into());
                 return Err(read_error(e, place));
@@ -816,7 +711,10 @@ impl<R: Read + Seek> Decoder<R> {
             count: u64::from(f.blocks),
             original_size: f.original_size,
         });
-        d.file_pos = HEADER_LEN as u64;
+        // The blocks must end where the index is.
+        d.blocks
+            .sequencer_mut()
+            .expect_index(f.index_offset, u64::from(f.blocks));
         d.r_moved = true;
         Ok(d)
     }
@@ -841,33 +739,21 @@ impl<R: Read + Seek> Decoder<R> {
         })
     }
 
-    /// First block index `i` for which `pred` holds (`pred` false then true
-    /// along the index); `count` if none.
-    fn lower_bound(&mut self, pred: impl Fn(&IndexEntry) -> bool) -> Result<u64> {
-        let (mut lo, mut hi) = (0u64, self.ix().count);
-        while lo < hi {
-            let mid = lo + (hi - lo) / 2;
-            if pred(&self.entry(mid)?) {
-                hi = mid;
-            } else {
-                lo = mid + 1;
-            }
-        }
-        Ok(lo)
+    /// Index entries read through the file, for gcz-core's look-ups.
+    fn lookup(&mut self) -> impl FnMut(usize) -> Result<IndexEntry> + '_ {
+        |i| self.entry(i as u64)
     }
 
-    /// Loads block `i` through the index and positions at its start.
+    /// Loads block `i` through the index and positions at its start: the
+    /// engine continues from there, checking the blocks as they follow.
     fn load_block(&mut self, i: u64) -> Result<()> {
         let e = self.entry(i)?;
         self.cur = None;
-        self.seq = None;
         self.eof = false;
         self.stopped = None;
-        self.file_pos = e.block_offset;
-        self.r_moved = true;
-        self.next_n = i;
-        self.expect_decoded = e.decoded_offset;
-        self.expect_line = e.first_line;
+        self.reseek(e.block_offset)?;
+        self.r_moved = false;
+        self.blocks.restart_at(i, &e);
         let place = Place::Block {
             n: i,
             offset: e.block_offset,
@@ -899,7 +785,6 @@ impl<R: Read + Seek> Decoder<R> {
         let ix = self.ix();
         if ix.count == 0 {
             self.cur = None;
-            self.seq = None;
             self.eof = true;
             self.stopped = None;
             return Ok(());
@@ -926,7 +811,11 @@ impl<R: Read + Seek> Decoder<R> {
         if offset == ix.original_size {
             return self.seek_end();
         }
-        let i = self.lower_bound(|e| e.decoded_offset + u64::from(e.decoded_size) > offset)?;
+        let count = ix.count as usize;
+        let Some(i) = gcz_core::find_offset(count, ix.original_size, offset, self.lookup())? else {
+            return self.seek_end();
+        };
+        let i = i as u64;
         let e = self.entry(i)?;
         self.load_block(i)?;
         self.set_pos((offset - e.decoded_offset) as usize);
@@ -959,14 +848,22 @@ impl<R: Read + Seek> Decoder<R> {
         if line == 0 {
             return self.seek_to_offset(0);
         }
-        let i = self.lower_bound(|e| e.first_line + u64::from(e.lines) >= line)?;
+        let count = self.ix().count as usize;
+        let Some(i) = gcz_core::find_line(count, line, self.lookup())? else {
+            return self.seek_to_offset(0);
+        };
+        let i = i as u64;
         self.load_block(i)?;
         let (found, size, place) = match &self.cur {
             Some(c) => {
-                let k = (line - c.h.first_line) as usize;
-                let found = k
-                    .checked_sub(1)
-                    .and_then(|k| memchr::memchr_iter(b'\n', &c.data).nth(k));
+                // The block starts at line `first_line` (the look-up steps
+                // back over blocks that start inside a line): the line
+                // starts there, or after the k-th line end in the block.
+                let k = line.saturating_sub(c.h.first_line) as usize;
+                let found = match k.checked_sub(1) {
+                    None => Some(None),
+                    Some(k) => memchr::memchr_iter(b'\n', &c.data).nth(k).map(Some),
+                };
                 let place = Place::Block {
                     n: c.h.n,
                     offset: c.offset,
@@ -975,11 +872,14 @@ impl<R: Read + Seek> Decoder<R> {
             }
             None => (None, 0, Place::Index { offset: 0 }),
         };
-        let Some(at) = found else {
+        let Some(found) = found else {
             return Err(corrupt(
                 place,
                 "block holds fewer line ends than its header says",
             ));
+        };
+        let Some(at) = found else {
+            return Ok(());
         };
         if at + 1 == size && i + 1 < self.ix().count {
             return self.load_block(i + 1);
@@ -1005,22 +905,27 @@ impl<R: Read + Seek> Decoder<R> {
                 have: "the file is empty (layer 0 only)".into(),
             });
         }
-        let i = self.lower_bound(|e| u64::from(e.first_layer) >= layer)?;
-        if i < ix.count {
-            let e = self.entry(i)?;
-            if u64::from(e.first_layer) == layer && e.flags & BLOCK_LAYER_START != 0 {
-                return self.load_block(i);
-            }
+        let Some(j) = gcz_core::find_layer(ix.count as usize, layer, self.lookup())? else {
+            return Err(Error::OutOfRange {
+                what: "layer",
+                target: layer,
+                have: "the file is empty (layer 0 only)".into(),
+            });
+        };
+        let j = j as u64;
+        let e = self.entry(j)?;
+        let first = u64::from(e.first_layer);
+        if first == layer && e.flags & BLOCK_LAYER_START != 0 {
+            return self.load_block(j);
         }
-        if i == 0 {
-            let e = self.entry(0)?;
+        if first >= layer {
             return Err(Error::LayerNotFound {
                 layer,
-                block: 0,
+                block: j,
                 offset: e.block_offset,
             });
         }
-        let j = i - 1;
+        // The layer begins inside block j, after the lines of earlier layers.
         self.load_block(j)?;
         self.position()?; // computes the block's layer starts
         let (first_layer, start, offset) = match &self.cur {
@@ -1040,7 +945,7 @@ impl<R: Read + Seek> Decoder<R> {
                 self.set_pos(s);
                 Ok(())
             }
-            Err(_) if i < ix.count => Err(Error::LayerNotFound {
+            Err(_) if j + 1 < ix.count => Err(Error::LayerNotFound {
                 layer,
                 block: j,
                 offset,
@@ -1145,6 +1050,7 @@ impl<R: Read> Read for Decoder<R> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use gcz_codec::container::{Footer, FOOTER_LEN};
     use std::io::Cursor;
 
     /// A file whose reads starting in `bad` fail: with an I/O error, or
