@@ -1,6 +1,6 @@
 //! End-to-end tests of `gcz plan` and `gcz render`.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Command;
 
 fn gcz() -> Command {
@@ -8,9 +8,7 @@ fn gcz() -> Command {
 }
 
 fn bunny() -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/corpus/stl/stanford_bunny_JerryAZR.stl");
-    p.is_file().then_some(p)
+    gcz_testkit::corpus_file("planner_cli", "stl/stanford_bunny_JerryAZR.stl")
 }
 
 /// Reads corners.txt into per-layer coordinate sets (text-exact x,y).
@@ -40,7 +38,6 @@ fn corner_sets(corners: &str) -> Vec<std::collections::HashSet<(String, String)>
 #[test]
 fn bunny_plan_gives_valid_gcode_and_gcz() {
     let Some(stl) = bunny() else {
-        eprintln!("corpus absent: skipped");
         return;
     };
     let dir = tempfile::tempdir().unwrap();
@@ -89,7 +86,7 @@ fn bunny_plan_gives_valid_gcode_and_gcz() {
     assert_eq!(sets.len(), layers);
     let mut parser = gcz_gcode::Parser::new();
     let mut state = gcz_gcode::MachineState::new();
-    let mut tracker = gcz_gcode::LayerTracker::new();
+    let mut tracker = gcz_gcode::HeightTracker::new();
     let mut layer: Option<usize> = None;
     let mut extruding = 0usize;
     for line in gcz_gcode::lines(&gcode) {

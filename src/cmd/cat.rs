@@ -17,8 +17,6 @@ use std::path::{Path, PathBuf};
 
 use gcz_stream::{Decoder, Error};
 
-use gcz_codec::layers::{LayerRule, LayerTracker};
-
 use crate::util::{read_input, show, CliError, CliResult};
 
 #[derive(clap::Args)]
@@ -116,24 +114,12 @@ fn plain_start(a: &Args, data: &[u8]) -> CliResult<usize> {
     let Some(layer) = a.from_layer else {
         return Ok(0);
     };
-    if layer == 0 {
-        return Ok(0);
-    }
-    let rule = LayerRule::detect(data, true);
-    let mut t = LayerTracker::new(rule);
-    let mut off = 0usize;
-    for line in data.split_inclusive(|&c| c == b'\n') {
-        t.feed(off as u64, line);
-        if t.layer() >= layer {
-            return Ok(off);
-        }
-        off += line.len();
-    }
-    Err(CliError::input(format!(
-        "{}: layer {layer} is past the end (the file has layers 0..={})",
-        show(&a.input),
-        t.layer()
-    )))
+    gcz_gcode::layers::layer_start(data, layer).map_err(|last| {
+        CliError::input(format!(
+            "{}: layer {layer} is past the end (the file has layers 0..={last})",
+            show(&a.input),
+        ))
+    })
 }
 
 /// The offset after the `n`-th `\n` (n >= 1), if there is a byte or the

@@ -4,7 +4,7 @@
 //! (or `GCZ_BENCH_FILE`), else a generated 8 MB PrusaSlicer-like file.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use gcz_gcode::{lines, LayerTracker, MachineState, Parser};
+use gcz_gcode::{lines, HeightTracker, MachineState, Parser};
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 
@@ -102,7 +102,7 @@ fn bench(c: &mut Criterion) {
         let mut p = Parser::new();
         b.iter(|| {
             let mut st = MachineState::new();
-            let mut lt = LayerTracker::new();
+            let mut lt = HeightTracker::new();
             let mut n = 0usize;
             for l in lines(black_box(&data)) {
                 let t = p.parse(l.text);

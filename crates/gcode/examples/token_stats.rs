@@ -3,7 +3,7 @@
 //! Prints counts per token kind, a few sample lines holding `Other` tokens
 //! (the tokenizer's "unknown" bucket), motions and layers.
 
-use gcz_gcode::{lines, LayerTracker, MachineState, Parser, TokenKind};
+use gcz_gcode::{lines, HeightTracker, MachineState, Parser, TokenKind};
 use std::collections::BTreeMap;
 
 fn main() {
@@ -17,7 +17,7 @@ fn main() {
         };
         let mut p = Parser::new();
         let mut st = MachineState::new();
-        let mut lt = LayerTracker::new();
+        let mut lt = HeightTracker::new();
         let mut counts: BTreeMap<String, u64> = BTreeMap::new();
         let mut samples: Vec<String> = Vec::new();
         let (mut nlines, mut motions, mut layers) = (0u64, 0u64, 0u64);

@@ -534,6 +534,28 @@ impl LayerTracker {
     }
 }
 
+/// Where layer `layer` begins in plain G-code held in memory (FORMAT.md
+/// section 6: the rule [`LayerRule::detect`] decides from the file's first
+/// [`PROBE_BYTES`]): the byte offset of its first line, 0 for layer 0.
+/// `Err(last)` if the file has layers `0..=last` only. This is where `gcz
+/// cat --from-layer` starts in a G-code file, and where the same layer
+/// starts in its `.gcz`.
+pub fn layer_start(data: &[u8], layer: u64) -> Result<usize, u64> {
+    if layer == 0 {
+        return Ok(0);
+    }
+    let mut t = LayerTracker::new(LayerRule::detect(data, true));
+    let mut off = 0usize;
+    for line in data.split_inclusive(|&c| c == b'\n') {
+        t.feed(off as u64, line);
+        if t.layer() >= layer {
+            return Ok(off);
+        }
+        off += line.len();
+    }
+    Err(t.layer())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -822,5 +844,18 @@ mod tests {
             let expect: Vec<(u64, u64)> = all.iter().copied().filter(|s| s.1 >= off_at).collect();
             prop_assert_eq!(tail, expect);
         }
+    }
+
+    #[test]
+    fn layer_start_in_plain_gcode() {
+        let g = b"G28\n;LAYER_CHANGE\nG1 Z.2\nG1 X1 E1\n;LAYER_CHANGE\nG1 Z.4\n";
+        assert_eq!(layer_start(g, 0), Ok(0));
+        assert_eq!(layer_start(g, 1), Ok(4));
+        assert_eq!(layer_start(g, 2), Ok(34));
+        assert_eq!(layer_start(g, 3), Err(2));
+        // Z mode: layer 1 at the Z move before the first extrusion.
+        let z = b"M83\nG1 Z5\nG1 Z.2\nG1 X1 E1\nG1 Z.4\nG1 X2 E1\n";
+        assert_eq!(layer_start(z, 1), Ok(10));
+        assert_eq!(layer_start(z, 2), Ok(26));
     }
 }

@@ -12,16 +12,16 @@
 //! | numbers | [`Number`] | keeps the exact text (`+`, `-0`, `007`, `.5`, `5.`, trailing zeros) and the value |
 //! | tokens | [`Parser::parse`] -> [`Token`]s of a [`TokenKind`] | words, `N`, `*`, `;`/`( )` comments, `%`, string args, Klipper extended commands, other bytes |
 //! | helpers | [`command`], [`param`], [`extended_command`], [`extended_param`], [`checksum`], [`verify_checksum`], [`thumbnail_marker`] | |
-//! | state | [`MachineState::apply`] -> [`Motion`]; [`LayerTracker`] | G90/G91, M82/M83, G92, G20/G21, G0-G3, G28, heights of extruding moves |
+//! | state | [`MachineState::apply`] -> [`Motion`]; [`HeightTracker`] | G90/G91, M82/M83, G92, G20/G21, G0-G3, G28, heights of extruding moves |
 //! | layers | [`layers::LayerRule`], [`layers::LayerTracker`] | the layer numbering of every gcz tool (`.gcz` index, `cat`/`send --from-layer`, `info`) |
 //!
 //! ```
-//! use gcz_gcode::{command, lines, LayerTracker, MachineState, Parser, TokenKind};
+//! use gcz_gcode::{command, lines, HeightTracker, MachineState, Parser, TokenKind};
 //!
 //! let src = b"G21\nM83\nG1 Z0.2 F600\nG1 X10 Y0 E0.5 ; first\r\nG1 Z0.6\nG0 X0\nG1 Z0.4\nG1 X10 E0.5";
 //! let mut parser = Parser::new();
 //! let mut state = MachineState::new();
-//! let mut layers = LayerTracker::new();
+//! let mut layers = HeightTracker::new();
 //! let mut out = Vec::new();
 //! let mut heights = Vec::new();
 //! for line in lines(src) {
@@ -72,7 +72,7 @@ pub use lines::{lines, Ending, Line, Lines, DEFAULT_MAX_LINE};
 #[cfg(feature = "std")]
 pub use lines::{Error, LineReader};
 pub use number::Number;
-pub use state::{ArcParams, Layer, LayerTracker, MachineState, Motion, MotionKind};
+pub use state::{ArcParams, HeightTracker, Layer, MachineState, Motion, MotionKind};
 pub use thumbnail::{thumbnail_marker, ThumbnailMarker};
 pub use token::{
     checksum, command, extended_command, extended_param, param, verify_checksum, Parser, Token,

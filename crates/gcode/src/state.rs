@@ -280,7 +280,7 @@ impl MachineState {
     }
 }
 
-/// A layer reported by [`LayerTracker`].
+/// A layer reported by [`HeightTracker`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Layer {
     /// 0-based layer index (in order of appearance).
@@ -301,22 +301,22 @@ pub struct Layer {
 /// at lines a resuming printer can start from, with layer 0 for the start
 /// G-code.
 #[derive(Debug, Clone, PartialEq)]
-pub struct LayerTracker {
+pub struct HeightTracker {
     current: Option<Layer>,
     /// Z difference (mm) below which two heights are the same layer (default 1e-6).
     pub tolerance: f64,
 }
 
-impl Default for LayerTracker {
+impl Default for HeightTracker {
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl LayerTracker {
+impl HeightTracker {
     /// No layer yet.
     pub fn new() -> Self {
-        LayerTracker {
+        HeightTracker {
             current: None,
             tolerance: 1e-6,
         }
@@ -546,7 +546,7 @@ mod tests {
         let src = "G1 Z0.2\nG1 X1 Y1 E1\nG1 X2 E2\nG1 E1.5\nG1 Z0.6\nG0 X5 Y5\nG1 E2\nG1 Z0.2\nG1 X6 E3\n\
                    G1 Z0.4\nG1 X7 E4\nG1 Z0.8\nG1 X8\nG1 Z0.4\nG1 X9 E5";
         let (_, v) = run(src);
-        let mut lt = LayerTracker::new();
+        let mut lt = HeightTracker::new();
         let layers: Vec<Layer> = v.iter().flatten().filter_map(|m| lt.feed(m)).collect();
         assert_eq!(
             layers,

@@ -1,7 +1,9 @@
 //! Lossless properties on real files (testdata/ and, when present,
 //! ../shared/corpus) and on hand-made hard inputs.
 
-use gcz_gcode::{lines, Ending, LayerTracker, LineReader, MachineState, Number, Parser, TokenKind};
+use gcz_gcode::{
+    lines, Ending, HeightTracker, LineReader, MachineState, Number, Parser, TokenKind,
+};
 use std::path::{Path, PathBuf};
 
 /// Check every property on one buffer; returns the number of lines.
@@ -9,7 +11,7 @@ fn check(name: &str, data: &[u8]) -> usize {
     let mut out = Vec::with_capacity(data.len());
     let mut p = Parser::new();
     let mut st = MachineState::new();
-    let mut lt = LayerTracker::new();
+    let mut lt = HeightTracker::new();
     let mut n = 0;
     let mut reader = LineReader::new(std::io::BufReader::with_capacity(4096, data));
     let mut rbuf = Vec::new();
@@ -102,11 +104,9 @@ fn testdata_files_are_lossless() {
 
 #[test]
 fn corpus_files_are_lossless() {
-    let corpus = workspace().join("../shared/corpus");
-    if !corpus.is_dir() {
-        eprintln!("{} absent; skipping", corpus.display());
+    let Some(corpus) = gcz_testkit::corpus("corpus_files_are_lossless") else {
         return;
-    }
+    };
     let mut files = Vec::new();
     files_under(&corpus, 4 << 20, &mut files);
     let mut total = 0;

@@ -3,7 +3,7 @@
 //! the [`ConvertReport`]).
 //!
 //! Layers: a new layer starts with an extruding X/Y move at a Z other than
-//! the current layer's (the rule of `gcz_gcode::LayerTracker`; z-hops during
+//! the current layer's (the rule of `gcz_gcode::HeightTracker`; z-hops during
 //! travel are not layers). Node numbers: a coordinate recurring in a layer
 //! keeps one number, one from the previous layer keeps its number from
 //! there, new ones take the lowest free numbers (the crate README has the
