@@ -1,0 +1,260 @@
+//! FORMAT.md is exact enough for a second decoder of the default profile:
+//! a Python decoder written from the text
+//! (`crates/core/tests/spec_decoder_default.py`: range coder, integer and
+//! stream models, static rANS, stream codings 0-3, models 0, 1 and 2,
+//! container) decodes what `gcz encode` writes by default, byte for byte:
+//! every testdata file, a mix of G-code, random bytes and odd numbers,
+//! small corpus files (PrusaSlicer, CuraEngine, thumbnails, relative E,
+//! CNC, Slic3r, KISSlicer), and the same files with their model 2 blocks
+//! rewritten as model 1 (version 1 files, as written before model 2).
+//!
+//! The decoder runs under `$GCZ_PYTHON` if set, else `python3`, and needs
+//! the `zstandard` package. Without them the test is skipped with a
+//! message, except when `GCZ_PYTHON` is set or `GCZ_REQUIRE_CORPUS=1`
+//! (CI), where that fails it; missing corpus files fail it only with
+//! `GCZ_REQUIRE_CORPUS=1`.
+
+use gcz_codec::container::{frame_block, index_bytes, BlockHeader, FileHeader, Footer};
+use gcz_codec::streams::{encode_stream, StreamOptions};
+use gcz_codec::{EncodeOptions, Limits, Place};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+/// Small corpus files (relative to the corpus root): together about 1.6 MB,
+/// chosen to cover the slicers and features the models treat specially.
+const CORPUS: &[&str] = &[
+    // PrusaSlicer 2.5, spiral vase: ;TYPE:/;WIDTH: comments, follow predictor
+    "generated/prusaslicer/vase_0.2_spiralvase.gcode",
+    // CuraEngine, relative E
+    "generated/curaengine/vase_0.2_spiralize.gcode",
+    // PrusaSlicer 2.7 with PNG thumbnails (opcode 9), ;TYPE: + ;HEIGHT:
+    "public/remcoder__gcode-preview/demo_gcodes_vase.gcode",
+    // Slic3r 1.3
+    "generated/slic3r/calibration_cube25_0.2_rectilinear.gcode",
+    // KISSlicer: other comment style
+    "public/demestav__3D-Printing/calibration_solidbox.gcode",
+    // N-numbered lines with checksums-free CNC G-code, hand-written
+    "public/cncjs__cncjs/examples_gcode_Circle_Diamond_Square_Calibration.gcode",
+    // inch, G91 relative XYZ, G42
+    "public/cncjs__cncjs/examples_gcode_helical-thread-milling.gcode",
+    // BambuStudio 2.3
+    "public/malekgxd__slicercompare/temp_plate_1.gcode",
+    // Fusion 360 CNC, parenthesis comments
+    "public/shooshx__led_floor/cad_nc_12mm_tests_1055_utab_265bit.nc",
+    // Mr Beam laser
+    "public/mrbeam__test_rsc/critical_designs_Fillings-in-defs.gco",
+];
+
+fn flag(name: &str) -> bool {
+    std::env::var(name).is_ok_and(|v| v == "1")
+}
+
+/// The Python to run, or `None` (skip) on a developer machine without it.
+fn python() -> Option<String> {
+    let set = std::env::var("GCZ_PYTHON").ok();
+    let strict = set.is_some() || flag("GCZ_REQUIRE_CORPUS");
+    let py = set.unwrap_or_else(|| "python3".into());
+    let ok = Command::new(&py)
+        .args(["-c", "import zstandard"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if ok {
+        return Some(py);
+    }
+    assert!(
+        !strict,
+        "{py} with the zstandard package is needed (GCZ_PYTHON or GCZ_REQUIRE_CORPUS=1 is set)"
+    );
+    eprintln!("{py} with the `zstandard` package not found; skipped");
+    None
+}
+
+/// Rewrites every model 2 block of `gcz` as model 1 (per-letter number
+/// streams, FORMAT.md 7.1) in a version 1 file, as encoders wrote before
+/// model 2; the Rust decoder checks the result.
+fn to_model1(gcz: &[u8], data: &[u8]) -> Option<Vec<u8>> {
+    let fh = FileHeader::parse(gcz).unwrap();
+    let index = gcz_codec::read_index(gcz, &Limits::DEFAULT).unwrap();
+    let so = StreamOptions {
+        zstd_level: 3,
+        zstd_level_ints: 3,
+    };
+    let mut out = FileHeader { version: 1, ..fh }.to_bytes().to_vec();
+    let mut entries = Vec::new();
+    let mut any = false;
+    for (n, e) in index.blocks.iter().enumerate() {
+        let at = e.block_offset as usize;
+        let hlen = u32::from_le_bytes(gcz[at + 4..at + 8].try_into().unwrap()) as usize;
+        let place = Place::Block {
+            n: n as u64,
+            offset: e.block_offset,
+        };
+        let mut h = BlockHeader::parse(&gcz[at + 8..at + 8 + hlen], place, &Limits::DEFAULT).unwrap();
+        let plen = h.payload_len() as usize;
+        let mut payload = vec![gcz[at + 8 + hlen..at + 8 + hlen + plen].to_vec()];
+        if h.model == 2 {
+            let block = &data[e.decoded_offset as usize..][..e.decoded_size as usize];
+            let streams = gcz_codec::model::columnar::encode_with(block, false)?;
+            h.model = 1;
+            h.streams.clear();
+            payload.clear();
+            for s in &streams {
+                let (coding, bytes) = encode_stream(&s.data, s.kind, &so);
+                h.streams.push(gcz_codec::container::StreamEntry {
+                    id: s.id,
+                    coding: coding as u8,
+                    raw_len: s.data.len() as u64,
+                    coded_len: bytes.len() as u64,
+                });
+                payload.push(bytes);
+            }
+            any = true;
+        }
+        entries.push(h.index_entry(out.len() as u64));
+        let parts: Vec<&[u8]> = payload.iter().map(|p| p.as_slice()).collect();
+        out.extend_from_slice(&frame_block(&h.to_bytes(), &parts));
+    }
+    if !any {
+        return None;
+    }
+    let footer = Footer::parse(&gcz[gcz.len() - 40..]).unwrap();
+    let index_offset = out.len() as u64;
+    out.extend_from_slice(&index_bytes(&entries));
+    out.extend_from_slice(
+        &Footer {
+            index_offset,
+            ..footer
+        }
+        .to_bytes(),
+    );
+    assert_eq!(gcz_codec::decode(&out).unwrap(), data, "model 1 rewrite");
+    Some(out)
+}
+
+struct Run<'a> {
+    py: &'a str,
+    dir: &'a Path,
+    secs: f64,
+    bytes: usize,
+    files: usize,
+}
+
+impl Run<'_> {
+    fn check(&mut self, name: &str, data: &[u8], gcz: &[u8]) {
+        let (g, o) = (self.dir.join("f.gcz"), self.dir.join("f.orig"));
+        std::fs::write(&g, gcz).unwrap();
+        std::fs::write(&o, data).unwrap();
+        let script = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("crates/core/tests/spec_decoder_default.py");
+        let t = Instant::now();
+        let out = Command::new(self.py)
+            .arg(script)
+            .arg(&g)
+            .arg(&o)
+            .output()
+            .unwrap();
+        let secs = t.elapsed().as_secs_f64();
+        let msg = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{name}: {msg}{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        eprintln!(
+            "{name}: {} bytes in {secs:.2} s: {}",
+            data.len(),
+            msg.trim()
+        );
+        self.secs += secs;
+        self.bytes += data.len();
+        self.files += 1;
+    }
+
+    /// The default encoding of `data` (also at `block` bytes per block
+    /// if given) and its model 1 rewrite.
+    fn all(&mut self, name: &str, data: &[u8], block: Option<usize>) {
+        let mut opts = vec![EncodeOptions::default()];
+        if let Some(b) = block {
+            opts.push(EncodeOptions {
+                block_size: b,
+                ..EncodeOptions::default()
+            });
+        }
+        for (i, o) in opts.iter().enumerate() {
+            let gcz = gcz_codec::encode(data, o).unwrap();
+            let tag = if i == 0 { "" } else { " (small blocks)" };
+            self.check(&format!("{name}{tag}"), data, &gcz);
+            if let Some(v1) = to_model1(&gcz, data) {
+                self.check(&format!("{name}{tag} as model 1"), data, &v1);
+            }
+        }
+    }
+}
+
+fn files_under(d: &Path, out: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(d).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            files_under(&p, out);
+        } else if p.extension().is_none_or(|x| x != "py" && x != "md") {
+            out.push(p);
+        }
+    }
+}
+
+#[test]
+fn python_decoder_from_the_spec_decodes_the_default_profile() {
+    let Some(py) = python() else { return };
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let mut run = Run {
+        py: &py,
+        dir: dir.path(),
+        secs: 0.0,
+        bytes: 0,
+        files: 0,
+    };
+    let mut files = Vec::new();
+    files_under(&root.join("testdata"), &mut files);
+    files.sort();
+    for f in &files {
+        let name = f.strip_prefix(&root).unwrap().display().to_string();
+        run.all(&name, &std::fs::read(f).unwrap(), None);
+    }
+    // G-code, pseudo-random bytes and numbers the tokenizer must keep as
+    // text, in blocks of 1 KiB and of the default size.
+    let mut mix = std::fs::read(root.join("testdata/prusa_hexnut_relE.gcode")).unwrap();
+    let mut x = 0x2545F4914F6CDD1Du64;
+    for _ in 0..20_000 {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        mix.push(x as u8);
+    }
+    mix.extend_from_slice(
+        b"G1 X-0 Y+1 E01 X1. x2\r\nG91\nG1 X1 Y-.5\nM83\nG1 E-.8 ;c\n ;d\n\nX-9223372036854775808\n;",
+    );
+    run.all("mix", &mix, Some(1 << 10));
+    // One block cut into several, so that blocks start mid-file.
+    let hex = std::fs::read(root.join("testdata/prusa_box10_grid.gcode")).unwrap();
+    run.all("box10 at 16 KiB blocks", &hex, Some(16 << 10));
+
+    let corpus = root.join("../shared/corpus");
+    let require = flag("GCZ_REQUIRE_CORPUS");
+    for f in CORPUS {
+        match std::fs::read(corpus.join(f)) {
+            Ok(d) => run.all(f, &d, None),
+            Err(e) => {
+                assert!(!require, "corpus file {f}: {e} (GCZ_REQUIRE_CORPUS=1)");
+                eprintln!("corpus file {f} missing ({e}); skipped");
+            }
+        }
+    }
+    eprintln!(
+        "python decoder: {} files, {:.1} MB in {:.1} s",
+        run.files,
+        run.bytes as f64 / 1e6,
+        run.secs
+    );
+}
