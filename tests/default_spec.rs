@@ -21,20 +21,21 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-/// Small corpus files (relative to the corpus root): together about 1.6 MB,
+/// Small corpus files (relative to the corpus root): together about 2 MB,
 /// chosen to cover the slicers and features the models treat specially.
 const CORPUS: &[&str] = &[
     // PrusaSlicer 2.5, spiral vase: ;TYPE:/;WIDTH: comments, follow predictor
     "generated/prusaslicer/vase_0.2_spiralvase.gcode",
     // CuraEngine, relative E
     "generated/curaengine/vase_0.2_spiralize.gcode",
-    // PrusaSlicer 2.7 with PNG thumbnails (opcode 9), ;TYPE: + ;HEIGHT:
-    "public/remcoder__gcode-preview/demo_gcodes_vase.gcode",
+    // PrusaSlicer 2.6 with PNG thumbnails (opcode 9, stream 6); the
+    // reference text of libbgcode's test file
+    "public/prusa3d__libbgcode/tests_data_mini_cube_b_ref.gcode",
     // Slic3r 1.3
     "generated/slic3r/calibration_cube25_0.2_rectilinear.gcode",
     // KISSlicer: other comment style
     "public/demestav__3D-Printing/calibration_solidbox.gcode",
-    // N-numbered lines with checksums-free CNC G-code, hand-written
+    // hand-written calibration G-code with N line numbers
     "public/cncjs__cncjs/examples_gcode_Circle_Diamond_Square_Calibration.gcode",
     // inch, G91 relative XYZ, G42
     "public/cncjs__cncjs/examples_gcode_helical-thread-milling.gcode",
@@ -90,7 +91,8 @@ fn to_model1(gcz: &[u8], data: &[u8]) -> Option<Vec<u8>> {
             n: n as u64,
             offset: e.block_offset,
         };
-        let mut h = BlockHeader::parse(&gcz[at + 8..at + 8 + hlen], place, &Limits::DEFAULT).unwrap();
+        let mut h =
+            BlockHeader::parse(&gcz[at + 8..at + 8 + hlen], place, &Limits::DEFAULT).unwrap();
         let plen = h.payload_len() as usize;
         let mut payload = vec![gcz[at + 8 + hlen..at + 8 + hlen + plen].to_vec()];
         if h.model == 2 {
@@ -236,9 +238,32 @@ fn python_decoder_from_the_spec_decodes_the_default_profile() {
         b"G1 X-0 Y+1 E01 X1. x2\r\nG91\nG1 X1 Y-.5\nM83\nG1 E-.8 ;c\n ;d\n\nX-9223372036854775808\n;",
     );
     run.all("mix", &mix, Some(1 << 10));
+    // Moves to pseudo-random points: per-letter residuals without
+    // structure, which the static rANS (coding 3) codes smallest in model 1.
+    let mut rnd = Vec::new();
+    for i in 0..6000u64 {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        let (a, b, c) = (x % 200_000, (x >> 20) % 200_000, (x >> 40) % 4000);
+        rnd.extend_from_slice(
+            format!(
+                "G1 X{}.{:03} Y{}.{:03} E{}.{:04}{}\n",
+                a / 1000,
+                a % 1000,
+                b / 1000,
+                b % 1000,
+                c / 1000,
+                c % 1000,
+                if i % 7 == 0 { " F1800" } else { "" }
+            )
+            .as_bytes(),
+        );
+    }
+    run.all("random moves", &rnd, None);
     // One block cut into several, so that blocks start mid-file.
     let hex = std::fs::read(root.join("testdata/prusa_box10_grid.gcode")).unwrap();
-    run.all("box10 at 16 KiB blocks", &hex, Some(16 << 10));
+    run.all("testdata/prusa_box10_grid.gcode", &hex, Some(16 << 10));
 
     let corpus = root.join("../shared/corpus");
     let require = flag("GCZ_REQUIRE_CORPUS");

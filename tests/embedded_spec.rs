@@ -3,19 +3,33 @@
 //! model 3, container) decodes what `EncodeOptions::embedded()` writes,
 //! byte for byte, for testdata, handmade files, a mix of G-code, random
 //! bytes and odd numbers at 1 KiB blocks, and the start of a corpus file.
-//! Skipped when `python3` is missing.
+//! Runs under `$GCZ_PYTHON` if set, else `python3`; skipped when that is
+//! missing, except when `GCZ_PYTHON` is set or `GCZ_REQUIRE_CORPUS=1`
+//! (CI), which also makes a missing corpus file an error.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn python() -> bool {
-    Command::new("python3")
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success())
+fn require() -> bool {
+    std::env::var("GCZ_REQUIRE_CORPUS").is_ok_and(|v| v == "1")
 }
 
-fn check(name: &str, data: &[u8], block: usize, dir: &Path) {
+fn python() -> Option<String> {
+    let set = std::env::var("GCZ_PYTHON").ok();
+    let strict = set.is_some() || require();
+    let py = set.unwrap_or_else(|| "python3".into());
+    let ok = Command::new(&py)
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    assert!(
+        ok || !strict,
+        "{py} not found (GCZ_PYTHON or GCZ_REQUIRE_CORPUS=1 is set)"
+    );
+    ok.then_some(py)
+}
+
+fn check(py: &str, name: &str, data: &[u8], block: usize, dir: &Path) {
     let opts = gcz_codec::EncodeOptions {
         block_size: block,
         ..gcz_codec::EncodeOptions::embedded()
@@ -26,7 +40,7 @@ fn check(name: &str, data: &[u8], block: usize, dir: &Path) {
     std::fs::write(&o, data).unwrap();
     let script =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("crates/core/tests/spec_decoder.py");
-    let out = Command::new("python3")
+    let out = Command::new(py)
         .arg(script)
         .arg(&g)
         .arg(&o)
@@ -42,10 +56,10 @@ fn check(name: &str, data: &[u8], block: usize, dir: &Path) {
 
 #[test]
 fn python_decoder_from_the_spec_agrees() {
-    if !python() {
+    let Some(py) = python() else {
         eprintln!("python3 not found; skipped");
         return;
-    }
+    };
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let dir = tempfile::tempdir().unwrap();
     let mut files: Vec<PathBuf> = Vec::new();
@@ -59,6 +73,7 @@ fn python_decoder_from_the_spec_agrees() {
     files.sort();
     for f in &files {
         check(
+            &py,
             &f.display().to_string(),
             &std::fs::read(f).unwrap(),
             6 << 10,
@@ -77,14 +92,23 @@ fn python_decoder_from_the_spec_agrees() {
     mix.extend_from_slice(
         b"G1 X-0 Y+1 E01 X1. x2\r\nG91\nG1 X1 Y-.5\nM83\nG1 E-.8 ;c\n ;d\n\nX-9223372036854775808\n;",
     );
-    check("mix", &mix, 1 << 10, dir.path());
+    check(&py, "mix", &mix, 1 << 10, dir.path());
     let corpus = root.join("../shared/corpus/generated/curaengine/benchy_0.3_cubic20_relE.gcode");
-    if let Ok(d) = std::fs::read(corpus) {
-        check(
+    match std::fs::read(&corpus) {
+        Ok(d) => check(
+            &py,
             "cura prefix",
             &d[..d.len().min(400_000)],
             6 << 10,
             dir.path(),
-        );
+        ),
+        Err(e) => {
+            assert!(
+                !require(),
+                "{}: {e} (GCZ_REQUIRE_CORPUS=1)",
+                corpus.display()
+            );
+            eprintln!("{} missing ({e}); skipped", corpus.display());
+        }
     }
 }

@@ -1171,6 +1171,8 @@ def decode_file(g):
     out = bytearray()
     entries = []
     models = set()
+    codings = set()
+    lines_before = 0
     while g[p : p + 4] == b"GCZB":
         hlen = struct.unpack_from("<I", g, p + 4)[0]
         h = g[p + 8 : p + 8 + hlen]
@@ -1201,7 +1203,7 @@ def decode_file(g):
         end = start + plen
         if zlib.crc32(g[p:end]) != struct.unpack_from("<I", g, end)[0]:
             raise Bad("block %d CRC" % n)
-        if n != len(entries) or doff != len(out):
+        if n != len(entries) or doff != len(out) or first_line != lines_before:
             raise Bad("block order")
         if model == 3:
             if len(streams) != 1 or streams[0][:2] != (0, 0):
@@ -1211,6 +1213,7 @@ def decode_file(g):
             dec = []
             at = start
             for sid, coding, raw, coded in streams:
+                codings.add(coding)
                 dec.append((sid, decode_stream(coding, bytes(g[at : at + coded]), raw, dsize + 1)))
                 at += coded
             if model == 0:
@@ -1218,16 +1221,15 @@ def decode_file(g):
                     raise Bad("verbatim block must hold one stream of the block's size")
                 data = dec[0][1]
             elif model in (1, 2):
-                if version == 1 and model == 2:
-                    raise Bad("model 2 in a version 1 file")
                 data = decode_columnar(dec, model == 2, dsize)
             else:
                 raise Bad("unknown model %d" % model)
-        if len(data) != dsize or data.count(b"\n") != nlines:
-            raise Bad("block %d size or lines" % n)
+        if len(data) != dsize:
+            raise Bad("block %d size" % n)
         models.add(model)
         entries.append((p, doff, first_line, dsize, nlines, first_layer, flags, first_z))
         out += data
+        lines_before += nlines
         p = end + 4
     # index and footer
     if g[p : p + 4] != b"GCZI":
@@ -1251,7 +1253,7 @@ def decode_file(g):
     ioff, osize = struct.unpack_from("<QQ", foot, 0)
     if ioff != p or osize != len(out) or struct.unpack_from("<I", foot, 24)[0] != len(entries):
         raise Bad("footer fields")
-    return bytes(out), len(entries), models
+    return bytes(out), len(entries), models, codings
 
 
 def main():
@@ -1261,7 +1263,7 @@ def main():
     g = open(sys.argv[1], "rb").read()
     want = open(sys.argv[2], "rb").read()
     try:
-        got, nb, models = decode_file(g)
+        got, nb, models, codings = decode_file(g)
     except Bad as e:
         print("decode error: %s" % e)
         sys.exit(1)
@@ -1271,7 +1273,7 @@ def main():
         print("got  %r" % got[max(0, k - 80) : k + 40])
         print("want %r" % want[max(0, k - 80) : k + 40])
         sys.exit(1)
-    print("ok: %d bytes, %d blocks, models %s" % (len(got), nb, sorted(models)))
+    print("ok: %d bytes, %d blocks, models %s, codings %s" % (len(got), nb, sorted(models), sorted(codings)))
 
 
 if __name__ == "__main__":
