@@ -222,7 +222,9 @@ fn python_decoder_from_the_spec_decodes_the_default_profile() {
     files.sort();
     for f in &files {
         let name = f.strip_prefix(&root).unwrap().display().to_string();
-        run.all(&name, &std::fs::read(f).unwrap(), None);
+        // One file also at 16 KiB blocks: blocks that start mid-file.
+        let small = name.ends_with("prusa_box10_grid.gcode").then_some(16 << 10);
+        run.all(&name, &std::fs::read(f).unwrap(), small);
     }
     // G-code, pseudo-random bytes and numbers the tokenizer must keep as
     // text, in blocks of 1 KiB and of the default size.
@@ -261,10 +263,6 @@ fn python_decoder_from_the_spec_decodes_the_default_profile() {
         );
     }
     run.all("random moves", &rnd, None);
-    // One block cut into several, so that blocks start mid-file.
-    let hex = std::fs::read(root.join("testdata/prusa_box10_grid.gcode")).unwrap();
-    run.all("testdata/prusa_box10_grid.gcode", &hex, Some(16 << 10));
-
     let corpus = root.join("../shared/corpus");
     let require = flag("GCZ_REQUIRE_CORPUS");
     for f in CORPUS {

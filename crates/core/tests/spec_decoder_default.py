@@ -390,12 +390,16 @@ def slot_table(f):
     return t
 
 
+RANS_MODES = set()  # the modes seen, for the summary line
+
+
 def decode_static(buf, n):
     if n == 0:
         if buf:
             raise Bad("static stream of 0 values has bytes")
         return []
     mode = buf[0]
+    RANS_MODES.add(mode)
     if mode == 0:
         toks = [buf[1]] * n
         bits_at = 2
@@ -1273,7 +1277,10 @@ def main():
         print("got  %r" % got[max(0, k - 80) : k + 40])
         print("want %r" % want[max(0, k - 80) : k + 40])
         sys.exit(1)
-    print("ok: %d bytes, %d blocks, models %s, codings %s" % (len(got), nb, sorted(models), sorted(codings)))
+    print(
+        "ok: %d bytes, %d blocks, models %s, codings %s, rans modes %s"
+        % (len(got), nb, sorted(models), sorted(codings), sorted(RANS_MODES))
+    )
 
 
 if __name__ == "__main__":
