@@ -26,10 +26,10 @@ use std::time::Instant;
 const CORPUS: &[&str] = &[
     // PrusaSlicer 2.5, spiral vase: ;TYPE:/;WIDTH: comments, follow predictor
     "generated/prusaslicer/vase_0.2_spiralvase.gcode",
-    // CuraEngine, relative E
+    // CuraEngine 4.13 (;TYPE: without ;WIDTH:)
     "generated/curaengine/vase_0.2_spiralize.gcode",
-    // PrusaSlicer 2.6 with PNG thumbnails (opcode 9, stream 6); the
-    // reference text of libbgcode's test file
+    // PrusaSlicer 2.6, relative E (M83), PNG thumbnails (opcode 9, stream
+    // 6), ;WIDTH:/;HEIGHT: keys: the reference text of libbgcode's test file
     "public/prusa3d__libbgcode/tests_data_mini_cube_b_ref.gcode",
     // Slic3r 1.3
     "generated/slic3r/calibration_cube25_0.2_rectilinear.gcode",
@@ -39,7 +39,7 @@ const CORPUS: &[&str] = &[
     "public/cncjs__cncjs/examples_gcode_Circle_Diamond_Square_Calibration.gcode",
     // inch, G91 relative XYZ, G42
     "public/cncjs__cncjs/examples_gcode_helical-thread-milling.gcode",
-    // BambuStudio 2.3
+    // BambuStudio 2.3, relative E
     "public/malekgxd__slicercompare/temp_plate_1.gcode",
     // Fusion 360 CNC, parenthesis comments
     "public/shooshx__led_floor/cad_nc_12mm_tests_1055_utab_265bit.nc",
@@ -263,6 +263,11 @@ fn python_decoder_from_the_spec_decodes_the_default_profile() {
         );
     }
     run.all("random moves", &rnd, None);
+    // The same script reads embedded-profile blocks (model 3) through
+    // spec_decoder.py.
+    let hex = std::fs::read(root.join("testdata/prusa_hexnut_relE.gcode")).unwrap();
+    let gcz = gcz_codec::encode(&hex, &EncodeOptions::embedded()).unwrap();
+    run.check("prusa_hexnut_relE.gcode, embedded profile", &hex, &gcz);
     let corpus = root.join("../shared/corpus");
     let require = flag("GCZ_REQUIRE_CORPUS");
     for f in CORPUS {

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """A second decoder of .gcz files written with `gcz encode --profile
-embedded`, written from FORMAT.md (sections 2-5, 7.0, 7.3, and the range
-coder of gcz-entropy's range.rs that 7.2/7.3 name), not from the Rust code.
+embedded`, written from FORMAT.md (sections 2-5, 4.1 the range coder,
+7.0, 7.3), not from the Rust code. spec_decoder_default.py beside it
+decodes the default profile (models 0-2) and uses this file for model 3.
 
 usage: spec_decoder.py FILE.gcz ORIGINAL   (exit 0 if the decoded bytes equal ORIGINAL)
 
