@@ -222,8 +222,9 @@ fn python_decoder_from_the_spec_decodes_the_default_profile() {
     files.sort();
     for f in &files {
         let name = f.strip_prefix(&root).unwrap().display().to_string();
-        // One file also at 16 KiB blocks: blocks that start mid-file.
-        let small = name.ends_with("prusa_box10_grid.gcode").then_some(16 << 10);
+        // One file also at 64 KiB blocks: blocks that start mid-file, and
+        // a block with X variant 2 (the others use 0, 1 and 3).
+        let small = name.ends_with("prusa_box10_grid.gcode").then_some(64 << 10);
         run.all(&name, &std::fs::read(f).unwrap(), small);
     }
     // G-code, pseudo-random bytes and numbers the tokenizer must keep as

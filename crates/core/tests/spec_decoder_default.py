@@ -391,6 +391,7 @@ def slot_table(f):
 
 
 RANS_MODES = set()  # the modes seen, for the summary line
+FEATURES = set()  # the model 2 features seen, for the summary line
 
 
 def decode_static(buf, n):
@@ -1007,6 +1008,13 @@ def decode_columnar(streams, v2, size):
         if li >= 26:
             key_step[li - 26] = bool(fl & 4)
         fmts[li] = (d, bool(fl & 1), bool(fl & 2))
+    FEATURES.update("X%d" % var[0] for _ in [0] if var[0])
+    FEATURES.update("Y%d" % var[1] for _ in [0] if var[1])
+    if v2:
+        FEATURES.update(["travel"] if travel and max(var) >= 2 else [])
+        FEATURES.update(["by-shape"] if any(by_shape) else [])
+        FEATURES.update(["key-step"] if any(key_step) else [])
+        FEATURES.update(["thumbnails"] if get.get(6) else [])
     # shapes (stream 0)
     tb = get.get(0, b"")
     shapes = []
@@ -1278,8 +1286,8 @@ def main():
         print("want %r" % want[max(0, k - 80) : k + 40])
         sys.exit(1)
     print(
-        "ok: %d bytes, %d blocks, models %s, codings %s, rans modes %s"
-        % (len(got), nb, sorted(models), sorted(codings), sorted(RANS_MODES))
+        "ok: %d bytes, %d blocks, models %s, codings %s, rans modes %s, %s"
+        % (len(got), nb, sorted(models), sorted(codings), sorted(RANS_MODES), " ".join(sorted(FEATURES)))
     )
 
 
