@@ -264,6 +264,17 @@ fn python_decoder_from_the_spec_decodes_the_default_profile() {
         );
     }
     run.all("random moves", &rnd, None);
+    // A thumbnail run with CRLF line ends (opcode 9 ending in `\r\n`), CRLF
+    // G-code, and a last line without a line end.
+    let read = |f: &str| std::fs::read(root.join(f)).unwrap();
+    let mut crlf = read("testdata/handmade/klipper_thumbnail.gcode");
+    crlf.extend(read("testdata/prusa_hexnut_relE.gcode"));
+    let mut crlf: Vec<u8> = crlf
+        .iter()
+        .flat_map(|&c| if c == b'\n' { vec![b'\r', c] } else { vec![c] })
+        .collect();
+    crlf.extend(read("testdata/handmade/cnc_paren_crlf.nc"));
+    run.all("thumbnail and G-code, CRLF", &crlf, None);
     // The same script reads embedded-profile blocks (model 3) through
     // spec_decoder.py.
     let hex = std::fs::read(root.join("testdata/prusa_hexnut_relE.gcode")).unwrap();
