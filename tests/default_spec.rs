@@ -1,5 +1,5 @@
 //! FORMAT.md is exact enough for a second decoder of the default profile:
-//! a Python decoder written from the text
+//! a Python decoder that follows the text and nothing else
 //! (`crates/core/tests/spec_decoder_default.py`: range coder, integer and
 //! stream models, static rANS, stream codings 0-3, models 0, 1 and 2,
 //! container) decodes what `gcz encode` writes by default, byte for byte:

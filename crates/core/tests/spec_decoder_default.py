@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """A second decoder of .gcz files as `gcz encode` writes them by default
-(models 0, 1 and 2, stream codings 0-3), written from FORMAT.md (sections
-2-5, 4.1-4.4 and 7.0-7.2), not from the Rust code. Model 3 blocks (the
+(models 0, 1 and 2, stream codings 0-3), following FORMAT.md (sections
+2-5, 4.1-4.4 and 7.0-7.2) step by step and using nothing the text does not
+state (where it needed something the text did not say, the text was
+completed); it shares no code with the Rust crates. Model 3 blocks (the
 embedded profile) are decoded by spec_decoder.py beside this file.
 
 usage: spec_decoder_default.py FILE.gcz ORIGINAL   (exit 0 if the decoded
