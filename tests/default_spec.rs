@@ -194,6 +194,103 @@ impl Run<'_> {
     }
 }
 
+/// Pseudo-random G-code that goes through the models' rarer branches:
+/// layers that repeat a path (follow and travel predictors), G90/G91 and
+/// M82/M83 switches, feature and width comments in every spelling the
+/// rules read (and some they reject), comment keys, by-shape letters,
+/// checksummed and numbered lines, arcs, lower case, odd numbers.
+fn odd_gcode(seed: u64, layers: usize) -> Vec<u8> {
+    let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut rnd = move |n: u64| {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        x % n
+    };
+    let mut out = String::new();
+    let path: Vec<(i64, i64)> = (0..40)
+        .map(|_| (rnd(200_000) as i64, rnd(200_000) as i64))
+        .collect();
+    let mm = |v: i64| format!("{}.{:03}", v / 1000, v.rem_euclid(1000));
+    let comments = [
+        ";TYPE:Perimeter",
+        "; TYPE:Infill",
+        ";FEATURE: Outer wall",
+        ";WIDTH:0.45",
+        "; WIDTH:0.5",
+        ";WIDTH: 0.42",
+        ";LINE_WIDTH: 0.4",
+        ";LINE_WIDTH:.38",
+        ";HEIGHT:0.2",
+        ";LAYER_HEIGHT:0.3",
+        ";WIDTH:abc",
+        ";WIDTH:1e400",
+        ";WIDTH:-2.5E-1",
+        ";HEIGHT:nan",
+        ";Z_HEIGHT: 0.6",
+        "(paren WIDTH:0.3)",
+        ";",
+    ];
+    let mut e = 0i64;
+    for layer in 0..layers {
+        out.push_str(&format!(
+            ";LAYER_CHANGE\n;Z:{}\nG1 Z{} F9000\n",
+            mm(200 * (layer as i64 + 1)),
+            mm(200 * (layer as i64 + 1))
+        ));
+        let rel = rnd(4) == 0;
+        out.push_str(if rel { "M83\n" } else { "M82\n" });
+        for (i, &(px, py)) in path.iter().enumerate() {
+            let (px, py) = (px + rnd(7) as i64 - 3, py + rnd(7) as i64 - 3);
+            match rnd(24) {
+                0 => out.push_str(comments[rnd(comments.len() as u64) as usize]),
+                1 => out.push_str(&format!(
+                    "G0 X{} Y{} F{}",
+                    mm(px),
+                    mm(py),
+                    6000 + 600 * rnd(3)
+                )),
+                2 => out.push_str(&format!("M104 S{}\nM106 S{}", 200 + rnd(3), rnd(256))),
+                3 => {
+                    let l = format!("N{} G1 X{} Y{}", i, mm(px), mm(py));
+                    let c = l.bytes().fold(0u8, |a, b| a ^ b);
+                    out.push_str(&format!("{l}*{c}"));
+                }
+                4 => out.push_str(&format!(
+                    "G2 X{} Y{} I{} J-{} E{}",
+                    mm(px),
+                    mm(py),
+                    mm(5000),
+                    mm(2500),
+                    mm(300)
+                )),
+                5 => out.push_str(&format!("g1 x{} y{} ; lower case", mm(px), mm(py))),
+                6 => out.push_str(&format!(
+                    "G91\nG1 X{} Y-{} Z0.2\nG1 Z-0.2\nG90",
+                    mm(1500),
+                    mm(500)
+                )),
+                7 => out.push_str(&format!("G1 X-0 Y+{} E01 F{}.", mm(py), rnd(9000))),
+                8 => out.push_str(&format!("G92 E0\nM73 P{} R{}", layer, layers - layer)),
+                _ => {
+                    let d = 20 + rnd(400) as i64;
+                    e += d;
+                    let ev = if rel { d } else { e };
+                    out.push_str(&format!(
+                        "G1 X{} Y{} E{}.{:05}",
+                        mm(px),
+                        mm(py),
+                        ev / 100_000,
+                        ev % 100_000
+                    ));
+                }
+            }
+            out.push_str(if rnd(30) == 0 { " \n" } else { "\n" });
+        }
+    }
+    out.into_bytes()
+}
+
 fn files_under(d: &Path, out: &mut Vec<PathBuf>) {
     for e in std::fs::read_dir(d).unwrap().flatten() {
         let p = e.path();
@@ -275,6 +372,13 @@ fn python_decoder_from_the_spec_decodes_the_default_profile() {
         .collect();
     crlf.extend(read("testdata/handmade/cnc_paren_crlf.nc"));
     run.all("thumbnail and G-code, CRLF", &crlf, None);
+    for seed in 1..=4 {
+        run.all(
+            &format!("odd G-code {seed}"),
+            &odd_gcode(seed, 60),
+            Some(8 << 10),
+        );
+    }
     // The same script reads embedded-profile blocks (model 3) through
     // spec_decoder.py.
     let hex = std::fs::read(root.join("testdata/prusa_hexnut_relE.gcode")).unwrap();
