@@ -211,7 +211,7 @@ mod tests {
 
     #[test]
     fn a_diagram_vertex_on_a_ring_vertex_is_inside_or_outside_for_all_its_edges() {
-        // the fuzz case of session 7, in small numbers: a grid node exactly
+        // the stl_plan fuzz crash, in small numbers: a grid node exactly
         // at a convex vertex of a hexagon-like ring, edges to four sides
         let ring = [
             [0.0, 2.0],

@@ -1,6 +1,6 @@
 //! Meshes whose sections meet the cell walls in degenerate ways: a section
 //! vertex exactly on a wall, or exactly at a grid node. The first is the
-//! crash `fuzz/regressions/stl_plan/` keeps (session 7): a closed mesh of
+//! crash `fuzz/regressions/stl_plan/` keeps: a closed mesh of
 //! two apexes and three hexagonal rings whose bottom apex is pulled 50 mm
 //! out sideways; sliced at 5 mm with a 2 x 2 grid, the layer at z = 7.5 has
 //! a section vertex at (30, 8.66...), exactly the grid's middle node, and
