@@ -1307,7 +1307,7 @@ mod tests {
     fn verbatim_block_through_open() {
         let data = b"hello\x00world";
         // Block 0 stored verbatim (layer 0, no line ends).
-        let h = crate::file::tests::verbatim_header(0, data, 0, 0);
+        let h = crate::engine::tests::verbatim_header(0, data, 0, 0);
         let mut m = Model::new();
         let mut r = BlockReader::open(&mut m, &h, data, P).unwrap();
         let mut b = [0u8; 4];

@@ -704,6 +704,29 @@ pub mod tests {
     };
     use alloc::vec;
 
+    /// The header of block `n` (layer `n`, starting it), `b` stored
+    /// verbatim, at decoded offset `dec` after `line` line ends.
+    pub fn verbatim_header(n: u64, b: &[u8], dec: u64, line: u64) -> BlockHeader {
+        BlockHeader {
+            n,
+            decoded_offset: dec,
+            decoded_size: b.len() as u64,
+            first_line: line,
+            lines: b.iter().filter(|&&c| c == b'\n').count() as u64,
+            first_layer: n,
+            first_z: f64::NAN,
+            flags: BLOCK_LAYER_START,
+            model: 0,
+            streams: vec![StreamEntry {
+                id: 0,
+                coding: 0,
+                raw_len: b.len() as u64,
+                coded_len: b.len() as u64,
+            }],
+            xxh3: xxhash_rust::xxh3::xxh3_64(b),
+        }
+    }
+
     /// A `.gcz` of model-0 stored blocks, one per element of `blocks`.
     pub fn verbatim_file(blocks: &[&[u8]]) -> Vec<u8> {
         let h = FileHeader {
@@ -716,29 +739,11 @@ pub mod tests {
         let (mut index, mut dec, mut lines) = (Vec::new(), 0u64, 0u64);
         let mut all = Vec::new();
         for (i, b) in blocks.iter().enumerate() {
-            let n = b.iter().filter(|&&c| c == b'\n').count() as u64;
-            let bh = BlockHeader {
-                n: i as u64,
-                decoded_offset: dec,
-                decoded_size: b.len() as u64,
-                first_line: lines,
-                lines: n,
-                first_layer: i as u64,
-                first_z: f64::NAN,
-                flags: BLOCK_LAYER_START,
-                model: 0,
-                streams: vec![StreamEntry {
-                    id: 0,
-                    coding: 0,
-                    raw_len: b.len() as u64,
-                    coded_len: b.len() as u64,
-                }],
-                xxh3: xxhash_rust::xxh3::xxh3_64(b),
-            };
+            let bh = verbatim_header(i as u64, b, dec, lines);
             index.push(bh.index_entry(out.len() as u64));
             out.extend(frame_block(&bh.to_bytes(), &[b]));
             dec += b.len() as u64;
-            lines += n;
+            lines += bh.lines;
             all.extend_from_slice(b);
         }
         let f = Footer {

@@ -295,61 +295,11 @@ impl<'a, 'm> FileReader<'a, 'm> {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::container::{frame_block, index_bytes, StreamEntry, BLOCK_LAYER_START, VERSION};
+    use crate::container::frame_block;
     use alloc::vec;
     use alloc::vec::Vec;
 
-    /// The header of block `n` (layer `n`, starting it), `b` stored
-    /// verbatim, at decoded offset `dec` after `line` line ends.
-    pub(crate) fn verbatim_header(n: u64, b: &[u8], dec: u64, line: u64) -> BlockHeader {
-        BlockHeader {
-            n,
-            decoded_offset: dec,
-            decoded_size: b.len() as u64,
-            first_line: line,
-            lines: b.iter().filter(|&&c| c == b'\n').count() as u64,
-            first_layer: n,
-            first_z: f64::NAN,
-            flags: BLOCK_LAYER_START,
-            model: 0,
-            streams: vec![StreamEntry {
-                id: 0,
-                coding: 0,
-                raw_len: b.len() as u64,
-                coded_len: b.len() as u64,
-            }],
-            xxh3: xxhash_rust::xxh3::xxh3_64(b),
-        }
-    }
-
-    /// A file of verbatim stored blocks, built with the container writers.
-    fn file(blocks: &[&[u8]]) -> Vec<u8> {
-        let h = FileHeader {
-            version: VERSION,
-            flags: 0,
-            block_size: 4,
-            original_size: blocks.iter().map(|b| b.len() as u64).sum(),
-        };
-        let mut out = h.to_bytes().to_vec();
-        let (mut index, mut dec, mut lines) = (Vec::new(), 0u64, 0u64);
-        for (i, b) in blocks.iter().enumerate() {
-            let n = b.iter().filter(|&&c| c == b'\n').count() as u64;
-            let bh = verbatim_header(i as u64, b, dec, lines);
-            index.push(bh.index_entry(out.len() as u64));
-            out.extend(frame_block(&bh.to_bytes(), &[b]));
-            dec += b.len() as u64;
-            lines += n;
-        }
-        let f = Footer {
-            index_offset: out.len() as u64,
-            original_size: dec,
-            content_xxh3: xxhash_rust::xxh3::xxh3_64(&blocks.concat()),
-            blocks: blocks.len() as u32,
-        };
-        out.extend(index_bytes(&index));
-        out.extend(f.to_bytes());
-        out
-    }
+    use crate::engine::tests::{verbatim_file as file, verbatim_header};
 
     fn read_from(g: &[u8], block: usize) -> Result<Vec<u8>> {
         let f = GczFile::open(g, Limits::EMBEDDED)?;
