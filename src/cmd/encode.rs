@@ -3,11 +3,11 @@
 //! temporary file, so a failure leaves nothing behind.
 
 use std::fs;
-use std::io::{self, IsTerminal, Write};
+use std::io::{self, IsTerminal};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use gcz_codec::{EncodeOptions, ModelChoice};
 
@@ -85,59 +85,38 @@ pub fn parse_size(s: &str) -> Result<usize, String> {
     Ok(v)
 }
 
-/// A one-line progress bar on standard error, shown only on a terminal and
-/// for inputs of more than 4 MB.
+/// A one-line progress bar on standard error (indicatif), shown only on a
+/// terminal and for inputs of more than 4 MB.
 pub struct Progress {
-    label: String,
-    total: u64,
-    enabled: bool,
-    start: Instant,
-    last: Option<Instant>,
+    bar: Option<indicatif::ProgressBar>,
 }
 
 impl Progress {
     pub fn new(label: &str, total: u64, quiet: bool) -> Self {
-        Progress {
-            label: label.to_string(),
-            total,
-            enabled: !quiet && total > 4_000_000 && io::stderr().is_terminal(),
-            start: Instant::now(),
-            last: None,
-        }
+        let show = !quiet && total > 4_000_000 && io::stderr().is_terminal();
+        let bar = show.then(|| {
+            let b = indicatif::ProgressBar::new(total);
+            let style = indicatif::ProgressStyle::with_template(
+                "{msg} [{bar:30}] {percent:>3}% {binary_bytes_per_sec}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("#  ");
+            b.set_style(style);
+            b.set_message(label.to_string());
+            b
+        });
+        Progress { bar }
     }
 
     pub fn update(&mut self, done: u64) {
-        if !self.enabled {
-            return;
+        if let Some(b) = &self.bar {
+            b.set_position(done);
         }
-        let now = Instant::now();
-        if self
-            .last
-            .is_some_and(|t| now - t < Duration::from_millis(100))
-        {
-            return;
-        }
-        self.last = Some(now);
-        let frac = (done as f64 / self.total.max(1) as f64).min(1.0);
-        let width = 30;
-        let fill = (frac * width as f64) as usize;
-        let secs = self.start.elapsed().as_secs_f64().max(1e-6);
-        let mut e = io::stderr().lock();
-        let _ = write!(
-            e,
-            "\r{} [{}{}] {:3.0}% {:.1} MB/s",
-            self.label,
-            "#".repeat(fill),
-            " ".repeat(width - fill),
-            frac * 100.0,
-            done as f64 / secs / 1e6
-        );
-        let _ = e.flush();
     }
 
     pub fn finish(&self) {
-        if self.enabled && self.last.is_some() {
-            let _ = write!(io::stderr(), "\r\x1b[2K");
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
         }
     }
 }

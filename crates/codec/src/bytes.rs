@@ -8,17 +8,8 @@ use crate::{Error, Place, Result};
 /// the block headers `gcz-core` writes).
 pub use gcz_core::container::put_varint;
 
-/// Zigzag mapping of a signed integer to an unsigned one (0,-1,1,-2 -> 0,1,2,3).
-#[inline]
-pub fn zigzag(v: i64) -> u64 {
-    ((v << 1) ^ (v >> 63)) as u64
-}
-
-/// Inverse of [`zigzag`].
-#[inline]
-pub fn unzigzag(v: u64) -> i64 {
-    ((v >> 1) as i64) ^ -((v & 1) as i64)
-}
+/// Zigzag mapping of signed integers (gcz-entropy's, the one implementation).
+pub use gcz_entropy::{unzigzag, zigzag};
 
 /// Appends a zigzag-mapped signed varint.
 #[inline]
@@ -82,25 +73,11 @@ impl<'a> Cursor<'a> {
 
     #[inline]
     pub fn varint(&mut self) -> Result<u64> {
-        let mut v: u64 = 0;
-        let mut shift = 0u32;
-        loop {
-            let Some(&b) = self.buf.get(self.pos) else {
-                return Err(self.short());
-            };
-            self.pos += 1;
-            if shift == 63 && b > 1 {
-                return Err(Error::corrupt(self.place, "varint overflows 64 bits"));
-            }
-            v |= u64::from(b & 0x7f) << shift;
-            if b & 0x80 == 0 {
-                return Ok(v);
-            }
-            shift += 7;
-            if shift > 63 {
-                return Err(Error::corrupt(self.place, "varint longer than 10 bytes"));
-            }
-        }
+        use gcz_core::container::{get_varint, VarintError};
+        get_varint(self.buf, &mut self.pos).map_err(|e| match e {
+            VarintError::Short => self.short(),
+            VarintError::OutOfRange => Error::corrupt(self.place, "varint out of range"),
+        })
     }
 
     #[inline]

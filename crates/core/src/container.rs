@@ -17,6 +17,37 @@ pub fn put_varint(out: &mut Vec<u8>, mut v: u64) {
     out.push(v as u8);
 }
 
+/// Why [`get_varint`] failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VarintError {
+    /// The bytes end inside the varint.
+    Short,
+    /// More than 10 bytes, or a value of 2^64 or more.
+    OutOfRange,
+}
+
+/// Reads the unsigned LEB128 varint at `buf[*pos]` (at most 10 bytes, value
+/// < 2^64) and moves `pos` past it: the one varint reader of every gcz
+/// decoder.
+#[inline]
+pub fn get_varint(buf: &[u8], pos: &mut usize) -> core::result::Result<u64, VarintError> {
+    let mut v = 0u64;
+    for i in 0..10 {
+        let Some(&b) = buf.get(*pos) else {
+            return Err(VarintError::Short);
+        };
+        *pos += 1;
+        if i == 9 && b > 1 {
+            return Err(VarintError::OutOfRange);
+        }
+        v |= u64::from(b & 0x7f) << (7 * i);
+        if b & 0x80 == 0 {
+            return Ok(v);
+        }
+    }
+    Err(VarintError::OutOfRange)
+}
+
 /// A bounds-checked reader over a byte slice; errors name `place`.
 pub(crate) struct Cursor<'a> {
     buf: &'a [u8],
@@ -66,18 +97,15 @@ impl<'a> Cursor<'a> {
 
     /// An unsigned LEB128 varint of at most 10 bytes (value < 2^64).
     pub(crate) fn varint(&mut self) -> Result<u64> {
-        let mut v = 0u64;
-        for i in 0..10 {
-            let b = self.u8()?;
-            if i == 9 && b > 1 {
-                return Err(Error::corrupt(self.place, "varint out of range"));
-            }
-            v |= u64::from(b & 0x7f) << (7 * i);
-            if b & 0x80 == 0 {
-                return Ok(v);
-            }
-        }
-        Err(Error::corrupt(self.place, "varint out of range"))
+        get_varint(self.buf, &mut self.pos).map_err(|e| {
+            Error::corrupt(
+                self.place,
+                match e {
+                    VarintError::Short => "a field runs past the end of its section",
+                    VarintError::OutOfRange => "varint out of range",
+                },
+            )
+        })
     }
 
     /// A varint count, checked against `limit` (named `what`).

@@ -72,13 +72,16 @@ const TOKENS: ([u64; 256], [u8; 256]) = token_tables();
 static TOKEN_BASE: [u64; 256] = TOKENS.0;
 static TOKEN_BITS: [u8; 256] = TOKENS.1;
 
+/// Zigzag mapping of a signed integer to an unsigned one (0, -1, 1, -2 ->
+/// 0, 1, 2, 3): how every signed integer of a `.gcz` stream is stored.
 #[inline(always)]
-fn zigzag(v: i64) -> u64 {
+pub fn zigzag(v: i64) -> u64 {
     ((v << 1) ^ (v >> 63)) as u64
 }
 
+/// Inverse of [`zigzag`].
 #[inline(always)]
-fn unzigzag(u: u64) -> i64 {
+pub fn unzigzag(u: u64) -> i64 {
     ((u >> 1) as i64) ^ -((u & 1) as i64)
 }
 

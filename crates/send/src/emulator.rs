@@ -462,7 +462,7 @@ impl Firmware {
             }
             match command.iter().rposition(|&c| c == b'*') {
                 Some(apos) => {
-                    let cs = command[..apos].iter().fold(0u8, |a, &b| a ^ b);
+                    let cs = gcz_gcode::checksum(&command[..apos]);
                     if strtol(&command[apos + 1..]) != i64::from(cs) {
                         return self.line_error("checksum mismatch, Last Line: ");
                     }

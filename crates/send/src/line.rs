@@ -1,14 +1,13 @@
 //! Preparing G-code lines for the wire: dropping comments and blank lines,
 //! trimming whitespace, and framing a line as `N<n> <line>*<checksum>`.
 
-/// The RepRap checksum: the XOR of every byte before the `*`.
+/// The RepRap checksum: the XOR of every byte before the `*` (the one
+/// implementation, gcz-gcode's).
 ///
 /// ```
 /// assert_eq!(gcz_send::checksum(b"N1 G28"), b"N1 G28".iter().fold(0, |a, b| a ^ b));
 /// ```
-pub fn checksum(bytes: &[u8]) -> u8 {
-    bytes.iter().fold(0u8, |a, &b| a ^ b)
-}
+pub use gcz_gcode::checksum;
 
 /// Strips a G-code line to what the firmware needs: `;` comments and
 /// `( ... )` comments removed, whitespace trimmed at both ends. Returns
