@@ -75,6 +75,22 @@ fn probe_block(probe: &mut Probe, r: &mut BlockReader<'_, '_>, line: &mut LineBu
     }
 }
 
+/// Where layer 1 starts in a Z-mode file (FORMAT.md section 6): the probe
+/// fed block after block from block 0 (`feed(k, probe)` decodes block `k`
+/// into it) until it has decided or the blocks end.
+fn probe_layer1(
+    count: usize,
+    mut feed: impl FnMut(usize, &mut Probe) -> Result<()>,
+) -> Result<Option<u64>> {
+    let mut p = Probe::new();
+    let mut k = 0;
+    while k < count && !p.z_decided() {
+        feed(k, &mut p)?;
+        k += 1;
+    }
+    Ok(p.finish(k == count).layer1_at)
+}
+
 /// Runs the rule over block `h`'s lines after its first one, from the
 /// state its index entry gives, until the line that starts layer `layer`;
 /// leaves that line in `line` and `r` just after it. Returns the line's
@@ -241,15 +257,11 @@ impl<R: ReadAt> GczSource<R> {
         } else {
             let flags = self.header.flags;
             Some(rule_for(flags, e.first_layer.into(), place, || {
-                let mut p = Probe::new();
-                let mut k = 0;
-                while k < count && !p.z_decided() {
+                probe_layer1(count, |k, p| {
                     let blk = self.read_block(k, input)?;
                     let mut r = BlockReader::open(model, &blk.header, blk.payload, blk.place)?;
-                    probe_block(&mut p, &mut r, line)?;
-                    k += 1;
-                }
-                Ok(p.finish(k == count).layer1_at)
+                    probe_block(p, &mut r, line)
+                })
             })?)
         };
         let RawBlock {
@@ -364,15 +376,11 @@ impl<'a> GczFile<'a> {
             offset: e.block_offset,
         };
         let rule = rule_for(self.header.flags, e.first_layer.into(), place, || {
-            let mut p = Probe::new();
-            let mut k = 0;
-            while k < count && !p.z_decided() {
+            probe_layer1(count, |k, p| {
                 let blk = self.block(k)?;
                 let mut r = BlockReader::open(model, &blk.header, blk.payload, blk.place)?;
-                probe_block(&mut p, &mut r, line)?;
-                k += 1;
-            }
-            Ok(p.finish(k == count).layer1_at)
+                probe_block(p, &mut r, line)
+            })
         })?;
         let blk = self.block(b)?;
         let mut r = BlockReader::open(model, &blk.header, blk.payload, blk.place)?;

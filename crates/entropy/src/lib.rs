@@ -82,12 +82,11 @@ mod stream;
 
 pub use intmodel::{bucket, bucket_unsigned, decode_ints_order0, encode_ints_order0, IntModel};
 pub use range::{BitModel, BitTree, RangeDecoder, RangeEncoder};
+#[cfg(feature = "std")]
 pub use rans::{
     decode_bytes_static, decode_ints_static, decode_uints_static, encode_bytes_static,
-    encode_ints_static, encode_uints_static, RANS_PROB_BITS,
+    encode_ints_static, encode_uints_static, unzigzag, zigzag, RANS_PROB_BITS,
 };
-#[cfg(feature = "std")]
-pub use rans::{unzigzag, zigzag};
 pub use stream::{
     decode_ints_adaptive, encode_ints_adaptive, encode_ints_adaptive_with, IntStreamModel,
     MatchModel, RepeatPredictor, StreamConfig,
