@@ -113,7 +113,7 @@ pub struct Graph {
     pub(crate) twin: Vec<u32>,
     index: IdIndex,
     /// [`edge_key`] of every edge, sorted, then [`KEY_END`].
-    pub(crate) keys: Vec<u64>,
+    pub(crate) keys: EdgeKeys,
     pub(crate) faces: OnceLock<crate::faces::Faces>,
     comps: OnceLock<(Vec<u32>, usize)>,
     /// This graph's own number (every graph and every clone gets another):
@@ -168,6 +168,33 @@ impl IdLookup<'_> {
 /// After the keys of a graph: no key (a key joins two different ids, so its
 /// low half differs from its high half), a stopper for the merges.
 pub(crate) const KEY_END: u64 = u64::MAX;
+
+/// A graph's edge keys: strictly increasing, then [`KEY_END`], which no
+/// key before it equals. The field is private and [`EdgeKeys::new`]
+/// checks this, so every `EdgeKeys` has it (the updater's merge relies on
+/// it to index without bounds checks).
+#[derive(Clone, Debug)]
+pub(crate) struct EdgeKeys(Vec<u64>);
+
+impl EdgeKeys {
+    /// The keys (which must be strictly increasing and below [`KEY_END`]:
+    /// panics otherwise), then [`KEY_END`].
+    pub(crate) fn new(keys: impl IntoIterator<Item = u64>) -> EdgeKeys {
+        let v: Vec<u64> = keys.into_iter().chain([KEY_END]).collect();
+        // (one pass; every key, the last one included, below the next)
+        assert!(
+            v.windows(2).all(|w| w[0] < w[1]),
+            "edge keys must be strictly increasing and below KEY_END"
+        );
+        EdgeKeys(v)
+    }
+
+    /// The keys, then [`KEY_END`] (never empty).
+    #[inline]
+    pub(crate) fn as_slice(&self) -> &[u64] {
+        &self.0
+    }
+}
 
 /// An undirected edge as one number: the smaller id in the high half.
 #[inline]
@@ -272,7 +299,7 @@ impl Graph {
                 });
             }
         }
-        let keys: Vec<u64> = norm.iter().map(|&(k, _)| k).chain([KEY_END]).collect();
+        let keys = EdgeKeys::new(norm.iter().map(|&(k, _)| k));
         // CSR adjacency sorted counter-clockwise
         let mut deg = vec![0u32; n + 1];
         for &[a, b] in &es {

@@ -159,14 +159,17 @@ fn nearest_is_the_graphs() {
 fn merge_diff_is_the_set_difference() {
     use proptest::prelude::*;
     let mut runner = proptest::test_runner::TestRunner::default();
-    let keys = proptest::collection::btree_set(0u64..200, 0..60);
+    // (small keys, and keys next to KEY_END = u64::MAX)
+    let key = prop_oneof![0u64..200, u64::MAX - 100..u64::MAX];
+    let keys = proptest::collection::btree_set(key, 0..60);
     runner
         .run(&(keys.clone(), keys), |(a, b)| {
-            let (mut pk, mut nk): (Vec<u64>, Vec<u64>) =
-                (a.iter().copied().collect(), b.iter().copied().collect());
-            pk.push(crate::graph::KEY_END);
-            nk.push(crate::graph::KEY_END);
-            let (mut gone, mut new) = (vec![7; pk.len() + 1], vec![7; nk.len() + 1]);
+            use crate::graph::EdgeKeys;
+            let (pk, nk) = (
+                EdgeKeys::new(a.iter().copied()),
+                EdgeKeys::new(b.iter().copied()),
+            );
+            let (mut gone, mut new) = (vec![7; a.len() + 2], vec![7; b.len() + 2]);
             let (ng, nn) = super::diff::merge_diff(&pk, &nk, &mut gone, &mut new);
             let want_gone: Vec<u64> = a.difference(&b).copied().collect();
             let want_new: Vec<u64> = b.difference(&a).copied().collect();
@@ -175,6 +178,18 @@ fn merge_diff_is_the_set_difference() {
             Ok(())
         })
         .unwrap();
+}
+
+#[test]
+#[should_panic(expected = "strictly increasing")]
+fn edge_keys_must_increase() {
+    crate::graph::EdgeKeys::new([1, 3, 3]);
+}
+
+#[test]
+#[should_panic(expected = "strictly increasing")]
+fn edge_keys_must_be_below_the_end() {
+    crate::graph::EdgeKeys::new([1, u64::MAX]);
 }
 
 #[test]
