@@ -6,8 +6,8 @@
 #![no_main]
 
 use gcz_traverse::json::parse_graph;
-use gcz_traverse::proposed::{Proposed, ProposedCells};
-use gcz_traverse::{by_name, validate, LayerUpdater, ALGORITHMS};
+use gcz_traverse::proposed::ProposedCells;
+use gcz_traverse::{by_name, validate, LayerUpdater, ProposedUpdater, ALGORITHMS};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
@@ -15,12 +15,13 @@ fuzz_target!(|data: &[u8]| {
         return;
     }
     let Ok(g) = parse_graph(data) else { return };
+    let mut up = ProposedUpdater::new();
     for name in ALGORITHMS {
         let w = by_name(name).unwrap().plan(&g, None).unwrap();
         validate(&g, &w).unwrap();
-        let w2 = Proposed.update(&g, &w, &g, None).unwrap();
+        let w2 = up.update(&g, &w, &g, None).unwrap();
         validate(&g, &w2).unwrap();
-        let w3 = Proposed.update(&g, &w2, &g, None).unwrap();
+        let w3 = up.update(&g, &w2, &g, None).unwrap();
         validate(&g, &w3).unwrap();
         let w4 = ProposedCells.update(&g, &w, &g, None).unwrap();
         validate(&g, &w4).unwrap();

@@ -9,10 +9,11 @@
 use gcz_planner::plan::{build_geometry, plan_layers};
 use gcz_planner::report::thesis_cases;
 use gcz_planner::{Mesh, Solid};
-use gcz_traverse::proposed::Proposed;
+use gcz_traverse::ProposedUpdater;
 use gcz_traverse::{LayerUpdater, Traversal};
 
 fn main() {
+    let mut up = ProposedUpdater::new();
     let mut runs = 5usize;
     let mut stats = false;
     let mut cg = false;
@@ -57,27 +58,25 @@ fn main() {
         if prof > 0 {
             // for a profiler: only the updates, over and over
             let graphs: Vec<_> = geoms.iter().map(|g| g.to_graph().expect("graph")).collect();
-            let mut walks = vec![Proposed.plan(&graphs[0], None).expect("plan")];
+            let mut walks = vec![up.plan_first(&graphs[0], None).expect("plan")];
             for k in 1..graphs.len() {
                 let s = graphs[k - 1].position(walks[k - 1].last().expect("walk"));
                 walks.push(
-                    Proposed
-                        .update(&graphs[k - 1], &walks[k - 1], &graphs[k], s)
+                    up.update(&graphs[k - 1], &walks[k - 1], &graphs[k], s)
                         .expect("update"),
                 );
             }
-            // the updater trusts only the walk it returned last on this
-            // thread (it then skips checking its steps), as in a print's
-            // layer loop; so before each timed update of layers k-1 -> k,
-            // a walk of layer k-1 is made again, untimed (planned for the
-            // first layer, updated from layer k-2 for the others)
-            let reissue = |k: usize| {
+            // the updater trusts only the walk it returned last (it then
+            // skips checking its steps), as in a print's layer loop; so
+            // before each timed update of layers k-1 -> k, a walk of layer
+            // k-1 is made again, untimed (planned for the first layer,
+            // updated from layer k-2 for the others)
+            let reissue = |up: &mut ProposedUpdater, k: usize| {
                 if k == 1 {
-                    Proposed.plan(&graphs[0], None).expect("plan")
+                    up.plan_first(&graphs[0], None).expect("plan")
                 } else {
                     let s = graphs[k - 2].position(walks[k - 2].last().expect("walk"));
-                    Proposed
-                        .update(&graphs[k - 2], &walks[k - 2], &graphs[k - 1], s)
+                    up.update(&graphs[k - 2], &walks[k - 2], &graphs[k - 1], s)
                         .expect("update")
                 }
             };
@@ -86,12 +85,11 @@ fn main() {
                 let (mut tp, mut tm) = (0.0, 0.0);
                 for k in 1..graphs.len() {
                     for _ in 0..prof {
-                        let w = reissue(k);
+                        let w = reissue(&mut up, k);
                         let s = graphs[k - 1].position(w.last().expect("walk"));
                         let t = gcz_traverse::thread_cpu_seconds();
                         std::hint::black_box(
-                            Proposed
-                                .update(&graphs[k - 1], &w, &graphs[k], s)
+                            up.update(&graphs[k - 1], &w, &graphs[k], s)
                                 .expect("update"),
                         );
                         tp += gcz_traverse::thread_cpu_seconds() - t;
@@ -121,11 +119,10 @@ fn main() {
                 let s = graphs[k - 1].position(walks[k - 1].last().expect("walk"));
                 let mut tp = 0.0;
                 for _ in 0..prof {
-                    let w = reissue(k);
+                    let w = reissue(&mut up, k);
                     let t = gcz_traverse::thread_cpu_seconds();
                     std::hint::black_box(
-                        Proposed
-                            .update(&graphs[k - 1], &w, &graphs[k], s)
+                        up.update(&graphs[k - 1], &w, &graphs[k], s)
                             .expect("update"),
                     );
                     tp += gcz_traverse::thread_cpu_seconds() - t;
@@ -152,8 +149,7 @@ fn main() {
                 for k in 1..graphs.len() {
                     let s = graphs[k - 1].position(walks[k - 1].last().expect("walk"));
                     std::hint::black_box(
-                        Proposed
-                            .update(&graphs[k - 1], &walks[k - 1], &graphs[k], s)
+                        up.update(&graphs[k - 1], &walks[k - 1], &graphs[k], s)
                             .expect("update"),
                     );
                 }
@@ -187,14 +183,14 @@ fn main() {
         }
         if stats {
             let graphs: Vec<_> = geoms.iter().map(|g| g.to_graph().expect("graph")).collect();
-            let mut w = Proposed.plan(&graphs[0], None).expect("plan");
+            let mut w = up.plan_first(&graphs[0], None).expect("plan");
             let (mut ch, mut nodes, mut rep, mut untrusted, mut runs, mut comps) =
                 (0, 0, 0, 0, 0, 0);
             let mut replanned = 0;
             let (mut two, mut merges, mut added, mut upd, mut chained) = (0, 0, 0, 0, 0);
             for k in 1..graphs.len() {
                 let s = graphs[k - 1].position(w.last().expect("walk"));
-                let (p, st) = Proposed
+                let (p, st) = up
                     .update_report(&graphs[k - 1], &w, &graphs[k], s)
                     .expect("update");
                 ch += st.changed_nodes;
@@ -268,13 +264,14 @@ fn mh_layers(graphs: &[gcz_traverse::Graph]) -> usize {
 /// the bench runs it.
 #[inline(never)]
 fn proposed_layers(graphs: &[gcz_traverse::Graph]) -> usize {
+    let mut up = ProposedUpdater::new();
     let mut end = None;
     let mut n = 0;
     let mut prev: Option<gcz_traverse::Walk> = None;
     for (k, g) in graphs.iter().enumerate() {
         let w = match &prev {
-            Some(pw) => Proposed.update(&graphs[k - 1], pw, g, end),
-            None => Proposed.plan(g, end),
+            Some(pw) => up.update(&graphs[k - 1], pw, g, end),
+            None => up.plan_first(g, end),
         }
         .expect("plan");
         end = w.last().and_then(|id| g.position(id));

@@ -303,16 +303,19 @@ pub fn plan_layers(geoms: &[LayerGeom], algorithm: &str) -> Result<Plan, PlanErr
             algorithms().join(", ")
         ))
     })?;
-    let updater = updater_for(algorithm);
+    // (one updater per plan: it keeps the walk it returned for the next
+    // layer, see gcz_traverse::ProposedUpdater)
+    let mut updater = updater_for(algorithm);
     let mut layers: Vec<PlannedLayer> = Vec::with_capacity(geoms.len());
     let mut t = 0.0f64;
     let mut end: Option<Point> = None;
     for geom in geoms {
         let graph = geom.to_graph()?;
         let t0 = gcz_traverse::thread_cpu_seconds();
-        let walk = match (&updater, layers.last()) {
+        let walk = match (updater.as_mut(), layers.last()) {
             (Some(u), Some(prev)) => u.update(&prev.graph, &prev.walk, &graph, end),
-            _ => alg.plan(&graph, end),
+            (Some(u), None) => u.plan_first(&graph, end),
+            (None, _) => alg.plan(&graph, end),
         }
         .map_err(|e| PlanError::Invalid(format!("{algorithm} at z={}: {e}", geom.z)))?;
         t += gcz_traverse::thread_cpu_seconds() - t0;
@@ -361,7 +364,7 @@ pub fn plan_layers(geoms: &[LayerGeom], algorithm: &str) -> Result<Plan, PlanErr
 
 fn updater_for(algorithm: &str) -> Option<Box<dyn gcz_traverse::LayerUpdater>> {
     match algorithm {
-        "proposed" => Some(Box::new(gcz_traverse::proposed::Proposed)),
+        "proposed" => Some(Box::new(gcz_traverse::ProposedUpdater::new())),
         _ => None,
     }
 }

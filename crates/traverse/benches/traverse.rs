@@ -4,12 +4,13 @@
 //! Run: `cargo bench -p gcz-traverse --bench traverse`
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use gcz_traverse::proposed::Proposed;
-use gcz_traverse::{by_name, generate, LayerUpdater, Traversal, ALGORITHMS};
+use gcz_traverse::ProposedUpdater;
+use gcz_traverse::{by_name, generate, LayerUpdater, ALGORITHMS};
 use std::hint::black_box;
 use std::time::Duration;
 
 fn bench(c: &mut Criterion) {
+    let mut up = ProposedUpdater::new();
     let grid = generate::grid(21);
     let planar = generate::random_planar(23, 7); // 529 squares less ~132 merges
     for (gname, g) in [("grid21", &grid), ("planar400", &planar)] {
@@ -42,15 +43,15 @@ fn bench(c: &mut Criterion) {
         ),
     ];
     for (name, prev, next) in &cases {
-        let w = Proposed.plan_report(prev, None).unwrap().walk;
+        let w = up.plan_report(prev, None).unwrap().walk;
         let start = prev.position(w.last().unwrap());
         let _ = gcz_traverse::metrics(prev, &w);
         // warm the previous layer's cells, as in a layer loop
-        let _ = Proposed.update(prev, &w, prev, start).unwrap();
+        let _ = up.update(prev, &w, prev, start).unwrap();
         group.bench_function(format!("proposed/{name}"), |b| {
             b.iter_batched(
                 || next.clone(),
-                |n| black_box(Proposed.update(prev, &w, &n, start).unwrap()),
+                |n| black_box(up.update(prev, &w, &n, start).unwrap()),
                 BatchSize::SmallInput,
             )
         });

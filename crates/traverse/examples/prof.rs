@@ -1,9 +1,10 @@
 //! Loops one case for profiling: `prof <what> <iterations>` with what in
 //! update-grid, converter-grid, improved-naive-grid, mh-grid.
-use gcz_traverse::proposed::Proposed;
-use gcz_traverse::{by_name, generate, LayerUpdater, Traversal};
+use gcz_traverse::ProposedUpdater;
+use gcz_traverse::{by_name, generate, LayerUpdater};
 
 fn sphere(n: usize) {
+    let mut up = ProposedUpdater::new();
     let rr: f64 = 10.0;
     let graphs: Vec<gcz_traverse::Graph> = (1..200)
         .filter_map(|k| {
@@ -12,10 +13,10 @@ fn sphere(n: usize) {
             (r >= 1.5).then(|| generate::disc_grid(22, r))
         })
         .collect();
-    let mut walks = vec![Proposed.plan(&graphs[0], None).unwrap()];
+    let mut walks = vec![up.plan_first(&graphs[0], None).unwrap()];
     for k in 1..graphs.len() {
         let s = graphs[k - 1].position(walks[k - 1].last().unwrap());
-        let w = Proposed
+        let w = up
             .update(&graphs[k - 1], &walks[k - 1], &graphs[k], s)
             .unwrap();
         walks.push(w);
@@ -25,8 +26,7 @@ fn sphere(n: usize) {
         for k in 1..graphs.len() {
             let s = graphs[k - 1].position(walks[k - 1].last().unwrap());
             std::hint::black_box(
-                Proposed
-                    .update(&graphs[k - 1], &walks[k - 1], &fresh[k], s)
+                up.update(&graphs[k - 1], &walks[k - 1], &fresh[k], s)
                     .unwrap(),
             );
         }
@@ -34,14 +34,15 @@ fn sphere(n: usize) {
 }
 
 fn main() {
+    let mut up = ProposedUpdater::new();
     let what = std::env::args().nth(1).unwrap_or_default();
     if what == "planar-other" {
         let g = generate::random_planar(23, 7);
         let nx = generate::random_planar(23, 8);
-        let w = Proposed.plan(&g, None).unwrap();
+        let w = up.plan_first(&g, None).unwrap();
         for _ in 0..2000 {
             let n2 = nx.clone();
-            std::hint::black_box(Proposed.update(&g, &w, &n2, None).unwrap());
+            std::hint::black_box(up.update(&g, &w, &n2, None).unwrap());
         }
         return;
     }
@@ -67,7 +68,7 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(3000);
     let g = generate::grid(21);
-    let w = Proposed.plan(&g, None).unwrap();
+    let w = up.plan_first(&g, None).unwrap();
     let edited = generate::grid_merged(21, 3);
     let s = g.position(w.last().unwrap());
     for _ in 0..n {
@@ -77,11 +78,11 @@ fn main() {
                 std::hint::black_box(&g2);
             }
             "update-grid" => {
-                std::hint::black_box(Proposed.update(&g, &w, &g2, s).unwrap());
+                std::hint::black_box(up.update(&g, &w, &g2, s).unwrap());
             }
             "update-edited" => {
                 let e2 = edited.clone();
-                std::hint::black_box(Proposed.update(&g, &w, &e2, s).unwrap());
+                std::hint::black_box(up.update(&g, &w, &e2, s).unwrap());
             }
             "mh-edited" => {
                 let e2 = edited.clone();

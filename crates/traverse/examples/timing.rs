@@ -1,8 +1,8 @@
 //! Per-algorithm timing in CPU time of this thread
 //! (CLOCK_THREAD_CPUTIME_ID), best of 7 batches:
 //! `cargo run --release -p gcz-traverse --example timing [iterations]`.
-use gcz_traverse::proposed::Proposed;
-use gcz_traverse::{by_name, generate, metrics, Graph, LayerUpdater, Traversal, ALGORITHMS};
+use gcz_traverse::ProposedUpdater;
+use gcz_traverse::{by_name, generate, metrics, Graph, LayerUpdater, ALGORITHMS};
 
 use gcz_traverse::thread_cpu_seconds as now;
 
@@ -24,6 +24,7 @@ fn best(n: usize, g: &Graph, mut f: impl FnMut(&Graph)) -> f64 {
 /// 22 x 22 grid): total time over all layers of proposed (updating) and of
 /// modified Hierholzer (from scratch), best of 5 runs.
 fn sphere() {
+    let mut up = ProposedUpdater::new();
     let rr: f64 = 10.0;
     let graphs: Vec<Graph> = (1..200)
         .filter_map(|k| {
@@ -34,10 +35,10 @@ fn sphere() {
         .collect();
     let mh = by_name("modified-hierholzer").unwrap();
     // the walks, as a run produces them
-    let mut walks = vec![Proposed.plan(&graphs[0], None).unwrap()];
+    let mut walks = vec![up.plan_first(&graphs[0], None).unwrap()];
     for k in 1..graphs.len() {
         let s = graphs[k - 1].position(walks[k - 1].last().unwrap());
-        let w = Proposed
+        let w = up
             .update(&graphs[k - 1], &walks[k - 1], &graphs[k], s)
             .unwrap();
         walks.push(w);
@@ -49,8 +50,7 @@ fn sphere() {
         for k in 1..graphs.len() {
             let s = graphs[k - 1].position(walks[k - 1].last().unwrap());
             std::hint::black_box(
-                Proposed
-                    .update(&graphs[k - 1], &walks[k - 1], &fresh[k], s)
+                up.update(&graphs[k - 1], &walks[k - 1], &fresh[k], s)
                     .unwrap(),
             );
         }
@@ -75,6 +75,7 @@ fn sphere() {
 }
 
 fn main() {
+    let mut up = ProposedUpdater::new();
     sphere();
     let n: usize = std::env::args()
         .nth(1)
@@ -103,9 +104,9 @@ fn main() {
                 p.u_turns_before_fallback
             );
         }
-        let w = Proposed.plan(g, None).unwrap();
+        let w = up.plan_first(g, None).unwrap();
         let s = g.position(w.last().unwrap());
-        let _ = Proposed.update(g, &w, g, s);
+        let _ = up.update(g, &w, g, s);
         let nexts = [
             ("same", g.clone()),
             ("corner-merged", generate::grid_merged(21, 3)),
@@ -113,17 +114,17 @@ fn main() {
         ];
         let mh = by_name("modified-hierholzer").unwrap();
         for (nname, next) in &nexts {
-            let up = best(n, next, |c| {
-                std::hint::black_box(Proposed.update(g, &w, c, s).unwrap());
+            let tu = best(n, next, |c| {
+                std::hint::black_box(up.update(g, &w, c, s).unwrap());
             });
             let mt = best(n, next, |c| {
                 std::hint::black_box(mh.plan(c, s).unwrap());
             });
-            let (p, st) = Proposed.update_report(g, &w, next, s).unwrap();
+            let (p, st) = up.update_report(g, &w, next, s).unwrap();
             let m = metrics(next, &p.walk);
             println!(
                 "  update -> {nname:14} proposed {:7.1} us  modified-hierholzer {:7.1} us  ratio {:.2}  (u-turns {}, travels {}, reused {} of {} steps, {} of {} nodes changed, repaired {})",
-                up * 1e6, mt * 1e6, up / mt, m.u_turns, m.fast_travels, st.reused_steps, 2 * next.edge_count(), st.changed_nodes, next.node_count(), st.repaired
+                tu * 1e6, mt * 1e6, tu / mt, m.u_turns, m.fast_travels, st.reused_steps, 2 * next.edge_count(), st.changed_nodes, next.node_count(), st.repaired
             );
         }
     }

@@ -119,7 +119,7 @@ pub struct Graph {
     /// This graph's own number (every graph and every clone gets another):
     /// the updater records the walk it returned with the number of its
     /// graph, so that it knows the walk again when it comes back as the
-    /// previous layer's (see `splice::issue`).
+    /// previous layer's (see `splice::State::issue`).
     pub(crate) serial: u64,
 }
 

@@ -20,7 +20,7 @@
 //! | `hierholzer` | [`hierholzer`] | 3.1.1, Algorithm 1 |
 //! | `modified-hierholzer` | [`modified_hierholzer`] | 3.1.2, Algorithm 2 |
 //! | `converter` | [`converter`] | 3.2, Algorithms 3-4 (on top of hierholzer) |
-//! | `proposed` | [`proposed`] | 3.3, Algorithms 5-7 (a [`LayerUpdater`]) |
+//! | `proposed` | [`proposed`] | 3.3, Algorithms 5-7 (layer after layer: a [`ProposedUpdater`], the [`LayerUpdater`]) |
 //!
 //! Several connected components (islands) are visited nearest-first, joined
 //! by one [`Step::Travel`] each, and a walk starts at the node nearest to the
@@ -66,6 +66,7 @@ mod walk;
 pub mod yaman;
 
 pub use graph::{Graph, NodeId, Point};
+pub use proposed::{Proposed, ProposedUpdater, UpdateStats};
 pub use walk::{metrics, validate, Metrics, Step, Walk};
 
 /// Everything that can go wrong. Graph-building errors name the node or
@@ -149,10 +150,18 @@ impl Planned {
 }
 
 /// The thesis's between-layer method: plan layer n+1 by updating the walk
-/// of layer n.
+/// of layer n. An updater may keep what it needs from one layer to the
+/// next (hence `&mut self`): use one per sequence of layers, planning the
+/// first layer with [`LayerUpdater::plan_first`].
 pub trait LayerUpdater {
+    /// Plans a layer from scratch (the first of a sequence), as
+    /// [`Traversal::plan`] does.
+    fn plan_first(&mut self, g: &Graph, start: Option<Point>) -> Result<Walk, Error>;
+    /// A walk of `next` (as [`Traversal::plan`] gives) made from
+    /// `prev_walk`, a walk of `prev_graph` (the one this updater returned
+    /// last, or any other, which is then checked step by step).
     fn update(
-        &self,
+        &mut self,
         prev_graph: &Graph,
         prev_walk: &Walk,
         next: &Graph,

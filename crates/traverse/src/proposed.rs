@@ -2,8 +2,8 @@
 //! once, then update the previous layer's walk for each next layer instead
 //! of planning it from scratch.
 //!
-//! [`Proposed`] does the update incrementally (the `splice` module
-//! (src/splice.rs) has the details):
+//! [`ProposedUpdater`] does the update incrementally (the `splice` module
+//! (src/splice/) has the details):
 //!
 //! - Path breaker (Algorithm 5): the changed nodes are found by diffing the
 //!   two layers' edge sets (sorted `(min id, max id)` keys, one merge pass):
@@ -50,11 +50,12 @@
 //! Hierholzer with the converter fallback.
 //!
 //! ```
-//! use gcz_traverse::{generate, metrics, proposed::Proposed, validate, LayerUpdater, Traversal};
+//! use gcz_traverse::{generate, metrics, validate, LayerUpdater, ProposedUpdater};
+//! let mut up = ProposedUpdater::new(); // one per print
 //! let l0 = generate::random_planar(8, 1);
-//! let w0 = Proposed.plan(&l0, None).unwrap();
+//! let w0 = up.plan_first(&l0, None).unwrap();
 //! let l1 = generate::random_planar(8, 2); // other cells, same node ids
-//! let w1 = Proposed.update(&l0, &w0, &l1, None).unwrap();
+//! let w1 = up.update(&l0, &w0, &l1, None).unwrap();
 //! validate(&l1, &w1).unwrap();
 //! assert_eq!(metrics(&l1, &w1).u_turns, 0);
 //! ```
@@ -66,10 +67,37 @@ use crate::graph::{Graph, NIL};
 use crate::hierholzer::Pick;
 use crate::{Error, LayerUpdater, Planned, Point, Step, Traversal, Walk};
 
-/// Algorithms 5-7, incremental (and modified Hierholzer for a first
-/// layer). Stateless.
+/// The proposed method as a [`Traversal`]: one layer planned from scratch
+/// (modified Hierholzer with the converter fallback). Layer after layer,
+/// plan with a [`ProposedUpdater`], which updates the previous walk.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Proposed;
+
+/// Algorithms 5-7, incremental: the [`LayerUpdater`] of the proposed
+/// method, and what it keeps between layers, owned by the caller. Create
+/// one per print (per sequence of layers), plan the first layer with it
+/// ([`LayerUpdater::plan_first`], modified Hierholzer) and update each
+/// next layer with it ([`LayerUpdater::update`]).
+///
+/// What it keeps is the walk it last returned (with the identity of its
+/// graph) and the buffers of an update. When that walk comes back as the
+/// previous layer's walk, the updater trusts it: it only compares the
+/// steps with the ones it recorded instead of checking each step against
+/// the next graph. Any other walk (one of another algorithm, one it
+/// returned earlier, one changed since) is checked step by step, which
+/// gives an equally valid walk. So an update is a function of its
+/// arguments and this state, and two prints planned side by side need one
+/// updater each (or they lose the trust, not the correctness).
+#[derive(Default)]
+pub struct ProposedUpdater {
+    state: crate::splice::State,
+}
+
+impl std::fmt::Debug for ProposedUpdater {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ProposedUpdater").finish_non_exhaustive()
+    }
+}
 
 /// Algorithms 5-7 as the thesis words them, with the cell test (and
 /// modified Hierholzer for a first layer). Stateless.
@@ -79,19 +107,19 @@ pub struct ProposedCells;
 /// What an update reused.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct UpdateStats {
-    /// [`Proposed`]: nodes at an edge only one of the layers has (counted
+    /// [`ProposedUpdater`]: nodes at an edge only one of the layers has (counted
     /// until more than half the nodes are, when the layer is replanned).
     pub changed_nodes: usize,
-    /// [`Proposed`]: edges of the next layer the previous lacks, and the
+    /// [`ProposedUpdater`]: edges of the next layer the previous lacks, and the
     /// other way round.
     pub added_edges: usize,
     pub removed_edges: usize,
-    /// [`Proposed`]: whether the transition repair had to finish the walk.
+    /// [`ProposedUpdater`]: whether the transition repair had to finish the walk.
     pub repaired: bool,
-    /// [`Proposed`]: whether the previous walk was the one it issued for
+    /// [`ProposedUpdater`]: whether the previous walk was the one it issued for
     /// the previous graph (then its steps need no checking).
     pub trusted: bool,
-    /// [`Proposed`]: more than half of the next layer's nodes changed, so
+    /// [`ProposedUpdater`]: more than half of the next layer's nodes changed, so
     /// it was planned from scratch (modified Hierholzer), which is cheaper
     /// then and gives the same guarantees.
     pub replanned: bool,
@@ -101,21 +129,21 @@ pub struct UpdateStats {
     pub cells: usize,
     /// Edge traversals taken over from the previous walk.
     pub reused_steps: usize,
-    /// [`Proposed`]: changed nodes with two neighbours (on a sliced mesh,
+    /// [`ProposedUpdater`]: changed nodes with two neighbours (on a sliced mesh,
     /// the outline between two wall crossings): the splice's pairing there
     /// is forced, straight through.
     pub two_neighbour: usize,
-    /// [`Proposed`]: loops of the splice's first pairing that were merged
+    /// [`ProposedUpdater`]: loops of the splice's first pairing that were merged
     /// into a walk by a re-pairing at a changed node.
     pub merges: usize,
-    /// [`Proposed`]: changed two-neighbour nodes whose both edges are new
+    /// [`ProposedUpdater`]: changed two-neighbour nodes whose both edges are new
     /// (chain nodes: the walk goes straight through, no pairing there).
     pub chained: usize,
-    /// Subpaths the breaker produced (runs, for [`Proposed`]).
+    /// Subpaths the breaker produced (runs, for [`ProposedUpdater`]).
     pub subpaths: usize,
     /// [`ProposedCells`]: subpaths started from left-over connections.
     pub new_subpaths: usize,
-    /// [`Proposed`]: no node changed. [`ProposedCells`]: the next layer is
+    /// [`ProposedUpdater`]: no node changed. [`ProposedCells`]: the next layer is
     /// the same drawing as the previous one and the previous walk was a
     /// U-turn-free closed walk of it: the walk was only re-started (what
     /// Algorithms 5-7 give then, without computing cells; `cells` and
@@ -333,16 +361,29 @@ fn enlarge(
     new
 }
 
-impl Proposed {
+impl ProposedUpdater {
+    /// An updater that has issued no walk yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// [`LayerUpdater::plan_first`] with what the algorithm did (see
+    /// [`Traversal::plan_report`]).
+    pub fn plan_report(&mut self, g: &Graph, start: Option<Point>) -> Result<Planned, Error> {
+        let p = Proposed.plan_report(g, start)?;
+        self.state.issue(g, &p.walk.steps);
+        Ok(p)
+    }
+
     /// [`LayerUpdater::update`] with what it reused.
     pub fn update_report(
-        &self,
+        &mut self,
         prev_graph: &Graph,
         prev_walk: &Walk,
         next: &Graph,
         start: Option<Point>,
     ) -> Result<(Planned, UpdateStats), Error> {
-        let (walk, sp) = crate::splice::update(prev_graph, prev_walk, next, start);
+        let (walk, sp) = crate::splice::update(&mut self.state, prev_graph, prev_walk, next, start);
         let stats = UpdateStats {
             changed_nodes: sp.changed_nodes,
             added_edges: sp.added_edges,
@@ -358,14 +399,17 @@ impl Proposed {
             identical: sp.changed_nodes == 0,
             ..Default::default()
         };
-        crate::splice::issue(next, &walk.steps);
+        self.state.issue(next, &walk.steps);
         Ok((Planned::without_fallback(next, walk), stats))
     }
 }
 
-impl LayerUpdater for Proposed {
+impl LayerUpdater for ProposedUpdater {
+    fn plan_first(&mut self, g: &Graph, start: Option<Point>) -> Result<Walk, Error> {
+        self.plan_report(g, start).map(|p| p.walk)
+    }
     fn update(
-        &self,
+        &mut self,
         prev_graph: &Graph,
         prev_walk: &Walk,
         next: &Graph,
@@ -381,14 +425,13 @@ impl Traversal for Proposed {
         "proposed"
     }
     fn plan_report(&self, g: &Graph, start: Option<Point>) -> Result<Planned, Error> {
-        let p = crate::modified_hierholzer::ModifiedHierholzer.plan_report(g, start)?;
-        crate::splice::issue(g, &p.walk.steps);
-        Ok(p)
+        crate::modified_hierholzer::ModifiedHierholzer.plan_report(g, start)
     }
 }
 
 impl ProposedCells {
-    /// [`LayerUpdater::update`] with what it reused.
+    /// [`LayerUpdater::update`] with what it reused (it keeps nothing
+    /// between layers).
     pub fn update_report(
         &self,
         prev_graph: &Graph,
@@ -442,8 +485,11 @@ impl ProposedCells {
 }
 
 impl LayerUpdater for ProposedCells {
+    fn plan_first(&mut self, g: &Graph, start: Option<Point>) -> Result<Walk, Error> {
+        self.plan(g, start)
+    }
     fn update(
-        &self,
+        &mut self,
         prev_graph: &Graph,
         prev_walk: &Walk,
         next: &Graph,
@@ -477,6 +523,7 @@ mod tests {
     /// Section 3.3 with Table 3.1, step by step.
     #[test]
     fn thesis_example_3_3() {
+        let mut up = ProposedUpdater::new();
         let (l0, l1) = (layer0(), layer1());
         let w0 = Walk::from_segments([vec![1, 0, 2, 3, 0, 2, 1, 3, 0, 1, 2, 3, 1]]);
         validate(&l0, &w0).unwrap();
@@ -532,7 +579,7 @@ mod tests {
         validate(&l1, &w1).unwrap();
         assert_eq!(metrics(&l1, &w1).u_turns, 0);
         assert_eq!(metrics(&l1, &w1).fast_travels, 0);
-        let (p, st) = Proposed.update_report(&l0, &w0, &l1, None).unwrap();
+        let (p, st) = up.update_report(&l0, &w0, &l1, None).unwrap();
         validate(&l1, &p.walk).unwrap();
         assert_eq!(metrics(&l1, &p.walk).u_turns, 0);
         assert_eq!(metrics(&l1, &p.walk).fast_travels, 0);
@@ -544,8 +591,9 @@ mod tests {
 
     #[test]
     fn an_unchanged_layer_reuses_the_whole_walk() {
+        let mut up = ProposedUpdater::new();
         let g = grid(6);
-        let w0 = Proposed.plan(&g, None).unwrap();
+        let w0 = up.plan_first(&g, None).unwrap();
         let g1 = grid(6);
         // a copy with one node moved a hair: another drawing, same edges
         // and cells
@@ -554,7 +602,7 @@ mod tests {
         let g2 = Graph::new(nodes, edges).unwrap();
         let end = g.position(w0.last().unwrap());
         for next in [&g1, &g2] {
-            let (p, st) = Proposed.update_report(&g, &w0, next, end).unwrap();
+            let (p, st) = up.update_report(&g, &w0, next, end).unwrap();
             assert_eq!(p.walk, w0);
             assert_eq!(st.reused_steps, 2 * g.edge_count());
             assert!(st.identical);
@@ -571,9 +619,7 @@ mod tests {
         assert_eq!(p2.walk, w0);
         // started elsewhere, it is the same walk re-started
         for w in [
-            Proposed
-                .update(&g, &w0, &g1, Some(Point::new(3.0, 3.0)))
-                .unwrap(),
+            up.update(&g, &w0, &g1, Some(Point::new(3.0, 3.0))).unwrap(),
             ProposedCells
                 .update(&g, &w0, &g1, Some(Point::new(3.0, 3.0)))
                 .unwrap(),
@@ -586,10 +632,11 @@ mod tests {
 
     #[test]
     fn changed_layers_stay_valid() {
-        let updaters: [&dyn LayerUpdater; 2] = [&Proposed, &ProposedCells];
-        for up in updaters {
+        let updaters: [Box<dyn LayerUpdater>; 2] =
+            [Box::new(ProposedUpdater::new()), Box::new(ProposedCells)];
+        for mut up in updaters {
             let mut g = random_planar(7, 0);
-            let mut w = Proposed.plan(&g, None).unwrap();
+            let mut w = up.plan_first(&g, None).unwrap();
             for seed in 1..6 {
                 let n = random_planar(7, seed);
                 let w1 = up

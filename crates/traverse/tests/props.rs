@@ -9,7 +9,7 @@
 //! *bidirectional* double tracings, where each edge must be traversed once
 //! in each direction, which these algorithms do not require).
 
-use gcz_traverse::proposed::Proposed;
+use gcz_traverse::ProposedUpdater;
 use gcz_traverse::{
     by_name, converter, generate, metrics, validate, Graph, LayerUpdater, NodeId, Point, Traversal,
     ALGORITHMS,
@@ -148,12 +148,13 @@ proptest! {
     /// component, over several layers of small random changes.
     #[test]
     fn proposed_updates_stay_valid(g in graph_strategy(40), seed in 0u64..1000) {
+        let mut up = ProposedUpdater::new();
         let mut prev = g;
-        let mut walk = Proposed.plan(&prev, None).unwrap();
+        let mut walk = up.plan_first(&prev, None).unwrap();
         for layer in 0..4u64 {
             let next = mutate(&parts(&prev), seed * 10 + layer);
             let start = walk.last().and_then(|id| prev.position(id));
-            let (p, _) = Proposed.update_report(&prev, &walk, &next, start).unwrap();
+            let (p, _) = up.update_report(&prev, &walk, &next, start).unwrap();
             prop_assert!(validate(&next, &p.walk).is_ok(), "{:?}", validate(&next, &p.walk));
             let m = metrics(&next, &p.walk);
             prop_assert_eq!(m.fast_travels, next.component_count().saturating_sub(1));
@@ -167,8 +168,9 @@ proptest! {
     /// (ids that clash, edges that do not exist) is still answered validly.
     #[test]
     fn proposed_survives_unrelated_previous_walks(a in graph_strategy(25), b in graph_strategy(25)) {
+        let mut up = ProposedUpdater::new();
         let wa = by_name("hierholzer").unwrap().plan(&a, None).unwrap();
-        let w = Proposed.update(&a, &wa, &b, None).unwrap();
+        let w = up.update(&a, &wa, &b, None).unwrap();
         prop_assert!(validate(&b, &w).is_ok());
     }
 
@@ -283,6 +285,7 @@ fn leaves_are_reported_not_failed() {
 /// whose radius follows a sphere; proposed updates layer by layer.
 #[test]
 fn proposed_through_a_sliced_sphere() {
+    let mut up = ProposedUpdater::new();
     let rr: f64 = 10.0;
     let mut prev: Option<(Graph, gcz_traverse::Walk)> = None;
     let mut reused = 0;
@@ -295,10 +298,10 @@ fn proposed_through_a_sliced_sphere() {
         }
         let g = generate::disc_grid(22, r);
         let (w, stats) = match &prev {
-            None => (Proposed.plan(&g, None).unwrap(), None),
+            None => (up.plan_first(&g, None).unwrap(), None),
             Some((pg, pw)) => {
                 let start = pw.last().and_then(|id| pg.position(id));
-                let (p, st) = Proposed.update_report(pg, pw, &g, start).unwrap();
+                let (p, st) = up.update_report(pg, pw, &g, start).unwrap();
                 (p.walk, Some(st))
             }
         };
@@ -393,13 +396,14 @@ proptest! {
     /// traversal of an edge both layers have unless it re-planned.
     #[test]
     fn proposed_updates_changing_chains(n in 2usize..7, seed in 0u64..1000, p_change in 2usize..8) {
+        let mut up = ProposedUpdater::new();
         let base = parts(&generate::random_planar(n, seed));
         let (mut prev, _) = chained(&base, 0, seed, p_change);
-        let mut walk = Proposed.plan(&prev, None).unwrap();
+        let mut walk = up.plan_first(&prev, None).unwrap();
         for layer in 1..6u64 {
             let (next, _) = chained(&base, layer, seed, p_change);
             let start = walk.last().and_then(|id| prev.position(id));
-            let (p, st) = Proposed.update_report(&prev, &walk, &next, start).unwrap();
+            let (p, st) = up.update_report(&prev, &walk, &next, start).unwrap();
             prop_assert!(validate(&next, &p.walk).is_ok(), "{:?}", validate(&next, &p.walk));
             let m = metrics(&next, &p.walk);
             prop_assert_eq!(m.fast_travels, next.component_count().saturating_sub(1));

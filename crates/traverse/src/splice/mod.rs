@@ -126,8 +126,70 @@ fn id_at(steps: &[Step], q: u32) -> NodeId {
     }
 }
 
-/// Buffers of an update, kept per thread between calls (an update of a
-/// small change should not pay for allocating them).
+/// What the updater keeps from one update to the next: the walk it last
+/// returned, which it may then trust, and the buffers of an update (an
+/// update of a small change should not pay for allocating them). Owned by
+/// the caller (in [`crate::proposed::ProposedUpdater`]); the buffers' contents
+/// do not carry from one update to the next, only the issued walk does.
+#[derive(Default)]
+pub(crate) struct State {
+    issued: Issued,
+    bufs: Bufs,
+}
+
+/// The walk the updater last returned (node ids, NIL for a travel) and the
+/// [`Graph::serial`] of its graph (0: none).
+#[derive(Default)]
+struct Issued {
+    serial: u64,
+    ids: Vec<NodeId>,
+}
+
+impl State {
+    /// Records `steps` as the walk the updater may trust for `g` (call
+    /// only with walks that passed every guarantee for it): when it comes
+    /// back as the previous layer's walk, it is known to be a valid double
+    /// tracing of `g` without U-turns but forced ones, and the updater need
+    /// not check its steps, only that they are these. One walk, the last
+    /// one, in a buffer that is reused: a walk through a node with id NIL
+    /// (the copy's mark for a travel) is not recorded.
+    pub(crate) fn issue(&mut self, g: &Graph, steps: &[Step]) {
+        let Issued { serial, ids } = &mut self.issued;
+        ids.clear();
+        // one pass that maps (vectorised), then a count of the NIL
+        // entries: as many as travels unless a step names a node NIL
+        ids.extend(steps.iter().map(|s| match *s {
+            Step::Node(id) => id,
+            Step::Travel => NIL,
+        }));
+        let nils = ids.iter().filter(|&&x| x == NIL).count();
+        let ok = nils == 0 || !steps.contains(&Step::Node(NIL));
+        *serial = if ok { g.serial } else { 0 };
+    }
+
+    /// The recorded walk, if it was recorded for `g` and has `len` steps
+    /// (the record is taken: [`State::give_back`] returns its buffer).
+    fn take_issued(&mut self, g: &Graph, len: usize) -> Option<Vec<NodeId>> {
+        let c = &mut self.issued;
+        if c.serial != 0 && c.serial == g.serial && c.ids.len() == len {
+            c.serial = 0;
+            Some(std::mem::take(&mut c.ids))
+        } else {
+            None
+        }
+    }
+
+    /// Returns a taken record's buffer for the next [`State::issue`].
+    fn give_back(&mut self, ids: Vec<NodeId>) {
+        let c = &mut self.issued;
+        if c.ids.capacity() < ids.capacity() {
+            c.serial = 0;
+            c.ids = ids;
+        }
+    }
+}
+
+/// Buffers of an update (see [`State`]).
 #[derive(Default)]
 struct Bufs {
     /// Splice-node number of each node of the next graph (NIL: unchanged).
@@ -174,62 +236,6 @@ struct Bufs {
     new: Vec<u64>,
 }
 
-thread_local! {
-    static BUFS: std::cell::RefCell<Bufs> = std::cell::RefCell::new(Bufs::default());
-    /// The walk this thread's updater last returned (node ids, NIL for a
-    /// travel) and the [`Graph::serial`] of its graph (0: none).
-    static ISSUED: std::cell::RefCell<(u64, Vec<NodeId>)> = const { std::cell::RefCell::new((0, Vec::new())) };
-}
-
-/// Records `steps` as the walk the updater may trust for `g` (call only
-/// with walks that passed every guarantee for it): when it comes back as
-/// the previous layer's walk, it is known to be a valid double tracing of
-/// `g` without U-turns but forced ones, and the updater need not check its
-/// steps, only that they are these. One walk per thread, the last one, in
-/// a buffer that is reused: a walk through a node with id NIL (the
-/// copy's mark for a travel) is not recorded.
-pub(crate) fn issue(g: &Graph, steps: &[Step]) {
-    ISSUED.with(|c| {
-        let mut c = c.borrow_mut();
-        let (serial, ids) = &mut *c;
-        ids.clear();
-        // one pass that maps (vectorised), then a count of the NIL
-        // entries: as many as travels unless a step names a node NIL
-        ids.extend(steps.iter().map(|s| match *s {
-            Step::Node(id) => id,
-            Step::Travel => NIL,
-        }));
-        let nils = ids.iter().filter(|&&x| x == NIL).count();
-        let ok = nils == 0 || !steps.contains(&Step::Node(NIL));
-        *serial = if ok { g.serial } else { 0 };
-    })
-}
-
-/// The recorded walk, if it was recorded for `g` and has `len` steps (the
-/// record is taken: [`give_back`] returns its buffer).
-fn take_issued(g: &Graph, len: usize) -> Option<Vec<NodeId>> {
-    ISSUED.with(|c| {
-        let mut c = c.borrow_mut();
-        if c.0 != 0 && c.0 == g.serial && c.1.len() == len {
-            c.0 = 0;
-            Some(std::mem::take(&mut c.1))
-        } else {
-            None
-        }
-    })
-}
-
-/// Returns a taken record's buffer for the next [`issue`].
-fn give_back(ids: Vec<NodeId>) {
-    ISSUED.with(|c| {
-        let mut c = c.borrow_mut();
-        if c.1.capacity() < ids.capacity() {
-            c.0 = 0;
-            c.1 = ids;
-        }
-    })
-}
-
 /// Working state of one update.
 struct Splice<'a> {
     g: &'a Graph,
@@ -253,19 +259,22 @@ impl<'a> Splice<'a> {
     }
 }
 
-/// Updates `prev_walk` (a walk of `prev`, or anything) into a walk of
-/// `next` started at the node nearest to `start`, islands nearest-first.
-/// Gives the buffers back for the next layer and plans `next` afresh with
-/// modified Hierholzer (the same guarantees as a splice).
-fn plan_afresh(b: Bufs, next: &Graph, start: Option<Point>) -> Walk {
-    BUFS.with(|c| *c.borrow_mut() = b);
+/// Plans `next` afresh with modified Hierholzer (the same guarantees as a
+/// splice).
+fn plan_afresh(next: &Graph, start: Option<Point>) -> Walk {
     crate::modified_hierholzer::ModifiedHierholzer
         .plan_report(next, start)
         .map(|p| p.walk)
         .unwrap_or_default()
 }
 
+/// Updates `prev_walk` (a walk of `prev`, or anything) into a walk of
+/// `next` started at the node nearest to `start`, islands nearest-first.
+/// `state` is what the updater kept from the last update: `prev_walk` is
+/// trusted (its steps are not checked) if it is the walk recorded there
+/// for `prev` (see [`State::issue`]).
 pub(crate) fn update(
+    state: &mut State,
     prev: &Graph,
     prev_walk: &Walk,
     next: &Graph,
@@ -273,8 +282,8 @@ pub(crate) fn update(
 ) -> (Walk, SpliceStats) {
     let mut st = SpliceStats::default();
     let n = next.node_count();
-    let cert = take_issued(prev, prev_walk.steps.len());
-    let mut b = BUFS.with(|b| std::mem::take(&mut *b.borrow_mut()));
+    let cert = state.take_issued(prev, prev_walk.steps.len());
+    let mut b = std::mem::take(&mut state.bufs);
     b.loc.clear();
     b.loc.resize(n, NIL);
     b.node.clear();
@@ -301,7 +310,8 @@ pub(crate) fn update(
         // planning it afresh, which gives the same guarantees
         st.replanned = true;
         sp.b.added = added;
-        return (plan_afresh(sp.b, next, start), st);
+        state.bufs = sp.b;
+        return (plan_afresh(next, start), st);
     }
     let mut used = std::mem::take(&mut sp.b.used);
     used.clear();
@@ -399,7 +409,8 @@ pub(crate) fn update(
         sp.b.used = used;
         sp.b.added = added;
         st.repaired = true;
-        return (plan_afresh(sp.b, next, start), st);
+        state.bufs = sp.b;
+        return (plan_afresh(next, start), st);
     }
     st.circuits = circuits.len();
     st.chained = sp.b.node.len() - sp.b.jn.len();
@@ -411,8 +422,8 @@ pub(crate) fn update(
     sp.b.used = used;
     sp.b.added = added;
     if let Some(c) = sp.cert.take() {
-        give_back(c);
+        state.give_back(c);
     }
-    BUFS.with(|b| *b.borrow_mut() = sp.b);
+    state.bufs = sp.b;
     (walk, st)
 }

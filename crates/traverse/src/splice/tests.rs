@@ -2,7 +2,7 @@
 //! planar graphs.
 
 use crate::generate::{disc_grid, grid};
-use crate::proposed::Proposed;
+use crate::proposed::ProposedUpdater;
 use crate::{by_name, metrics, validate, Graph, LayerUpdater, NodeId, Point, Traversal, Walk};
 
 fn check(next: &Graph, w: &Walk) {
@@ -20,11 +20,12 @@ fn without(g: &Graph, drop: impl Fn(Point, Point) -> bool) -> Graph {
 
 #[test]
 fn only_the_boundary_ring_changes() {
+    let mut up = ProposedUpdater::new();
     // a sliced sphere's two layers: the square cells inside are the
     // same, the circle and the cells it cuts change
     let (l0, l1) = (disc_grid(22, 8.0), disc_grid(22, 7.7));
-    let w0 = Proposed.plan(&l0, None).unwrap();
-    let (p, st) = Proposed
+    let w0 = up.plan_first(&l0, None).unwrap();
+    let (p, st) = up
         .update_report(&l0, &w0, &l1, l0.position(w0.last().unwrap()))
         .unwrap();
     check(&l1, &p.walk);
@@ -36,7 +37,7 @@ fn only_the_boundary_ring_changes() {
     );
     assert!(st.reused_steps * 10 > 2 * l1.edge_count() * 7, "{st:?}");
     // and back again
-    let (p2, st2) = Proposed.update_report(&l1, &p.walk, &l0, None).unwrap();
+    let (p2, st2) = up.update_report(&l1, &p.walk, &l0, None).unwrap();
     check(&l0, &p2.walk);
     assert!(st2.trusted);
 }
@@ -79,12 +80,13 @@ fn outlined(k: u32, bottom: NodeId) -> Graph {
 
 #[test]
 fn a_changed_outline_chain_is_spliced_as_one_node() {
+    let mut up = ProposedUpdater::new();
     // the bottom side's outline nodes all get new ids: with the corner
     // (two neighbours too) they form one chain of changed nodes from
     // the wall at x = 1 round to the wall at y = 1, and two more
     let (l0, l1) = (outlined(4, 100), outlined(4, 200));
-    let w0 = Proposed.plan(&l0, None).unwrap();
-    let (p, st) = Proposed
+    let w0 = up.plan_first(&l0, None).unwrap();
+    let (p, st) = up
         .update_report(&l0, &w0, &l1, l0.position(w0.last().unwrap()))
         .unwrap();
     check(&l1, &p.walk);
@@ -103,6 +105,7 @@ fn a_changed_outline_chain_is_spliced_as_one_node() {
 
 #[test]
 fn the_pairing_merges_its_loops_into_one_walk() {
+    let mut up = ProposedUpdater::new();
     // a 10 x 10 grid whose middle 4 x 4 block of nodes is renamed: every
     // node there and its neighbours outside are splice nodes, and the
     // first pairing (neighbour j's copy 0 with neighbour j + 1's copy
@@ -122,8 +125,8 @@ fn the_pairing_merges_its_loops_into_one_walk() {
         g.edges().map(|(a, b)| (f(a), f(b))),
     )
     .unwrap();
-    let w0 = Proposed.plan(&g, None).unwrap();
-    let (p, st) = Proposed.update_report(&g, &w0, &next, None).unwrap();
+    let w0 = up.plan_first(&g, None).unwrap();
+    let (p, st) = up.update_report(&g, &w0, &next, None).unwrap();
     check(&next, &p.walk);
     assert!(st.trusted && !st.replanned && !st.repaired, "{st:?}");
     assert!(st.merges >= 5, "{st:?}");
@@ -194,15 +197,16 @@ fn edge_keys_must_be_below_the_end() {
 
 #[test]
 fn everything_changes() {
+    let mut up = ProposedUpdater::new();
     // the same drawing under other ids: no node is kept
     let g = grid(5);
-    let w0 = Proposed.plan(&g, None).unwrap();
+    let w0 = up.plan_first(&g, None).unwrap();
     let other = Graph::new(
         g.nodes().map(|(id, p)| (id + 1000, p)),
         g.edges().map(|(a, b)| (a + 1000, b + 1000)),
     )
     .unwrap();
-    let (p, st) = Proposed.update_report(&g, &w0, &other, None).unwrap();
+    let (p, st) = up.update_report(&g, &w0, &other, None).unwrap();
     check(&other, &p.walk);
     assert!(2 * st.changed_nodes > other.node_count());
     assert_eq!(st.reused_steps, 0);
@@ -231,24 +235,25 @@ fn everything_changes() {
         }),
     )
     .unwrap();
-    let (p, st) = Proposed.update_report(&g, &w0, &half, None).unwrap();
+    let (p, st) = up.update_report(&g, &w0, &half, None).unwrap();
     check(&half, &p.walk);
     assert!(!st.replanned && st.reused_steps > 0, "{st:?}");
 }
 
 #[test]
 fn an_island_splits_and_merges() {
+    let mut up = ProposedUpdater::new();
     // a 6 x 6 grid cut in two along x = 3 (the edges across x = 2.5..3.5
     // of the row lines removed), and joined again
     let whole = grid(6);
     let cut = without(&whole, |a, b| a.y == b.y && a.x.min(b.x) == 2.0);
     assert_eq!(cut.component_count(), 2);
-    let w0 = Proposed.plan(&whole, None).unwrap();
-    let (p1, st1) = Proposed.update_report(&whole, &w0, &cut, None).unwrap();
+    let w0 = up.plan_first(&whole, None).unwrap();
+    let (p1, st1) = up.update_report(&whole, &w0, &cut, None).unwrap();
     check(&cut, &p1.walk);
     assert!(st1.trusted && st1.reused_steps > 0);
     assert_eq!(metrics(&cut, &p1.walk).fast_travels, 1);
-    let (p2, st2) = Proposed
+    let (p2, st2) = up
         .update_report(&cut, &p1.walk, &whole, Some(Point::new(6.0, 6.0)))
         .unwrap();
     check(&whole, &p2.walk);
@@ -258,6 +263,7 @@ fn an_island_splits_and_merges() {
 
 #[test]
 fn an_island_appears_and_vanishes() {
+    let mut up = ProposedUpdater::new();
     let a = grid(4);
     let (mut nodes, mut edges): (Vec<_>, Vec<_>) = (a.nodes().collect(), a.edges().collect());
     nodes.extend([
@@ -267,8 +273,8 @@ fn an_island_appears_and_vanishes() {
     ]);
     edges.extend([(100, 101), (101, 102), (102, 100)]);
     let b = Graph::new(nodes, edges).unwrap();
-    let wa = Proposed.plan(&a, None).unwrap();
-    let (pb, stb) = Proposed.update_report(&a, &wa, &b, None).unwrap();
+    let wa = up.plan_first(&a, None).unwrap();
+    let (pb, stb) = up.update_report(&a, &wa, &b, None).unwrap();
     check(&b, &pb.walk);
     assert_eq!(stb.changed_nodes, 3);
     // a cycle of free nodes: the new island is walked twice round
@@ -276,7 +282,7 @@ fn an_island_appears_and_vanishes() {
     let tri = |s: &crate::Step| matches!(s, crate::Step::Node(id) if *id >= 100);
     assert_eq!(pb.walk.steps.iter().filter(|s| tri(s)).count(), 7);
     assert_eq!(stb.reused_steps, 2 * a.edge_count());
-    let (pa, sta) = Proposed.update_report(&b, &pb.walk, &a, None).unwrap();
+    let (pa, sta) = up.update_report(&b, &pb.walk, &a, None).unwrap();
     check(&a, &pa.walk);
     assert!(sta.trusted);
     assert_eq!(sta.reused_steps, 2 * a.edge_count());
@@ -349,20 +355,21 @@ fn islands_of_circuits_are_the_components() {
 
 #[test]
 fn other_walks_are_checked() {
+    let mut up = ProposedUpdater::new();
     let (l0, l1) = (disc_grid(12, 5.0), disc_grid(12, 4.8));
     // Hierholzer's walk has U-turns; the updater did not issue it
     let h = by_name("hierholzer").unwrap().plan(&l0, None).unwrap();
     assert!(metrics(&l0, &h).u_turns > 0);
-    let (p, st) = Proposed.update_report(&l0, &h, &l1, None).unwrap();
+    let (p, st) = up.update_report(&l0, &h, &l1, None).unwrap();
     check(&l1, &p.walk);
     assert!(!st.trusted);
     // an issued walk changed afterwards is not trusted either
-    let mut w = Proposed.plan(&l0, None).unwrap();
+    let mut w = up.plan_first(&l0, None).unwrap();
     let n = w.steps.len();
     w.steps[..n - 1].reverse(); // the walk backwards, started one step on
     w.steps[n - 1] = w.steps[0];
     validate(&l0, &w).unwrap();
-    let (p, st) = Proposed.update_report(&l0, &w, &l1, None).unwrap();
+    let (p, st) = up.update_report(&l0, &w, &l1, None).unwrap();
     check(&l1, &p.walk);
     assert!(!st.trusted);
     // a double tracing of one island in two closed pieces joined by a
@@ -370,7 +377,7 @@ fn other_walks_are_checked() {
     let sq = grid(1);
     let two = Walk::from_segments([vec![0, 1, 3, 2, 0], vec![0, 2, 3, 1, 0]]);
     validate(&sq, &two).unwrap();
-    let w = Proposed.update(&sq, &two, &sq, None).unwrap();
+    let w = up.update(&sq, &two, &sq, None).unwrap();
     check(&sq, &w);
     assert_eq!(metrics(&sq, &w).fast_travels, 0);
 }
