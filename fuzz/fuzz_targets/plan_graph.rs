@@ -6,8 +6,7 @@
 #![no_main]
 
 use gcz_traverse::json::parse_graph;
-use gcz_traverse::proposed::ProposedCells;
-use gcz_traverse::{by_name, validate, LayerUpdater, ProposedUpdater, ALGORITHMS};
+use gcz_traverse::{by_name, validate, LayerUpdater, ProposedCells, ProposedUpdater, ALGORITHMS};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

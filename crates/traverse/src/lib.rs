@@ -22,6 +22,10 @@
 //! | `converter` | [`converter`] | 3.2, Algorithms 3-4 (on top of hierholzer) |
 //! | `proposed` | [`proposed`] | 3.3, Algorithms 5-7 (layer after layer: a [`ProposedUpdater`], the [`LayerUpdater`]) |
 //!
+//! [`ProposedCells`] is the proposed method read literally (the thesis's
+//! cell test and enlarger), for following or comparing with the thesis; it
+//! is not one of the names above.
+//!
 //! Several connected components (islands) are visited nearest-first, joined
 //! by one [`Step::Travel`] each, and a walk starts at the node nearest to the
 //! `start` point (where the previous layer ended, thesis 4.7.1).
@@ -66,7 +70,7 @@ mod walk;
 pub mod yaman;
 
 pub use graph::{Graph, NodeId, Point};
-pub use proposed::{Proposed, ProposedUpdater, UpdateStats};
+pub use proposed::{Proposed, ProposedCells, ProposedUpdater, UpdateStats};
 pub use walk::{metrics, validate, Metrics, Step, Walk};
 
 /// Everything that can go wrong. Graph-building errors name the node or

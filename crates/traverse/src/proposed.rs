@@ -99,8 +99,26 @@ impl std::fmt::Debug for ProposedUpdater {
     }
 }
 
-/// Algorithms 5-7 as the thesis words them, with the cell test (and
-/// modified Hierholzer for a first layer). Stateless.
+/// Algorithms 5-7 as the thesis words them, a [`LayerUpdater`] for
+/// following the thesis step by step or comparing with it: cells (faces of
+/// the drawing) compared by their cyclic sequence of node ids, the walk
+/// broken at the changed nodes (which are dropped), Algorithm 6's enlarger
+/// and the converter's generator. It reproduces the worked example of
+/// section 3.3 and gives walks as valid as [`ProposedUpdater`]'s, but
+/// computes the cells of both layers and re-plans more, so it is slower;
+/// `gcz plan` and [`crate::by_name`] use [`ProposedUpdater`] (and
+/// [`Proposed`]). Stateless; for a first layer, modified Hierholzer (as
+/// [`Traversal`] too).
+///
+/// ```
+/// use gcz_traverse::{generate, validate, LayerUpdater, ProposedCells};
+/// let l0 = generate::random_planar(8, 1);
+/// let w0 = ProposedCells.plan_first(&l0, None).unwrap();
+/// let l1 = generate::random_planar(8, 2);
+/// let (p, st) = ProposedCells.update_report(&l0, &w0, &l1, None).unwrap();
+/// validate(&l1, &p.walk).unwrap();
+/// assert!(st.unchanged_cells <= st.cells);
+/// ```
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ProposedCells;
 
