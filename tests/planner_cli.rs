@@ -238,6 +238,9 @@ fn bad_input_is_reported() {
         vec!["plan", "--layer-height", "-1"],
         vec!["plan", "--algorithm", "dijkstra"],
         vec!["plan", "--stl", "/nonexistent/file.stl"],
+        // the bunny is only for the bench, and only from --bunny
+        vec!["plan", "--bunny", "bunny.stl"],
+        vec!["plan", "--bench", "--bunny", "/nonexistent/bunny.stl"],
     ] {
         let st = gcz().args(&args).output().unwrap();
         assert_eq!(

@@ -42,11 +42,13 @@ pub struct Args {
     /// Run every algorithm on this case and print the table.
     #[arg(long)]
     compare: bool,
-    /// Run the thesis's 16 cases with every algorithm and print the tables.
+    /// Run the thesis's 16 cases (12 without --bunny) with every algorithm
+    /// and print the tables.
     #[arg(long)]
     bench: bool,
-    /// STL of the bunny for --bench (default: the shared corpus's).
-    #[arg(long, value_name = "FILE")]
+    /// STL of the Stanford bunny for --bench: its four cases run only when
+    /// it is given (e.g. ../shared/corpus/stl/stanford_bunny_JerryAZR.stl).
+    #[arg(long, value_name = "FILE", requires = "bench")]
     bunny: Option<PathBuf>,
     /// Print the report as JSON.
     #[arg(long)]
@@ -108,23 +110,6 @@ fn load_stl(p: &Path) -> CliResult<Solid> {
         .map_err(|e| CliError::input(format!("{}: {e}", p.display())))?;
     m.to_origin();
     Ok(Solid::Mesh(m))
-}
-
-fn default_bunny() -> Option<PathBuf> {
-    let rel = "shared/corpus/stl/stanford_bunny_JerryAZR.stl";
-    let mut dirs = vec![PathBuf::from(".")];
-    if let Ok(exe) = std::env::current_exe() {
-        dirs.extend(exe.ancestors().skip(1).map(Path::to_path_buf));
-    }
-    for d in dirs {
-        for up in ["", "..", "../.."] {
-            let p = d.join(up).join(rel);
-            if p.is_file() {
-                return Some(p);
-            }
-        }
-    }
-    None
 }
 
 /// G-code of a plan (gcz-paths' generator, as `gcz from-paths`).
@@ -220,11 +205,11 @@ pub fn run(a: Args) -> CliResult {
     let gfn: Option<gcz_planner::report::GcodeFn<'_>> = if has_gcode { Some(&gcode) } else { None };
     let algs = gcz_planner::plan::algorithms();
     if a.bench {
-        let bunny = match a.bunny.clone().or_else(default_bunny) {
-            Some(p) => Some(load_stl(&p)?),
+        let bunny = match &a.bunny {
+            Some(p) => Some(load_stl(p)?),
             None => {
                 eprintln!(
-                    "gcz plan --bench: bunny STL not found (use --bunny FILE); bunny cases skipped"
+                    "gcz plan --bench: no --bunny FILE given: the 4 bunny cases are skipped (12 of the thesis's 16 cases run)"
                 );
                 None
             }
