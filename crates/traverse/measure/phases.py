@@ -1,11 +1,14 @@
 # Coarse TSC phase profile of the updater (splice::update), for measurement
 # only: patches the COPY of the tree given as argv[1] (phases.sh makes it),
-# never this checkout. x86_64 only (rdtsc). When splice.rs changes, a
-# pattern below may no longer match: the AssertionError shows which.
-import sys
+# never this checkout. x86_64 only (rdtsc). When the splice's code changes,
+# a pattern below may no longer match: the AssertionError shows which.
+import sys, glob
 root=sys.argv[1]
-p=root+'/crates/traverse/src/splice.rs'
-s=open(p).read()
+# the splice's modules and the updater: each pattern is looked for in all of
+# them (and must be found in exactly one place)
+src=root+'/crates/traverse/src'
+paths=sorted(glob.glob(src+'/splice/*.rs'))+[src+'/proposed.rs']
+files={q: open(q).read() for q in paths}
 prof='''
 pub static PROF: [std::sync::atomic::AtomicU64; 16] = [const { std::sync::atomic::AtomicU64::new(0) }; 16];
 #[inline(always)]
@@ -18,10 +21,16 @@ pub fn dump_min() { let names=["setup","diff","cut","p.setup","p.runs","p.hphys"
 pub fn dump() { let names=["setup","diff","cut","p.setup","p.runs","p.hphys","p.pairing","p.write","assemble","issue","rest","cut.loop","cut.specials","","","n"]; let n = PROF[15].swap(0, std::sync::atomic::Ordering::Relaxed).max(1) as f64; let mut tot = 0.0; for (i,nm) in names.iter().enumerate().take(13) { let v = PROF[i].swap(0, std::sync::atomic::Ordering::Relaxed) as f64 / n; tot += v; eprint!("{nm} {:.1}k  ", v/1e3); } eprintln!("| total {:.1}k cycles per update ({n} updates)", tot/1e3); }
 '''
 def rep(old,new):
-    global s
-    assert old in s, old
-    s=s.replace(old,new,1)
+    hits=[q for q in files if old in files[q]]
+    assert len(hits)==1, (old, hits)
+    files[hits[0]]=files[hits[0]].replace(old,new,1)
 rep("/// What an update did.", prof+"/// What an update did.")
+# the step modules use the timers of splice/mod.rs
+for q in files:
+    if '/splice/' in q and not q.endswith('/mod.rs') and not q.endswith('/tests.rs'):
+        t=files[q]
+        k=t.index('\n\n')  # after the //! lines
+        files[q]=t[:k]+"\n\n#[allow(unused_imports)]\nuse super::{acc, tsc};"+t[k:]
 rep("""    let mut st = SpliceStats::default();
     let n = next.node_count();""","""    let mut st = SpliceStats::default();
     let mut t0 = tsc();
@@ -79,30 +88,33 @@ rep("""        None
     }
 
     fn push_run(""")
-open(p,'w').write(s)
-p=root+'/crates/traverse/src/proposed.rs'
-s=open(p).read()
-rep("""        crate::splice::issue(next, &walk.steps);
+rep("""        self.state.issue(next, &walk.steps);
         Ok((Planned::without_fallback(next, walk), stats))""","""        let mut t0 = crate::splice::tsc();
-        crate::splice::issue(next, &walk.steps);
+        self.state.issue(next, &walk.steps);
         crate::splice::acc(9, &mut t0);
         let r = Ok((Planned::without_fallback(next, walk), stats));
         crate::splice::acc(10, &mut t0);
         r""")
-open(p,'w').write(s)
+for q in files:
+    open(q,'w').write(files[q])
+# the rest: one file at a time
+def rep1(old,new):
+    global s
+    assert old in s, old
+    s=s.replace(old,new,1)
 p=root+'/crates/traverse/src/lib.rs'
 s=open(p).read()
-rep("mod splice;","pub mod splice;")
+rep1("mod splice;","pub mod splice;")
 open(p,'w').write(s)
 p=root+'/crates/planner/examples/case.rs'
 s=open(p).read()
-rep("""                let p = plan_layers(&geoms, alg).expect("plan");""","""                let p = plan_layers(&geoms, alg).expect("plan");
+rep1("""                let p = plan_layers(&geoms, alg).expect("plan");""","""                let p = plan_layers(&geoms, alg).expect("plan");
                 if i == 1 { gcz_traverse::splice::snap(); } else { gcz_traverse::splice::PROF.iter().for_each(|a| a.store(0, std::sync::atomic::Ordering::Relaxed)); }""")
-rep("""        println!(
+rep1("""        println!(
             "{name:24} layers""","""        gcz_traverse::splice::dump_min();
         println!(
             "{name:24} layers""")
-rep("""                println!(
+rep1("""                println!(
                     "{name}: all layers warm""","""                gcz_traverse::splice::dump();
                 println!(
                     "{name}: all layers warm""")
