@@ -28,11 +28,12 @@ unsafe fn merge_step(
     debug_assert!(*i < p.len() && *j < n.len() && *ng < g.len() && *nn < w.len());
     // SAFETY: the four positions are in their slices (the caller's
     // contract above)
-    let (x, y) = unsafe { (*p.get_unchecked(*i), *n.get_unchecked(*j)) };
-    unsafe {
+    let (x, y) = unsafe {
+        let (x, y) = (*p.get_unchecked(*i), *n.get_unchecked(*j));
         *g.get_unchecked_mut(*ng) = x;
         *w.get_unchecked_mut(*nn) = y;
-    }
+        (x, y)
+    };
     *ng += usize::from(x < y);
     *nn += usize::from(y < x);
     *i += usize::from(x <= y);
@@ -74,7 +75,7 @@ pub(super) fn merge_diff(
     let (mut i1, mut j1, mut a1, mut b1) = (0, 0, 0, 0);
     let (mut i2, mut j2, mut a2, mut b2) = (0, 0, 0, 0);
     let (ep, en) = (pb.len() - 1, nb.len() - 1);
-    // SAFETY (of every merge_step below). Both halves keep
+    // Why every merge_step below is in bounds. Both halves keep
     // `a <= i` and `b <= j` (merge_step's note; all start at 0).
     // First half (pk, nk; ga.len() = h + 1, wa.len() = hb + 1): i1 <= h and
     // j1 <= hb hold throughout, and a step is taken only while
@@ -92,6 +93,7 @@ pub(super) fn merge_diff(
     // both stoppers (at i2 = ep, j2 < en: x = KEY_END > y). So i2 <
     // pb.len(), j2 < nb.len(), a2 <= i2 < gb.len(), b2 <= j2 < wb.len().
     while (i1 != h || j1 != hb) && (i2 != ep || j2 != en) {
+        // SAFETY: see above (both halves, each while it has steps left)
         unsafe {
             merge_step(pk, nk, ga, wa, &mut i1, &mut j1, &mut a1, &mut b1);
             merge_step(pb, nb, gb, wb, &mut i2, &mut j2, &mut a2, &mut b2);
