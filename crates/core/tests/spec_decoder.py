@@ -4,11 +4,17 @@ embedded`, written from FORMAT.md (sections 2-5, 4.1 the range coder,
 7.0, 7.3), not from the Rust code. spec_decoder_default.py beside it
 decodes the default profile (models 0-2) and uses this file for model 3.
 
+This file also holds what both decoders share, once: the notation of
+section 4 (s64, b, clamp64, round_div), the varint, the range decoder of
+4.1, the integer contexts of 4.2 and 7.3, and the pieces of the number
+predictions and number writing that 7.1 and 7.3 state alike.
+
 usage: spec_decoder.py FILE.gcz ORIGINAL   (exit 0 if the decoded bytes equal ORIGINAL)
 
 It checks what a decoder must: block CRC32, block xxh3 is not checked
 (no xxh3 in the standard library), the stream ends exactly, the sizes.
 """
+import math
 import struct
 import sys
 import zlib
@@ -18,56 +24,113 @@ class Bad(Exception):
     pass
 
 
-# ---- range decoder (gcz_entropy range.rs) ---------------------------------
-class BitModel:
-    __slots__ = ("fast", "slow")
+# ---- notation (FORMAT.md 4, before 4.1) -------------------------------------
+M64 = (1 << 64) - 1
+M32 = 0xFFFFFFFF
+I64_MIN = -(1 << 63)
+I64_MAX = (1 << 63) - 1
 
-    def __init__(self):
-        self.fast = 1 << 14
-        self.slow = 1 << 14
+
+def s64(v):
+    """Wrapping i64: v mod 2^64 read as two's complement."""
+    v &= M64
+    return v - (1 << 64) if v >> 63 else v
+
+
+def b(x):
+    """FORMAT.md's b(x): 0 for 0, else 64 - leading_zeros(|x|)."""
+    return abs(x).bit_length()
+
+
+def clamp64(v):
+    return I64_MIN if v < I64_MIN else I64_MAX if v > I64_MAX else v
+
+
+def round_div(num, den):
+    """round(num / den) exactly, half away from zero (7.1's and 7.3's s(h))."""
+    q, r = divmod(abs(num), abs(den))
+    if 2 * r >= abs(den):
+        q += 1
+    return q if (num >= 0) == (den > 0) else -q
+
+
+def varint(buf, p):
+    """The conventions' varint: LEB128, at most 10 bytes, value < 2^64."""
+    v = 0
+    shift = 0
+    while True:
+        if p >= len(buf):
+            raise Bad("varint runs past the end")
+        c = buf[p]
+        p += 1
+        v |= (c & 0x7F) << shift
+        if not c & 0x80:
+            if v > M64:
+                raise Bad("varint overflows 64 bits")
+            return v, p
+        shift += 7
+        if shift > 63:
+            raise Bad("varint longer than 10 bytes")
+
+
+# ---- 4.1 binary range decoder ----------------------------------------------
+TOP = 1 << 24
+
+
+def new_model():
+    """A bit model (fast, slow): both P(0) = 1/2 in units of 2^-15."""
+    return [16384, 16384]
 
 
 class RangeDecoder:
+    __slots__ = ("buf", "pos", "range", "code", "overrun", "n")
+
     def __init__(self, buf):
         if len(buf) < 4:
             raise Bad("range stream shorter than 4 bytes")
         self.buf = buf
+        self.n = len(buf)
         self.code = int.from_bytes(buf[:4], "big")
-        if self.code == 0xFFFFFFFF:
+        if self.code == M32:
             raise Bad("range coder start value out of range")
         self.pos = 4
-        self.range = 0xFFFFFFFF
+        self.range = M32
         self.overrun = 0
 
-    def _byte(self):
-        if self.pos < len(self.buf):
-            b = self.buf[self.pos]
-            self.pos += 1
-            return b
-        self.overrun += 1
-        return 0
-
-    def _norm(self):
-        while self.range < (1 << 24):
-            self.range = (self.range << 8) & 0xFFFFFFFF
-            self.code = ((self.code << 8) | self._byte()) & 0xFFFFFFFF
+    def _normalize(self):
+        while self.range < TOP:
+            self.range = (self.range << 8) & M32
+            if self.pos < self.n:
+                self.code = ((self.code << 8) | self.buf[self.pos]) & M32
+                self.pos += 1
+            else:
+                self.code = (self.code << 8) & M32
+                self.overrun += 1
 
     def bit(self, m):
-        p0 = (m.fast + m.slow) >> 1
-        bound = (self.range >> 15) * p0
+        f, s = m
+        bound = (self.range >> 15) * ((f + s) >> 1)
         if self.code >= bound:
             self.code -= bound
             self.range -= bound
-            b = 1
-            m.fast -= m.fast >> 3
-            m.slow -= m.slow >> 6
+            m[0] = f - (f >> 3)
+            m[1] = s - (s >> 6)
+            bit = 1
         else:
             self.range = bound
-            b = 0
-            m.fast += (32768 - m.fast) >> 3
-            m.slow += (32768 - m.slow) >> 6
-        self._norm()
-        return b
+            m[0] = f + ((32768 - f) >> 3)
+            m[1] = s + ((32768 - s) >> 6)
+            bit = 0
+        if self.range < TOP:
+            self._normalize()
+        return bit
+
+    def tree(self, models, k):
+        """A k-bit symbol through models[1 .. 2^k - 1], MSB first."""
+        m = 1
+        for _ in range(k):
+            m = 2 * m + self.bit(models[m])
+        return m - (1 << k)
 
     def direct(self, nbits):
         v = 0
@@ -76,94 +139,105 @@ class RangeDecoder:
             n = min(left, 16)
             left -= n
             self.range >>= n
-            c = self.code // self.range
-            c = min(c, (1 << n) - 1)
+            c = min(self.code // self.range, (1 << n) - 1)
             self.code -= c * self.range
             v = (v << n) | c
-            self._norm()
+            self._normalize()
         return v
 
     def finish(self):
-        if self.overrun or self.code >= self.range:
-            raise Bad("range stream truncated or inconsistent")
-        if self.pos != len(self.buf):
+        if self.overrun:
+            raise Bad("range stream truncated")
+        if self.code >= self.range:
+            raise Bad("range coder state inconsistent")
+        if self.pos != self.n:
             raise Bad("range stream has trailing bytes")
 
 
-# ---- model 3 (FORMAT.md 7.3) ----------------------------------------------
-M64 = (1 << 64) - 1
-
-
-def s64(v):
-    v &= M64
-    return v - (1 << 64) if v >> 63 else v
-
-
-def bucket(x):
-    return abs(x).bit_length()
-
-
-def tree(dec, models, k):
-    m = 1
-    for _ in range(k):
-        m = 2 * m + dec.bit(models[m])
-    return m - (1 << k)
-
-
-def round_div(num, den):
-    # round(num / den), half away from zero
-    q, r = divmod(abs(num), abs(den))
-    if 2 * r >= abs(den):
-        q += 1
-    return q if (num >= 0) == (den > 0) else -q
-
-
-def clamp64(v):
-    return max(-(1 << 63), min((1 << 63) - 1, v))
-
-
+# ---- 4.2 integer model, and 7.3's int ---------------------------------------
 class IntCtx:
-    def __init__(self):
-        self.nz = BitModel()
-        self.sign = BitModel()
-        self.bucket = [BitModel() for _ in range(32)]
-        self.m1 = [BitModel() for _ in range(24)]
-        self.m2 = [BitModel() for _ in range(48)]
+    """One context of an integer model. 4.2 and 7.3 code an int the same
+    way but give a context different m1/m2 sizes: 4.2 has m1[64],
+    m2[128] indexed by k (top=63, the default); 7.3 has m1[24], m2[48]
+    indexed by min(e, 23) (top=23)."""
+
+    __slots__ = ("nz", "sign", "bucket", "m1", "m2", "top")
+
+    def __init__(self, top=63):
+        self.top = top
+        self.nz = new_model()
+        self.sign = new_model()
+        self.bucket = [new_model() for _ in range(32)]
+        self.m1 = [new_model() for _ in range(top + 1)]
+        self.m2 = [new_model() for _ in range(2 * (top + 1))]
 
     def decode(self, dec):
         if not dec.bit(self.nz):
             return 0
         neg = dec.bit(self.sign)
-        e = tree(dec, self.bucket, 5)
-        if e == 31:
-            e = min(31 + dec.direct(6), 63)
-        a = 1
-        if e >= 1:
-            b1 = dec.bit(self.m1[min(e, 23)])
-            a = a * 2 + b1
-            if e >= 2:
-                b2 = dec.bit(self.m2[2 * min(e, 23) + b1])
-                a = a * 2 + b2
-                if e > 2:
-                    a = (a << (e - 2)) | dec.direct(e - 2)
-        return s64(-a if neg else a)
+        k = dec.tree(self.bucket, 5)  # floor(log2 |v|), escaped at 31
+        if k == 31:
+            k = min(31 + dec.direct(6), 63)
+        mag = 1
+        if k >= 1:
+            c = min(k, self.top)
+            b1 = dec.bit(self.m1[c])
+            mag = 2 | b1
+            if k >= 2:
+                mag = (mag << 1) | dec.bit(self.m2[2 * c + b1])
+                if k > 2:
+                    mag = (mag << (k - 2)) | dec.direct(k - 2)
+        return s64(-mag) if neg else s64(mag)
 
 
-def write_number(v, d, fixed, omit):
-    out = "-" if v < 0 else ""
+# ---- predictions and numbers shared by 7.1-7.3 ------------------------------
+def best(scores):
+    """The index of the lowest score (ties: the lowest index)."""
+    j = 0
+    for i in range(1, len(scores)):
+        if scores[i] < scores[j]:
+            j = i
+    return j
+
+
+def decay(scores, cands, d):
+    """After a value that moved by d: s[i] - (s[i] >> 3) + 16 * b(d - c[i])."""
+    for i, c in enumerate(cands):
+        s = scores[i]
+        scores[i] = s - (s >> 3) + 16 * b(s64(d - c))
+
+
+def x_moves(h0, h1):
+    """The X move candidates (7.1 variant 1, 7.3): [0, h0.x, -h1.x, h1.x]."""
+    return [0, h0[0], s64(-h1[0]), h1[0]]
+
+
+def slope(dx, h):
+    """s(h) of 7.1 and 7.3: round(dx * h.y / h.x), clamped; 0 if h.x = 0."""
+    if h[0] == 0 or dx == 0:
+        return 0
+    return clamp64(round_div(dx * h[1], h[0]))
+
+
+def write_num(out, v, fmt):
+    """Append v in format (D, fixed, omit_zero) as 7.1 writes a number."""
+    d, fixed, omit = fmt
+    if v < 0:
+        out += b"-"
     a = abs(v)
-    ip, fp, nd = a // 10**d, a % 10**d, d
+    ip, fp = divmod(a, 10**d)
+    nd = d
     if not fixed:
         while nd > 0 and fp % 10 == 0:
             fp //= 10
             nd -= 1
-    if not (ip == 0 and nd > 0 and omit):
-        out += str(ip)
+    if ip != 0 or nd == 0 or not omit:
+        out += str(ip).encode()
     if nd > 0:
-        out += "." + str(fp).rjust(nd, "0")
-    return out.encode()
+        out += b"." + str(fp).rjust(nd, "0").encode()
 
 
+# ---- model 3 (FORMAT.md 7.3) ----------------------------------------------
 X, Y, Z, E, F, G, Mc = 23, 24, 25, 4, 5, 6, 12
 
 
@@ -180,25 +254,25 @@ def decode_model3(stream, size):
     i = 0
     last = [0] * 32
     last_len = 0
-    h1 = [BitModel() for _ in range(64)]
-    h2 = [BitModel() for _ in range(64)]
-    t = [BitModel() for _ in range(64)]
+    h1 = [new_model() for _ in range(64)]
+    h2 = [new_model() for _ in range(64)]
+    t = [new_model() for _ in range(64)]
     # strings
     ring = [0] * 2048
     n = 0
     table = [0] * 512
     mlen = 0
     mptr = 0
-    mhit = [BitModel() for _ in range(16)]
-    order1 = [[BitModel() for _ in range(256)] for _ in range(3)]
+    mhit = [new_model() for _ in range(16)]
+    order1 = [[new_model() for _ in range(256)] for _ in range(3)]
     tprev = 0x0A
     # numbers
     fmt = [(0, False, False)] * 26
     prev = [0] * 26
     alt = [0] * 26
-    fbit = [BitModel() for _ in range(26)]
-    abit = [BitModel() for _ in range(26)]
-    ints = [IntCtx() for _ in range(17)]
+    fbit = [new_model() for _ in range(26)]
+    abit = [new_model() for _ in range(26)]
+    ints = [IntCtx(23) for _ in range(17)]
     rel_xyz = rel_e = False
     pos = [0, 0]
     start = [0, 0]
@@ -225,7 +299,7 @@ def decode_model3(stream, size):
                 c = p
                 hit = True
         if not hit:
-            c = tree(dec, order1[cls(tprev)], 8)
+            c = dec.tree(order1[cls(tprev)], 8)
             mlen = 0
         ring[n % 2048] = c
         n = (n + 1) & 0xFFFFFFFF
@@ -256,21 +330,10 @@ def decode_model3(stream, size):
             if len(out) + len(s) > size:
                 raise Bad("string past the block size")
 
-    def argmin(sc):
-        j = 0
-        for k in range(1, len(sc)):
-            if sc[k] < sc[j]:
-                j = k
-        return j
-
-    def slope(dx, h):
-        if h[0] == 0:
-            return 0
-        return clamp64(round_div(dx * h[1], h[0]))
-
     def number(l):
+        """Decode a number of letter l and append it to out."""
         nonlocal rel_xyz, rel_e, x_seen, y_seen
-        d, fixed, omit = fmt[l]
+        d = fmt[l][0]
         if dec.bit(fbit[l]):
             nd = dec.direct(4)
             nfixed = dec.direct(1) == 1
@@ -283,7 +346,7 @@ def decode_model3(stream, size):
                     q = abs(v) // 10 ** (d - nd)
                     arr[l] = q if v >= 0 else -q
             fmt[l] = (nd, nfixed, nomit)
-            d, fixed, omit = fmt[l]
+            d = nd
         r = rel_xyz if l in (X, Y, Z) else (rel_e if l == E else False)
         old = prev[l]
         base = 0 if r else old
@@ -292,8 +355,8 @@ def decode_model3(stream, size):
         length = 0
         slot = 0
         if l == X and not x_seen:
-            cand = [0, hist[0][0], s64(-hist[1][0]), hist[1][0]]
-            j = argmin(xs)
+            cand = x_moves(hist[0], hist[1])
+            j = best(xs)
             pred = s64(base + cand[j])
             k = j
         elif l == X:
@@ -301,7 +364,7 @@ def decode_model3(stream, size):
         elif l == Y and not y_seen and s64(pos[0] - start[0]) != 0:
             dx = s64(pos[0] - start[0])
             cand = [0, slope(dx, hist[0]), slope(dx, hist[1])]
-            j = argmin(ys)
+            j = best(ys)
             pred = s64(base + cand[j])
             k = 5 + j
         elif l == Y:
@@ -309,8 +372,6 @@ def decode_model3(stream, size):
         elif l == E:
             dx = s64(pos[0] - start[0])
             dy = s64(pos[1] - start[1])
-            import math
-
             length = math.isqrt(dx * dx + dy * dy)
             slot = ((prev[F] & M64) * 0x9E3779B97F4A7C15 & M64) >> 60
             rde, rlen = rate[slot]
@@ -318,7 +379,7 @@ def decode_model3(stream, size):
             if length > 0 and rlen > 0:
                 dp = min((length * rde + rlen // 2) // rlen, (1 << 63) - 1)
             pred = s64(base + dp)
-            k = 8 + (0 if length == 0 else (1 if bucket(dp) <= 7 else (2 if bucket(dp) <= 10 else 3)))
+            k = 8 + (0 if length == 0 else (1 if b(dp) <= 7 else (2 if b(dp) <= 10 else 3)))
         else:
             k = {Z: 12, F: 13, G: 14, Mc: 15}.get(l, 16)
         v = None
@@ -329,9 +390,7 @@ def decode_model3(stream, size):
             v = s64(pred + ints[k].decode(dec))
         if cand is not None:
             dd = v if r else s64(v - old)
-            sc = xs if l == X else ys
-            for q in range(len(sc)):
-                sc[q] = sc[q] - (sc[q] >> 3) + 16 * bucket(s64(dd - cand[q]))
+            decay(xs if l == X else ys, cand, dd)
         if v != prev[l]:
             alt[l] = prev[l]
         prev[l] = v
@@ -359,7 +418,7 @@ def decode_model3(stream, size):
                 rel_e = False
             elif v == s64(83 * unit):
                 rel_e = True
-        return write_number(v, d, fixed, omit)
+        write_num(out, v, fmt[l])
 
     while True:
         p1 = follow[prev_sym]
@@ -370,7 +429,7 @@ def decode_model3(stream, size):
             if p2 != p1 and dec.bit(h2[prev_sym]):
                 s = p2
             else:
-                s = tree(dec, t, 6)
+                s = dec.tree(t, 6)
         follow[prev_sym] = s
         if i < 32:
             cur[i] = s
@@ -405,9 +464,11 @@ def decode_model3(stream, size):
                 raise Bad("empty text item")
             out += st
         elif 6 <= s <= 31:
-            out += b" " + bytes([65 + s - 6]) + number(s - 6)
+            out += b" " + bytes([65 + s - 6])
+            number(s - 6)
         elif 32 <= s <= 57:
-            out += bytes([65 + s - 32]) + number(s - 32)
+            out += bytes([65 + s - 32])
+            number(s - 32)
         else:
             raise Bad("unknown symbol %d" % s)
         if len(out) > size:
@@ -419,18 +480,6 @@ def decode_model3(stream, size):
 
 
 # ---- container (FORMAT.md 2, 3, 5) ----------------------------------------
-def varint(b, p):
-    v = 0
-    shift = 0
-    while True:
-        c = b[p]
-        p += 1
-        v |= (c & 0x7F) << shift
-        if not c & 0x80:
-            return v, p
-        shift += 7
-
-
 def decode_file(g):
     if g[:8] != b"\x89GCZ\r\n\x1a\n":
         raise Bad("not a .gcz")

@@ -23,147 +23,33 @@ import sys
 import zlib
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from spec_decoder import Bad, decode_model3  # noqa: E402
+from spec_decoder import (  # noqa: E402  (the shared primitives and model 3)
+    I64_MAX,
+    I64_MIN,
+    M32,
+    M64,
+    Bad,
+    IntCtx,
+    RangeDecoder,
+    b,
+    best,
+    decay,
+    decode_model3,
+    new_model,
+    s64,
+    slope,
+    varint,
+    write_num,
+    x_moves,
+)
 
 try:
     import zstandard
 except ImportError:  # reported by main()
     zstandard = None
 
-M64 = (1 << 64) - 1
-M32 = 0xFFFFFFFF
-I64_MIN = -(1 << 63)
-I64_MAX = (1 << 63) - 1
-TOP = 1 << 24
 
-
-def s64(v):
-    v &= M64
-    return v - (1 << 64) if v >> 63 else v
-
-
-def b(x):
-    """FORMAT.md's b(x): 0 for 0, else 64 - leading_zeros(|x|)."""
-    return abs(x).bit_length()
-
-
-def clamp64(v):
-    return I64_MIN if v < I64_MIN else I64_MAX if v > I64_MAX else v
-
-
-# ---- 4.1 binary range decoder ----------------------------------------------
-def new_model():
-    # [fast, slow], both P(0) = 1/2 in units of 2^-15
-    return [16384, 16384]
-
-
-class RangeDecoder:
-    __slots__ = ("buf", "pos", "range", "code", "overrun", "n")
-
-    def __init__(self, buf):
-        if len(buf) < 4:
-            raise Bad("range stream shorter than 4 bytes")
-        self.buf = buf
-        self.n = len(buf)
-        self.code = int.from_bytes(buf[:4], "big")
-        if self.code == M32:
-            raise Bad("range coder start value out of range")
-        self.pos = 4
-        self.range = M32
-        self.overrun = 0
-
-    def bit(self, m):
-        f, s = m
-        bound = (self.range >> 15) * ((f + s) >> 1)
-        if self.code >= bound:
-            self.code -= bound
-            r = self.range - bound
-            m[0] = f - (f >> 3)
-            m[1] = s - (s >> 6)
-            bit = 1
-        else:
-            r = bound
-            m[0] = f + ((32768 - f) >> 3)
-            m[1] = s + ((32768 - s) >> 6)
-            bit = 0
-        if r < TOP:
-            code = self.code
-            while r < TOP:
-                r <<= 8
-                if self.pos < self.n:
-                    code = ((code << 8) | self.buf[self.pos]) & M32
-                    self.pos += 1
-                else:
-                    code = (code << 8) & M32
-                    self.overrun += 1
-            self.code = code
-        self.range = r
-        return bit
-
-    def tree(self, models, k):
-        m = 1
-        for _ in range(k):
-            m = 2 * m + self.bit(models[m])
-        return m - (1 << k)
-
-    def direct(self, nbits):
-        v = 0
-        left = nbits
-        while left > 0:
-            n = min(left, 16)
-            left -= n
-            self.range >>= n
-            c = min(self.code // self.range, (1 << n) - 1)
-            self.code -= c * self.range
-            v = (v << n) | c
-            while self.range < TOP:
-                self.range <<= 8
-                if self.pos < self.n:
-                    self.code = ((self.code << 8) | self.buf[self.pos]) & M32
-                    self.pos += 1
-                else:
-                    self.code = (self.code << 8) & M32
-                    self.overrun += 1
-        return v
-
-    def finish(self):
-        if self.overrun:
-            raise Bad("range stream truncated")
-        if self.code >= self.range:
-            raise Bad("range coder state inconsistent")
-        if self.pos != self.n:
-            raise Bad("range stream has trailing bytes")
-
-
-# ---- 4.2 integer model -----------------------------------------------------
-class IntCtx:
-    __slots__ = ("nz", "sign", "bucket", "m1", "m2")
-
-    def __init__(self):
-        self.nz = new_model()
-        self.sign = new_model()
-        self.bucket = [new_model() for _ in range(32)]
-        self.m1 = [new_model() for _ in range(64)]
-        self.m2 = [new_model() for _ in range(128)]
-
-    def decode(self, dec):
-        if not dec.bit(self.nz):
-            return 0
-        neg = dec.bit(self.sign)
-        k = dec.tree(self.bucket, 5)
-        if k == 31:
-            k = min(31 + dec.direct(6), 63)
-        mag = 1
-        if k >= 1:
-            b1 = dec.bit(self.m1[k])
-            mag = 2 | b1
-            if k >= 2:
-                mag = (mag << 1) | dec.bit(self.m2[2 * k + b1])
-                if k > 2:
-                    mag = (mag << (k - 2)) | dec.direct(k - 2)
-        return s64(-mag) if neg else s64(mag)
-
-
+# ---- 4.2 integer model (its contexts: IntCtx of spec_decoder.py) ------------
 class IntModel:
     def __init__(self, n):
         self.ctx = [None] * n
@@ -468,24 +354,6 @@ def decode_static(buf, n):
 
 
 # ---- 4 stream codings --------------------------------------------------------
-def varint(buf, p):
-    v = 0
-    shift = 0
-    while True:
-        if p >= len(buf):
-            raise Bad("varint runs past the end")
-        c = buf[p]
-        p += 1
-        v |= (c & 0x7F) << shift
-        if not c & 0x80:
-            if v > M64:
-                raise Bad("varint overflows 64 bits")
-            return v, p
-        shift += 7
-        if shift > 63:
-            raise Bad("varint longer than 10 bytes")
-
-
 def put_svarint(out, v):
     u = ((v << 1) ^ (v >> 63)) & M64
     while u >= 0x80:
@@ -556,27 +424,6 @@ def round_i64(x):
         if f <= -0.5:
             return t - 1
     return t
-
-
-def round_div(n, d):
-    q, r = divmod(abs(n), abs(d))
-    if 2 * r >= abs(d):
-        q += 1
-    return q if (n >= 0) == (d > 0) else -q
-
-
-def best(scores):
-    j = 0
-    for i in range(1, len(scores)):
-        if scores[i] < scores[j]:
-            j = i
-    return j
-
-
-def decay(scores, cands, d):
-    for i, c in enumerate(cands):
-        s = scores[i]
-        scores[i] = s - (s >> 3) + 16 * b(s64(d - c))
 
 
 def grid_bucket(cx, cy):
@@ -728,19 +575,9 @@ class Predictor:
             self.cur.append(tuple(self.pos))
 
     # -- candidates
-    def slopes(self, dx):
-        out = []
-        for h in self.hist:
-            if h[0] == 0 or dx == 0:
-                out.append(0)
-            else:
-                out.append(clamp64(round_div(dx * h[1], h[0])))
-        return out
-
     def x_list(self):
         """The X candidates of the block's variant (first X of a line)."""
-        h0, h1 = self.hist
-        c = [0, h0[0], s64(-h1[0]), h1[0]]
+        c = x_moves(*self.hist)
         if self.xv == 1:
             return c
         return c + [self.fol[0], round_i64(self.turn[0])]  # variant 2 uses c[:5]
@@ -750,7 +587,7 @@ class Predictor:
         dx = s64(self.pos[0] - self.start[0])
         if self.yv == 1 and dx == 0:
             return None
-        a, c = self.slopes(dx)
+        a, c = slope(dx, self.hist[0]), slope(dx, self.hist[1])
         if self.yv == 1:
             return [0, a, c]
         px, py = self.turn
@@ -927,23 +764,6 @@ def turn(h0, h1):
     re_ = (a * c + bb * d) / n
     im = (bb * c - a * d) / n
     return (a * re_ - bb * im, a * im + bb * re_)
-
-
-def write_num(out, v, fmt):
-    d, fixed, omit = fmt
-    if v < 0:
-        out += b"-"
-    a = abs(v)
-    ip, fp = divmod(a, 10 ** d)
-    nd = d
-    if not fixed:
-        while nd > 0 and fp % 10 == 0:
-            fp //= 10
-            nd -= 1
-    if ip != 0 or nd == 0 or not omit:
-        out += str(ip).encode()
-    if nd > 0:
-        out += b"." + str(fp).rjust(nd, "0").encode()
 
 
 def take_text(s, pos, what):
