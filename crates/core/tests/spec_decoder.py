@@ -15,9 +15,7 @@ It checks what a decoder must: block CRC32, block xxh3 is not checked
 (no xxh3 in the standard library), the stream ends exactly, the sizes.
 """
 import math
-import struct
 import sys
-import zlib
 
 
 class Bad(Exception):
@@ -479,75 +477,40 @@ def decode_model3(stream, size):
     return bytes(out)
 
 
-# ---- container (FORMAT.md 2, 3, 5) ----------------------------------------
-def decode_file(g):
-    if g[:8] != b"\x89GCZ\r\n\x1a\n":
-        raise Bad("not a .gcz")
-    if zlib.crc32(g[:28]) != struct.unpack_from("<I", g, 28)[0]:
-        raise Bad("header CRC")
-    p = 32
-    out = bytearray()
-    nblocks = 0
-    while g[p : p + 4] == b"GCZB":
-        hlen = struct.unpack_from("<I", g, p + 4)[0]
-        h = g[p + 8 : p + 8 + hlen]
-        q = 0
-        fields = []
-        for _ in range(6):
-            v, q = varint(h, q)
-            fields.append(v)
-        n, doff, dsize = fields[0], fields[1], fields[2]
-        q += 8  # first_z
-        _flags, q = varint(h, q)
-        model = h[q]
-        q += 1
-        ns, q = varint(h, q)
-        streams = []
-        for _ in range(ns):
-            sid, coding = h[q], h[q + 1]
-            q += 2
-            raw, q = varint(h, q)
-            coded, q = varint(h, q)
-            streams.append((sid, coding, raw, coded))
-        q += 8  # xxh3
-        if q != hlen:
-            raise Bad("block header length")
-        plen = sum(s[3] for s in streams)
-        payload = g[p + 8 + hlen : p + 8 + hlen + plen]
-        end = p + 8 + hlen + plen
-        if zlib.crc32(g[p:end]) != struct.unpack_from("<I", g, end)[0]:
-            raise Bad("block %d CRC" % n)
-        if n != nblocks or doff != len(out):
-            raise Bad("block order")
-        if len(streams) != 1 or streams[0][:2] != (0, 0):
-            raise Bad("block %d: not an embedded-profile block" % n)
-        if model == 0:
-            data = bytes(payload)
-        elif model == 3:
-            data = decode_model3(bytes(payload), dsize)
-        else:
-            raise Bad("block %d: model %d" % (n, model))
-        if len(data) != dsize:
-            raise Bad("block %d size" % n)
-        out += data
-        nblocks += 1
-        p = end + 4
-    if g[p : p + 4] != b"GCZI":
-        raise Bad("index missing")
-    return bytes(out), nblocks
-
-
-def main():
+# ---- command line -----------------------------------------------------------
+def run(decode):
+    """The command line of both decoders: decode(FILE.gcz bytes) gives
+    (bytes, summary); exit 0 with "ok: N bytes, summary" if the bytes
+    equal ORIGINAL, else 1 with the error or the first differing byte."""
     g = open(sys.argv[1], "rb").read()
     want = open(sys.argv[2], "rb").read()
-    got, nb = decode_file(g)
+    try:
+        got, summary = decode(g)
+    except Bad as e:
+        print("decode error: %s" % e)
+        sys.exit(1)
     if got != want:
         k = next((i for i in range(min(len(got), len(want))) if got[i] != want[i]), min(len(got), len(want)))
         print("MISMATCH at byte %d of %d/%d" % (k, len(got), len(want)))
-        print("got  %r" % got[max(0, k - 40) : k + 40])
-        print("want %r" % want[max(0, k - 40) : k + 40])
+        print("got  %r" % got[max(0, k - 80) : k + 40])
+        print("want %r" % want[max(0, k - 80) : k + 40])
         sys.exit(1)
-    print("ok: %d bytes, %d blocks" % (len(got), nb))
+    print("ok: %d bytes, %s" % (len(got), summary))
+
+
+def main():
+    # The one container reader (FORMAT.md 2, 3, 5) is spec_decoder_default's,
+    # which imports this file as the module spec_decoder; import it here,
+    # not at the top (a cycle), and use that module's run so that it catches
+    # the Bad the reader raises (this script itself runs as __main__).
+    import spec_decoder
+    from spec_decoder_default import decode_file
+
+    def decode(g):
+        got, nblocks, _models, _codings = decode_file(g, embedded=True)
+        return got, "%d blocks" % nblocks
+
+    spec_decoder.run(decode)
 
 
 if __name__ == "__main__":

@@ -36,6 +36,7 @@ from spec_decoder import (  # noqa: E402  (the shared primitives and model 3)
     decay,
     decode_model3,
     new_model,
+    run,
     s64,
     slope,
     varint,
@@ -993,7 +994,11 @@ def decode_columnar(streams, v2, size):
 
 
 # ---- container (FORMAT.md 2, 3, 5) ------------------------------------------
-def decode_file(g):
+def decode_file(g, embedded=False):
+    """The container of both decoders: header, blocks, index, footer, with
+    their CRC32s and fields. embedded=True (spec_decoder.py) also rejects a
+    block the embedded profile does not write (7.3: model 3, or model 0
+    with one stored stream 0)."""
     if g[:8] != b"\x89GCZ\r\n\x1a\n":
         raise Bad("not a .gcz")
     version = struct.unpack_from("<H", g, 8)[0]
@@ -1039,6 +1044,8 @@ def decode_file(g):
             raise Bad("block %d CRC" % n)
         if n != len(entries) or doff != len(out) or first_line != lines_before:
             raise Bad("block order")
+        if embedded and (model not in (0, 3) or len(streams) != 1 or streams[0][:2] != (0, 0)):
+            raise Bad("block %d: not an embedded-profile block" % n)
         if model == 3:
             if len(streams) != 1 or streams[0][:2] != (0, 0):
                 raise Bad("model 3 block must have one stored stream 0")
@@ -1094,23 +1101,18 @@ def main():
     if zstandard is None:
         print("the Python package `zstandard` is missing")
         sys.exit(3)
-    g = open(sys.argv[1], "rb").read()
-    want = open(sys.argv[2], "rb").read()
-    try:
+
+    def decode(g):
         got, nb, models, codings = decode_file(g)
-    except Bad as e:
-        print("decode error: %s" % e)
-        sys.exit(1)
-    if got != want:
-        k = next((i for i in range(min(len(got), len(want))) if got[i] != want[i]), min(len(got), len(want)))
-        print("MISMATCH at byte %d of %d/%d" % (k, len(got), len(want)))
-        print("got  %r" % got[max(0, k - 80) : k + 40])
-        print("want %r" % want[max(0, k - 80) : k + 40])
-        sys.exit(1)
-    print(
-        "ok: %d bytes, %d blocks, models %s, codings %s, rans modes %s, %s"
-        % (len(got), nb, sorted(models), sorted(codings), sorted(RANS_MODES), " ".join(sorted(FEATURES)))
-    )
+        return got, "%d blocks, models %s, codings %s, rans modes %s, %s" % (
+            nb,
+            sorted(models),
+            sorted(codings),
+            sorted(RANS_MODES),
+            " ".join(sorted(FEATURES)),
+        )
+
+    run(decode)
 
 
 if __name__ == "__main__":
