@@ -11,8 +11,13 @@ predictions and number writing that 7.1 and 7.3 state alike.
 
 usage: spec_decoder.py FILE.gcz ORIGINAL   (exit 0 if the decoded bytes equal ORIGINAL)
 
-It checks what a decoder must: block CRC32, block xxh3 is not checked
-(no xxh3 in the standard library), the stream ends exactly, the sizes.
+The container (sections 2, 3, 5) is read by spec_decoder_default.py's
+decode_file, the one container reader of both, told to accept only the
+blocks the embedded profile writes. It checks what a decoder must: the
+header, block and index CRC32s, the block and index fields, that the
+range coder ends exactly, and the sizes; xxh3 is not checked (no xxh3 in
+the standard library): the test compares the output with the original.
+Model 0 blocks and the container need no `zstandard`.
 """
 import math
 import sys
@@ -208,6 +213,18 @@ def decay(scores, cands, d):
 def x_moves(h0, h1):
     """The X move candidates (7.1 variant 1, 7.3): [0, h0.x, -h1.x, h1.x]."""
     return [0, h0[0], s64(-h1[0]), h1[0]]
+
+
+def push_move(hist, pos, start):
+    """At a line end (7.1, 7.3): if d = pos - start (wrapping, per axis) is
+    not (0, 0), it becomes hist[0] and hist[0] hist[1]. Returns whether it
+    moved."""
+    d = [s64(pos[0] - start[0]), s64(pos[1] - start[1])]
+    if d == [0, 0]:
+        return False
+    hist[1] = hist[0]
+    hist[0] = d
+    return True
 
 
 def slope(dx, h):
@@ -438,10 +455,7 @@ def decode_model3(stream, size):
             last_len = min(i, 32)
             i = 0
             prev_sym = 63
-            dpos = [s64(pos[0] - start[0]), s64(pos[1] - start[1])]
-            if dpos != [0, 0]:
-                hist[1] = hist[0]
-                hist[0] = dpos
+            push_move(hist, pos, start)
             start = pos[:]
             x_seen = y_seen = False
         if s == 0:

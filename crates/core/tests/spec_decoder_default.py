@@ -4,7 +4,10 @@
 2-5, 4.1-4.4 and 7.0-7.2) step by step and using nothing the text does not
 state (where it needed something the text did not say, the text was
 completed); it shares no code with the Rust crates. Model 3 blocks (the
-embedded profile) are decoded by spec_decoder.py beside this file.
+embedded profile) are decoded by spec_decoder.py beside this file, which
+also holds the primitives both decoders share (range decoder, integer
+contexts, varint, number helpers, the command line); this file holds the
+container reader both use (decode_file).
 
 usage: spec_decoder_default.py FILE.gcz ORIGINAL   (exit 0 if the decoded
 bytes equal ORIGINAL; exit 3 if the `zstandard` package is missing)
@@ -36,6 +39,7 @@ from spec_decoder import (  # noqa: E402  (the shared primitives and model 3)
     decay,
     decode_model3,
     new_model,
+    push_move,
     run,
     s64,
     slope,
@@ -561,10 +565,8 @@ class Predictor:
         return (0, 0)
 
     def line_end(self, has_e):
-        d = [s64(self.pos[0] - self.start[0]), s64(self.pos[1] - self.start[1])]
-        if d == [0, 0]:
+        if not push_move(self.hist, self.pos, self.start):
             return
-        self.hist = [d, self.hist[0]]
         if self.follow:
             self.turn = turn(self.hist[0], self.hist[1])
         if self.travel and not has_e and len(self.ctrv) < 65536:
