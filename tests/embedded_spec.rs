@@ -1,6 +1,7 @@
 //! FORMAT.md 7.3 is exact enough for a second decoder: a Python decoder
 //! written from the text (`crates/core/tests/spec_decoder.py`: range coder,
-//! model 3, container) decodes what `EncodeOptions::embedded()` writes,
+//! model 3; the container reader it shares with
+//! `spec_decoder_default.py`) decodes what `EncodeOptions::embedded()` writes,
 //! byte for byte, for testdata, handmade files, a mix of G-code, random
 //! bytes and odd numbers at 1 KiB blocks, and the start of a corpus file.
 //! Runs under `$GCZ_PYTHON` if set, else `python3`; skipped when that is
