@@ -6,7 +6,7 @@
 #![no_main]
 
 use gcz_gcode::{
-    lines, thumbnail_marker, LayerTracker, LineReader, MachineState, Number, Parser, TokenKind,
+    lines, thumbnail_marker, HeightTracker, LineReader, MachineState, Number, Parser, TokenKind,
 };
 use libfuzzer_sys::fuzz_target;
 
@@ -14,7 +14,7 @@ fuzz_target!(|data: &[u8]| {
     let mut out = Vec::with_capacity(data.len());
     let mut p = Parser::new();
     let mut st = MachineState::new();
-    let mut lt = LayerTracker::new();
+    let mut lt = HeightTracker::new();
     let mut reader = LineReader::with_max_line(std::io::BufReader::with_capacity(7, data), 1 << 16);
     let mut rbuf = Vec::new();
     let mut num = Vec::new();
