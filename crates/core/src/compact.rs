@@ -12,7 +12,7 @@
 
 use alloc::{boxed::Box, vec, vec::Vec};
 
-use gcz_entropy::{bucket, BitModel, RangeDecoder, RangeEncoder};
+use gcz_entropy::{bucket, BitModel, RangeDecoder};
 use xxhash_rust::xxh3::Xxh3;
 
 use crate::{Error, Place, Result};
@@ -88,101 +88,14 @@ pub const MAX_FIELD_LEN: usize = 40;
 
 /// What the model codes through: a range encoder (returns the values it is
 /// given) or a range decoder (ignores them and returns what it decodes).
-pub trait Coder {
-    /// One binary decision with an adaptive model.
-    fn bit(&mut self, m: &mut BitModel, bit: bool) -> bool;
-    /// `n` raw bits (n <= 16 here).
-    fn direct(&mut self, v: u64, n: u32) -> u64;
-}
-
-impl Coder for RangeEncoder {
-    #[inline(always)]
-    fn bit(&mut self, m: &mut BitModel, bit: bool) -> bool {
-        self.encode_bit(m, bit);
-        bit
-    }
-    #[inline(always)]
-    fn direct(&mut self, v: u64, n: u32) -> u64 {
-        self.encode_direct(v, n);
-        v & ((1u64 << n) - 1)
-    }
-}
-
-impl Coder for RangeDecoder<'_> {
-    #[inline(always)]
-    fn bit(&mut self, m: &mut BitModel, _: bool) -> bool {
-        self.decode_bit(m)
-    }
-    #[inline(always)]
-    fn direct(&mut self, _: u64, n: u32) -> u64 {
-        self.decode_direct(n)
-    }
-}
+pub use gcz_entropy::Coder;
 
 /// One context of the residual coder (FORMAT.md 7.3): zero flag, sign,
 /// bucket `k = floor(log2 |v|)` (5-bit tree over `min(k, 31)`, 6 raw bits
 /// of `k - 31` above), the two mantissa bits below the leading one with
-/// models indexed by `min(k, 23)`, the rest raw. 424 bytes.
-#[derive(Clone, Copy)]
-struct IntCtx {
-    nz: BitModel,
-    sign: BitModel,
-    bucket: [BitModel; 32],
-    m1: [BitModel; 24],
-    m2: [BitModel; 48],
-}
-
-impl IntCtx {
-    const NEW: IntCtx = IntCtx {
-        nz: BitModel::new(),
-        sign: BitModel::new(),
-        bucket: [BitModel::new(); 32],
-        m1: [BitModel::new(); 24],
-        m2: [BitModel::new(); 48],
-    };
-
-    #[inline]
-    fn code<C: Coder>(&mut self, c: &mut C, v_in: i64) -> i64 {
-        if !c.bit(&mut self.nz, v_in != 0) {
-            return 0;
-        }
-        let neg = c.bit(&mut self.sign, v_in < 0);
-        let mag_in = v_in.unsigned_abs();
-        let k_in = 63 - (mag_in | 1).leading_zeros();
-        let kk_in = k_in.min(31);
-        let mut m = 1usize;
-        for i in (0..5).rev() {
-            let b = c.bit(&mut self.bucket[m & 31], (kk_in >> i) & 1 != 0);
-            m = (m << 1) | b as usize;
-        }
-        let mut k = (m - 32) as u32;
-        if k == 31 {
-            k = (31 + c.direct(u64::from(k_in.saturating_sub(31)), 6) as u32).min(63);
-        }
-        let mut mag = 1u64;
-        if k >= 1 {
-            let ki = k.min(23) as usize;
-            let b1 = c.bit(&mut self.m1[ki], (mag_in >> (k - 1)) & 1 != 0);
-            mag = (mag << 1) | b1 as u64;
-            if k >= 2 {
-                let b2 = c.bit(
-                    &mut self.m2[2 * ki + b1 as usize],
-                    (mag_in >> (k - 2)) & 1 != 0,
-                );
-                mag = (mag << 1) | b2 as u64;
-                if k > 2 {
-                    let n = k - 2;
-                    mag = (mag << n) | c.direct(mag_in & ((1u64 << n) - 1), n);
-                }
-            }
-        }
-        if neg {
-            (mag as i64).wrapping_neg()
-        } else {
-            mag as i64
-        }
-    }
-}
+/// models indexed by `min(k, 23)`, the rest raw. 424 bytes. The same coder
+/// as gcz-entropy's `IntModel`, with fewer mantissa models.
+type IntCtx = gcz_entropy::IntCtx<24>;
 
 /// How a letter's numbers are written (FORMAT.md 7.1 number writing).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -1112,6 +1025,7 @@ pub fn decode_block(
 mod tests {
     use super::*;
     use alloc::string::String;
+    use gcz_entropy::RangeEncoder;
     use proptest::prelude::*;
 
     const P: Place = Place::Block { n: 5, offset: 99 };

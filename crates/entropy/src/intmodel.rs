@@ -14,94 +14,104 @@
 //! (`0..contexts`), e.g. the bucket of the previous value of the same stream
 //! ([`bucket`] computes it). The full `i64` / `u64` range is supported.
 
-use crate::range::{BitModel, RangeDecoder, RangeEncoder};
+use crate::range::{BitModel, Coder, RangeDecoder, RangeEncoder};
 use alloc::{boxed::Box, vec, vec::Vec};
 
-/// Number of context-coded mantissa bits right below the leading one.
-const CODED_MANTISSA_BITS: u32 = 2;
-
-#[derive(Clone, Debug)]
-struct Ctx {
+/// One context of the integer binarisation above, generic over the
+/// direction ([`Coder`]) and over `M`, the number of mantissa models: the
+/// two mantissa bits of bucket `k` use models `min(k, M - 1)`
+/// (`M = 64`: one per bucket, [`IntModel`]; the compact model of gcz-core
+/// shares models above bucket 23 with `M = 24`). `4 * (2 + 32 + 3M)` bytes.
+#[derive(Clone, Copy, Debug)]
+pub struct IntCtx<const M: usize> {
     nonzero: BitModel,
     sign: BitModel,
     bucket: [BitModel; 32],
-    m1: [BitModel; 64],
-    m2: [BitModel; 128],
+    m1: [BitModel; M],
+    m2: [[BitModel; 2]; M],
 }
 
-impl Ctx {
-    fn new() -> Self {
-        Ctx {
+impl<const M: usize> Default for IntCtx<M> {
+    fn default() -> Self {
+        Self::NEW
+    }
+}
+
+impl<const M: usize> IntCtx<M> {
+    /// A context with every model at P = 1/2.
+    pub const NEW: Self = {
+        assert!(M >= 1 && M <= 64, "IntCtx needs 1..=64 mantissa models");
+        IntCtx {
             nonzero: BitModel::new(),
             sign: BitModel::new(),
             bucket: [BitModel::new(); 32],
-            m1: [BitModel::new(); 64],
-            m2: [BitModel::new(); 128],
+            m1: [BitModel::new(); M],
+            m2: [[BitModel::new(); 2]; M],
+        }
+    };
+
+    /// Codes a signed value (the encoder's `v`; a decoder passes anything)
+    /// and returns it (the decoded value).
+    #[inline(always)]
+    pub fn code<C: Coder>(&mut self, c: &mut C, v: i64) -> i64 {
+        if !c.bit(&mut self.nonzero, v != 0) {
+            return 0;
+        }
+        let neg = c.bit(&mut self.sign, v < 0);
+        let mag = self.code_mag(c, v.unsigned_abs());
+        if neg {
+            // mag in 1..=2^63 for valid streams; wrapping keeps i64::MIN.
+            (mag as i64).wrapping_neg()
+        } else {
+            mag as i64
         }
     }
 
+    /// Codes an unsigned value (no sign flag).
     #[inline(always)]
-    fn encode_mag(&mut self, enc: &mut RangeEncoder, mag: u64) {
-        debug_assert!(mag != 0);
-        let k = 63 - mag.leading_zeros();
+    pub fn code_unsigned<C: Coder>(&mut self, c: &mut C, v: u64) -> u64 {
+        if !c.bit(&mut self.nonzero, v != 0) {
+            return 0;
+        }
+        self.code_mag(c, v)
+    }
+
+    /// Codes a magnitude `>= 1` (any value in a decoder).
+    #[inline(always)]
+    fn code_mag<C: Coder>(&mut self, c: &mut C, mag_in: u64) -> u64 {
+        let k_in = 63 - (mag_in | 1).leading_zeros();
         // 5-bit tree over min(k, 31); k >= 31 (|v| >= 2^31) escapes to 6
         // raw bits of k - 31.
-        let kk = k.min(31);
-        let mut m = 1usize;
-        for i in (0..5).rev() {
-            let bit = (kk >> i) & 1 != 0;
-            enc.encode_bit(&mut self.bucket[m & 31], bit);
-            m = (m << 1) | bit as usize;
-        }
-        if kk == 31 {
-            enc.encode_direct((k - 31) as u64, 6);
-        }
-        let rest = mag ^ (1u64 << k);
-        if k >= 1 {
-            let b1 = (rest >> (k - 1)) & 1 != 0;
-            enc.encode_bit(&mut self.m1[k as usize & 63], b1);
-            if k >= 2 {
-                let b2 = (rest >> (k - 2)) & 1 != 0;
-                enc.encode_bit(&mut self.m2[(2 * k as usize + b1 as usize) & 127], b2);
-                if k > CODED_MANTISSA_BITS {
-                    enc.encode_direct(rest, k - CODED_MANTISSA_BITS);
-                }
-            }
-        }
-    }
-
-    #[inline(always)]
-    fn decode_mag(&mut self, dec: &mut RangeDecoder<'_>) -> u64 {
-        let mut k = dec.decode_tree(&mut self.bucket, 5);
+        let mut k = c.tree(&mut self.bucket, 5, k_in.min(31));
         if k == 31 {
             // Valid streams have k - 31 <= 32; clamp corrupt ones.
-            k = (31 + dec.decode_direct(6) as u32).min(63);
+            k = (31 + c.direct(u64::from(k_in.saturating_sub(31)), 6) as u32).min(63);
         }
-        let mut mag = 1u64;
-        // Both candidates for the second mantissa bit's model are read
-        // before the first bit is decided.
-        let ku = k as usize & 63;
-        let (p1, p2_0, p2_1) = (
-            self.m1[ku].p0(),
-            self.m2[(2 * ku) & 127].p0(),
-            self.m2[(2 * ku + 1) & 127].p0(),
-        );
-        if k >= 1 {
-            let b1 = dec.decode_bit_p0(&mut self.m1[ku], p1);
-            mag = (mag << 1) | b1 as u64;
-            if k >= 2 {
-                let p2 = if b1 { p2_1 } else { p2_0 };
-                let b2 = dec.decode_bit_p0(&mut self.m2[(2 * ku + b1 as usize) & 127], p2);
-                mag = (mag << 1) | b2 as u64;
-                if k > CODED_MANTISSA_BITS {
-                    let n = k - CODED_MANTISSA_BITS;
-                    mag = (mag << n) | dec.decode_direct(n);
+        let ki = (k as usize).min(M - 1);
+        match k {
+            0 => 1,
+            1 => 2 | c.bit(&mut self.m1[ki], mag_in & 1 != 0) as u64,
+            _ => {
+                let (b1, b2) = c.bit_pair(
+                    &mut self.m1[ki],
+                    &mut self.m2[ki],
+                    (mag_in >> (k - 1)) & 1 != 0,
+                    (mag_in >> (k - 2)) & 1 != 0,
+                );
+                let mag = 4 | (b1 as u64) << 1 | b2 as u64;
+                if k > 2 {
+                    let n = k - 2;
+                    (mag << n) | c.direct(mag_in & ((1u64 << n) - 1), n)
+                } else {
+                    mag
                 }
             }
         }
-        mag
     }
 }
+
+/// The contexts of an [`IntModel`]: one mantissa model per bucket.
+type Ctx = IntCtx<64>;
 
 /// Adaptive model for a stream of integers, with `contexts` independent
 /// sets of statistics selected per value by the caller.
@@ -163,55 +173,31 @@ impl IntModel {
     #[inline(always)]
     fn ctx_mut(&mut self, ctx: usize) -> &mut Ctx {
         let last = self.ctx.len() - 1;
-        self.ctx[ctx.min(last)].get_or_insert_with(|| Box::new(Ctx::new()))
+        self.ctx[ctx.min(last)].get_or_insert_with(|| Box::new(Ctx::NEW))
     }
 
     /// Codes a signed value in context `ctx`.
     #[inline]
     pub fn encode(&mut self, enc: &mut RangeEncoder, ctx: usize, v: i64) {
-        let c = self.ctx_mut(ctx);
-        enc.encode_bit(&mut c.nonzero, v != 0);
-        if v != 0 {
-            enc.encode_bit(&mut c.sign, v < 0);
-            c.encode_mag(enc, v.unsigned_abs());
-        }
+        self.ctx_mut(ctx).code(enc, v);
     }
 
     /// Decodes a signed value in context `ctx`.
     #[inline]
     pub fn decode(&mut self, dec: &mut RangeDecoder<'_>, ctx: usize) -> i64 {
-        let c = self.ctx_mut(ctx);
-        if !dec.decode_bit(&mut c.nonzero) {
-            return 0;
-        }
-        let neg = dec.decode_bit(&mut c.sign);
-        let mag = c.decode_mag(dec);
-        if neg {
-            // mag in 1..=2^63 for valid streams; wrapping keeps i64::MIN.
-            (mag as i64).wrapping_neg()
-        } else {
-            mag as i64
-        }
+        self.ctx_mut(ctx).code(dec, 0)
     }
 
     /// Codes an unsigned value in context `ctx` (no sign flag).
     #[inline]
     pub fn encode_unsigned(&mut self, enc: &mut RangeEncoder, ctx: usize, v: u64) {
-        let c = self.ctx_mut(ctx);
-        enc.encode_bit(&mut c.nonzero, v != 0);
-        if v != 0 {
-            c.encode_mag(enc, v);
-        }
+        self.ctx_mut(ctx).code_unsigned(enc, v);
     }
 
     /// Decodes an unsigned value in context `ctx`.
     #[inline]
     pub fn decode_unsigned(&mut self, dec: &mut RangeDecoder<'_>, ctx: usize) -> u64 {
-        let c = self.ctx_mut(ctx);
-        if !dec.decode_bit(&mut c.nonzero) {
-            return 0;
-        }
-        c.decode_mag(dec)
+        self.ctx_mut(ctx).code_unsigned(dec, 0)
     }
 }
 
@@ -371,7 +357,34 @@ mod tests {
         assert_eq!(m.decode(&mut dec, 1), 42);
     }
 
+    /// `IntCtx<M>` through the encoder and the decoder gives the values
+    /// back for any number of mantissa models.
+    fn ctx_round_trip<const M: usize>(vals: &[i64]) {
+        let mut enc = RangeEncoder::new();
+        let mut c = IntCtx::<M>::NEW;
+        for &v in vals {
+            assert_eq!(c.code(&mut enc, v), v);
+            assert_eq!(c.code_unsigned(&mut enc, v as u64), v as u64);
+        }
+        let bytes = enc.finish();
+        let mut dec = RangeDecoder::new(&bytes).unwrap();
+        let mut c = IntCtx::<M>::NEW;
+        for &v in vals {
+            assert_eq!(c.code(&mut dec, 0), v);
+            assert_eq!(c.code_unsigned(&mut dec, 0), v as u64);
+        }
+        dec.finish().unwrap();
+    }
+
     proptest! {
+        #[test]
+        fn prop_int_ctx_round_trip(vals in proptest::collection::vec(
+            prop_oneof![4 => -3i64..4, 2 => -3000i64..3000, 1 => any::<i64>()], 0..300)) {
+            ctx_round_trip::<1>(&vals);
+            ctx_round_trip::<24>(&vals);
+            ctx_round_trip::<64>(&vals);
+        }
+
         #[test]
         fn prop_round_trip_any_i64(vals in proptest::collection::vec(any::<i64>(), 0..300)) {
             let bytes = encode_ints_order0(&vals);

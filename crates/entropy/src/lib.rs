@@ -80,8 +80,10 @@ mod range;
 mod rans;
 mod stream;
 
-pub use intmodel::{bucket, bucket_unsigned, decode_ints_order0, encode_ints_order0, IntModel};
-pub use range::{BitModel, BitTree, RangeDecoder, RangeEncoder};
+pub use intmodel::{
+    bucket, bucket_unsigned, decode_ints_order0, encode_ints_order0, IntCtx, IntModel,
+};
+pub use range::{BitModel, BitTree, Coder, RangeDecoder, RangeEncoder};
 #[cfg(feature = "std")]
 pub use rans::{
     decode_bytes_static, decode_ints_static, decode_uints_static, encode_bytes_static,

@@ -466,6 +466,93 @@ impl<'a> RangeDecoder<'a> {
     }
 }
 
+/// One direction of the range coder, so that a model is written once for
+/// both: a [`RangeEncoder`] codes the values it is given and returns them;
+/// a [`RangeDecoder`] ignores them and returns what it decodes. A model
+/// generic over `Coder` therefore takes the same decisions with the same
+/// contexts in the encoder and the decoder, by construction.
+pub trait Coder {
+    /// One binary decision with an adaptive model.
+    fn bit(&mut self, m: &mut BitModel, bit: bool) -> bool;
+    /// The low `n` bits of `v` (`n <= 64`) at probability 1/2 each.
+    fn direct(&mut self, v: u64, n: u32) -> u64;
+    /// `levels` (1..=16) bits of `v`, MSB first, through the binary tree
+    /// `probs` (root at 1, children of `m` at `2m` and `2m + 1`;
+    /// `probs.len() == 1 << levels`).
+    #[inline(always)]
+    fn tree(&mut self, probs: &mut [BitModel], levels: u32, v: u32) -> u32 {
+        let mask = probs.len() - 1;
+        let mut m = 1usize;
+        for i in (0..levels).rev() {
+            let b = self.bit(&mut probs[m & mask], (v >> i) & 1 != 0);
+            m = (m << 1) | b as usize;
+        }
+        (m - (1 << levels)) as u32
+    }
+    /// Two decisions, the second's model chosen by the first: `b1` with
+    /// `m1`, then `b2` with `m2[b1]`.
+    #[inline(always)]
+    fn bit_pair(
+        &mut self,
+        m1: &mut BitModel,
+        m2: &mut [BitModel; 2],
+        b1: bool,
+        b2: bool,
+    ) -> (bool, bool) {
+        let b1 = self.bit(m1, b1);
+        let b2 = self.bit(&mut m2[b1 as usize], b2);
+        (b1, b2)
+    }
+}
+
+impl Coder for RangeEncoder {
+    #[inline(always)]
+    fn bit(&mut self, m: &mut BitModel, bit: bool) -> bool {
+        self.encode_bit(m, bit);
+        bit
+    }
+    #[inline(always)]
+    fn direct(&mut self, v: u64, n: u32) -> u64 {
+        self.encode_direct(v, n);
+        if n >= 64 {
+            v
+        } else {
+            v & ((1u64 << n) - 1)
+        }
+    }
+}
+
+impl Coder for RangeDecoder<'_> {
+    #[inline(always)]
+    fn bit(&mut self, m: &mut BitModel, _: bool) -> bool {
+        self.decode_bit(m)
+    }
+    #[inline(always)]
+    fn direct(&mut self, _: u64, n: u32) -> u64 {
+        self.decode_direct(n)
+    }
+    #[inline(always)]
+    fn tree(&mut self, probs: &mut [BitModel], levels: u32, _: u32) -> u32 {
+        self.decode_tree(probs, levels)
+    }
+    #[inline(always)]
+    fn bit_pair(
+        &mut self,
+        m1: &mut BitModel,
+        m2: &mut [BitModel; 2],
+        _: bool,
+        _: bool,
+    ) -> (bool, bool) {
+        // Both candidates for the second bit's model are read before the
+        // first bit is decided (off the decoder's dependency chain).
+        let (p1, p2_0, p2_1) = (m1.p0(), m2[0].p0(), m2[1].p0());
+        let b1 = self.decode_bit_p0(m1, p1);
+        let p2 = if b1 { p2_1 } else { p2_0 };
+        let b2 = self.decode_bit_p0(&mut m2[b1 as usize], p2);
+        (b1, b2)
+    }
+}
+
 /// A binary tree of [`BitModel`]s coding symbols of `BITS` bits (MSB first),
 /// e.g. `BitTree<8>` for bytes.
 #[derive(Clone, Debug)]
