@@ -94,8 +94,9 @@ pub use gcz_entropy::Coder;
 /// bucket `k = floor(log2 |v|)` (5-bit tree over `min(k, 31)`, 6 raw bits
 /// of `k - 31` above), the two mantissa bits below the leading one with
 /// models indexed by `min(k, 23)`, the rest raw. 424 bytes. The same coder
-/// as gcz-entropy's `IntModel`, with fewer mantissa models.
-type IntCtx = gcz_entropy::IntCtx<24>;
+/// as gcz-entropy's `IntModel`, with fewer mantissa models (and the
+/// bucket decoded one decision at a time).
+type IntCtx = gcz_entropy::IntCtx<24, false>;
 
 /// How a letter's numbers are written (FORMAT.md 7.1 number writing).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

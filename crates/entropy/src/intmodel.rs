@@ -22,8 +22,14 @@ use alloc::{boxed::Box, vec, vec::Vec};
 /// two mantissa bits of bucket `k` use models `min(k, M - 1)`
 /// (`M = 64`: one per bucket, [`IntModel`]; the compact model of gcz-core
 /// shares models above bucket 23 with `M = 24`). `4 * (2 + 32 + 3M)` bytes.
+///
+/// `TREE`: a decoder reads the bucket with [`Coder::tree`] (each level's
+/// two candidate probabilities loaded before its bit is known: more
+/// instructions, a shorter dependency chain; `IntModel`), else one decision
+/// at a time (the compact model, whose decoder measured fewer instructions
+/// that way). The coded bits are the same either way.
 #[derive(Clone, Copy, Debug)]
-pub struct IntCtx<const M: usize> {
+pub struct IntCtx<const M: usize, const TREE: bool = true> {
     nonzero: BitModel,
     sign: BitModel,
     bucket: [BitModel; 32],
@@ -31,13 +37,13 @@ pub struct IntCtx<const M: usize> {
     m2: [[BitModel; 2]; M],
 }
 
-impl<const M: usize> Default for IntCtx<M> {
+impl<const M: usize, const TREE: bool> Default for IntCtx<M, TREE> {
     fn default() -> Self {
         Self::NEW
     }
 }
 
-impl<const M: usize> IntCtx<M> {
+impl<const M: usize, const TREE: bool> IntCtx<M, TREE> {
     /// A context with every model at P = 1/2.
     pub const NEW: Self = {
         assert!(M >= 1 && M <= 64, "IntCtx needs 1..=64 mantissa models");
@@ -82,7 +88,17 @@ impl<const M: usize> IntCtx<M> {
         let k_in = 63 - (mag_in | 1).leading_zeros();
         // 5-bit tree over min(k, 31); k >= 31 (|v| >= 2^31) escapes to 6
         // raw bits of k - 31.
-        let mut k = c.tree(&mut self.bucket, 5, k_in.min(31));
+        let kk = k_in.min(31);
+        let mut k = if TREE {
+            c.tree(&mut self.bucket, 5, kk)
+        } else {
+            let mut m = 1usize;
+            for i in (0..5).rev() {
+                let b = c.bit(&mut self.bucket[m & 31], (kk >> i) & 1 != 0);
+                m = (m << 1) | b as usize;
+            }
+            (m - 32) as u32
+        };
         if k == 31 {
             // Valid streams have k - 31 <= 32; clamp corrupt ones.
             k = (31 + c.direct(u64::from(k_in.saturating_sub(31)), 6) as u32).min(63);
@@ -359,16 +375,16 @@ mod tests {
 
     /// `IntCtx<M>` through the encoder and the decoder gives the values
     /// back for any number of mantissa models.
-    fn ctx_round_trip<const M: usize>(vals: &[i64]) {
+    fn ctx_round_trip<const M: usize, const TREE: bool>(vals: &[i64]) {
         let mut enc = RangeEncoder::new();
-        let mut c = IntCtx::<M>::NEW;
+        let mut c = IntCtx::<M, TREE>::NEW;
         for &v in vals {
             assert_eq!(c.code(&mut enc, v), v);
             assert_eq!(c.code_unsigned(&mut enc, v as u64), v as u64);
         }
         let bytes = enc.finish();
         let mut dec = RangeDecoder::new(&bytes).unwrap();
-        let mut c = IntCtx::<M>::NEW;
+        let mut c = IntCtx::<M, TREE>::NEW;
         for &v in vals {
             assert_eq!(c.code(&mut dec, 0), v);
             assert_eq!(c.code_unsigned(&mut dec, 0), v as u64);
@@ -380,9 +396,10 @@ mod tests {
         #[test]
         fn prop_int_ctx_round_trip(vals in proptest::collection::vec(
             prop_oneof![4 => -3i64..4, 2 => -3000i64..3000, 1 => any::<i64>()], 0..300)) {
-            ctx_round_trip::<1>(&vals);
-            ctx_round_trip::<24>(&vals);
-            ctx_round_trip::<64>(&vals);
+            ctx_round_trip::<1, true>(&vals);
+            ctx_round_trip::<24, false>(&vals);
+            ctx_round_trip::<24, true>(&vals);
+            ctx_round_trip::<64, true>(&vals);
         }
 
         #[test]
