@@ -2,22 +2,6 @@
 
 use super::*;
 
-pub(super) fn take_text<'a>(
-    s: &'a [u8],
-    pos: &mut usize,
-    place: Place,
-    what: &str,
-) -> Result<&'a [u8]> {
-    let rest = s.get(*pos..).unwrap_or(&[]);
-    match memchr::memchr(b'\n', rest) {
-        Some(i) => {
-            *pos += i + 1;
-            Ok(&rest[..i])
-        }
-        None => Err(Error::corrupt(place, format!("{what} stream ends early"))),
-    }
-}
-
 /// Rebuilds a block from its streams.
 pub fn decode(
     streams: &[(u8, Vec<u8>)],
@@ -99,110 +83,29 @@ pub fn decode(
         )?
     };
     let mut elems: Vec<Elem> = Vec::new();
-    let mut shape_at: Vec<(u32, u32, bool)> = Vec::with_capacity(nshapes);
+    let mut shape_at: Vec<ShapeAt> = Vec::with_capacity(nshapes);
     for _ in 0..nshapes {
         let len = c.len(tb.len() as u64, "shape size")?;
-        let start_elems = elems.len() as u32;
-        let body_start = c.pos;
-        let body_end = body_start + len;
-        if body_end > tb.len() {
-            return Err(Error::corrupt(place, "shape runs past the table"));
-        }
-        let mut ended = false;
-        while c.pos < body_end {
-            if ended {
-                return Err(Error::corrupt(place, "shape continues after its end"));
-            }
-            let op = c.u8()?;
-            let e = match op {
-                OP_END_NONE | OP_END_LF | OP_END_CRLF => {
-                    ended = true;
-                    Elem::End(op)
-                }
-                OP_LIT => {
-                    let n = c.len(tb.len() as u64, "literal size")?;
-                    let at = c.pos;
-                    c.bytes(n)?;
-                    if c.pos > body_end {
-                        return Err(Error::corrupt(place, "literal runs past its shape"));
-                    }
-                    Elem::Lit(at as u32, n as u32)
-                }
-                OP_NUM => {
-                    let li = c.u8()?;
-                    if li as usize >= NL || fmts[li as usize].is_none() {
-                        return Err(Error::corrupt(place, "number slot without a format"));
-                    }
-                    Elem::Num(li, false)
-                }
-                OP_COMMENT => Elem::Comment,
-                OP_TEXT => Elem::Text,
-                OP_CHK => Elem::Chk,
-                OP_MODE => {
-                    let m = c.u8()?;
-                    if m > MODE_M83 {
-                        return Err(Error::corrupt(place, "bad mode in shape"));
-                    }
-                    Elem::Mode(m)
-                }
-                OP_THUMB if v2 && elems.len() as u32 == start_elems => {
-                    let plen = c.u8()?;
-                    if plen as usize > MAX_THUMB_PREFIX {
-                        return Err(Error::corrupt(place, "thumbnail line prefix too long"));
-                    }
-                    let at = c.pos;
-                    c.bytes(plen as usize)?;
-                    let width = c.len(MAX_THUMB_WIDTH, "thumbnail line width")?;
-                    // The shape is exactly [thumbnail, end of line].
-                    let crlf = match tb.get(c.pos) {
-                        Some(&OP_END_LF) if c.pos + 1 == body_end => false,
-                        Some(&OP_END_CRLF) if c.pos + 1 == body_end => true,
-                        _ => {
-                            return Err(Error::corrupt(
-                                place,
-                                "thumbnail shape without its line end",
-                            ))
-                        }
-                    };
-                    if width == 0 {
-                        return Err(Error::corrupt(place, "thumbnail line width 0"));
-                    }
-                    Elem::Thumb(at as u32, width as u32, plen, crlf)
-                }
-                _ => return Err(Error::corrupt(place, format!("bad shape opcode {op}"))),
-            };
-            elems.push(e);
-        }
-        if !ended || c.pos != body_end {
-            return Err(Error::corrupt(place, "shape without an end"));
-        }
-        let has_e = elems[start_elems as usize..]
-            .iter()
-            .any(|e| matches!(e, Elem::Num(l, _) if *l as usize == LE));
-        if !has_e {
-            for e in &mut elems[start_elems as usize..] {
-                if let Elem::Num(_, noe) = e {
-                    *noe = true;
-                }
-            }
-        }
-        shape_at.push((start_elems, elems.len() as u32, has_e));
+        let body_end = c.pos + len;
+        shape_at.push(parse_shape(
+            &mut c,
+            body_end,
+            v2,
+            |li| fmts[li].is_some(),
+            &mut elems,
+        )?);
     }
     if !c.is_empty() {
         return Err(Error::corrupt(place, "shape table has trailing bytes"));
     }
     // Replay.
     let ids = get(S_LINES);
-    let comments = get(S_COMMENTS);
-    let text = get(S_TEXT);
-    let mut thumbs = Cursor::new(get(S_THUMBS), place);
-    let mut cpos = 0usize;
-    let mut tpos = 0usize;
+    let texts = Texts {
+        comments: get(S_COMMENTS),
+        text: get(S_TEXT),
+        thumbs: get(S_THUMBS),
+    };
     let mut ic = Cursor::new(ids, place);
-    let mut ncur: Vec<Cursor<'_>> = (0..26u8)
-        .map(|i| Cursor::new(get(S_LETTER0 + i), place))
-        .chain((0..26u8).map(|i| Cursor::new(get(S_LETTER1 + i), place)))
-        .collect();
     let fmts: [NumFmt; NL] = fmts.map(|f| f.unwrap_or_default());
     let mut pred = Predictor::new(&fmts, v2);
     pred.set_variants(var[0], var[1]);
@@ -218,121 +121,170 @@ pub fn decode(
             "per-letter number streams in a model 2 block",
         ));
     }
-    let mut ctx_nums = match streams.iter().find(|(i, _)| *i == S_NUMBERS) {
+    let mut walk = Walk::new(pred, fmts, by_shape, shape_at.len(), place);
+    let used_all = match streams.iter().find(|(i, _)| *i == S_NUMBERS) {
         Some(_) if !v2 => {
             return Err(Error::corrupt(place, "numbers stream in a model 1 block"));
         }
         Some((_, b)) => {
             let dec = RangeDecoder::new(b)
                 .map_err(|e| Error::corrupt(place, format!("numbers stream: {e}")))?;
-            Some((dec, NumModels::new()))
-        }
-        None => None,
-    };
-    let bs_idx = by_shape_index(&by_shape);
-    let nbs = by_shape.iter().filter(|&&b| b).count();
-    let mut shape_mem: Vec<Option<i64>> = vec![None; shape_at.len() * nbs];
-    // The last value of each by-shape letter on this line, and which are
-    // set (bit k: `line_last[k]`); they go to `shape_mem` at the line end.
-    let mut line_last = [0i64; 26];
-    let mut line_set = 0u32;
-    while !ic.is_empty() {
-        let id = ic.varint()? as usize;
-        let &(a, b, has_e) = shape_at
-            .get(id)
-            .ok_or_else(|| Error::corrupt(place, "shape id out of range"))?;
-        let line_start = out.len();
-        pred.line_start(has_e);
-        let mem_at = id * nbs;
-        for e in &elems[a as usize..b as usize] {
-            match *e {
-                Elem::Lit(at, n) => {
-                    out.extend_from_slice(&tb[at as usize..(at + n) as usize]);
-                    if out.len() > decoded_size {
-                        return Err(Error::corrupt(place, "decoded lines exceed the block size"));
-                    }
-                }
-                Elem::Num(li, noe) => {
-                    let li = li as usize;
-                    let v = match ctx_nums.as_mut() {
-                        Some((dec, models)) => {
-                            let (mut p, ext) = pred.predict_ext(li);
-                            if li < 26 && by_shape[li] {
-                                if let Some(m) = shape_mem[mem_at + bs_idx[li] as usize] {
-                                    p = m;
-                                }
-                            }
-                            let key = li + NL * usize::from(noe);
-                            let r = models.decode(dec, key, ext);
-                            if li == LX && !pred.x_seen {
-                                pred.x_hit = r == 0;
-                            }
-                            p.wrapping_add(r)
-                        }
-                        None => {
-                            // Model 1: letters only (checked with the formats).
-                            let r = ncur[li + 26 * usize::from(noe)].svarint()?;
-                            pred.predict(li).wrapping_add(r)
-                        }
-                    };
-                    pred.update(li, v);
-                    if li < 26 && by_shape[li] {
-                        let k = bs_idx[li] as usize;
-                        line_last[k] = v;
-                        line_set |= 1 << k;
-                    }
-                    write_num(out, v, fmts[li]);
-                    if out.len() > decoded_size {
-                        return Err(Error::corrupt(place, "decoded lines exceed the block size"));
-                    }
-                }
-                Elem::Comment => {
-                    let c = take_text(comments, &mut cpos, place, "comment")?;
-                    pred.comment(c);
-                    out.extend_from_slice(c);
-                }
-                Elem::Text => out.extend_from_slice(take_text(text, &mut tpos, place, "text")?),
-                Elem::Chk => {
-                    let x = gcz_gcode::checksum(&out[line_start..]);
-                    out.push(b'*');
-                    write_u64(out, u64::from(x));
-                }
-                Elem::Mode(m) => pred.mode(m),
-                Elem::Thumb(at, width, plen, crlf) => {
-                    let prefix = &tb[at as usize..at as usize + plen as usize];
-                    let end: &[u8] = if crlf { b"\r\n" } else { b"\n" };
-                    write_thumb(&mut thumbs, prefix, width as usize, end, decoded_size, out)?;
-                }
-                Elem::End(op) => match op {
-                    OP_END_LF => out.push(b'\n'),
-                    OP_END_CRLF => out.extend_from_slice(b"\r\n"),
-                    _ => {}
+            let mut side = Dec::new(
+                out,
+                decoded_size,
+                place,
+                Context {
+                    dec,
+                    models: NumModels::new(),
                 },
-            }
+            );
+            replay(&mut walk, &mut ic, &shape_at, &elems, tb, &texts, &mut side)?;
+            side.nums
+                .dec
+                .finish()
+                .map_err(|e| Error::corrupt(place, format!("numbers stream: {e}")))?;
+            true
         }
-        pred.line_end(has_e);
-        while line_set != 0 {
-            let k = line_set.trailing_zeros() as usize;
-            line_set &= line_set - 1;
-            shape_mem[mem_at + k] = Some(line_last[k]);
+        None => {
+            let ncur: Vec<Cursor<'_>> = (0..26u8)
+                .map(|i| Cursor::new(get(S_LETTER0 + i), place))
+                .chain((0..26u8).map(|i| Cursor::new(get(S_LETTER1 + i), place)))
+                .collect();
+            let mut side = Dec::new(out, decoded_size, place, PerLetter { ncur });
+            replay(&mut walk, &mut ic, &shape_at, &elems, tb, &texts, &mut side)?;
+            side.nums.ncur.iter().all(|c| c.is_empty())
         }
-        if out.len() > decoded_size {
-            return Err(Error::corrupt(place, "decoded lines exceed the block size"));
-        }
-    }
-    if let Some((dec, _)) = ctx_nums {
-        dec.finish()
-            .map_err(|e| Error::corrupt(place, format!("numbers stream: {e}")))?;
-    }
-    if cpos != comments.len()
-        || tpos != text.len()
-        || !thumbs.is_empty()
-        || ncur.iter().any(|c| !c.is_empty())
-    {
+    };
+    if !used_all || !walk.used_all(&texts) {
         return Err(Error::corrupt(
             place,
             "streams hold more values than the lines use",
         ));
     }
     Ok(())
+}
+
+/// Walks every line of the block (shape ids from `ic`).
+fn replay<S: Side>(
+    walk: &mut Walk,
+    ic: &mut Cursor<'_>,
+    shape_at: &[ShapeAt],
+    elems: &[Elem],
+    tb: &[u8],
+    texts: &Texts<'_>,
+    side: &mut S,
+) -> Result<()> {
+    while !ic.is_empty() {
+        let id = ic.varint()? as usize;
+        let &shape = shape_at
+            .get(id)
+            .ok_or_else(|| Error::corrupt(ic.place, "shape id out of range"))?;
+        walk.line(id, shape, elems, tb, texts, side)?;
+    }
+    Ok(())
+}
+
+/// Where the decoder's residuals come from.
+trait Residuals {
+    /// The residual of key `key` (slot + [`NL`] x no E) in context `ext`.
+    fn residual(&mut self, key: usize, ext: usize) -> Result<i64>;
+}
+
+/// Model 2: the context-coded numbers stream ([`S_NUMBERS`]).
+struct Context<'a> {
+    dec: RangeDecoder<'a>,
+    models: NumModels,
+}
+
+impl Residuals for Context<'_> {
+    #[inline(always)]
+    fn residual(&mut self, key: usize, ext: usize) -> Result<i64> {
+        Ok(self.models.decode(&mut self.dec, key, ext))
+    }
+}
+
+/// Model 1: one varint stream per letter and line class.
+struct PerLetter<'a> {
+    ncur: Vec<Cursor<'a>>,
+}
+
+impl Residuals for PerLetter<'_> {
+    #[inline(always)]
+    fn residual(&mut self, key: usize, _: usize) -> Result<i64> {
+        // Letters only (checked with the formats).
+        let (class, li) = (key / NL, key % NL);
+        self.ncur[li + 26 * class].svarint()
+    }
+}
+
+/// The decoding side of the walk: residuals from `nums`, the block's text
+/// to `out` (at most `limit` bytes).
+struct Dec<'o, N> {
+    out: &'o mut Vec<u8>,
+    limit: usize,
+    place: Place,
+    line_start: usize,
+    nums: N,
+}
+
+impl<'o, N> Dec<'o, N> {
+    fn new(out: &'o mut Vec<u8>, limit: usize, place: Place, nums: N) -> Self {
+        Dec {
+            out,
+            limit,
+            place,
+            line_start: 0,
+            nums,
+        }
+    }
+
+    #[inline(always)]
+    fn check(&self) -> Result<()> {
+        if self.out.len() > self.limit {
+            return Err(Error::corrupt(
+                self.place,
+                "decoded lines exceed the block size",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl<N: Residuals> Side for Dec<'_, N> {
+    #[inline(always)]
+    fn number(&mut self, _: &Predictor, _: usize, key: usize, p: i64, ext: usize) -> Result<i64> {
+        Ok(p.wrapping_add(self.nums.residual(key, ext)?))
+    }
+    #[inline(always)]
+    fn line_start(&mut self) {
+        self.line_start = self.out.len();
+    }
+    #[inline(always)]
+    fn lit(&mut self, b: &[u8]) -> Result<()> {
+        self.out.extend_from_slice(b);
+        self.check()
+    }
+    #[inline(always)]
+    fn number_text(&mut self, v: i64, f: NumFmt) -> Result<()> {
+        write_num(self.out, v, f);
+        self.check()
+    }
+    #[inline(always)]
+    fn bytes(&mut self, b: &[u8]) {
+        self.out.extend_from_slice(b);
+    }
+    #[inline(always)]
+    fn checksum(&mut self) {
+        let x = gcz_gcode::checksum(&self.out[self.line_start..]);
+        self.out.push(b'*');
+        write_u64(self.out, u64::from(x));
+    }
+    #[inline(always)]
+    fn thumb(&mut self, bytes: &[u8], prefix: &[u8], width: usize, end: &[u8]) -> Result<()> {
+        write_thumb(bytes, prefix, width, end, self.limit, self.place, self.out)
+    }
+    #[inline(always)]
+    fn line_end(&mut self) -> Result<()> {
+        self.check()
+    }
 }

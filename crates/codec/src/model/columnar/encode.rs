@@ -71,6 +71,88 @@ impl NumEntry {
     }
 }
 
+/// The encoding side of the walk: takes each number's true value from the
+/// line's values and records its residuals (under every X/Y variant) until
+/// the variants are chosen.
+pub(super) struct Survey {
+    /// The values of the line's number slots, in order, and the next one.
+    pub(super) vals: Vec<i64>,
+    pub(super) at: usize,
+    /// The residuals of the line's first X under each variant.
+    pub(super) first_x: Option<[i64; 4]>,
+    /// Every number of the block in order (16 bytes a number: X and Y
+    /// residuals are in `xy_vals`, 4 bytes each, `v` is their index there).
+    pub(super) all: Vec<NumEntry>,
+    /// For X (k = 0) and Y (k = 1), per class (with E, without E) and
+    /// variant: the residuals, to choose the variant by trial coding.
+    pub(super) xy_vals: [[VariantValues; 2]; 2],
+}
+
+impl Side for Survey {
+    #[inline(always)]
+    fn line_start(&mut self) {
+        self.first_x = None;
+    }
+
+    #[inline]
+    fn number(
+        &mut self,
+        pred: &Predictor,
+        li: usize,
+        key: usize,
+        p: i64,
+        ext: usize,
+    ) -> Result<i64> {
+        let Some(&v) = self.vals.get(self.at) else {
+            return Err(Error::corrupt(
+                Place::Block { n: 0, offset: 0 },
+                "encoder: a number slot without a value",
+            ));
+        };
+        self.at += 1;
+        let class = key / NL;
+        let entry = if li == LX || li == LY {
+            // The residual and external context under each X/Y predictor
+            // variant; for a Y, bit w of `hits` is set if the line's first
+            // X had residual 0 under X variant w.
+            let mut r = [0; 4];
+            let mut ext = [0; 4];
+            for var in 0..4 {
+                let (p, e) = pred.predict_xy(li, var as u8);
+                r[var] = v.wrapping_sub(p);
+                ext[var] = e as u8;
+            }
+            if li == LX && self.first_x.is_none() {
+                self.first_x = Some(r);
+            }
+            let hits = match (li, self.first_x) {
+                (LY, Some(xr)) => (0..4).fold(0u8, |m, w| m | u8::from(xr[w] == 0) << w),
+                _ => 0,
+            };
+            let t = &mut self.xy_vals[li - LX][class];
+            let at = t[0].len() as i64;
+            for (t, r) in t.iter_mut().zip(r) {
+                t.push(r);
+            }
+            NumEntry {
+                key: key as u8,
+                hits,
+                ext,
+                v: at,
+            }
+        } else {
+            NumEntry {
+                key: key as u8,
+                hits: 0,
+                ext: [ext as u8; 4],
+                v: v.wrapping_sub(p),
+            }
+        };
+        self.all.push(entry);
+        Ok(v)
+    }
+}
+
 /// Values per stream the encoder trial-codes to choose the X/Y predictors.
 pub(super) const TRIAL: usize = 16384;
 /// Runs the trial values are taken from.
@@ -120,8 +202,6 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
             }
         }
     }
-    let bs_idx = by_shape_index(&by_shape);
-    let nbs = by_shape.iter().filter(|&&b| b).count();
     // Comment keys: ramps of widths (variable-width perimeters) and
     // heights repeat their step.
     let mut key_lin = [false; NL - 26];
@@ -133,31 +213,18 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
             }
         }
     }
-    // The last value of each BY_SHAPE letter on a line of each shape
-    // (`nbs` per shape).
-    let mut shape_mem: Vec<Option<i64>> = Vec::new();
-    // The BY_SHAPE numbers of the current line: (index into `line_res`,
-    // letter index among them, value).
-    let mut line_bs: Vec<(usize, usize, i64)> = Vec::new();
     // Pass 2: shapes and values.
     let mut shapes: HashMap<Vec<u8>, u32> = HashMap::new();
     let mut shape_list: Vec<Vec<u8>> = Vec::new();
+    // Each shape parsed as the decoder parses it: the walk goes over the
+    // same elements in both directions.
+    let mut elems: Vec<Elem> = Vec::new();
+    let mut shape_at: Vec<ShapeAt> = Vec::new();
     let mut line_ids: Vec<u8> = Vec::new();
     let mut comments: Vec<u8> = Vec::new();
     let mut text: Vec<u8> = Vec::new();
+    let mut thumbs: Vec<u8> = Vec::new();
     let mut nums: Vec<Vec<u8>> = vec![Vec::new(); 52];
-    // The numbers of the current line: (letter, residual and external
-    // context under each X/Y predictor variant: plain, move/slope, follow).
-    // For a Y: bit w is set if the line's first X had residual 0 under X
-    // variant w.
-    let mut line_res: Vec<(usize, [i64; 4], [u8; 4], u8)> = Vec::with_capacity(8);
-    // Every number of the block in order: (key, residuals, contexts, X hits).
-    // (16 bytes a number: X and Y residuals are in `xy_vals`, 4 bytes
-    // each, `v` is their index there.)
-    let mut all: Vec<NumEntry> = Vec::new();
-    // For X (k = 0) and Y (k = 1), per class (with E, without E) and
-    // variant: the residuals, to choose the variant by trial coding.
-    let mut xy_vals: [[VariantValues; 2]; 2] = Default::default();
     let mut pred = Predictor::new(&fmts, v2);
     pred.key_lin = key_lin;
     // The encoder keeps the state of every variant.
@@ -168,6 +235,15 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
             f[2] |= TRAVEL_FOLLOW;
         }
     }
+    let place = Place::Block { n: 0, offset: 0 };
+    let mut walk = Walk::new(pred, fmts, by_shape, 0, place);
+    let mut survey = Survey {
+        vals: Vec::with_capacity(8),
+        at: 0,
+        first_x: None,
+        all: Vec::new(),
+        xy_vals: Default::default(),
+    };
     // The value of number `n` (text `text`, without its letter) if the
     // format of `li` writes it back exactly.
     let is_exact = |scratch: &mut Vec<u8>, li: usize, n: &Number, text: &[u8]| -> Option<i64> {
@@ -180,7 +256,7 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
     let mut tpl: Vec<u8> = Vec::with_capacity(64);
     let mut lit: Vec<u8> = Vec::with_capacity(64);
     let mut scratch: Vec<u8> = Vec::with_capacity(32);
-    pub(super) fn flush(tpl: &mut Vec<u8>, lit: &mut Vec<u8>) {
+    fn flush(tpl: &mut Vec<u8>, lit: &mut Vec<u8>) {
         if !lit.is_empty() {
             tpl.push(OP_LIT);
             put_varint(tpl, lit.len() as u64);
@@ -188,13 +264,13 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
             lit.clear();
         }
     }
-    let mut thumbs: Vec<u8> = Vec::new();
     // The previous line was a `; thumbnail begin` marker.
     let mut after_marker = false;
     let mut it = lines(data);
     while let Some(line) = it.next() {
         tpl.clear();
         lit.clear();
+        survey.vals.clear();
         let run = if after_marker && v2 && tw.thumbs {
             thumb_run(lines(&data[line.offset..]), line.ending)
         } else {
@@ -211,8 +287,6 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
             for _ in 1..n {
                 it.next();
             }
-            pred.line_start(false);
-            pred.line_end(false);
             tpl.push(OP_THUMB);
             tpl.push(prefix.len() as u8);
             tpl.extend_from_slice(prefix);
@@ -224,205 +298,152 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
             });
             put_varint(&mut thumbs, bytes.len() as u64);
             thumbs.extend_from_slice(&bytes);
-            let id = intern(&mut shapes, &mut shape_list, &tpl)?;
-            shape_mem.resize(shape_list.len() * nbs, None);
-            put_varint(&mut line_ids, u64::from(id));
-            continue;
-        }
-        let toks = parser.parse(line.text);
-        let lt = line.text;
-        let mut seen_cmd = false;
-        let has_e = toks.iter().any(|t| {
-            t.kind == TokenKind::Word
-                && letter_index(t.letter) == Some(LE)
-                && t.number
-                    .as_ref()
-                    .is_some_and(|n| is_exact(&mut scratch, LE, n, &t.bytes(lt)[1..]).is_some())
-        });
-        pred.line_start(has_e);
-        line_res.clear();
-        line_bs.clear();
-        // The residuals of the line's first X under each variant.
-        let mut first_x: Option<[i64; 4]> = None;
-        for t in toks {
-            let bytes = t.bytes(lt);
-            match t.kind {
-                TokenKind::Space | TokenKind::Letter | TokenKind::Percent => {
-                    lit.extend_from_slice(bytes)
-                }
-                TokenKind::Word | TokenKind::LineNumber => {
-                    let Some(n) = t.number else {
-                        flush(&mut tpl, &mut lit);
-                        tpl.push(OP_TEXT);
-                        text.extend_from_slice(bytes);
-                        text.push(b'\n');
-                        continue;
-                    };
-                    let up = t.upper();
-                    if t.kind == TokenKind::Word
-                        && !seen_cmd
-                        && matches!(up, b'G' | b'M' | b'T')
-                        && n.decimals <= 1
-                        && n.mantissa < 100_000
-                    {
-                        seen_cmd = true;
-                        lit.extend_from_slice(bytes);
-                        let mode = match (up, n.as_int()) {
-                            (b'G', Some(90)) => Some(MODE_G90),
-                            (b'G', Some(91)) => Some(MODE_G91),
-                            (b'M', Some(82)) => Some(MODE_M82),
-                            (b'M', Some(83)) => Some(MODE_M83),
-                            _ => None,
+        } else {
+            let toks = parser.parse(line.text);
+            let lt = line.text;
+            let mut seen_cmd = false;
+            for t in toks {
+                let bytes = t.bytes(lt);
+                match t.kind {
+                    TokenKind::Space | TokenKind::Letter | TokenKind::Percent => {
+                        lit.extend_from_slice(bytes)
+                    }
+                    TokenKind::Word | TokenKind::LineNumber => {
+                        let Some(n) = t.number else {
+                            flush(&mut tpl, &mut lit);
+                            tpl.push(OP_TEXT);
+                            text.extend_from_slice(bytes);
+                            text.push(b'\n');
+                            continue;
                         };
-                        if let Some(m) = mode {
-                            flush(&mut tpl, &mut lit);
-                            tpl.push(OP_MODE);
-                            tpl.push(m);
-                            pred.mode(m);
-                        }
-                        continue;
-                    }
-                    if t.kind == TokenKind::Word {
-                        seen_cmd = true;
-                    }
-                    let li = letter_index(t.letter);
-                    let exact =
-                        li.and_then(|li| Some((li, is_exact(&mut scratch, li, &n, &bytes[1..])?)));
-                    match exact {
-                        Some((li, v)) => {
-                            lit.push(bytes[0]);
-                            flush(&mut tpl, &mut lit);
-                            tpl.push(OP_NUM);
-                            tpl.push(li as u8);
-                            let (r, ext) = if li == LX || li == LY {
-                                let mut r = [0; 4];
-                                let mut ext = [0; 4];
-                                for var in 0..4 {
-                                    let (p, e) = pred.predict_xy(li, var as u8);
-                                    r[var] = v.wrapping_sub(p);
-                                    ext[var] = e as u8;
-                                }
-                                if li == LX && first_x.is_none() {
-                                    first_x = Some(r);
-                                }
-                                (r, ext)
-                            } else {
-                                let (p, e) = pred.predict_ext(li);
-                                if li < 26 && by_shape[li] {
-                                    line_bs.push((line_res.len(), bs_idx[li] as usize, v));
-                                }
-                                ([v.wrapping_sub(p); 4], [e as u8; 4])
+                        let up = t.upper();
+                        if t.kind == TokenKind::Word
+                            && !seen_cmd
+                            && matches!(up, b'G' | b'M' | b'T')
+                            && n.decimals <= 1
+                            && n.mantissa < 100_000
+                        {
+                            seen_cmd = true;
+                            lit.extend_from_slice(bytes);
+                            let mode = match (up, n.as_int()) {
+                                (b'G', Some(90)) => Some(MODE_G90),
+                                (b'G', Some(91)) => Some(MODE_G91),
+                                (b'M', Some(82)) => Some(MODE_M82),
+                                (b'M', Some(83)) => Some(MODE_M83),
+                                _ => None,
                             };
-                            let hits = match (li, first_x) {
-                                (LY, Some(xr)) => {
-                                    (0..4).fold(0u8, |m, w| m | u8::from(xr[w] == 0) << w)
-                                }
-                                _ => 0,
-                            };
-                            line_res.push((li, r, ext, hits));
-                            pred.update(li, v);
+                            if let Some(m) = mode {
+                                flush(&mut tpl, &mut lit);
+                                tpl.push(OP_MODE);
+                                tpl.push(m);
+                            }
+                            continue;
                         }
-                        None => {
-                            flush(&mut tpl, &mut lit);
+                        if t.kind == TokenKind::Word {
+                            seen_cmd = true;
+                        }
+                        let li = letter_index(t.letter);
+                        let exact = li.and_then(|li| {
+                            Some((li, is_exact(&mut scratch, li, &n, &bytes[1..])?))
+                        });
+                        match exact {
+                            Some((li, v)) => {
+                                lit.push(bytes[0]);
+                                flush(&mut tpl, &mut lit);
+                                tpl.push(OP_NUM);
+                                tpl.push(li as u8);
+                                survey.vals.push(v);
+                            }
+                            None => {
+                                flush(&mut tpl, &mut lit);
+                                tpl.push(OP_TEXT);
+                                text.extend_from_slice(bytes);
+                                text.push(b'\n');
+                            }
+                        }
+                    }
+                    TokenKind::Checksum => {
+                        scratch.clear();
+                        scratch.push(b'*');
+                        write_u64(
+                            &mut scratch,
+                            u64::from(gcz_gcode::checksum(&lt[..t.start as usize])),
+                        );
+                        flush(&mut tpl, &mut lit);
+                        if scratch[..] == *bytes {
+                            tpl.push(OP_CHK);
+                        } else {
                             tpl.push(OP_TEXT);
                             text.extend_from_slice(bytes);
                             text.push(b'\n');
                         }
                     }
-                }
-                TokenKind::Checksum => {
-                    scratch.clear();
-                    scratch.push(b'*');
-                    write_u64(
-                        &mut scratch,
-                        u64::from(gcz_gcode::checksum(&lt[..t.start as usize])),
-                    );
-                    flush(&mut tpl, &mut lit);
-                    if scratch[..] == *bytes {
-                        tpl.push(OP_CHK);
-                    } else {
+                    TokenKind::Comment | TokenKind::ParenComment => {
+                        // Model 2: `;WIDTH:0.45` and the like become a
+                        // literal and a number of the comment key's
+                        // pseudo-letter.
+                        let num = if v2 && t.kind == TokenKind::Comment {
+                            comment_number(bytes).and_then(|(ki, at)| {
+                                let (n, _) = Number::parse(&bytes[at..])?;
+                                Some((ki, at, is_exact(&mut scratch, 26 + ki, &n, &bytes[at..])?))
+                            })
+                        } else {
+                            None
+                        };
+                        if let Some((ki, at, v)) = num {
+                            lit.extend_from_slice(&bytes[..at]);
+                            flush(&mut tpl, &mut lit);
+                            tpl.push(OP_NUM);
+                            tpl.push((26 + ki) as u8);
+                            survey.vals.push(v);
+                            continue;
+                        }
+                        flush(&mut tpl, &mut lit);
+                        tpl.push(OP_COMMENT);
+                        comments.extend_from_slice(bytes);
+                        comments.push(b'\n');
+                    }
+                    _ => {
+                        flush(&mut tpl, &mut lit);
                         tpl.push(OP_TEXT);
                         text.extend_from_slice(bytes);
                         text.push(b'\n');
                     }
                 }
-                TokenKind::Comment | TokenKind::ParenComment => {
-                    // Model 2: `;WIDTH:0.45` and the like become a literal
-                    // and a number of the comment key's pseudo-letter.
-                    let num = if v2 && t.kind == TokenKind::Comment {
-                        comment_number(bytes).and_then(|(ki, at)| {
-                            let (n, _) = Number::parse(&bytes[at..])?;
-                            Some((ki, at, is_exact(&mut scratch, 26 + ki, &n, &bytes[at..])?))
-                        })
-                    } else {
-                        None
-                    };
-                    if let Some((ki, at, v)) = num {
-                        let li = 26 + ki;
-                        lit.extend_from_slice(&bytes[..at]);
-                        flush(&mut tpl, &mut lit);
-                        tpl.push(OP_NUM);
-                        tpl.push(li as u8);
-                        let (p, e) = pred.predict_ext(li);
-                        line_res.push((li, [v.wrapping_sub(p); 4], [e as u8; 4], 0));
-                        pred.update(li, v);
-                        continue;
-                    }
-                    flush(&mut tpl, &mut lit);
-                    tpl.push(OP_COMMENT);
-                    pred.comment(bytes);
-                    comments.extend_from_slice(bytes);
-                    comments.push(b'\n');
-                }
-                _ => {
-                    flush(&mut tpl, &mut lit);
-                    tpl.push(OP_TEXT);
-                    text.extend_from_slice(bytes);
-                    text.push(b'\n');
-                }
             }
+            flush(&mut tpl, &mut lit);
+            tpl.push(match line.ending {
+                Ending::Lf => OP_END_LF,
+                Ending::CrLf => OP_END_CRLF,
+                Ending::None => OP_END_NONE,
+            });
         }
-        pred.line_end(has_e);
-        flush(&mut tpl, &mut lit);
-        tpl.push(match line.ending {
-            Ending::Lf => OP_END_LF,
-            Ending::CrLf => OP_END_CRLF,
-            Ending::None => OP_END_NONE,
-        });
-        debug_assert_eq!(has_e, line_res.iter().any(|&(li, _, _, _)| li == LE));
-        let id = intern(&mut shapes, &mut shape_list, &tpl)?;
-        shape_mem.resize(shape_list.len() * nbs, None);
-        if !line_bs.is_empty() {
-            // Every such number of the line is predicted by the shape's
-            // last value of its letter (if the shape had one); the line's
-            // last value of each letter then takes its place.
-            let mem = &mut shape_mem[id as usize * nbs..(id as usize + 1) * nbs];
-            for &(i, k, v) in &line_bs {
-                if let Some(p) = mem[k] {
-                    line_res[i].1 = [v.wrapping_sub(p); 4];
-                }
-            }
-            for &(_, k, v) in &line_bs {
-                mem[k] = Some(v);
-            }
+        let id = intern(&mut shapes, &mut shape_list, &tpl)? as usize;
+        if id == shape_at.len() {
+            let mut c = Cursor::new(&shape_list[id], place);
+            let end = shape_list[id].len();
+            shape_at.push(parse_shape(&mut c, end, v2, |_| true, &mut elems).ok()?);
+            walk.shapes(shape_at.len());
         }
-        let class = usize::from(!has_e);
-        for &(li, r, ext, hits) in &line_res {
-            let key = (class * NL + li) as u8;
-            let v = if li == LX || li == LY {
-                let t = &mut xy_vals[li - LX][class];
-                let at = t[0].len() as i64;
-                for (t, r) in t.iter_mut().zip(r) {
-                    t.push(r);
-                }
-                at
-            } else {
-                r[0]
-            };
-            all.push(NumEntry { key, hits, ext, v });
-        }
-        put_varint(&mut line_ids, u64::from(id));
+        survey.at = 0;
+        let texts = Texts {
+            comments: &comments,
+            text: &text,
+            thumbs: &thumbs,
+        };
+        walk.line(
+            id,
+            shape_at[id],
+            &elems,
+            &shape_list[id],
+            &texts,
+            &mut survey,
+        )
+        .ok()?;
+        debug_assert_eq!(survey.at, survey.vals.len());
+        put_varint(&mut line_ids, id as u64);
     }
+    let Survey { all, xy_vals, .. } = survey;
     // Choose the X and Y predictor variants by trial-coding the first
     // TRIAL residuals of each class with gcz-entropy's adaptive coder (the
     // predictors can break repeats the match model finds, so a cheap
@@ -491,7 +512,7 @@ pub(crate) fn encode_tweaked(data: &[u8], v2: bool, tw: Tweaks) -> Option<Vec<Ra
                 let w = pick(n.key);
                 let mut e = n.ext[w] as usize;
                 if n.key as usize % NL == LY {
-                    e += 9 * usize::from(n.hits >> var[0] & 1);
+                    e = y_context(e, n.hits >> var[0] & 1 != 0);
                 }
                 models.encode(&mut enc, n.key as usize, e, n.residual(&xy_vals, w));
             }

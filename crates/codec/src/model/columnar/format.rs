@@ -76,7 +76,7 @@ pub(super) fn divmod_pow10(a: u64, d: u8) -> (u64, u64) {
 }
 
 /// Writes `v / 10^decimals` in format `f`.
-#[inline]
+#[inline(always)]
 pub fn write_num(out: &mut Vec<u8>, v: i64, f: NumFmt) {
     // One fixed-size copy per number (sign, at most 19 integer digits,
     // point, at most MAX_DECIMALS digits fit in 40 bytes).

@@ -21,11 +21,14 @@
 //! it back, so the model is exact by construction; FORMAT.md section 7.1 has
 //! the byte layout.
 //!
-//! Modules: [`format`] (number formats and writing), [`stats`] (choosing
-//! the formats), [`shapes`] (shape opcodes and table), [`predict`] (the
-//! prediction state), [`follow`] (previous-layer geometry), [`comments`]
-//! (comment keys and what comments tell the predictor), [`thumbs`]
-//! (thumbnail runs), [`encode`] and [`decode`].
+//! Modules: `format` (number formats and writing), `stats` (choosing
+//! the formats), `shapes` (shape opcodes and table), `predict` (the
+//! prediction state), `follow` (previous-layer geometry), `comments`
+//! (comment keys and what comments tell the predictor), `thumbs`
+//! (thumbnail runs), `walk` (the walk over a block's lines that the
+//! encoder and the decoder share: slot order, predictions, contexts, state
+//! updates), `encode` (tokenizer, variant choice, streams; its side of
+//! the walk records residuals) and `decode` (its side reads them).
 
 mod comments;
 mod decode;
@@ -38,6 +41,7 @@ mod stats;
 #[cfg(test)]
 mod tests;
 mod thumbs;
+mod walk;
 
 use std::cell::Cell;
 use std::collections::HashMap;
@@ -59,6 +63,7 @@ use predict::*;
 use shapes::*;
 use stats::*;
 use thumbs::*;
+use walk::*;
 
 pub use decode::decode;
 pub use format::{write_num, NumFmt, MAX_DECIMALS};

@@ -45,6 +45,13 @@ pub(super) fn turn(h0: [i64; 2], h1: [i64; 2]) -> [f64; 2] {
     [a * re - b * im, a * im + b * re]
 }
 
+/// The external context of a Y residual: its candidate's context `e`,
+/// moved past the others if the line's first X was predicted exactly.
+#[inline(always)]
+pub(super) fn y_context(e: usize, x_hit: bool) -> usize {
+    e + 9 * usize::from(x_hit)
+}
+
 /// Prediction state shared by encoder and decoder (FORMAT.md 7.1).
 #[derive(Clone)]
 pub(super) struct Predictor {
@@ -219,7 +226,7 @@ impl Predictor {
 
     /// Start of a line; `has_e`: the line has an E number (its shape has
     /// an E slot).
-    #[inline]
+    #[inline(always)]
     pub(super) fn line_start(&mut self, has_e: bool) {
         self.start = self.pos;
         self.y_seen = false;
@@ -248,7 +255,7 @@ impl Predictor {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     pub(super) fn line_end(&mut self, has_e: bool) {
         let d = [
             self.pos[0].wrapping_sub(self.start[0]),
@@ -402,11 +409,6 @@ impl Predictor {
         }
     }
 
-    #[inline]
-    pub(super) fn predict(&self, li: usize) -> i64 {
-        self.predict_ext(li).0
-    }
-
     /// The prediction of an X (`li = LX`) or Y number by predictor variant
     /// `var` (0 plain, 1 move/slope, 2 follow), and its external context
     /// (FORMAT.md 7.2): X: the index of the chosen candidate (0 if none
@@ -510,7 +512,7 @@ impl Predictor {
             LX => self.predict_xy(LX, self.xv),
             LY => {
                 let (p, e) = self.predict_xy(LY, self.yv);
-                (p, e + 9 * usize::from(self.x_hit))
+                (p, y_context(e, self.x_hit))
             }
             LZ if self.rel_xyz => (0, 0),
             li if li >= 26 && self.key_lin[li - 26] => {
@@ -527,7 +529,7 @@ impl Predictor {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     pub(super) fn update(&mut self, li: usize, v: i64) {
         let p = self.prev[li];
         self.prev[li] = v;

@@ -73,3 +73,114 @@ pub(super) enum Elem {
     /// width, prefix length, and whether its lines end in `\r\n`.
     Thumb(u32, u32, u8, bool),
 }
+
+/// Where a parsed shape's elements are in the element list
+/// (`elems[start..end]`), and whether it has an E number slot.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct ShapeAt {
+    pub(super) start: u32,
+    pub(super) end: u32,
+    pub(super) has_e: bool,
+}
+
+/// Parses the shape body `tb[c.pos..body_end]` into elements appended to
+/// `elems` (literal and prefix offsets are into `tb`); `has_fmt(li)`: number
+/// slot `li` has a number format. The decoder parses the shape table with
+/// it, the encoder each new shape it makes, so both walk the same elements.
+pub(super) fn parse_shape(
+    c: &mut Cursor<'_>,
+    body_end: usize,
+    v2: bool,
+    has_fmt: impl Fn(usize) -> bool,
+    elems: &mut Vec<Elem>,
+) -> Result<ShapeAt> {
+    let place = c.place;
+    let tb = c.buf;
+    let start_elems = elems.len() as u32;
+    if body_end > tb.len() {
+        return Err(Error::corrupt(place, "shape runs past the table"));
+    }
+    let mut ended = false;
+    while c.pos < body_end {
+        if ended {
+            return Err(Error::corrupt(place, "shape continues after its end"));
+        }
+        let op = c.u8()?;
+        let e = match op {
+            OP_END_NONE | OP_END_LF | OP_END_CRLF => {
+                ended = true;
+                Elem::End(op)
+            }
+            OP_LIT => {
+                let n = c.len(tb.len() as u64, "literal size")?;
+                let at = c.pos;
+                c.bytes(n)?;
+                if c.pos > body_end {
+                    return Err(Error::corrupt(place, "literal runs past its shape"));
+                }
+                Elem::Lit(at as u32, n as u32)
+            }
+            OP_NUM => {
+                let li = c.u8()?;
+                if li as usize >= NL || !has_fmt(li as usize) {
+                    return Err(Error::corrupt(place, "number slot without a format"));
+                }
+                Elem::Num(li, false)
+            }
+            OP_COMMENT => Elem::Comment,
+            OP_TEXT => Elem::Text,
+            OP_CHK => Elem::Chk,
+            OP_MODE => {
+                let m = c.u8()?;
+                if m > MODE_M83 {
+                    return Err(Error::corrupt(place, "bad mode in shape"));
+                }
+                Elem::Mode(m)
+            }
+            OP_THUMB if v2 && elems.len() as u32 == start_elems => {
+                let plen = c.u8()?;
+                if plen as usize > MAX_THUMB_PREFIX {
+                    return Err(Error::corrupt(place, "thumbnail line prefix too long"));
+                }
+                let at = c.pos;
+                c.bytes(plen as usize)?;
+                let width = c.len(MAX_THUMB_WIDTH, "thumbnail line width")?;
+                // The shape is exactly [thumbnail, end of line].
+                let crlf = match tb.get(c.pos) {
+                    Some(&OP_END_LF) if c.pos + 1 == body_end => false,
+                    Some(&OP_END_CRLF) if c.pos + 1 == body_end => true,
+                    _ => {
+                        return Err(Error::corrupt(
+                            place,
+                            "thumbnail shape without its line end",
+                        ))
+                    }
+                };
+                if width == 0 {
+                    return Err(Error::corrupt(place, "thumbnail line width 0"));
+                }
+                Elem::Thumb(at as u32, width as u32, plen, crlf)
+            }
+            _ => return Err(Error::corrupt(place, format!("bad shape opcode {op}"))),
+        };
+        elems.push(e);
+    }
+    if !ended || c.pos != body_end {
+        return Err(Error::corrupt(place, "shape without an end"));
+    }
+    let has_e = elems[start_elems as usize..]
+        .iter()
+        .any(|e| matches!(e, Elem::Num(l, _) if *l as usize == LE));
+    if !has_e {
+        for e in &mut elems[start_elems as usize..] {
+            if let Elem::Num(_, noe) = e {
+                *noe = true;
+            }
+        }
+    }
+    Ok(ShapeAt {
+        start: start_elems,
+        end: elems.len() as u32,
+        has_e,
+    })
+}

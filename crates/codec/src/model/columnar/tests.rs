@@ -722,4 +722,54 @@ proptest! {
         }
         rt(s.as_bytes());
     }
+
+    /// Lines with every kind of element the walk takes (numbers of by-shape
+    /// letters, comment keys, modes, checksums, comments, text, line ends)
+    /// come back through the encoder's side of the walk and the decoder's,
+    /// in both models and with every model-2 step on and off.
+    #[test]
+    fn mixed_lines(items in prop::collection::vec((0u8..12, -5000i64..5000, 0u8..4), 1..120), crlf: bool) {
+        let mut s = String::new();
+        let nl = if crlf { "\r\n" } else { "\n" };
+        for (k, v, d) in items {
+            let x = format!("{}.{:0w$}", v / 100, (v % 100).unsigned_abs(), w = 2);
+            let line = match k {
+                0 => format!("G1 X{x} Y{} E{x}", v / 7),
+                1 => format!("G0 F{} X{x}", 1200 + v.rem_euclid(5) * 600),
+                2 => format!("M104 S{}", 200 + v.rem_euclid(3) * 5),
+                3 => format!(";WIDTH:{}.{}", v.rem_euclid(3), d),
+                4 => format!("; LAYER_HEIGHT: 0.{}", 1 + d),
+                5 => ["G91", "G90", "M83", "M82"][d as usize].to_string(),
+                6 => format!(";TYPE:kind{d}"),
+                7 => {
+                    let body = format!("N{} G1 X{x}", v.rem_euclid(100));
+                    let c = gcz_gcode::checksum(body.as_bytes());
+                    format!("{body}*{c}")
+                }
+                8 => format!("M117 hello {v}"),
+                9 => format!("G1 Z{}.{d} ; z", v.rem_euclid(9)),
+                10 => format!("G2 X{x} Y1 I{} J-{d}.5 E0.1", v / 3),
+                _ => format!("G1 X+{d} Y0{d}"),
+            };
+            s.push_str(&line);
+            s.push_str(nl);
+        }
+        rt(s.as_bytes());
+        for off in [
+            (|t: &mut Tweaks| t.by_shape = false) as fn(&mut Tweaks),
+            |t| t.key_step = false,
+            |t| t.travel = false,
+        ] {
+            let mut tw = Tweaks::ALL;
+            off(&mut tw);
+            let streams: Vec<(u8, Vec<u8>)> = encode_tweaked(s.as_bytes(), true, tw)
+                .unwrap()
+                .into_iter()
+                .map(|s| (s.id, s.data))
+                .collect();
+            let mut out = Vec::new();
+            decode(&streams, true, s.len(), Place::Block { n: 0, offset: 0 }, &Limits::DEFAULT, &mut out).unwrap();
+            prop_assert_eq!(out, s.as_bytes());
+        }
+    }
 }

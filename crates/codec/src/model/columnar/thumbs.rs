@@ -74,24 +74,20 @@ pub(super) fn thumb_run<'a>(
         .then_some((prefix, width, n, bytes))
 }
 
-/// Writes the next thumbnail of `thumbs` (`count: varint`, `count` bytes)
-/// as base64 lines of `width` characters, each after `prefix`, separated by
-/// `end` (the last line's end is the shape's), within `limit` output bytes.
+/// Writes thumbnail `bytes` as base64 lines of `width` characters, each
+/// after `prefix`, separated by `end` (the last line's end is the
+/// shape's), within `limit` output bytes.
 pub(super) fn write_thumb(
-    thumbs: &mut Cursor<'_>,
+    bytes: &[u8],
     prefix: &[u8],
     width: usize,
     end: &[u8],
     limit: usize,
+    place: Place,
     out: &mut Vec<u8>,
 ) -> Result<()> {
     use base64::Engine as _;
-    let place = thumbs.place;
-    let n = thumbs.len(thumbs.remaining() as u64, "thumbnail size")?;
-    let bytes = thumbs.bytes(n)?;
-    if n == 0 {
-        return Err(Error::corrupt(place, "empty thumbnail"));
-    }
+    let n = bytes.len();
     // Checked before anything is allocated: the text must fit the block.
     let text_len = n.div_ceil(3) * 4;
     let lines = text_len.div_ceil(width);
