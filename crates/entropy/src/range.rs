@@ -474,7 +474,7 @@ impl<'a> RangeDecoder<'a> {
 pub trait Coder {
     /// One binary decision with an adaptive model.
     fn bit(&mut self, m: &mut BitModel, bit: bool) -> bool;
-    /// The low `n` bits of `v` (`n <= 64`) at probability 1/2 each.
+    /// The low `n` bits of `v` (`n <= 63`) at probability 1/2 each.
     fn direct(&mut self, v: u64, n: u32) -> u64;
     /// `levels` (1..=16) bits of `v`, MSB first, through the binary tree
     /// `probs` (root at 1, children of `m` at `2m` and `2m + 1`;
@@ -513,12 +513,9 @@ impl Coder for RangeEncoder {
     }
     #[inline(always)]
     fn direct(&mut self, v: u64, n: u32) -> u64 {
+        debug_assert!(n < 64);
         self.encode_direct(v, n);
-        if n >= 64 {
-            v
-        } else {
-            v & ((1u64 << n) - 1)
-        }
+        v & ((1u64 << n) - 1)
     }
 }
 
