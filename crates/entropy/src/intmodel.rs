@@ -23,12 +23,11 @@ use alloc::{boxed::Box, vec, vec::Vec};
 /// (`M = 64`: one per bucket, [`IntModel`]; the compact model of gcz-core
 /// shares models above bucket 23 with `M = 24`). `4 * (2 + 32 + 3M)` bytes.
 ///
-/// `TREE`: a decoder reads the bucket with [`Coder::tree`] and the two
-/// mantissa bits with [`Coder::bit_pair`] (candidate probabilities loaded
-/// before the deciding bit is known: more instructions, a shorter
-/// dependency chain; `IntModel`), else one decision at a time (the compact
-/// model, whose decoder measured fewer instructions that way). The coded
-/// bits are the same either way.
+/// `TREE`: a decoder reads the bucket with [`Coder::tree`] (each level's
+/// two candidate probabilities loaded before its bit is known: more
+/// instructions, a shorter dependency chain; `IntModel`), else one decision
+/// at a time (the compact model, whose decoder measured fewer instructions
+/// that way). The coded bits are the same either way.
 #[derive(Clone, Copy, Debug)]
 pub struct IntCtx<const M: usize, const TREE: bool = true> {
     nonzero: BitModel,
@@ -109,13 +108,12 @@ impl<const M: usize, const TREE: bool> IntCtx<M, TREE> {
             0 => 1,
             1 => 2 | c.bit(&mut self.m1[ki], mag_in & 1 != 0) as u64,
             _ => {
-                let (b1_in, b2_in) = ((mag_in >> (k - 1)) & 1 != 0, (mag_in >> (k - 2)) & 1 != 0);
-                let (b1, b2) = if TREE {
-                    c.bit_pair(&mut self.m1[ki], &mut self.m2[ki], b1_in, b2_in)
-                } else {
-                    let b1 = c.bit(&mut self.m1[ki], b1_in);
-                    (b1, c.bit(&mut self.m2[ki][b1 as usize], b2_in))
-                };
+                let (b1, b2) = c.bit_pair(
+                    &mut self.m1[ki],
+                    &mut self.m2[ki],
+                    (mag_in >> (k - 1)) & 1 != 0,
+                    (mag_in >> (k - 2)) & 1 != 0,
+                );
                 let mag = 4 | (b1 as u64) << 1 | b2 as u64;
                 if k > 2 {
                     let n = k - 2;
