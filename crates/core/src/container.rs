@@ -429,14 +429,21 @@ pub struct IndexEntry {
 
 impl IndexEntry {
     pub fn write(&self, out: &mut Vec<u8>) {
-        out.extend_from_slice(&self.block_offset.to_le_bytes());
-        out.extend_from_slice(&self.decoded_offset.to_le_bytes());
-        out.extend_from_slice(&self.first_line.to_le_bytes());
-        out.extend_from_slice(&self.decoded_size.to_le_bytes());
-        out.extend_from_slice(&self.lines.to_le_bytes());
-        out.extend_from_slice(&self.first_layer.to_le_bytes());
-        out.extend_from_slice(&self.flags.to_le_bytes());
-        out.extend_from_slice(&self.first_z.to_bits().to_le_bytes());
+        out.extend_from_slice(&self.to_bytes());
+    }
+
+    /// The entry's 48 bytes (FORMAT.md section 5).
+    pub fn to_bytes(&self) -> [u8; INDEX_ENTRY_LEN] {
+        let mut b = [0u8; INDEX_ENTRY_LEN];
+        b[0..8].copy_from_slice(&self.block_offset.to_le_bytes());
+        b[8..16].copy_from_slice(&self.decoded_offset.to_le_bytes());
+        b[16..24].copy_from_slice(&self.first_line.to_le_bytes());
+        b[24..28].copy_from_slice(&self.decoded_size.to_le_bytes());
+        b[28..32].copy_from_slice(&self.lines.to_le_bytes());
+        b[32..36].copy_from_slice(&self.first_layer.to_le_bytes());
+        b[36..40].copy_from_slice(&self.flags.to_le_bytes());
+        b[40..48].copy_from_slice(&self.first_z.to_bits().to_le_bytes());
+        b
     }
 
     /// Parses one 48-byte entry.

@@ -300,9 +300,7 @@ impl Sequencer {
             }
         }
         if self.whole {
-            let mut b = [0u8; INDEX_ENTRY_LEN];
-            entry_bytes(&h.index_entry(self.offset), &mut b);
-            self.entries.update(&b);
+            self.entries.update(&h.index_entry(self.offset).to_bytes());
         }
         self.next_n += 1;
         self.offset = self.offset.saturating_add(stored);
@@ -404,12 +402,6 @@ impl Sequencer {
         }
         Ok(Some(f))
     }
-}
-
-fn entry_bytes(e: &IndexEntry, out: &mut [u8; INDEX_ENTRY_LEN]) {
-    let mut v = Vec::with_capacity(INDEX_ENTRY_LEN);
-    e.write(&mut v);
-    out.copy_from_slice(&v);
 }
 
 /// How a checked block's payload becomes its bytes.
