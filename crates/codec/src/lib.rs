@@ -29,6 +29,9 @@
 //! assert_eq!(decode(&gcz).unwrap(), gcode);
 //! ```
 
+// Integer writing and reading of the streams. Not part of the API: public
+// only for the crate's examples, the spec tests and the fuzz targets.
+#[doc(hidden)]
 pub mod bytes;
 pub mod container;
 pub mod decoder;
@@ -37,8 +40,14 @@ mod error;
 pub mod info;
 pub mod layers;
 mod limits;
+// The models (FORMAT.md section 7). Not part of the API: public only for
+// the crate's examples and the spec tests (which write version-1 files).
+#[doc(hidden)]
 pub mod model;
 mod par;
+// Stream codings (FORMAT.md section 4). Not part of the API: public only
+// for the spec tests.
+#[doc(hidden)]
 pub mod streams;
 
 pub use decoder::{
