@@ -47,26 +47,6 @@ const CORPUS: &[&str] = &[
     "public/mrbeam__test_rsc/critical_designs_Fillings-in-defs.gco",
 ];
 
-/// The Python to run, or `None` (skip) on a developer machine without it.
-fn python() -> Option<String> {
-    let set = std::env::var("GCZ_PYTHON").ok();
-    let strict = set.is_some() || gcz_testkit::corpus_required();
-    let py = set.unwrap_or_else(|| "python3".into());
-    let ok = Command::new(&py)
-        .args(["-c", "import zstandard"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if ok {
-        return Some(py);
-    }
-    assert!(
-        !strict,
-        "{py} with the zstandard package is needed (GCZ_PYTHON or GCZ_REQUIRE_CORPUS=1 is set)"
-    );
-    eprintln!("{py} with the `zstandard` package not found; skipped");
-    None
-}
-
 /// Rewrites every model 2 block of `gcz` as model 1 (per-letter number
 /// streams, FORMAT.md 7.1) in a version 1 file, as encoders wrote before
 /// model 2; the Rust decoder checks the result.
@@ -300,7 +280,9 @@ fn files_under(d: &Path, out: &mut Vec<PathBuf>) {
 
 #[test]
 fn python_decoder_from_the_spec_decodes_the_default_profile() {
-    let Some(py) = python() else { return };
+    let Some(py) = gcz_testkit::spec_python("default_spec", "import zstandard") else {
+        return;
+    };
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let dir = tempfile::tempdir().unwrap();
     let mut run = Run {
@@ -322,25 +304,15 @@ fn python_decoder_from_the_spec_decodes_the_default_profile() {
     }
     // G-code, pseudo-random bytes and numbers the tokenizer must keep as
     // text, in blocks of 1 KiB and of the default size.
-    let mut mix = std::fs::read(root.join("testdata/prusa_hexnut_relE.gcode")).unwrap();
-    let mut x = 0x2545F4914F6CDD1Du64;
-    for _ in 0..20_000 {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        mix.push(x as u8);
-    }
-    mix.extend_from_slice(
-        b"G1 X-0 Y+1 E01 X1. x2\r\nG91\nG1 X1 Y-.5\nM83\nG1 E-.8 ;c\n ;d\n\nX-9223372036854775808\n;",
-    );
+    let hexnut = std::fs::read(root.join("testdata/prusa_hexnut_relE.gcode")).unwrap();
+    let mut rng = gcz_testkit::XorShift64::new();
+    let mix = gcz_testkit::mixed_input(&hexnut, &mut rng);
     run.all("mix", &mix, Some(1 << 10));
     // Moves to pseudo-random points: per-letter residuals without
     // structure, which the static rANS (coding 3) codes smallest in model 1.
     let mut rnd = Vec::new();
     for i in 0..6000u64 {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
+        let x = rng.next_u64();
         let (a, b, c) = (x % 200_000, (x >> 20) % 200_000, (x >> 40) % 4000);
         rnd.extend_from_slice(
             format!(

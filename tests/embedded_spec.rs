@@ -11,25 +11,6 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn require() -> bool {
-    gcz_testkit::corpus_required()
-}
-
-fn python() -> Option<String> {
-    let set = std::env::var("GCZ_PYTHON").ok();
-    let strict = set.is_some() || require();
-    let py = set.unwrap_or_else(|| "python3".into());
-    let ok = Command::new(&py)
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    assert!(
-        ok || !strict,
-        "{py} not found (GCZ_PYTHON or GCZ_REQUIRE_CORPUS=1 is set)"
-    );
-    ok.then_some(py)
-}
-
 fn check(py: &str, name: &str, data: &[u8], block: usize, dir: &Path) {
     let opts = gcz_codec::EncodeOptions {
         block_size: block,
@@ -57,8 +38,7 @@ fn check(py: &str, name: &str, data: &[u8], block: usize, dir: &Path) {
 
 #[test]
 fn python_decoder_from_the_spec_agrees() {
-    let Some(py) = python() else {
-        eprintln!("python3 not found; skipped");
+    let Some(py) = gcz_testkit::spec_python("embedded_spec", "pass") else {
         return;
     };
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
@@ -82,17 +62,9 @@ fn python_decoder_from_the_spec_agrees() {
         );
     }
     // G-code, pseudo-random bytes and numbers the tokenizer must keep as text.
-    let mut mix = std::fs::read(root.join("testdata/prusa_hexnut_relE.gcode")).unwrap();
-    let mut x = 0x2545F4914F6CDD1Du64;
-    for _ in 0..20_000 {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        mix.push(x as u8);
-    }
-    mix.extend_from_slice(
-        b"G1 X-0 Y+1 E01 X1. x2\r\nG91\nG1 X1 Y-.5\nM83\nG1 E-.8 ;c\n ;d\n\nX-9223372036854775808\n;",
-    );
+    let hexnut = std::fs::read(root.join("testdata/prusa_hexnut_relE.gcode")).unwrap();
+    let mut rng = gcz_testkit::XorShift64::new();
+    let mix = gcz_testkit::mixed_input(&hexnut, &mut rng);
     check(&py, "mix", &mix, 1 << 10, dir.path());
     if let Some(corpus) = gcz_testkit::corpus_file(
         "python_decoder_from_the_spec_agrees",

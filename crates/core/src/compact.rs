@@ -109,24 +109,8 @@ pub struct Format {
     pub omit_zero: bool,
 }
 
-const POW10: [u64; 16] = [
-    1,
-    10,
-    100,
-    1_000,
-    10_000,
-    100_000,
-    1_000_000,
-    10_000_000,
-    100_000_000,
-    1_000_000_000,
-    10_000_000_000,
-    100_000_000_000,
-    1_000_000_000_000,
-    10_000_000_000_000,
-    100_000_000_000_000,
-    1_000_000_000_000_000,
-];
+/// 10^0..=10^15, the decimals a model-3 format can name (gcz-gcode's table).
+const POW10: &[u64] = gcz_gcode::POW10.split_at(16).0;
 
 /// Writes `v` in format `f` (FORMAT.md 7.1) into `out`, returns the length
 /// (at most 37 bytes).

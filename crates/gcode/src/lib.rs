@@ -71,7 +71,7 @@ mod token;
 pub use lines::{lines, Ending, Line, Lines, DEFAULT_MAX_LINE};
 #[cfg(feature = "std")]
 pub use lines::{Error, LineReader};
-pub use number::Number;
+pub use number::{Number, POW10};
 pub use state::{ArcParams, HeightTracker, Layer, MachineState, Motion, MotionKind};
 pub use thumbnail::{thumbnail_marker, ThumbnailMarker};
 pub use token::{

@@ -28,6 +28,18 @@ pub struct Number {
     pub trailing_dot: bool,
 }
 
+/// The powers of ten that fit a `u64` (10^0..=10^19): the one table every
+/// gcz number writer and model divides by.
+pub const POW10: [u64; 20] = {
+    let mut t = [1u64; 20];
+    let mut i = 1;
+    while i < 20 {
+        t[i] = t[i - 1] * 10;
+        i += 1;
+    }
+    t
+};
+
 /// Exact powers of ten in f64 (10^0..=10^22).
 const POW10_F: [f64; 23] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,

@@ -70,6 +70,72 @@ pub fn corpus_file(test: &str, rel: &str) -> Option<PathBuf> {
     }
 }
 
+/// The Python that runs the spec decoders (`crates/core/tests/spec_decoder*.py`):
+/// `$GCZ_PYTHON` if set, else `python3`, if it runs `-c check` (e.g.
+/// `import zstandard`). `None` (after a note on stderr) on a developer
+/// machine without it; a panic when `GCZ_PYTHON` is set or the corpus is
+/// required (CI), so that CI cannot pass by skipping.
+pub fn spec_python(test: &str, check: &str) -> Option<String> {
+    let set = std::env::var("GCZ_PYTHON").ok();
+    let strict = set.is_some() || corpus_required();
+    let py = set.unwrap_or_else(|| "python3".into());
+    let ok = std::process::Command::new(&py)
+        .args(["-c", check])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if ok {
+        return Some(py);
+    }
+    assert!(
+        !strict,
+        "{test}: {py} cannot run `{check}` (GCZ_PYTHON or {REQUIRE_CORPUS} is set)"
+    );
+    eprintln!("{test}: {py} cannot run `{check}`; skipped");
+    None
+}
+
+/// The xorshift64 generator of the tests' pseudo-random inputs.
+#[derive(Debug, Clone)]
+pub struct XorShift64(pub u64);
+
+impl XorShift64 {
+    /// The seed every spec test starts from.
+    pub fn new() -> Self {
+        XorShift64(0x2545F4914F6CDD1D)
+    }
+
+    /// The next value (shifts 13, 7, 17).
+    pub fn next_u64(&mut self) -> u64 {
+        let mut x = self.0;
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        self.0 = x;
+        x
+    }
+}
+
+impl Default for XorShift64 {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// `gcode` followed by 20,000 pseudo-random bytes from `rng` and lines of
+/// numbers a tokenizer must keep as text (`X1.`, `+1`, `01`, `-0`,
+/// `i64::MIN`, CRLF, `G91`/`M83`, a lone `;` without a line end): the mixed
+/// input the spec tests decode.
+pub fn mixed_input(gcode: &[u8], rng: &mut XorShift64) -> Vec<u8> {
+    let mut mix = gcode.to_vec();
+    for _ in 0..20_000 {
+        mix.push(rng.next_u64() as u8);
+    }
+    mix.extend_from_slice(
+        b"G1 X-0 Y+1 E01 X1. x2\r\nG91\nG1 X1 Y-.5\nM83\nG1 E-.8 ;c\n ;d\n\nX-9223372036854775808\n;",
+    );
+    mix
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

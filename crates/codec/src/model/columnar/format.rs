@@ -19,27 +19,9 @@ pub struct NumFmt {
     pub omit_zero: bool,
 }
 
-pub(super) const POW10: [u64; 19] = [
-    1,
-    10,
-    100,
-    1_000,
-    10_000,
-    100_000,
-    1_000_000,
-    10_000_000,
-    100_000_000,
-    1_000_000_000,
-    10_000_000_000,
-    100_000_000_000,
-    1_000_000_000_000,
-    10_000_000_000_000,
-    100_000_000_000_000,
-    1_000_000_000_000_000,
-    10_000_000_000_000_000,
-    100_000_000_000_000_000,
-    1_000_000_000_000_000_000,
-];
+/// 10^0..=10^18 (gcz-gcode's table; the formats' decimals are at most 12,
+/// and digit counts stop at 19).
+pub(super) const POW10: &[u64] = gcz_gcode::POW10.split_at(19).0;
 
 #[inline]
 pub(super) fn write_u64(out: &mut Vec<u8>, mut v: u64) {
