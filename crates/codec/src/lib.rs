@@ -29,12 +29,19 @@
 //! assert_eq!(decode(&gcz).unwrap(), gcode);
 //! ```
 
+// Without the `encode` feature (the decoding half, what gcz-stream and
+// gcz-capi link) the encoder's entry points are not compiled; helpers the
+// model shares with it stay, unused there. The full build (`encode`, what
+// `cargo clippy --workspace` checks) warns about dead code as usual.
+#![cfg_attr(not(feature = "encode"), allow(dead_code, unused_imports))]
+
 // Integer writing and reading of the streams. Not part of the API: public
 // only for the crate's examples, the spec tests and the fuzz targets.
 #[doc(hidden)]
 pub mod bytes;
 pub mod container;
 pub mod decoder;
+#[cfg(feature = "encode")]
 pub mod encoder;
 mod error;
 pub mod info;
@@ -54,6 +61,7 @@ pub use decoder::{
     decode, decode_block_at, decode_to, decode_to_threads, read_index, salvage, Block, DecodeStats,
     FileIndex, Reader, SalvageReport,
 };
+#[cfg(feature = "encode")]
 pub use encoder::{
     encode, encode_reader, encode_reader_threads, encode_to, encode_to_threads, EncodeOptions,
     EncodeStats, Encoder, ModelChoice,

@@ -53,6 +53,7 @@ pub struct StreamOptions {
 }
 
 /// Codes one stream; returns the coding chosen and the stored bytes.
+#[cfg(feature = "encode")]
 pub fn encode_stream(raw: &[u8], kind: Kind, opt: &StreamOptions) -> (Coding, Vec<u8>) {
     if raw.len() < 8 {
         return (Coding::Stored, raw.to_vec());
@@ -86,6 +87,7 @@ pub fn encode_stream(raw: &[u8], kind: Kind, opt: &StreamOptions) -> (Coding, Ve
 }
 
 /// The values of a zigzag varint stream.
+#[cfg(feature = "encode")]
 fn parse_ints(raw: &[u8]) -> Option<Vec<i64>> {
     let mut c = Cursor::new(raw, Place::Header);
     let mut v = Vec::with_capacity(raw.len());
@@ -101,6 +103,7 @@ fn ints_to_varints(vals: &[i64], out: &mut Vec<u8>) {
     }
 }
 
+#[cfg(feature = "encode")]
 fn zstd_compress(raw: &[u8], level: i32) -> Vec<u8> {
     use zstd::zstd_safe::CParameter;
     let mut c = match zstd::bulk::Compressor::new(level) {

@@ -16,6 +16,7 @@ use crate::{Limits, Place, Result};
 pub const STREAM: u8 = 0;
 
 /// Encodes a block with model 3: its one stream.
+#[cfg(feature = "encode")]
 pub fn encode(data: &[u8]) -> Vec<RawStream> {
     let mut m = Model::new();
     vec![RawStream {
@@ -26,6 +27,7 @@ pub fn encode(data: &[u8]) -> Vec<RawStream> {
 }
 
 /// Encodes a block with model 3 through `m` (reset first).
+#[cfg(feature = "encode")]
 pub fn encode_with(m: &mut Model, data: &[u8]) -> Vec<u8> {
     m.reset();
     let mut enc = RangeEncoder::with_capacity(data.len() / 6 + 16);

@@ -48,6 +48,7 @@ pub struct RawStream {
 
 /// Runs the columnar model over a block: the model id and its streams;
 /// `None` if it does not apply.
+#[cfg(feature = "encode")]
 pub fn columnar_encode(data: &[u8]) -> Option<(u8, Vec<RawStream>)> {
     columnar::encode(data).map(|s| (MODEL_COLUMNAR2, s))
 }

@@ -3,6 +3,7 @@
 use super::{Kind, RawStream};
 use crate::{Error, Place, Result};
 
+#[cfg(feature = "encode")]
 pub fn encode(data: &[u8]) -> Vec<RawStream> {
     vec![RawStream {
         id: 0,

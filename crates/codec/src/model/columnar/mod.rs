@@ -32,11 +32,13 @@
 
 mod comments;
 mod decode;
+#[cfg(feature = "encode")]
 mod encode;
 mod follow;
 mod format;
 mod predict;
 mod shapes;
+#[cfg(feature = "encode")]
 mod stats;
 #[cfg(test)]
 mod tests;
@@ -56,11 +58,13 @@ use crate::{Error, Limits, Place, Result};
 use gcz_entropy::{RangeDecoder, RangeEncoder};
 
 use comments::*;
+#[cfg(feature = "encode")]
 use encode::*;
 use follow::*;
 use format::*;
 use predict::*;
 use shapes::*;
+#[cfg(feature = "encode")]
 use stats::*;
 use thumbs::*;
 use walk::*;
@@ -112,6 +116,7 @@ const TRAVEL_FOLLOW: u8 = 16;
 
 /// Encodes a block with the columnar model; `None` if it does not fit the
 /// model's limits (too many distinct shapes).
+#[cfg(feature = "encode")]
 pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
     encode_with(data, true)
 }
@@ -120,12 +125,14 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
 /// stream, [`S_NUMBERS`], what the encoder writes) or as model 1 (`false`:
 /// per-letter streams, the layout of files written before model 2; kept so
 /// that decoding them stays tested).
+#[cfg(feature = "encode")]
 pub fn encode_with(data: &[u8], v2: bool) -> Option<Vec<RawStream>> {
     encode_tweaked(data, v2, Tweaks::ALL)
 }
 
 /// Model 2 steps that a block's format flags switch on or off (all on in
 /// what the encoder writes; tests measure each one's gain).
+#[cfg(feature = "encode")]
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Tweaks {
     /// `BY_SHAPE`: F, S, P... are predicted by their last value on a line
@@ -139,6 +146,7 @@ pub(crate) struct Tweaks {
     pub thumbs: bool,
 }
 
+#[cfg(feature = "encode")]
 impl Tweaks {
     pub(crate) const ALL: Tweaks = Tweaks {
         by_shape: true,
