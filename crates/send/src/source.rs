@@ -13,7 +13,7 @@
 use crate::line::clean_line;
 use gcz_gcode::layers::{LayerRule, LayerTracker, Probe, PROBE_BYTES};
 use std::collections::VecDeque;
-use std::io::{self, BufRead, Read};
+use std::io::{self, BufRead};
 
 /// Raw G-code lines (without their `\n`), as any producer yields them.
 pub type RawLines = Box<dyn Iterator<Item = io::Result<Vec<u8>>> + Send>;
@@ -24,51 +24,26 @@ pub const MAX_LINE: usize = 64 * 1024;
 /// Splits a reader into lines on `\n` (a trailing `\r` is trimmed later by
 /// cleaning). A line longer than [`MAX_LINE`] is an `InvalidData` error.
 pub fn lines_from_reader<R: BufRead + Send + 'static>(reader: R) -> RawLines {
-    Box::new(LineReader {
-        reader,
-        line_no: 0,
-        done: false,
-    })
-}
-
-struct LineReader<R> {
-    reader: R,
-    line_no: u64,
-    done: bool,
-}
-
-impl<R: BufRead> Iterator for LineReader<R> {
-    type Item = io::Result<Vec<u8>>;
-    fn next(&mut self) -> Option<Self::Item> {
-        if self.done {
-            return None;
-        }
+    // gcz-gcode's line reader (the one line splitter); a line keeps its
+    // `\r` before the `\n`, as the file has it (clean_line trims it).
+    let mut r = gcz_gcode::LineReader::with_max_line(reader, MAX_LINE);
+    Box::new(std::iter::from_fn(move || {
         let mut buf = Vec::new();
-        let limit = (MAX_LINE + 1) as u64;
-        match (&mut self.reader).take(limit).read_until(b'\n', &mut buf) {
-            Ok(0) => {
-                self.done = true;
-                None
-            }
-            Ok(_) => {
-                self.line_no += 1;
-                if buf.last() == Some(&b'\n') {
-                    buf.pop();
-                } else if buf.len() > MAX_LINE {
-                    self.done = true;
-                    return Some(Err(io::Error::new(
-                        io::ErrorKind::InvalidData,
-                        format!("line {} is longer than {MAX_LINE} bytes", self.line_no),
-                    )));
+        match r.next_line(&mut buf) {
+            Ok(Some(end)) => {
+                if end == gcz_gcode::Ending::CrLf {
+                    buf.push(b'\r');
                 }
                 Some(Ok(buf))
             }
-            Err(e) => {
-                self.done = true;
-                Some(Err(e))
-            }
+            Ok(None) => None,
+            Err(gcz_gcode::Error::Io { source, .. }) => Some(Err(source)),
+            Err(e) => Some(Err(io::Error::new(
+                io::ErrorKind::InvalidData,
+                e.to_string(),
+            ))),
         }
-    }
+    }))
 }
 
 /// Where to start sending.
