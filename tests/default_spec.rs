@@ -15,7 +15,7 @@
 //! `GCZ_REQUIRE_CORPUS=1`.
 
 use gcz_codec::container::{frame_block, index_bytes, BlockHeader, FileHeader, Footer};
-use gcz_codec::streams::{encode_stream, StreamOptions};
+use gcz_codec::internals::{encode_stream, StreamOptions};
 use gcz_codec::{EncodeOptions, Limits, Place};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -73,7 +73,7 @@ fn to_model1(gcz: &[u8], data: &[u8]) -> Option<Vec<u8>> {
         let mut payload = vec![gcz[at + 8 + hlen..at + 8 + hlen + plen].to_vec()];
         if h.model == 2 {
             let block = &data[e.decoded_offset as usize..][..e.decoded_size as usize];
-            let streams = gcz_codec::model::columnar::encode_with(block, false)?;
+            let streams = gcz_codec::internals::columnar_encode_with(block, false)?;
             h.model = 1;
             h.streams.clear();
             payload.clear();

@@ -6,12 +6,12 @@ fn main() {
     let p = std::env::args().nth(1).expect("file");
     let data = std::fs::read(p).unwrap();
     let t = Instant::now();
-    let s = gcz_codec::model::columnar::encode(&data).unwrap();
+    let s = gcz_codec::internals::columnar_encode(&data).unwrap();
     let tm = t.elapsed().as_secs_f64();
     println!("model: {:.1} MB/s", data.len() as f64 / tm / 1e6);
     for st in &s {
         let vals: Vec<i64> = {
-            let mut c = gcz_codec::bytes::Cursor::new(&st.data, gcz_codec::Place::Header);
+            let mut c = gcz_codec::internals::Cursor::new(&st.data, gcz_codec::Place::Header);
             let mut v = Vec::new();
             while !c.is_empty() {
                 v.push(c.svarint().unwrap());
@@ -33,7 +33,7 @@ fn main() {
         println!(
             "stream {:>2} {:<16} raw {:>8}  adaptive {:>7} ({:.3}s) rans {:>7} ({:.3}s) zstd19 {:>7} ({:.3}s) zstd9 {:>7} ({:.3}s)",
             st.id,
-            gcz_codec::model::columnar::stream_name(st.id),
+            gcz_codec::internals::stream_name(st.id),
             st.data.len(),
             a.len(), ta, r.len(), tr, z.len(), tz, z9.len(), tz9
         );
@@ -43,7 +43,7 @@ fn main() {
     let mut out = Vec::new();
     for _ in 0..10 {
         out.clear();
-        gcz_codec::model::columnar::decode(
+        gcz_codec::internals::columnar_decode(
             &streams,
             true,
             data.len(),
@@ -58,7 +58,7 @@ fn main() {
         10.0 * data.len() as f64 / t.elapsed().as_secs_f64() / 1e6
     );
     for st in &s {
-        let mut c = gcz_codec::bytes::Cursor::new(&st.data, gcz_codec::Place::Header);
+        let mut c = gcz_codec::internals::Cursor::new(&st.data, gcz_codec::Place::Header);
         let mut vals = Vec::new();
         while !c.is_empty() {
             vals.push(c.svarint().unwrap());

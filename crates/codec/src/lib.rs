@@ -5,11 +5,11 @@
 //! 1. **lines** – the input is cut into *blocks* of whole lines (by default
 //!    about 2 MiB, ending where a new layer starts; see [`encoder`]). Every
 //!    block decodes on its own, so a reader can start at any layer.
-//! 2. **model** – each block's lines become *streams* ([`model`]): the
+//! 2. **model** – each block's lines become *streams* (FORMAT.md section 7): the
 //!    columnar G-code model splits them into command ids, per-letter numbers,
 //!    comments and a verbatim fallback; the verbatim model keeps the bytes.
 //! 3. **stream coding** – each stream is stored raw, with zstd, or with an
-//!    entropy coder, whichever is smallest ([`streams`]).
+//!    entropy coder, whichever is smallest (FORMAT.md section 4).
 //! 4. **blocks** – framed with a header (position in the original, first
 //!    line, layer and Z, stream table, xxh3 of the decoded bytes) and a
 //!    CRC32 ([`container`]).
@@ -35,10 +35,8 @@
 // `cargo clippy --workspace` checks) warns about dead code as usual.
 #![cfg_attr(not(feature = "encode"), allow(dead_code, unused_imports))]
 
-// Integer writing and reading of the streams. Not part of the API: public
-// only for the crate's examples, the spec tests and the fuzz targets.
-#[doc(hidden)]
-pub mod bytes;
+// Integer writing and reading of the streams.
+mod bytes;
 pub mod container;
 pub mod decoder;
 #[cfg(feature = "encode")]
@@ -47,15 +45,26 @@ mod error;
 pub mod info;
 pub mod layers;
 mod limits;
-// The models (FORMAT.md section 7). Not part of the API: public only for
-// the crate's examples and the spec tests (which write version-1 files).
-#[doc(hidden)]
-pub mod model;
+// The models (FORMAT.md section 7).
+mod model;
 mod par;
-// Stream codings (FORMAT.md section 4). Not part of the API: public only
-// for the spec tests.
+// Stream codings (FORMAT.md section 4).
+mod streams;
+
+/// The model and stream layers below the file format, for the crate's
+/// `profile` example and the spec tests (which rewrite blocks as version-1
+/// files). Not part of the API: any release may change it.
 #[doc(hidden)]
-pub mod streams;
+pub mod internals {
+    pub use crate::bytes::Cursor;
+    pub use crate::model::columnar::{decode as columnar_decode, stream_name};
+    #[cfg(feature = "encode")]
+    pub use crate::model::columnar::{
+        encode as columnar_encode, encode_with as columnar_encode_with,
+    };
+    #[cfg(feature = "encode")]
+    pub use crate::streams::{encode_stream, StreamOptions};
+}
 
 pub use decoder::{
     decode, decode_block_at, decode_to, decode_to_threads, read_index, salvage, Block, DecodeStats,

@@ -118,7 +118,9 @@ fn zstd_compress(raw: &[u8], level: i32) -> Vec<u8> {
     c.compress(raw).unwrap_or_else(|_| raw.to_vec())
 }
 
-/// Decodes one stream of `raw_len` bytes (already checked against the limits).
+/// Decodes one stream of `raw_len` bytes (already checked against the
+/// limits); the tests' entry to [`decode_stream_capped`].
+#[cfg(test)]
 pub fn decode_stream(
     coding: u8,
     coded: &[u8],

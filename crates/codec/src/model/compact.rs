@@ -9,19 +9,19 @@ use gcz_core::compact::{
 };
 use gcz_entropy::RangeEncoder;
 
-use super::{Kind, RawStream};
 use crate::{Limits, Place, Result};
 
 /// Stream id of the one model-3 stream.
 pub const STREAM: u8 = 0;
 
-/// Encodes a block with model 3: its one stream.
-#[cfg(feature = "encode")]
-pub fn encode(data: &[u8]) -> Vec<RawStream> {
+/// Encodes a block with model 3: its one stream (the tests' entry; the
+/// encoder keeps one [`Model`] per thread and calls [`encode_with`]).
+#[cfg(all(test, feature = "encode"))]
+pub fn encode(data: &[u8]) -> Vec<super::RawStream> {
     let mut m = Model::new();
-    vec![RawStream {
+    vec![super::RawStream {
         id: STREAM,
-        kind: Kind::Coded,
+        kind: super::Kind::Coded,
         data: encode_with(&mut m, data),
     }]
 }

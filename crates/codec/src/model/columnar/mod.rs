@@ -121,8 +121,8 @@ pub fn encode(data: &[u8]) -> Option<Vec<RawStream>> {
     encode_with(data, true)
 }
 
-/// [`encode`] as model 2 (`v2 = true`: numbers in one context-coded
-/// stream, [`S_NUMBERS`], what the encoder writes) or as model 1 (`false`:
+/// `encode` as model 2 (`v2 = true`: numbers in one context-coded
+/// stream, `S_NUMBERS`, what the encoder writes) or as model 1 (`false`:
 /// per-letter streams, the layout of files written before model 2; kept so
 /// that decoding them stays tested).
 #[cfg(feature = "encode")]
