@@ -10,7 +10,9 @@ use crate::util::{read_input, show, AtomicOutput, CliError, CliResult};
 #[derive(clap::Args)]
 #[command(after_help = "\
 Extrusion moves become path edges, each run of moves without extrusion a `G`
-travel; retractions and other commands are dropped (counted on stderr).
+travel; retractions and other commands are dropped (counted on stderr), and
+so are start-code purge lines printed before the file sets Z (after G28,
+G29 or G80), at z <= 0, or descending onto the bed before the first layer.
 Coordinates keep the G-code's text (X10.50 stays 10.50).
 
 Examples:
@@ -73,8 +75,15 @@ fn summary(r: &ConvertReport) -> String {
     }
     s += &format!(
         "; {} travel moves kept only as G; dropped (geometry only): {} retractions, \
-         {} extrude-only moves (unretract/prime), {} zero-length moves, {} other commands",
-        r.travel_moves, r.retractions, r.extrude_only_moves, r.zero_length_moves, r.other_commands
+         {} extrude-only moves (unretract/prime), {} zero-length moves, \
+         {} purge moves (start-code extrusion before Z is set, at z <= 0, \
+         or descending before the first layer), {} other commands",
+        r.travel_moves,
+        r.retractions,
+        r.extrude_only_moves,
+        r.zero_length_moves,
+        r.purge_moves,
+        r.other_commands
     );
     if r.tool_changes > 0 {
         s += &format!(

@@ -76,6 +76,12 @@ pub struct ConvertReport {
     pub extrude_only_moves: u64,
     /// Extruding moves that end where they start at the file's precision, dropped.
     pub zero_length_moves: u64,
+    /// Extruding moves of the start code's purge or intro line, dropped:
+    /// at a height the file has not set (before its first Z, or after a
+    /// `G28`/`G29`/`G80` that homed or levelled Z), touching z <= 0, or
+    /// changing Z before the first layer (a purge that descends to the
+    /// bed). See the crate README ("Purge and intro lines").
+    pub purge_moves: u64,
     /// Lines with a non-motion command (M104, G28, G92, T1, SET_..., G1 F..), dropped.
     pub other_commands: u64,
     /// Tool changes (T words): the format has a single tool.
@@ -113,6 +119,8 @@ pub enum ConvertError {
     Internal(String),
     #[error("no extrusion move in {lines} lines ({travels} moves without E increase): nothing to convert (CNC and laser G-code has no extrusion)")]
     NoExtrusion { lines: u64, travels: u64 },
+    #[error("no extrusion at a height the file sets in {lines} lines: its {purge} extrusion moves are all before any Z is set (or after G28/G29/G80), or at z <= 0, as a start-code purge line is, and are dropped: nothing to convert")]
+    OnlyPurge { lines: u64, purge: u64 },
 }
 
 /// The text of each axis at the current position.
@@ -379,10 +387,80 @@ fn convert(
     opts: &ConvertOptions,
     sink: &mut dyn LayerSink,
 ) -> Result<ConvertReport, ConvertError> {
+    match convert_pass(input, opts, sink, true) {
+        // Every extrusion changed Z before a first layer: not a descending
+        // purge but a file without flat layers. Nothing was written; convert
+        // it as such (refused, or flattened with --flatten).
+        Err(Rerun) => match convert_pass(input, opts, sink, false) {
+            Err(Rerun) => Err(ConvertError::Internal("second pass".into())),
+            r => r.map_err(PassError::into_convert),
+        },
+        r => r.map_err(PassError::into_convert),
+    }
+}
+
+/// What a conversion pass ends with when it fails.
+enum PassError {
+    Convert(ConvertError),
+    /// Only Z-changing extrusions before any layer were seen (all taken as
+    /// a descending purge): run again without that rule.
+    Rerun,
+}
+use PassError::Rerun;
+
+impl PassError {
+    fn into_convert(self) -> ConvertError {
+        match self {
+            PassError::Convert(e) => e,
+            Rerun => ConvertError::Internal("second pass".into()),
+        }
+    }
+}
+
+impl From<ConvertError> for PassError {
+    fn from(e: ConvertError) -> Self {
+        PassError::Convert(e)
+    }
+}
+
+/// Whether the line homes Z or levels the bed (`G28` without axes or with
+/// Z, `G29`, `G80`): the firmware then leaves the nozzle at a height of its
+/// own, which the file does not state.
+fn forgets_z(toks: &[gcz_gcode::Token], text: &[u8]) -> bool {
+    match command(toks, text) {
+        Some((b'G', n)) => match n.scaled(1) {
+            Some(280) => {
+                let axis = |t: &gcz_gcode::Token| {
+                    matches!(t.kind, TokenKind::Word | TokenKind::Letter)
+                        && matches!(t.upper(), b'X' | b'Y' | b'Z')
+                };
+                let named: Vec<u8> = toks.iter().filter(|t| axis(t)).map(|t| t.upper()).collect();
+                named.is_empty() || named.contains(&b'Z')
+            }
+            Some(290) | Some(800) => true,
+            _ => false,
+        },
+        _ => false,
+    }
+}
+
+/// One conversion. `descending_purge`: a Z-changing extrusion before the
+/// first layer is a purge (dropped) rather than a non-planar move.
+fn convert_pass(
+    input: &[u8],
+    opts: &ConvertOptions,
+    sink: &mut dyn LayerSink,
+    descending_purge: bool,
+) -> Result<ConvertReport, PassError> {
     if input.starts_with(b"GCDE") {
-        return Err(ConvertError::Binary);
+        return Err(ConvertError::Binary.into());
     }
     let mut parser = Parser::new();
+    // The file has set Z (an absolute Z word or G92 Z) since its start or
+    // the last homing/levelling of Z: the nozzle height is known.
+    let mut z_set = false;
+    // Z-changing extrusions before the first layer dropped as a purge.
+    let mut descents = 0u64;
     let mut st = MachineState::new();
     let mut texts = Texts::new();
     let mut pending_hint: Option<Vec<Step>> = None;
@@ -426,6 +504,17 @@ fn convert(
             }
         }
         let motion = st.apply(line.text, toks);
+        // The height is known at the start of this line's move.
+        let z_known = z_set;
+        if forgets_z(toks, line.text) {
+            z_set = false;
+        } else if toks.iter().any(|t| t.is_word(b'Z')) {
+            let g92 =
+                matches!(command(toks, line.text), Some((b'G', n)) if n.scaled(1) == Some(920));
+            if g92 || (motion.is_some() && !st.relative_xyz()) {
+                z_set = true;
+            }
+        }
         // The texts of the start point, before `update` moves them on (only
         // extruding X/Y moves need them).
         let from = motion
@@ -466,16 +555,33 @@ fn convert(
         let Some((from_pt, from_z)) = from else {
             continue; // unreachable: `from` is set for every such move
         };
-        if is_arc && !opts.linearize_arcs {
-            return Err(ConvertError::Arc { line: lineno });
-        }
         let nonplanar = m.from[2] != m.to[2];
+        // A start-code purge or intro line: the nozzle height is not in the
+        // file, or not above the bed, or the move descends onto the bed
+        // before the first layer. Its text Zs are checked too (a computed
+        // Z can round to 0).
+        let at_or_below_bed = [m.from[2], m.to[2], from_z.value(), texts.c[2].value()]
+            .iter()
+            .any(|&z| z <= 0.0);
+        let descent = descending_purge && nonplanar && b.cur.is_none();
+        if !z_known || at_or_below_bed || descent {
+            b.report.purge_moves += 1;
+            if descent && z_known && !at_or_below_bed {
+                descents += 1;
+            }
+            b.broken = true;
+            continue;
+        }
+        if is_arc && !opts.linearize_arcs {
+            return Err(ConvertError::Arc { line: lineno }.into());
+        }
         if nonplanar && !opts.flatten {
             return Err(ConvertError::NonPlanar {
                 line: lineno,
                 from: m.from[2],
                 to: m.to[2],
-            });
+            }
+            .into());
         }
         // The points this move visits after its start.
         let end = texts.point();
@@ -529,7 +635,8 @@ fn convert(
                 return Err(ConvertError::TooManyChords {
                     line: lineno,
                     limit: chord_budget,
-                });
+                }
+                .into());
             }
         }
         // Which layer. With --flatten, from the first Z-changing extrusion
@@ -575,10 +682,21 @@ fn convert(
     b.finish_layer()?;
     b.report.lines = lineno;
     if b.report.layers == 0 {
+        if descents > 0 {
+            return Err(Rerun);
+        }
+        if b.report.purge_moves > 0 {
+            return Err(ConvertError::OnlyPurge {
+                lines: lineno,
+                purge: b.report.purge_moves,
+            }
+            .into());
+        }
         return Err(ConvertError::NoExtrusion {
             lines: lineno,
             travels: b.report.travel_moves,
-        });
+        }
+        .into());
     }
     Ok(b.report)
 }
@@ -881,5 +999,82 @@ mod tests {
         // A comment that does not fit the moves is ignored.
         let (p, _, r) = conv(";GCZ_NODES:3 2\nG1 Z1\nG1 X0 Y0\nG1 X1 E1\nG1 X0 E2\n");
         assert_eq!((p.as_str(), r.hints_ignored), ("0 1 0\n", 1));
+    }
+
+    #[test]
+    fn intro_line_before_z_is_set_is_dropped() {
+        // Cura's Prusa i3 MK3 start code: home, level, intro line, no Z.
+        let src = "G28 W\nG80\nG92 E0.0\nG1 Y-3.0 F1000.0\nG1 X60.0 E9.0 F1000.0\n\
+                   G1 X100.0 E21.5 F1000.0\nG92 E0.0\nG1 Z0.2\nG0 X10 Y10\nG1 X20 E1\nG1 Y20 E2\n";
+        let (p, c, r) = conv(src);
+        assert_eq!(
+            (p.as_str(), c.as_str()),
+            ("0 1 2\n", "10,10 20,10 20,20 0.2\n")
+        );
+        assert_eq!(r.purge_moves, 2);
+        assert_eq!(r.extrusion_moves, 2);
+        // Homing or levelling Z again forgets it; homing X and Y does not.
+        let (p, _, r) =
+            conv("G1 Z0.2\nG1 X1 E1\nG28 X Y\nG1 X2 E2\nG28\nG1 X3 E3\nG29\nG1 X4 E4\n");
+        assert_eq!((p.as_str(), r.purge_moves), ("0 1 G 0 2\n", 2));
+        // A relative Z move from an unknown height leaves it unknown; G92 Z sets it.
+        let (p, c, r) = conv("G28\nG91\nG1 Z0.3\nG90\nG1 X1 E1\nG92 Z0.3\nG1 X2 E2\n");
+        assert_eq!(
+            (p.as_str(), c.as_str(), r.purge_moves),
+            ("0 1\n", "1,0 2,0 0.3\n", 1)
+        );
+    }
+
+    #[test]
+    fn extrusion_at_or_below_the_bed_is_dropped() {
+        let src = "G1 Z1\nG1 X60.0 Z0 E9.0\nG1 X100.0 E21.5\nG1 Z0.2\nG1 X90 E22\n";
+        let (p, c, r) = conv(src);
+        assert_eq!((p.as_str(), c.as_str()), ("0 1\n", "100.0,0 90,0 0.2\n"));
+        assert_eq!(r.purge_moves, 2);
+        // A computed Z above 0 (0.1 + 0.2 - 0.3 = 5.6e-17) whose text in the
+        // file's precision is 0.0.
+        let src = "G1 Z0.1\nG1 X1 E1\nG91\nG1 Z0.2\nG1 Z-0.3\nG1 X1 E2\nG1 Z0.2\nG1 X1 E3\n";
+        let (_, c, r) = conv(src);
+        assert_eq!(
+            (c.as_str(), r.purge_moves),
+            ("0,0 1,0 0.1\n2,0 3,0 0.2\n", 1)
+        );
+    }
+
+    #[test]
+    fn descending_purge_before_the_first_layer_is_dropped() {
+        // PrusaSlicer's MK4 purge: from Z15 down to the bed while extruding.
+        let src = "M83\nG0 X0 Y-4 Z15\nG0 E7 X15 Z0.2 F500\nG0 X25 E4\nG0 X48 Z0.05\n\
+                   G0 X51 Z0.2\nG1 X60 Y10\nG1 X70 E1\n";
+        let (p, c, r) = conv(src);
+        assert_eq!(p, "0 1 G 2 3\n");
+        assert_eq!(c, "15,-4 25,-4 60,10 70,10 0.2\n");
+        assert_eq!(r.purge_moves, 1);
+        // After the first layer a Z-changing extrusion is refused as before.
+        let e = gcode_to_paths(
+            format!("{src}G1 X80 Z0.4 E1\n").as_bytes(),
+            &ConvertOptions::default(),
+        )
+        .unwrap_err();
+        assert!(matches!(e, ConvertError::NonPlanar { line: 9, .. }));
+        // A file whose every extrusion changes Z has no flat layer to wait for:
+        // refused at its first one, or flattened.
+        let vase = "G1 Z0.2\nG1 X0 Y0\nG1 X1 Z0.3 E1\nG1 X0 Z0.4 E2\n";
+        let e = gcode_to_paths(vase.as_bytes(), &ConvertOptions::default()).unwrap_err();
+        assert!(matches!(e, ConvertError::NonPlanar { line: 3, .. }));
+        let o = ConvertOptions {
+            flatten: true,
+            ..ConvertOptions::default()
+        };
+        let (p, _, r) = conv_with(vase, &o);
+        assert_eq!((p.as_str(), r.purge_moves), ("0 1 0\n", 0));
+    }
+
+    #[test]
+    fn only_purge_is_refused_clearly() {
+        let e = gcode_to_paths(b"G28\nG1 X10 E5\nG1 X20 E10\n", &ConvertOptions::default())
+            .unwrap_err();
+        assert_eq!(e, ConvertError::OnlyPurge { lines: 3, purge: 2 });
+        assert!(e.to_string().contains("before any Z is set"), "{e}");
     }
 }

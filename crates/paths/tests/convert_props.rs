@@ -4,7 +4,6 @@
 
 use gcz_paths::{
     gcode_to_paths, gcode_to_paths_streaming, ConvertOptions, GcodeWriter, PathFile, PrintSettings,
-    WriteError,
 };
 use proptest::prelude::*;
 
@@ -63,11 +62,12 @@ proptest! {
         prop_assert_eq!(&sp, &p);
         prop_assert_eq!(&sc, &c);
         prop_assert_eq!(&PathFile::read(&p, &c).unwrap(), &pf);
-        let g = match GcodeWriter::new(PrintSettings::default()).unwrap().write(&pf) {
-            Ok(g) => g,
-            Err(WriteError::NonPositiveZ { .. }) => return Ok(()),
-            Err(e) => panic!("{e}"),
-        };
+        // What to-paths writes, from-paths accepts (issue 20: no layer at
+        // z <= 0 from a purge line before Z is set).
+        let g = GcodeWriter::new(PrintSettings::default())
+            .unwrap()
+            .write(&PathFile::read(&p, &c).unwrap())
+            .unwrap_or_else(|e| panic!("from-paths refuses what to-paths wrote: {e}\n{src}"));
         let (back, _) = gcode_to_paths(&g, &ConvertOptions::default()).unwrap();
         let (p2, c2) = back.write().unwrap();
         prop_assert_eq!(String::from_utf8(p2).unwrap(), String::from_utf8(p).unwrap(), "\n{}", src);
