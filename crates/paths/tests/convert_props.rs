@@ -81,3 +81,144 @@ proptest! {
         let _ = gcode_to_paths(&b, &ConvertOptions::default());
     }
 }
+
+/// A start sequence: (Z-hop before homing, homing, levelling, relative E,
+/// how Z is set, purge lines (x, y, Some(z) = with a Z word), a descending
+/// MK4-style purge first, G92 E0 after the purge).
+type Start = (
+    bool,
+    u8,
+    u8,
+    bool,
+    u8,
+    Vec<(u8, u8, Option<u8>)>,
+    bool,
+    bool,
+);
+
+fn start() -> impl Strategy<Value = Start> {
+    (
+        any::<bool>(),
+        0u8..5,
+        0u8..3,
+        any::<bool>(),
+        0u8..5,
+        prop::collection::vec((0u8..60, 0u8..4, prop::option::of(1u8..4)), 0..4),
+        any::<bool>(),
+        any::<bool>(),
+    )
+}
+
+/// A layer: its points on a small grid, and where a retraction + travel
+/// breaks the path.
+fn layer() -> impl Strategy<Value = (Vec<(u8, u8)>, Vec<bool>)> {
+    (
+        prop::collection::vec((0u8..8, 0u8..8), 2..10),
+        prop::collection::vec(any::<bool>(), 10),
+    )
+}
+
+/// The G-code of a start sequence and layers, with E absolute (M82) or
+/// relative (M83) as the start chose.
+fn render(s: &Start, layers: &[(Vec<(u8, u8)>, Vec<bool>)]) -> String {
+    let (hop, home, level, rel, zset, purge, descend, reset) = s;
+    let mut g = String::new();
+    let mut e = 0.0f64;
+    let ext = |g: &mut String, e: &mut f64, head: String, d: f64| {
+        *e += d;
+        let v = if *rel { d } else { *e };
+        g.push_str(&format!("{head} E{v:.5}\n"));
+    };
+    if *hop {
+        g.push_str("G91\nG1 Z5 F600\nG90\n");
+    }
+    g.push_str(["", "G28\n", "G28 W\n", "G28 X Y\n", "G28 Z\n"][*home as usize]);
+    g.push_str(["", "G29\n", "G80\n"][*level as usize]);
+    g.push_str(
+        [
+            "",
+            "G1 Z0.2 F720\n",
+            "G1 Z5\n",
+            "G92 Z0.3\n",
+            "G91\nG1 Z0.3\nG90\n",
+        ][*zset as usize],
+    );
+    // After any G90 (which, Marlin 2 style, also makes E absolute).
+    g.push_str(if *rel { "M83\n" } else { "M82\n" });
+    g.push_str("G92 E0\n");
+    if *descend {
+        g.push_str("G0 X0 Y-4 Z15\n");
+        ext(&mut g, &mut e, "G0 X15 Z0.2 F500".into(), 7.0);
+    }
+    for (x, y, z) in purge {
+        match z {
+            // Cura style: move to the height, then extrude with the same Z word.
+            Some(z) => {
+                g.push_str(&format!("G1 X{x} Y-{y} Z0.{z} F5000\n"));
+                ext(&mut g, &mut e, format!("G1 X{} Y-{y} Z0.{z}", x + 40), 5.0);
+            }
+            None => ext(&mut g, &mut e, format!("G1 X{x} Y-{y}"), 4.0),
+        }
+    }
+    if *reset {
+        g.push_str("G92 E0\n");
+        e = 0.0;
+    }
+    for (k, (pts, breaks)) in layers.iter().enumerate() {
+        g.push_str(&format!(
+            ";LAYER:{k}\nG1 Z{:.2} F720\n",
+            0.2 * (k + 1) as f64
+        ));
+        g.push_str(&format!("G0 X{} Y{}\n", 10 + pts[0].0, 10 + pts[0].1));
+        for (i, (x, y)) in pts.iter().enumerate().skip(1) {
+            if breaks[i] {
+                ext(&mut g, &mut e, "G1".into(), -0.8);
+                g.push_str(&format!("G0 X{} Y{}\n", 20 + y, 20 + x));
+                ext(&mut g, &mut e, "G1".into(), 0.8);
+            }
+            ext(&mut g, &mut e, format!("G1 X{} Y{}", 10 + x, 10 + y), 0.1);
+        }
+    }
+    g.push_str("M104 S0\nG91\nG1 Z10\nG90\nM84\n");
+    g
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    /// Issue 20 on generated files: whatever the start sequence (with or
+    /// without G28 / G29 / G80, Z set or not, absolute or relative, purge
+    /// lines with and without Z, an MK4-style descending purge, relative
+    /// or absolute E, G92 E0), to-paths converts the file, every layer is
+    /// above 0, from-paths accepts the result, and its G-code converts back
+    /// to the same files.
+    #[test]
+    fn start_sequences_then_layers_convert_both_ways(
+        s in start(),
+        layers in prop::collection::vec(layer(), 1..4),
+    ) {
+        let src = render(&s, &layers);
+        let (pf, report) = gcode_to_paths(src.as_bytes(), &ConvertOptions::default())
+            .unwrap_or_else(|e| panic!("refused: {e}\n{src}"));
+        let (p, c) = pf.write().unwrap();
+        let read = PathFile::read(&p, &c).unwrap();
+        prop_assert!(read.layers.iter().all(|l| l.z.value() > 0.0), "\n{}", src);
+        // A purge before Z is set is dropped and counted, never a layer.
+        if s.1 == 0 && s.4 == 0 && !s.0 && !s.6 {
+            prop_assert!(report.purge_moves >= s.5.iter().filter(|q| q.2.is_none()).count() as u64);
+        }
+        for settings in [
+            PrintSettings::default(),
+            PrintSettings { relative_e: true, z_hop: 0.4, ..PrintSettings::default() },
+        ] {
+            let g = GcodeWriter::new(settings)
+                .unwrap()
+                .write(&read)
+                .unwrap_or_else(|e| panic!("from-paths refuses: {e}\n{src}"));
+            let (back, _) = gcode_to_paths(&g, &ConvertOptions::default()).unwrap();
+            let (p2, c2) = back.write().unwrap();
+            prop_assert_eq!(String::from_utf8(p2).unwrap(), String::from_utf8(p.clone()).unwrap(), "\n{}", src);
+            prop_assert_eq!(String::from_utf8(c2).unwrap(), String::from_utf8(c.clone()).unwrap(), "\n{}", src);
+        }
+    }
+}
