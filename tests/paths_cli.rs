@@ -310,3 +310,46 @@ fn corpus_converts_or_refuses_clearly() {
     );
     assert!(converted > 0);
 }
+
+/// Issue 20: a Cura file sliced for the Prusa i3 MK3 (intro line after
+/// `G28 W` / `G80`, no Z) converts both ways through the binary; the intro
+/// line is dropped and counted on stderr, and nothing is at z 0.
+#[test]
+fn mk3_intro_line_without_z_converts_both_ways() {
+    let tmp = tempfile::tempdir().unwrap();
+    let src = root().join("testdata/paths/cura_prusa_i3_mk3.gcode");
+    let a = tmp.path().join("a");
+    let o = run(&["to-paths", s(&src), "-o", s(&a)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains(", 2 purge moves (start-code extrusion before Z is set, at z <= 0, or descending before the first layer)"),
+        "{e}"
+    );
+    assert!(e.contains("2 layers (1 written as 2.5D lines)"), "{e}");
+    let want = (read(&a.join("paths.txt")), read(&a.join("corners.txt")));
+    assert_eq!(
+        (&want.0[..], &want.1[..]),
+        (
+            &b"0 1 2 3 0 G 4 5\n\n"[..],
+            &b"10,10 20,10 20,20 10,20 30,30 35,30 0.2\n0.4\n"[..]
+        )
+    );
+    // from-paths accepts it, and its G-code converts back to the same files.
+    for extra in [&[][..], &["--relative-e", "--z-hop", "0.4"][..]] {
+        assert_eq!(through_gcode(&a, tmp.path(), extra), want, "{extra:?}");
+    }
+    // A file whose only extrusion is such an intro line: exit 2, one
+    // sentence, nothing written.
+    let only = tmp.path().join("only.gcode");
+    std::fs::write(&only, "G28 W\nG80\nG92 E0\nG1 Y-3.0 F1000\nG1 X60.0 E9.0\n").unwrap();
+    let out = tmp.path().join("only");
+    let o = run(&["to-paths", s(&only), "-o", s(&out)]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.starts_with("gcz: ") && e.lines().count() == 1 && e.contains("before any Z is set"),
+        "{e}"
+    );
+    assert!(!e.contains("panicked") && !out.exists(), "{e}");
+}
