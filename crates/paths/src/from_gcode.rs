@@ -4,7 +4,10 @@
 //!
 //! Layers: a new layer starts with an extruding X/Y move at a Z other than
 //! the current layer's (the rule of `gcz_gcode::HeightTracker`; z-hops during
-//! travel are not layers). Node numbers: a coordinate recurring in a layer
+//! travel are not layers). Start-code purge lines are dropped (counted in
+//! [`ConvertReport::purge_moves`]): extrusion before the file sets Z (or
+//! after a `G28`/`G29`/`G80` of Z), at z <= 0, or changing Z before the
+//! first layer, so no layer is at a height `GcodeWriter` refuses. Node numbers: a coordinate recurring in a layer
 //! keeps one number, one from the previous layer keeps its number from
 //! there, new ones take the lowest free numbers (the crate README has the
 //! details). Coordinates keep the text of the G-code's X/Y/Z words; see
