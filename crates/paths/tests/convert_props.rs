@@ -111,7 +111,9 @@ fn start() -> impl Strategy<Value = Start> {
 
 /// A layer: its points on a small grid, and where a retraction + travel
 /// breaks the path.
-fn layer() -> impl Strategy<Value = (Vec<(u8, u8)>, Vec<bool>)> {
+type GenLayer = (Vec<(u8, u8)>, Vec<bool>);
+
+fn layer() -> impl Strategy<Value = GenLayer> {
     (
         prop::collection::vec((0u8..8, 0u8..8), 2..10),
         prop::collection::vec(any::<bool>(), 10),
@@ -120,7 +122,7 @@ fn layer() -> impl Strategy<Value = (Vec<(u8, u8)>, Vec<bool>)> {
 
 /// The G-code of a start sequence and layers, with E absolute (M82) or
 /// relative (M83) as the start chose.
-fn render(s: &Start, layers: &[(Vec<(u8, u8)>, Vec<bool>)]) -> String {
+fn render(s: &Start, layers: &[GenLayer]) -> String {
     let (hop, home, level, rel, zset, purge, descend, reset) = s;
     let mut g = String::new();
     let mut e = 0.0f64;
