@@ -49,6 +49,17 @@ pub struct Config {
     pub meatpack_wait: Duration,
     /// After Ctrl-C, how long to wait for the lines in flight.
     pub drain_timeout: Duration,
+    /// Longest line the firmware takes, counted as Marlin's `MAX_CMD_SIZE`
+    /// counts it: the line as sent (`N<n> `, the command, `*<checksum>`)
+    /// plus one byte for the line end, which Marlin stores as the string
+    /// terminator. Marlin keeps `MAX_CMD_SIZE - 1` characters and skips the
+    /// rest (`process_stream_char` in MarlinFirmware/Marlin
+    /// `Marlin/src/gcode/queue.cpp`), so a longer line fails its checksum
+    /// forever. 0: no limit.
+    pub max_line: usize,
+    /// No line confirmed for this long (while the printer is not reporting
+    /// busy or heating) ends the send with [`SendError::Stalled`].
+    pub stall_timeout: Duration,
 }
 
 impl Default for Config {
@@ -68,9 +79,18 @@ impl Default for Config {
             meatpack_no_spaces: false,
             meatpack_wait: Duration::from_secs(2),
             drain_timeout: Duration::from_secs(60),
+            max_line: MAX_CMD_SIZE,
+            stall_timeout: Duration::from_secs(120),
         }
     }
 }
+
+/// Marlin's default `MAX_CMD_SIZE` (`Configuration_adv.h`): the command
+/// buffer of one line, terminator included.
+pub const MAX_CMD_SIZE: usize = 96;
+
+/// How many of the printer's last lines an error quotes.
+const RECENT: usize = 4;
 
 impl Config {
     /// Short timeouts for tests against the emulator (otherwise the
@@ -82,6 +102,7 @@ impl Config {
             startup_wait: Duration::from_millis(500),
             meatpack_wait: Duration::from_millis(500),
             drain_timeout: Duration::from_secs(3),
+            stall_timeout: Duration::from_secs(10),
             ..Config::default()
         }
     }
@@ -129,8 +150,9 @@ pub enum SendError {
     /// The printer did not answer the hello.
     #[error("the printer did not answer M110 after {tries} tries; last thing it said: \"{last}\"")]
     NoHello { tries: u32, last: String },
-    /// One line was asked for too often.
-    #[error("the printer asked for input line {file_line} (N{n}) {count} times in a row; last thing it said: \"{last}\"")]
+    /// One line was asked for too often (`wait` in between does not reset
+    /// the count). `last` is the printer's last error line about it.
+    #[error("the printer asked for input line {file_line} (N{n}) {count} times in a row; it said \"{last}\"")]
     TooManyResends {
         file_line: u64,
         n: u64,
@@ -147,6 +169,22 @@ pub enum SendError {
     /// The firmware rebooted during the print.
     #[error("the printer restarted (it said \"start\") after input line {file_line} (N{n}) was acknowledged")]
     Restarted { file_line: u64, n: u64 },
+    /// A line does not fit the firmware's command buffer.
+    #[error("input line {file_line} is {len} bytes as sent (N{n}, the command without its comment, *checksum and the line end), more than the printer's command buffer holds (--max-line-length {limit})")]
+    LineTooLong {
+        file_line: u64,
+        n: u64,
+        len: usize,
+        limit: usize,
+    },
+    /// The printer kept talking but no line was confirmed for too long.
+    #[error("no progress for {} s (--stall-timeout): input line {file_line} (N{n}) was never confirmed; the printer's last words: {recent}", waited.as_secs())]
+    Stalled {
+        file_line: u64,
+        n: u64,
+        waited: Duration,
+        recent: String,
+    },
     /// Stopped by the user (Ctrl-C).
     #[error("stopped by request; the last acknowledged line is input line {file_line} (N{n}); resume with --from-line {file_line}")]
     Interrupted { file_line: u64, n: u64 },
@@ -228,6 +266,18 @@ pub struct Host<'a, P: Read + Write> {
     rx: Vec<u8>,
     rx_overlong: bool,
     last_text: String,
+    /// The printer's last few lines, for error messages.
+    recent: VecDeque<String>,
+    /// The printer's last `Error:` line about line numbers or checksums.
+    last_error: Option<String>,
+    /// Highest N the firmware confirmed: by an `ok` that can only be that
+    /// line's, or by asking for N+1 (`Resend: N+1` means N was taken).
+    /// Acks that may be something else's (`wait`, an `ok` while an M105
+    /// probe is open) do not move it. Never decreases.
+    progress_n: u64,
+    /// When `progress_n` last grew, or the printer last said it is busy or
+    /// heating.
+    progress_at: Instant,
     history: VecDeque<Sent>,
     /// N of the next new line.
     next_n: u64,
@@ -284,6 +334,55 @@ fn frame_tight(n: u64, line: &[u8]) -> Vec<u8> {
     out
 }
 
+/// The line as the firmware's buffer gets it: `N<n> <text>*<cs>\n`, or,
+/// with MeatPack's no-spaces mode on, a G0-G3 move without spaces.
+fn wire_frame(n: u64, text: &[u8], no_spaces: bool) -> Vec<u8> {
+    if no_spaces && is_motion(text) {
+        let squeezed: Vec<u8> = text.iter().copied().filter(|&c| c != b' ').collect();
+        frame_tight(n, &squeezed)
+    } else {
+        frame(n, text)
+    }
+}
+
+/// [`SendError::LineTooLong`] when `framed` (line end included, as
+/// Marlin's `MAX_CMD_SIZE` counts it) is over `limit` (0: no limit).
+fn check_length(framed: &[u8], n: u64, file_line: u64, limit: usize) -> Result<(), SendError> {
+    if limit > 0 && framed.len() > limit {
+        return Err(SendError::LineTooLong {
+            file_line,
+            n,
+            len: framed.len(),
+            limit,
+        });
+    }
+    Ok(())
+}
+
+/// Reads the whole `program` and checks every line against the firmware's
+/// command buffer (`cfg.max_line`), numbered as [`Host`] numbers them
+/// (N1, N2, ...; spaces dropped from moves when `cfg.meatpack_no_spaces`
+/// asks for MeatPack's no-spaces mode). Returns the number of lines, or
+/// the first line that does not fit ([`SendError::LineTooLong`]) or cannot
+/// be read ([`SendError::Source`]). Run it on a second [`Program`] over the
+/// same input before [`send`], to refuse a file before the print starts;
+/// [`Host`] checks each line again before it sends it.
+pub fn check_lines(mut program: Program, cfg: &Config) -> Result<u64, SendError> {
+    let mut n = 0u64;
+    let mut last_file_line = 0;
+    while let Some(line) = program.next_line() {
+        let line = line.map_err(|source| SendError::Source {
+            file_line: last_file_line,
+            source,
+        })?;
+        n += 1;
+        last_file_line = line.file_line;
+        let framed = wire_frame(n, &line.text, cfg.meatpack && cfg.meatpack_no_spaces);
+        check_length(&framed, n, line.file_line, cfg.max_line)?;
+    }
+    Ok(n)
+}
+
 /// A halt the printer reported while connecting, before any line of the
 /// file was sent (hence line 0).
 fn fatal_before_print(message: String) -> SendError {
@@ -322,6 +421,10 @@ impl<'a, P: Read + Write> Host<'a, P> {
             rx: Vec::new(),
             rx_overlong: false,
             last_text: String::new(),
+            recent: VecDeque::new(),
+            last_error: None,
+            progress_n: 0,
+            progress_at: Instant::now(),
             history: VecDeque::new(),
             next_n: 1,
             cursor: None,
@@ -409,6 +512,12 @@ impl<'a, P: Read + Write> Host<'a, P> {
                 if !self.rx.is_empty() {
                     let line = std::mem::take(&mut self.rx);
                     self.last_text = String::from_utf8_lossy(&line).trim().to_string();
+                    if !self.last_text.is_empty() {
+                        if self.recent.len() == RECENT {
+                            self.recent.pop_front();
+                        }
+                        self.recent.push_back(self.last_text.clone());
+                    }
                     out.push(parse_reply(&line));
                 }
                 self.rx_overlong = false;
@@ -438,6 +547,7 @@ impl<'a, P: Read + Write> Host<'a, P> {
         if self.cfg.pipeline {
             self.learn_resend_style()?;
         }
+        self.progress_at = Instant::now();
         self.main_loop()?;
         self.report.meatpack = self.meatpack_on;
         Ok(self.report.clone())
@@ -498,9 +608,13 @@ impl<'a, P: Read + Write> Host<'a, P> {
         } else {
             meatpack::CMD_NO_SPACES_OFF
         }));
-        // A newline so that a firmware without MeatPack sees one bad line,
-        // not a prefix of the hello.
-        cmd.push(b'\n');
+        // Exactly what OctoPrint-MeatPack sends (`get_command_bytes` in
+        // scottmudge/OctoPrint-MeatPack `OctoPrint_MeatPack/meatpack.py`):
+        // the signal 0xFF 0xFF and the command byte, nothing after it. Once
+        // the enable command is read, Marlin's decoder (`handle_rx_char` in
+        // MarlinFirmware/Marlin `Marlin/src/feature/meatpack.cpp`) unpacks
+        // every following byte, so a newline sent here would arrive as the
+        // packed pair ".0" in front of the hello.
         self.write(&cmd, "asking for MeatPack")?;
         let until = Instant::now() + self.cfg.meatpack_wait;
         let mut seen = false;
@@ -522,6 +636,11 @@ impl<'a, P: Read + Write> Host<'a, P> {
         if self.meatpack_on {
             self.observer.note("MeatPack is on");
         } else {
+            // A firmware without MeatPack took the six bytes as the start of
+            // a line: end it, so that they are one bad line and not a
+            // prefix of the hello.
+            self.write(b"\n", "ending the MeatPack request")?;
+            self.quiet_for(Duration::from_millis(30), self.cfg.meatpack_wait)?;
             self.observer
                 .note("the printer did not report MeatPack on; sending unpacked");
         }
@@ -676,12 +795,10 @@ impl<'a, P: Read + Write> Host<'a, P> {
             let Some((n, line, resend)) = self.next_to_send()? else {
                 return Ok(());
             };
-            let framed = if self.meatpack_on && self.no_spaces && is_motion(&line.text) {
-                let squeezed: Vec<u8> = line.text.iter().copied().filter(|&c| c != b' ').collect();
-                frame_tight(n, &squeezed)
-            } else {
-                frame(n, &line.text)
-            };
+            let framed = wire_frame(n, &line.text, self.meatpack_on && self.no_spaces);
+            if !resend {
+                check_length(&framed, n, line.file_line, self.cfg.max_line)?;
+            }
             let wire = self.encode(&framed[..framed.len() - 1], line.file_line)?;
             let cost = wire.len();
             if !self.inflight.is_empty() && self.inflight_bytes + cost > self.cfg.rx_budget {
@@ -716,8 +833,15 @@ impl<'a, P: Read + Write> Host<'a, P> {
         }
     }
 
-    fn ack_one(&mut self, f: InFlight) {
+    /// Line `f` is done. `confirmed`: the ack can only be this line's (an
+    /// `ok` with nothing else open); otherwise (`wait`, an `ok` that may be
+    /// an M105 probe's) the sender goes on, but the line counts as
+    /// progress only when the firmware confirms it or a later line.
+    fn ack_one(&mut self, f: InFlight, confirmed: bool) {
         self.inflight_bytes = self.inflight_bytes.saturating_sub(f.bytes);
+        if confirmed && Some(f.n) != self.sentinel {
+            self.progress(f.n);
+        }
         if Some(f.n) != self.sentinel && (f.n > self.report.last_n || self.report.lines == 0) {
             if let Some(s) = self.history.iter().rev().find(|s| s.n == f.n) {
                 let line = s.line.clone();
@@ -727,14 +851,22 @@ impl<'a, P: Read + Write> Host<'a, P> {
                 self.observer.acked(&line, &self.report);
             }
         }
-        if self.last_resend.is_some_and(|r| f.n >= r) {
+        if confirmed && self.last_resend.is_some_and(|r| f.n >= r) {
             self.resends_in_row = 0;
         }
     }
 
-    fn ack_all(&mut self) {
+    /// The firmware confirmed every line up to N`n`.
+    fn progress(&mut self, n: u64) {
+        if n > self.progress_n {
+            self.progress_n = n;
+            self.progress_at = Instant::now();
+        }
+    }
+
+    fn ack_all(&mut self, confirmed: bool) {
         while let Some(f) = self.inflight.pop_front() {
-            self.ack_one(f);
+            self.ack_one(f, confirmed);
         }
         self.inflight_bytes = 0;
     }
@@ -774,9 +906,10 @@ impl<'a, P: Read + Write> Host<'a, P> {
                 let advanced = planner.is_some() || buffer.is_some();
                 match line {
                     Some(n) => {
+                        // ADVANCED_OK names the line: a confirmation.
                         while self.inflight.front().is_some_and(|f| f.n <= n) {
                             if let Some(f) = self.inflight.pop_front() {
-                                self.ack_one(f);
+                                self.ack_one(f, true);
                             }
                         }
                     }
@@ -794,17 +927,18 @@ impl<'a, P: Read + Write> Host<'a, P> {
                             self.probes -= 1;
                             while self.inflight.front().is_some_and(|f| f.probe_epoch < epoch) {
                                 if let Some(f) = self.inflight.pop_front() {
-                                    self.ack_one(f);
+                                    self.ack_one(f, false);
                                 }
                             }
                         }
                     }
                     None => {
                         if let Some(f) = self.inflight.pop_front() {
-                            if self.probes > 0 {
+                            let probe_open = self.probes > 0;
+                            if probe_open {
                                 self.uncertain = true;
                             }
-                            self.ack_one(f);
+                            self.ack_one(f, !probe_open);
                         } else if self.probes > 0 {
                             self.probes -= 1;
                         }
@@ -820,6 +954,7 @@ impl<'a, P: Read + Write> Host<'a, P> {
             Reply::Busy => {
                 self.report.busy += 1;
                 self.last_activity = Instant::now();
+                self.progress_at = Instant::now();
                 self.timeouts_in_row = 0;
             }
             Reply::Wait => {
@@ -835,10 +970,19 @@ impl<'a, P: Read + Write> Host<'a, P> {
                         // guessing how many were executed.
                         self.probe()?;
                     } else {
-                        // Marlin says `wait` when its queue is empty: the
-                        // line in flight was executed (its ok lost) or lost
-                        // (the next line brings a resend request).
-                        self.ack_all();
+                        // Marlin prints `wait` when its command queue is
+                        // empty and no byte is waiting, NO_TIMEOUTS ms after
+                        // its last ok (`get_serial_commands` in
+                        // MarlinFirmware/Marlin `Marlin/src/gcode/queue.cpp`):
+                        // the line in flight was executed and its ok lost,
+                        // or it never arrived whole. OctoPrint takes `wait`
+                        // while printing as an ok (`supportWait` in
+                        // OctoPrint/OctoPrint `src/octoprint/util/comm.py`);
+                        // so does the sender, but only as a prompt: the
+                        // line is not confirmed (a lost line is asked for
+                        // again, with its resend count kept, and the
+                        // stall timeout keeps running).
+                        self.ack_all(false);
                     }
                 }
             }
@@ -849,10 +993,12 @@ impl<'a, P: Read + Write> Host<'a, P> {
             Reply::Temperature { waiting } => {
                 if waiting {
                     self.last_activity = Instant::now();
+                    self.progress_at = Instant::now();
                 }
             }
-            Reply::LineError(_) => {
+            Reply::LineError(text) => {
                 self.last_activity = Instant::now();
+                self.last_error = Some(text);
             }
             Reply::FatalError(message) => {
                 let (file_line, n) = match self.inflight.front() {
@@ -891,6 +1037,15 @@ impl<'a, P: Read + Write> Host<'a, P> {
             self.report.resend_requests -= 1;
             return Ok(());
         }
+        // The firmware took every line before n: a confirmation of n - 1,
+        // and a correction of any ack (`wait`, a probe's ok) of n or later.
+        self.progress(n.saturating_sub(1));
+        if self.report.last_n >= n && self.report.lines > 0 {
+            let before = n.saturating_sub(1);
+            self.report.last_n = before;
+            self.report.lines = before;
+            self.report.last_file_line = self.file_line_of(before);
+        }
         if n == self.next_n {
             // Everything we sent arrived; nothing to re-send.
             return Ok(());
@@ -908,13 +1063,24 @@ impl<'a, P: Read + Write> Host<'a, P> {
         } else {
             self.resends_in_row = 1;
         }
+        let said = self
+            .last_error
+            .clone()
+            .unwrap_or_else(|| self.last_text.clone());
         if self.resends_in_row > self.cfg.max_resends {
             return Err(SendError::TooManyResends {
                 file_line: self.file_line_of(n),
                 n,
                 count: self.resends_in_row,
-                last: self.last_text.clone(),
+                last: said,
             });
+        }
+        if self.resends_in_row >= 2 {
+            let file_line = self.file_line_of(n);
+            self.observer.note(&format!(
+                "the printer asks for input line {file_line} (N{n}) again ({} times in a row); it said \"{said}\"",
+                self.resends_in_row
+            ));
         }
         let later = self.inflight.iter().filter(|f| f.n > n).count();
         let has_n = self.inflight.iter().any(|f| f.n == n);
@@ -954,6 +1120,32 @@ impl<'a, P: Read + Write> Host<'a, P> {
         self.timeouts_in_row += 1;
         self.report.timeouts += 1;
         self.probe()
+    }
+
+    /// Ends the send when no line was confirmed for `stall_timeout` while
+    /// one is due (busy and heat-up reports restart the clock; silence is
+    /// [`Host::check_timeout`]'s).
+    fn check_stall(&mut self) -> Result<(), SendError> {
+        let waiting = !self.inflight.is_empty() || self.cursor.is_some();
+        if !waiting || self.progress_at.elapsed() < self.cfg.stall_timeout {
+            return Ok(());
+        }
+        let n = self.progress_n + 1;
+        let recent = if self.recent.is_empty() {
+            "nothing".to_string()
+        } else {
+            self.recent
+                .iter()
+                .map(|l| format!("\"{l}\""))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        Err(SendError::Stalled {
+            file_line: self.file_line_of(n),
+            n,
+            waited: self.progress_at.elapsed(),
+            recent,
+        })
     }
 
     /// Sends an unnumbered M105 to provoke an answer.
@@ -1010,6 +1202,7 @@ impl<'a, P: Read + Write> Host<'a, P> {
                 self.handle(r)?;
             }
             self.check_timeout()?;
+            self.check_stall()?;
         }
         if self.draining {
             return Err(SendError::Interrupted {

@@ -47,7 +47,7 @@ mod reply;
 mod source;
 
 pub use gcz_gcode::layers::LayerRule;
-pub use host::{send, Config, Host, Observer, Quiet, Report, SendError};
+pub use host::{check_lines, send, Config, Host, Observer, Quiet, Report, SendError, MAX_CMD_SIZE};
 pub use line::{checksum, clean_line, frame};
 pub use reply::{parse_reply, Reply};
 pub use serialport;

@@ -543,3 +543,211 @@ fn meatpack_no_spaces_mode() {
     // plain_bytes counts the squeezed lines already.
     assert!(r.wire_bytes * 100 < r.plain_bytes * 70, "{r:?}");
 }
+
+/// `wait` while a line is lost on the way, every time it is sent: the
+/// firmware says `wait` (idle, nothing received), the sender takes it as the
+/// prompt to go on, and the next line brings `Resend:` for the lost one.
+/// The resend count of that line survives the `wait`s, so the send stops
+/// after `--max-resends` with the firmware's own error line, in bounded
+/// time (before, each `wait` reset the count and the pair repeated forever).
+#[test]
+fn wait_with_a_line_lost_every_time_gives_up() {
+    let text = gcode(20);
+    let cfg = Config {
+        timeout: Duration::from_secs(5),
+        ..Config::fast()
+    };
+    let emu = EmuConfig {
+        idle_wait: Some(Duration::from_millis(30)),
+        faults: vec![Fault::Lose { n: 5, times: 1000 }],
+        ..EmuConfig::default()
+    };
+    let t = Instant::now();
+    let (r, log) = run(&text, cfg, emu);
+    let e = r.unwrap_err();
+    assert!(
+        matches!(
+            e,
+            SendError::TooManyResends {
+                n: 5,
+                count: 11,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    let msg = e.to_string();
+    assert!(
+        msg.contains("Error:Line Number is not Last Line Number+1, Last Line: 4"),
+        "{msg}"
+    );
+    assert!(t.elapsed() < Duration::from_secs(8), "{:?}", t.elapsed());
+    assert_eq!(log.program().len(), 4);
+}
+
+/// The same with the line lost a few times only: the send finishes with
+/// exactly the program executed, after some `wait`s.
+#[test]
+fn wait_with_a_line_lost_a_few_times_finishes_exact() {
+    let text = gcode(20);
+    let cfg = Config {
+        timeout: Duration::from_secs(5),
+        ..Config::fast()
+    };
+    for ok_after_resend in [false, true] {
+        let emu = EmuConfig {
+            ok_after_resend,
+            idle_wait: Some(Duration::from_millis(30)),
+            faults: vec![
+                Fault::Lose { n: 5, times: 3 },
+                Fault::Corrupt { n: 9, times: 2 },
+            ],
+            ..EmuConfig::default()
+        };
+        let (r, _) = run_exact(&text, cfg.clone(), emu);
+        assert!(r.waits >= 3, "{r:?}");
+        assert!(r.resend_requests >= 5, "{r:?}");
+    }
+}
+
+/// No confirmed line for `stall_timeout` (resends allowed without end)
+/// ends the send, quoting what the printer said last.
+#[test]
+fn no_progress_ends_at_the_stall_timeout() {
+    let text = gcode(20);
+    let cfg = Config {
+        timeout: Duration::from_secs(5),
+        max_resends: 100_000,
+        stall_timeout: Duration::from_millis(1500),
+        ..Config::fast()
+    };
+    let emu = EmuConfig {
+        idle_wait: Some(Duration::from_millis(30)),
+        faults: vec![Fault::Lose {
+            n: 5,
+            times: 100_000,
+        }],
+        ..EmuConfig::default()
+    };
+    let t = Instant::now();
+    let (r, log) = run(&text, cfg, emu);
+    let e = r.unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, SendError::Stalled { n: 5, .. }), "{msg}");
+    assert!(msg.contains("--stall-timeout"), "{msg}");
+    assert!(
+        msg.contains("\"wait\"") || msg.contains("\"Resend: 5\""),
+        "{msg}"
+    );
+    let took = t.elapsed();
+    assert!(
+        took >= Duration::from_millis(1500) && took < Duration::from_secs(6),
+        "{took:?}"
+    );
+    assert_eq!(log.program().len(), 4);
+}
+
+/// Busy reports are progress for the stall clock: a command that takes
+/// longer than the stall timeout while the firmware says `busy` is fine.
+#[test]
+fn busy_is_not_a_stall() {
+    let text = gcode(10);
+    let cfg = Config {
+        stall_timeout: Duration::from_millis(400),
+        ..Config::fast()
+    };
+    let emu = with_faults(vec![Fault::Busy {
+        n: 4,
+        count: 8,
+        interval: Duration::from_millis(150),
+    }]);
+    run_exact(&text, cfg, emu);
+}
+
+/// A text whose frame as line `n` is exactly `len` bytes (line end included).
+fn line_of_framed_len(n: u64, len: usize) -> String {
+    for extra in 0..len {
+        let t = format!("M117 {}", "a".repeat(extra));
+        let f = gcz_send::frame(n, t.as_bytes());
+        if f.len() == len {
+            return t;
+        }
+        if f.len() > len {
+            break;
+        }
+    }
+    // The checksum's digits can skip a length: pad with a trailing digit.
+    for extra in 0..len {
+        let t = format!("M117 {}1", "a".repeat(extra));
+        if gcz_send::frame(n, t.as_bytes()).len() == len {
+            return t;
+        }
+    }
+    panic!("no text frames to {len} bytes");
+}
+
+/// A line of 96 bytes as sent (Marlin's MAX_CMD_SIZE, the line end taking
+/// the terminator's place) goes through; one of 97 is refused before it is
+/// sent, with the input line and the limit named, and the emulated
+/// firmware (which keeps 95 characters, as Marlin) never sees it.
+#[test]
+fn over_long_line_is_refused_before_it_is_sent() {
+    let fits = line_of_framed_len(3, 96);
+    let text = format!("G28\nM83\n{fits}   ; a comment does not count\nG1 X1\n");
+    let (_, log) = run_exact(&text, Config::fast(), EmuConfig::default());
+    assert!(log.errors.is_empty(), "{:?}", log.errors);
+    assert_eq!(log.program()[2].1, fits);
+
+    let long = line_of_framed_len(3, 97);
+    let text = format!("G28\n; comment\nM83\n{long}\nG1 X1\n");
+    let (r, log) = run(&text, Config::fast(), EmuConfig::default());
+    let e = r.unwrap_err();
+    assert!(
+        matches!(
+            e,
+            SendError::LineTooLong {
+                file_line: 4,
+                n: 3,
+                len: 97,
+                limit: 96
+            }
+        ),
+        "{e}"
+    );
+    let msg = e.to_string();
+    assert!(
+        msg.starts_with("input line 4 is 97 bytes as sent") && msg.contains("--max-line-length 96"),
+        "{msg}"
+    );
+    assert_eq!(
+        log.program(),
+        vec![(1, "G28".to_string()), (2, "M83".to_string())]
+    );
+    assert!(log.errors.is_empty(), "{:?}", log.errors);
+
+    // The check before the print: the whole program, nothing sent.
+    let e = gcz_send::check_lines(program_of(&text, StartAt::Beginning), &Config::default())
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            SendError::LineTooLong {
+                file_line: 4,
+                n: 3,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    // A higher limit lets it through; 0 means no limit.
+    for max_line in [97, 0] {
+        let cfg = Config {
+            max_line,
+            ..Config::default()
+        };
+        assert_eq!(
+            gcz_send::check_lines(program_of(&text, StartAt::Beginning), &cfg).unwrap(),
+            4
+        );
+    }
+}
