@@ -139,8 +139,11 @@ fn halt_is_one_sentence_with_the_line() {
 
 #[test]
 fn missing_port_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("part.gcode");
+    std::fs::write(&path, program(5)).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_gcz"))
-        .args(["send", "Cargo.toml", "--port", "/nonexistent/tty"])
+        .args(["send", path.to_str().unwrap(), "--port", "/nonexistent/tty"])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
@@ -204,4 +207,129 @@ fn ctrl_c_stops_cleanly_and_tells_where_to_resume() {
     let got: Vec<String> = log.program().into_iter().map(|x| x.1).collect();
     assert_eq!(got, cleaned(&lines[..from].join("\n")));
     assert!(got.len() > 10 && from < lines.len(), "{err}");
+}
+
+#[test]
+fn unreadable_input_is_exit_code_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no-such-file.gcode");
+    let out = Command::new(env!("CARGO_BIN_EXE_gcz"))
+        .args([
+            "send",
+            missing.to_str().unwrap(),
+            "--port",
+            "/nonexistent/tty",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("cannot open") && err.contains("no-such-file.gcode"),
+        "{err}"
+    );
+    // A directory is no better.
+    let out = Command::new(env!("CARGO_BIN_EXE_gcz"))
+        .args([
+            "send",
+            dir.path().to_str().unwrap(),
+            "--port",
+            "/nonexistent/tty",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn over_long_line_is_refused_before_the_port_is_opened() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("part.gcode");
+    // Line 4: an M117 message of 100 characters (a comment after it does
+    // not count; the message does).
+    let msg = "x".repeat(100);
+    std::fs::write(
+        &path,
+        format!("G28\n; start\nM83\nM117 {msg} ; status\nG1 X1\n"),
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_gcz"))
+        .args(["send", path.to_str().unwrap(), "--port", "/nonexistent/tty"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    let len = gcz_send::frame(3, format!("M117 {msg}").as_bytes()).len();
+    assert!(
+        err.contains(&format!("input line 4 is {len} bytes as sent"))
+            && err.contains("--max-line-length 96"),
+        "{err}"
+    );
+    // With the limit raised past what the (emulated) Marlin keeps, the line
+    // goes out, is cut, fails its checksum every time, and the error quotes
+    // the firmware's own error line.
+    let (emu, _k) = Emulator::spawn(EmuConfig::default()).unwrap();
+    let out = gcz(
+        &[path.to_str().unwrap(), "--max-line-length", "0", "--quiet"],
+        &emu,
+    );
+    let log = emu.finish();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("input line 4 (N3) 11 times in a row")
+            // The cut line lost its "*checksum" (Marlin keeps 95 characters).
+            && err.contains("\"Error:No Checksum with line number, Last Line: 2\""),
+        "{err}"
+    );
+    assert_eq!(log.program().len(), 2);
+}
+
+#[test]
+fn gcz_input_gets_progress_lines_off_a_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("part.gcz");
+    let text = program(300);
+    let total = text.lines().count();
+    let packed = gcz_codec::encode(text.as_bytes(), &gcz_codec::EncodeOptions::default()).unwrap();
+    std::fs::write(&path, packed).unwrap();
+    let (emu, _k) = Emulator::spawn(EmuConfig {
+        exec_time: Duration::from_millis(4),
+        ..EmuConfig::default()
+    })
+    .unwrap();
+    // stderr is a pipe here: progress comes as lines, every 0.3 s.
+    let out = gcz(&[path.to_str().unwrap(), "--progress-every", "0.3"], &emu);
+    emu.finish();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let progress: Vec<&str> = err.lines().filter(|l| l.contains("% line ")).collect();
+    assert!(progress.len() >= 2, "{err}");
+    for l in &progress {
+        // "gcz send: 42% line 130/338, layer 5, elapsed 0:00:01, ETA 0:00:01"
+        assert!(l.starts_with("gcz send: "), "{l}");
+        assert!(l.contains(&format!("/{total}, layer ")), "{l}");
+        assert!(l.contains(", elapsed 0:00:") && l.contains(", ETA "), "{l}");
+    }
+    // Lines and percent only grow.
+    let pos: Vec<u64> = progress
+        .iter()
+        .map(|l| {
+            l.split(" line ")
+                .nth(1)
+                .and_then(|r| r.split('/').next())
+                .unwrap()
+                .parse()
+                .unwrap()
+        })
+        .collect();
+    assert!(pos.windows(2).all(|w| w[0] <= w[1]), "{pos:?}");
 }

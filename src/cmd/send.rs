@@ -4,11 +4,13 @@
 use crate::util::{read_input, show, CliError, CliResult};
 use gcz_send::cli::{open_port, stop_on_ctrl_c, ProgressBar};
 use gcz_send::{
-    lines_from_reader, send, Config, LayerRule, Observer, Program, RawLines, SendError, StartAt,
+    check_lines, lines_from_reader, send, Config, LayerRule, Observer, Program, RawLines,
+    SendError, StartAt, MAX_CMD_SIZE,
 };
 use std::fs::File;
 use std::io::{self, BufReader, Cursor, Read};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 #[derive(clap::Args)]
@@ -55,9 +57,23 @@ pub struct Args {
     /// Seconds to wait for 'start' from a firmware that reboots on open.
     #[arg(long, value_name = "SECS", default_value_t = 5.0)]
     pub startup_wait: f64,
-    /// Consecutive resend requests of one line before giving up.
+    /// Consecutive resend requests of one line before giving up (a `wait`
+    /// in between does not reset the count).
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub max_resends: u32,
+    /// The firmware's command buffer in bytes, as Marlin's MAX_CMD_SIZE
+    /// counts it: the line as sent (N<n>, the command without its comment,
+    /// *checksum) plus its line end. A longer line is refused before the
+    /// print starts. 0: no limit.
+    #[arg(long, value_name = "BYTES", default_value_t = MAX_CMD_SIZE)]
+    pub max_line_length: usize,
+    /// Seconds without a confirmed line (the printer answering, but with
+    /// resend requests or `wait`, not busy or heating) before giving up.
+    #[arg(long, value_name = "SECS", default_value_t = 120.0)]
+    pub stall_timeout: f64,
+    /// When stderr is not a terminal, print a progress line every SECS.
+    #[arg(long, value_name = "SECS", default_value_t = 5.0)]
+    pub progress_every: f64,
     /// No progress bar or notes; only errors.
     #[arg(long, short)]
     pub quiet: bool,
@@ -120,62 +136,95 @@ impl<R: Read> Iterator for GczLines<R> {
 }
 
 fn is_gcz(path: &Path) -> CliResult<bool> {
-    let mut f = File::open(path)
-        .map_err(|e| CliError::other(format!("cannot open {}: {e}", path.display())))?;
+    let mut f = File::open(path).map_err(|e| cannot_read("open", path, e))?;
     let mut magic = [0u8; 8];
     let mut got = 0;
     while got < magic.len() {
         match f.read(&mut magic[got..]) {
             Ok(0) => break,
             Ok(n) => got += n,
-            Err(e) => {
-                return Err(CliError::other(format!(
-                    "cannot read {}: {e}",
-                    path.display()
-                )))
-            }
+            Err(e) => return Err(cannot_read("read", path, e)),
         }
     }
     Ok(got == magic.len() && magic == gcz_codec::container::MAGIC)
 }
 
-/// The input as raw lines, its line count when cheaply known, and the
-/// layer rule when the input fixes it (a `.gcz` written before its header
-/// named the rule: the legacy rule its index uses; else probed from the
-/// first 2 MiB, which gives what the `.gcz` header says).
+/// An unreadable input is bad input (exit code 2), like a damaged one.
+fn cannot_read(what: &str, path: &Path, e: io::Error) -> CliError {
+    CliError::input(format!("cannot {what} {}: {e}", path.display()))
+}
+
+/// `read_input`, with its failures as bad input (exit code 2).
+fn read_all(path: &Path) -> CliResult<crate::util::Input> {
+    read_input(path).map_err(|e| CliError::input(e.message))
+}
+
+/// The input as raw lines, its line count when known (plain G-code: its
+/// lines; `.gcz`: the line ends its index counts), and the layer rule when
+/// the input fixes it (a `.gcz` written before its header named the rule:
+/// the legacy rule its index uses; else probed from the first 2 MiB, which
+/// gives what the `.gcz` header says).
 type Source = (RawLines, Option<u64>, Option<LayerRule>);
 
-fn open_source(path: &Path) -> CliResult<Source> {
-    if path == Path::new("-") {
-        let data = read_input(path)?.to_vec();
-        let total = count_lines(&data);
-        return Ok((lines_from_reader(Cursor::new(data)), Some(total), None));
+/// What `gcz send` reads: standard input (read once, kept in memory so
+/// that it can be read twice), or a file, opened anew each time.
+enum Input {
+    Stdin(Arc<[u8]>),
+    File(PathBuf),
+}
+
+impl Input {
+    fn new(path: &Path) -> CliResult<Self> {
+        if path == Path::new("-") {
+            return Ok(Input::Stdin(read_all(path)?.to_vec().into()));
+        }
+        Ok(Input::File(path.to_path_buf()))
     }
-    if is_gcz(path)? {
-        let f = File::open(path)
-            .map_err(|e| CliError::other(format!("cannot open {}: {e}", path.display())))?;
-        let reader = gcz_codec::Reader::new(BufReader::new(f), gcz_codec::Limits::default())
-            .map_err(|e| {
-                CliError::input(format!("{} is not a readable .gcz: {e}", path.display()))
-            })?;
-        let mode = gcz_codec::layers::mode_from_header_flags(reader.header.flags);
-        let rule = (mode == gcz_codec::layers::LayerMode::Legacy).then_some(LayerRule::LEGACY);
-        let it = GczLines {
-            reader,
-            data: Vec::new(),
-            pos: 0,
-            done: false,
+
+    fn open(&self) -> CliResult<Source> {
+        let path = match self {
+            Input::Stdin(data) => {
+                let total = count_lines(data);
+                return Ok((
+                    lines_from_reader(Cursor::new(data.clone())),
+                    Some(total),
+                    None,
+                ));
+            }
+            Input::File(p) => p.as_path(),
         };
-        return Ok((Box::new(it), None, rule));
+        if is_gcz(path)? {
+            // The index (at the end of the file) gives the line count
+            // without decoding; a file whose index cannot be read is still
+            // sent block by block, with a line counter instead of a bar.
+            let total = read_all(path).ok().and_then(|data| {
+                gcz_codec::decoder::read_index(&data, &gcz_codec::Limits::default())
+                    .ok()
+                    .map(|ix| ix.blocks.iter().map(|b| u64::from(b.lines)).sum::<u64>())
+            });
+            let f = File::open(path).map_err(|e| cannot_read("open", path, e))?;
+            let reader = gcz_codec::Reader::new(BufReader::new(f), gcz_codec::Limits::default())
+                .map_err(|e| {
+                    CliError::input(format!("{} is not a readable .gcz: {e}", path.display()))
+                })?;
+            let mode = gcz_codec::layers::mode_from_header_flags(reader.header.flags);
+            let rule = (mode == gcz_codec::layers::LayerMode::Legacy).then_some(LayerRule::LEGACY);
+            let it = GczLines {
+                reader,
+                data: Vec::new(),
+                pos: 0,
+                done: false,
+            };
+            return Ok((Box::new(it), total, rule));
+        }
+        let total = count_lines(&read_all(path)?);
+        let f = File::open(path).map_err(|e| cannot_read("open", path, e))?;
+        Ok((
+            lines_from_reader(BufReader::with_capacity(1 << 16, f)),
+            Some(total),
+            None,
+        ))
     }
-    let total = count_lines(&read_input(path)?);
-    let f = File::open(path)
-        .map_err(|e| CliError::other(format!("cannot open {}: {e}", path.display())))?;
-    Ok((
-        lines_from_reader(BufReader::with_capacity(1 << 16, f)),
-        Some(total),
-        None,
-    ))
 }
 
 fn count_lines(data: &[u8]) -> u64 {
@@ -189,6 +238,8 @@ impl Observer for Silent {}
 pub fn run(a: Args) -> CliResult {
     let cfg = Config {
         timeout: secs(a.timeout, "timeout")?,
+        stall_timeout: secs(a.stall_timeout, "stall-timeout")?,
+        max_line: a.max_line_length,
         startup_wait: secs(a.startup_wait, "startup-wait")?,
         max_resends: a.max_resends,
         pipeline: a.pipeline,
@@ -202,7 +253,14 @@ pub fn run(a: Args) -> CliResult {
         (None, Some(l)) => StartAt::Layer(l),
         (None, None) => StartAt::Beginning,
     };
-    let (raw, total, rule) = open_source(&a.input)?;
+    let progress_every = secs(a.progress_every, "progress-every")?;
+    let input = Input::new(&a.input)?;
+    // Every line against the firmware's command buffer, before the port is
+    // opened: a file with a line the printer cannot take is refused whole.
+    let (raw, _, rule) = input.open()?;
+    check_lines(Program::with_layer_rule(raw, start, rule), &cfg)
+        .map_err(|e| send_error(&a.input, e))?;
+    let (raw, total, rule) = input.open()?;
     let program = Program::with_layer_rule(raw, start, rule);
     let port = open_port(&a.port, a.baud)
         .map_err(|e| CliError::other(format!("cannot open serial port {}: {e}", a.port)))?;
@@ -210,7 +268,7 @@ pub fn run(a: Args) -> CliResult {
         .map_err(|e| CliError::other(format!("cannot install the Ctrl-C handler: {e}")))?;
     let t0 = Instant::now();
     let mut silent = Silent;
-    let mut bar_obs = ProgressBar::new(total);
+    let mut bar_obs = ProgressBar::with_log_interval(total, progress_every);
     let observer: &mut dyn Observer = if a.quiet { &mut silent } else { &mut bar_obs };
     let result = send(cfg, port, program, stop, observer);
     bar_obs.finish();
@@ -235,9 +293,17 @@ pub fn run(a: Args) -> CliResult {
             }
             Ok(())
         }
-        Err(e @ SendError::Source { .. }) => {
-            Err(CliError::input(format!("{}: {e}", show(&a.input))))
+        Err(e) => Err(send_error(&a.input, e)),
+    }
+}
+
+/// Exit code 2 for the input's faults (unreadable, a line too long for
+/// the printer), 1 for the printer's and the port's.
+fn send_error(input: &Path, e: SendError) -> CliError {
+    match e {
+        SendError::Source { .. } | SendError::LineTooLong { .. } => {
+            CliError::input(format!("{}: {e}", show(input)))
         }
-        Err(e) => Err(CliError::other(e.to_string())),
+        e => CliError::other(e.to_string()),
     }
 }
