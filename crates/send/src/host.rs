@@ -934,11 +934,17 @@ impl<'a, P: Read + Write> Host<'a, P> {
                     }
                     None => {
                         if let Some(f) = self.inflight.pop_front() {
-                            let probe_open = self.probes > 0;
-                            if probe_open {
+                            if self.probes > 0 {
                                 self.uncertain = true;
                             }
-                            self.ack_one(f, !probe_open);
+                            // A plain ok is the line's: Marlin answers the
+                            // M105 probe with `ok T:...` (the branch above).
+                            // Were it a probe's after all (a firmware that
+                            // answers M105 with a bare ok), the stall timeout
+                            // still bounds a send that makes no progress:
+                            // progress counts only lines never confirmed
+                            // before.
+                            self.ack_one(f, true);
                         } else if self.probes > 0 {
                             self.probes -= 1;
                         }

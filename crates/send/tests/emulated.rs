@@ -751,3 +751,36 @@ fn over_long_line_is_refused_before_it_is_sent() {
         );
     }
 }
+
+/// Lost oks (each recovered by an M105 probe after a timeout) and `wait`s
+/// over a longer send do not look like a stall: the lines after them are
+/// confirmed, and the stall clock starts again.
+#[test]
+fn lost_oks_and_waits_are_not_a_stall() {
+    let text = gcode(300);
+    let cfg = Config {
+        timeout: Duration::from_millis(200),
+        stall_timeout: Duration::from_millis(900),
+        ..Config::fast()
+    };
+    let emu = EmuConfig {
+        idle_wait: Some(Duration::from_millis(150)),
+        exec_time: Duration::from_millis(1),
+        faults: [20, 60, 120, 200, 280]
+            .iter()
+            .map(|&n| Fault::DropOk { n })
+            .chain([Fault::Lose { n: 90, times: 2 }])
+            .collect(),
+        ..EmuConfig::default()
+    };
+    let t = Instant::now();
+    let (r, _) = run_exact(&text, cfg, emu);
+    assert!(r.timeouts + r.waits >= 5, "{r:?}");
+    // Longer than the stall timeout in all, but never that long without a
+    // confirmed line.
+    assert!(
+        t.elapsed() > Duration::from_millis(900),
+        "{:?}",
+        t.elapsed()
+    );
+}
