@@ -4,13 +4,21 @@ serial sender (`gcz send --port <pty>`) can talk to it.
 
 Prints the pty path on the first line of stdout, then relays bytes until
 killed. Every command VirtualPrinter goes on to execute (after its line
-number and checksum checks) is appended to --log, one per line.
+number and checksum checks) is appended to --log, one per line; with
+--printer-log, every line VirtualPrinter sends back too.
 
 VirtualPrinter is instantiated the way OctoPrint's virtual_printer plugin
 does it (`VirtualPrinter(settings, printer_profile_manager, data_folder, ...)`),
 with a minimal settings object holding the plugin's defaults plus overrides.
 Its default simulated errors ("100:resend", "105:resend_with_timeout",
-"110:missing_lineno", "115:checksum_mismatch") stay on.
+"110:missing_lineno", "115:checksum_mismatch") stay on unless --set
+simulated_errors=[...] replaces them.
+
+Bytes from the host go to VirtualPrinter one line per write() (OctoPrint
+writes line by line; VirtualPrinter takes one line out of its buffer per
+chunk it receives), and each write is repeated until VirtualPrinter has
+taken every byte: its receive buffer holds `rxBuffer` (64) bytes, and
+write() may take fewer than it is given.
 """
 
 import argparse
@@ -62,6 +70,9 @@ class Settings:
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--log", required=True, help="file receiving executed commands")
+    ap.add_argument("--printer-log", help="file receiving what VirtualPrinter sends")
+    ap.add_argument("--fix-resend-ratio", action="store_true",
+                    help="make the resend_ratio fault ask for the line it dropped (see below)")
     ap.add_argument("--set", action="append", default=[],
                     help="override a setting: key=JSON (e.g. okAfterResend=true)")
     args = ap.parse_args()
@@ -110,6 +121,39 @@ def main():
         Settings(values, data_folder), None, data_folder, seriallog_handler=seriallog, read_timeout=0.1
     )
 
+    printer_log = open(args.printer_log, "w", buffering=1) if args.printer_log else None
+
+    if args.fix_resend_ratio:
+        # VirtualPrinter's resend_ratio fault (OctoPrint 1.11.8,
+        # octoprint/plugins/virtual_printer/virtual.py, _processIncoming)
+        # fires after the line's number was taken (lastN = N) and then asks
+        # for lastN + 1: line N is dropped while the printer's own numbering
+        # says it arrived, which no host can see. Marlin's checksum error
+        # never does that (gcode_line_error asks for last_N + 1 with last_N
+        # not yet updated). Here lastN goes back to what it was before the
+        # line, so the fault asks for the line it dropped, as Marlin would.
+        seen = {"lastN": None}
+        real_simulate = vp._simulateTemps
+        real_trigger = vp._triggerResend
+
+        def simulate(*a, **kw):
+            # Called at the top of every pass of the receive loop, before
+            # the next line is taken.
+            seen["lastN"] = vp.lastN
+            return real_simulate(*a, **kw)
+
+        def trigger(expected=None, actual=None, checksum=None):
+            before = seen["lastN"]
+            if (expected is None and actual is None and checksum
+                    and vp._resend_every_n
+                    and vp._received_lines % vp._resend_every_n == 0
+                    and before is not None and vp.lastN == before + 1):
+                vp.lastN = before
+            return real_trigger(expected=expected, actual=actual, checksum=checksum)
+
+        vp._simulateTemps = simulate
+        vp._triggerResend = trigger
+
     def write_all(data):
         while data:
             try:
@@ -118,7 +162,11 @@ def main():
                 # VirtualPrinter's receive buffer stayed full (it holds the
                 # writer back instead of dropping bytes): keep trying.
                 continue
-            data = data[n:] if n else data
+            if n:
+                data = data[n:]
+            else:
+                # Nothing taken (the buffer is full or closing): wait a bit.
+                threading.Event().wait(0.002)
 
     def host_to_printer():
         while True:
@@ -147,6 +195,8 @@ def main():
                 # (OctoPrint's readline() treats each item as one line).
                 if not line.endswith(b"\n"):
                     line += b"\n"
+                if printer_log:
+                    printer_log.write(line.decode("utf-8", "replace"))
                 os.write(master, line)
 
     for f in (host_to_printer, printer_to_host):
