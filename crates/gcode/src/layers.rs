@@ -64,6 +64,7 @@
 //! assert_eq!(rule, LayerRule { mode: LayerMode::ZMoves, layer1_at: Some(17) });
 //! ```
 
+use alloc::collections::VecDeque;
 use alloc::vec::Vec;
 
 use crate::{MachineState, Parser};
@@ -534,6 +535,138 @@ impl LayerTracker {
     }
 }
 
+/// One line from [`LayeredLines`], with its place in the input and its layer.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LayeredLine {
+    /// 1-based line number in the input.
+    pub number: u64,
+    /// Byte offset of the line's first byte in the input.
+    pub offset: u64,
+    /// The layer the line belongs to.
+    pub layer: u64,
+    /// The line as pushed (with its line end, if it had one).
+    pub line: Vec<u8>,
+}
+
+/// Lines tagged with their layer as they stream by, from the first line of
+/// layer `from_layer` on: the one implementation behind `gcz cat
+/// --from-layer` ([`layer_start`]) and `gcz send --from-layer` (gcz-send's
+/// `Program`). Push the input's lines in order ([`LayeredLines::push`]),
+/// call [`LayeredLines::finish`] at its end, and take the tagged lines with
+/// [`LayeredLines::pop`].
+///
+/// Without a rule given, the first [`PROBE_BYTES`] are held back until
+/// they decide it ([`Probe`]), so nothing comes out before 2 MiB (or the
+/// end) were pushed; with a rule (a `.gcz` header's, or
+/// [`LayerRule::detect`] over a file in memory) lines come out at once.
+#[derive(Debug, Clone)]
+pub struct LayeredLines {
+    probe: Option<Probe>,
+    /// Lines pushed while probing: number, offset, line.
+    held: VecDeque<(u64, u64, Vec<u8>)>,
+    tracker: LayerTracker,
+    from_layer: u64,
+    started: bool,
+    number: u64,
+    offset: u64,
+    ready: VecDeque<LayeredLine>,
+}
+
+impl LayeredLines {
+    /// Lines from layer `from_layer` on (0: all), numbered by `rule`, or by
+    /// the rule the first [`PROBE_BYTES`] decide when `rule` is `None`.
+    pub fn new(rule: Option<LayerRule>, from_layer: u64) -> Self {
+        LayeredLines {
+            probe: if rule.is_none() {
+                Some(Probe::new())
+            } else {
+                None
+            },
+            held: VecDeque::new(),
+            tracker: LayerTracker::new(rule.unwrap_or(LayerRule::LEGACY)),
+            from_layer,
+            started: false,
+            number: 0,
+            offset: 0,
+            ready: VecDeque::new(),
+        }
+    }
+
+    /// The next line of the input, with its line end if it has one (a
+    /// last line may have none). Lines before layer `from_layer` are
+    /// numbered and dropped.
+    pub fn push(&mut self, line: &[u8]) {
+        self.number += 1;
+        let offset = self.offset;
+        self.offset += line.len() as u64;
+        if let Some(p) = &mut self.probe {
+            // The line end goes in before the next line: the last line of
+            // the input may have none.
+            if offset > 0 {
+                p.push(b"\n");
+            }
+            p.push(line.strip_suffix(b"\n").unwrap_or(line));
+            self.held.push_back((self.number, offset, line.to_vec()));
+            if self.offset > PROBE_BYTES as u64 {
+                self.decide(false);
+            }
+            return;
+        }
+        self.take(self.number, offset, line);
+    }
+
+    /// The input ended: lines held for the probe come out.
+    pub fn finish(&mut self) {
+        self.decide(true);
+    }
+
+    /// The next tagged line, if one is ready.
+    pub fn pop(&mut self) -> Option<LayeredLine> {
+        self.ready.pop_front()
+    }
+
+    /// The layer rule, once decided (given, or after the first
+    /// [`PROBE_BYTES`] or the end).
+    pub fn rule(&self) -> Option<LayerRule> {
+        self.probe.is_none().then(|| self.tracker.rule())
+    }
+
+    /// The layer of the last line the rule has seen.
+    pub fn layer(&self) -> u64 {
+        self.tracker.layer()
+    }
+
+    /// Input bytes pushed so far.
+    pub fn bytes(&self) -> u64 {
+        self.offset
+    }
+
+    /// Ends the probe: the rule is known; the held lines go through it.
+    fn decide(&mut self, at_eof: bool) {
+        if let Some(p) = self.probe.take() {
+            self.tracker = LayerTracker::new(p.finish(at_eof));
+            while let Some((number, offset, line)) = self.held.pop_front() {
+                self.take(number, offset, &line);
+            }
+        }
+    }
+
+    fn take(&mut self, number: u64, offset: u64, line: &[u8]) {
+        self.tracker.feed(offset, line);
+        if !self.started && self.tracker.layer() >= self.from_layer {
+            self.started = true;
+        }
+        if self.started {
+            self.ready.push_back(LayeredLine {
+                number,
+                offset,
+                layer: self.tracker.layer(),
+                line: line.to_vec(),
+            });
+        }
+    }
+}
+
 /// Where layer `layer` begins in plain G-code held in memory (FORMAT.md
 /// section 6: the rule [`LayerRule::detect`] decides from the file's first
 /// [`PROBE_BYTES`]): the byte offset of its first line, 0 for layer 0.
@@ -544,16 +677,14 @@ pub fn layer_start(data: &[u8], layer: u64) -> Result<usize, u64> {
     if layer == 0 {
         return Ok(0);
     }
-    let mut t = LayerTracker::new(LayerRule::detect(data, true));
-    let mut off = 0usize;
+    let mut lines = LayeredLines::new(Some(LayerRule::detect(data, true)), layer);
     for line in data.split_inclusive(|&c| c == b'\n') {
-        t.feed(off as u64, line);
-        if t.layer() >= layer {
-            return Ok(off);
+        lines.push(line);
+        if let Some(first) = lines.pop() {
+            return usize::try_from(first.offset).map_err(|_| lines.layer());
         }
-        off += line.len();
     }
-    Err(t.layer())
+    Err(lines.layer())
 }
 
 #[cfg(test)]
@@ -857,5 +988,64 @@ mod tests {
         let z = b"M83\nG1 Z5\nG1 Z.2\nG1 X1 E1\nG1 Z.4\nG1 X2 E1\n";
         assert_eq!(layer_start(z, 1), Ok(10));
         assert_eq!(layer_start(z, 2), Ok(26));
+    }
+
+    /// All tagged lines of `src` from layer `from`, streamed with the rule
+    /// probed (`rule` None) or given.
+    fn layered(src: &[u8], rule: Option<LayerRule>, from: u64) -> Vec<LayeredLine> {
+        let mut l = LayeredLines::new(rule, from);
+        let mut out = Vec::new();
+        for line in src.split_inclusive(|&c| c == b'\n') {
+            l.push(line);
+            out.extend(core::iter::from_fn(|| l.pop()));
+        }
+        l.finish();
+        out.extend(core::iter::from_fn(|| l.pop()));
+        out
+    }
+
+    proptest! {
+        /// Streaming with the rule probed, or given by `detect`, yields the
+        /// same lines, each tagged as a full LayerTracker run tags it, and
+        /// the first is where `layer_start` says the layer starts.
+        #[test]
+        fn layered_lines_agree_with_layer_start(
+            lines in proptest::collection::vec(prop_oneof![
+                Just("G1 X1 E1".to_string()),
+                Just(";LAYER_CHANGE".to_string()),
+                Just("G28".to_string()),
+                Just("; comment".to_string()),
+                (0u32..30).prop_map(|z| format!("G1 Z{}", f64::from(z) / 10.0)),
+            ], 0..60),
+            from in 0u64..8,
+            crlf in any::<bool>(),
+        ) {
+            let end = if crlf { "\r\n" } else { "\n" };
+            let src: String = lines.iter().map(|l| format!("{l}{end}")).collect();
+            let src = src.as_bytes();
+            let rule = LayerRule::detect(src, true);
+            let probed = layered(src, None, from);
+            prop_assert_eq!(&probed, &layered(src, Some(rule), from));
+            let mut t = LayerTracker::new(rule);
+            let mut off = 0u64;
+            let mut all = Vec::new();
+            for (i, line) in src.split_inclusive(|&c| c == b'\n').enumerate() {
+                t.feed(off, line);
+                all.push((i as u64 + 1, off, t.layer()));
+                off += line.len() as u64;
+            }
+            let tail: Vec<(u64, u64, u64)> = match all.iter().position(|x| x.2 >= from) {
+                Some(p) => all[p..].to_vec(),
+                None => Vec::new(),
+            };
+            let got: Vec<(u64, u64, u64)> = probed.iter().map(|l| (l.number, l.offset, l.layer)).collect();
+            prop_assert_eq!(got, tail);
+            match layer_start(src, from) {
+                // Layer 0 starts at 0 even in an empty file.
+                Ok(0) if src.is_empty() => prop_assert!(probed.is_empty()),
+                Ok(o) => prop_assert_eq!(probed.first().map(|l| l.offset as usize), Some(o)),
+                Err(_) => prop_assert!(probed.is_empty()),
+            }
+        }
     }
 }

@@ -11,8 +11,7 @@
 //! at the same line.
 
 use crate::line::clean_line;
-use gcz_gcode::layers::{LayerRule, LayerTracker, Probe, PROBE_BYTES};
-use std::collections::VecDeque;
+use gcz_gcode::layers::{LayerRule, LayeredLines};
 use std::io::{self, BufRead};
 
 /// Raw G-code lines (without their `\n`), as any producer yields them.
@@ -70,19 +69,14 @@ pub struct GcodeLine {
     pub text: Vec<u8>,
 }
 
-/// Cleaned, numbered G-code lines from a [`RawLines`] source.
+/// Cleaned, numbered G-code lines from a [`RawLines`] source. The layers
+/// and `--from-layer` come from [`gcz_gcode::layers::LayeredLines`], the
+/// same streaming numbering `gcz cat --from-layer` uses.
 pub struct Program {
     raw: RawLines,
-    file_line: u64,
-    bytes_read: u64,
-    /// Decides the layer rule while the first lines are held back.
-    probe: Option<Probe>,
-    /// Raw lines read while probing, with their file line and offset.
-    held: VecDeque<(u64, u64, Vec<u8>)>,
-    layers: LayerTracker,
-    start: StartAt,
-    started: bool,
-    ready: VecDeque<GcodeLine>,
+    layered: LayeredLines,
+    /// `StartAt::Line(n)`: lines up to `n` are skipped.
+    skip_to: u64,
     done: bool,
 }
 
@@ -97,117 +91,64 @@ impl Program {
     /// before its header named the rule: [`LayerRule::LEGACY`], as its
     /// index does) instead of probed.
     pub fn with_layer_rule(raw: RawLines, start: StartAt, rule: Option<LayerRule>) -> Self {
+        let (from_layer, skip_to) = match start {
+            StartAt::Beginning => (0, 0),
+            StartAt::Line(n) => (0, n),
+            StartAt::Layer(n) => (u64::from(n), 0),
+        };
         Program {
             raw,
-            file_line: 0,
-            bytes_read: 0,
-            probe: if rule.is_none() {
-                Some(Probe::new())
-            } else {
-                None
-            },
-            held: VecDeque::new(),
-            layers: LayerTracker::new(rule.unwrap_or(LayerRule::LEGACY)),
-            start,
-            started: matches!(
-                start,
-                StartAt::Beginning | StartAt::Layer(0) | StartAt::Line(0)
-            ),
-            ready: VecDeque::new(),
+            layered: LayeredLines::new(rule, from_layer),
+            skip_to,
             done: false,
         }
     }
 
     /// Input bytes consumed so far (line ends included), for progress.
     pub fn bytes_read(&self) -> u64 {
-        self.bytes_read
+        self.layered.bytes()
     }
 
     /// The layer rule, once decided (after the first 2 MiB or the end).
     pub fn layer_rule(&self) -> Option<LayerRule> {
-        self.probe.is_none().then(|| self.layers.rule())
-    }
-
-    /// Runs one raw line through the layer rule and the start condition.
-    fn take(&mut self, file_line: u64, offset: u64, raw: &[u8]) {
-        let mut line = Vec::with_capacity(raw.len() + 1);
-        line.extend_from_slice(raw);
-        line.push(b'\n');
-        self.layers.feed(offset, &line);
-        if !self.started {
-            match self.start {
-                StartAt::Line(n) => {
-                    if file_line > n {
-                        self.started = true;
-                    }
-                }
-                StartAt::Layer(n) => {
-                    if self.layers.layer() >= u64::from(n) {
-                        self.started = true;
-                    }
-                }
-                StartAt::Beginning => self.started = true,
-            }
-        }
-        if self.started {
-            if let Some(text) = clean_line(raw) {
-                self.ready.push_back(GcodeLine {
-                    file_line,
-                    layer: u32::try_from(self.layers.layer()).unwrap_or(u32::MAX),
-                    text,
-                });
-            }
-        }
-    }
-
-    /// Ends the probe: the rule is known; the held lines go through it.
-    fn decide(&mut self, at_eof: bool) {
-        if let Some(p) = self.probe.take() {
-            self.layers = LayerTracker::new(p.finish(at_eof));
-            while let Some((fl, off, raw)) = self.held.pop_front() {
-                self.take(fl, off, &raw);
-            }
-        }
+        self.layered.rule()
     }
 
     /// The next line to send, `None` at the end.
     pub fn next_line(&mut self) -> Option<io::Result<GcodeLine>> {
         loop {
-            if let Some(l) = self.ready.pop_front() {
-                return Some(Ok(l));
+            if let Some(l) = self.layered.pop() {
+                if l.number <= self.skip_to {
+                    continue;
+                }
+                if let Some(text) = clean_line(&l.line) {
+                    return Some(Ok(GcodeLine {
+                        file_line: l.number,
+                        layer: u32::try_from(l.layer).unwrap_or(u32::MAX),
+                        text,
+                    }));
+                }
+                continue;
             }
             if self.done {
                 return None;
             }
-            let raw = match self.raw.next() {
+            match self.raw.next() {
                 None => {
                     self.done = true;
-                    self.decide(true);
-                    continue;
+                    self.layered.finish();
                 }
                 Some(Err(e)) => {
                     self.done = true;
                     return Some(Err(e));
                 }
-                Some(Ok(r)) => r,
-            };
-            self.file_line += 1;
-            let offset = self.bytes_read;
-            self.bytes_read += raw.len() as u64 + 1;
-            if let Some(p) = &mut self.probe {
-                // The line end goes in before the next line: the last line
-                // of the input may have none.
-                if offset > 0 {
-                    p.push(b"\n");
+                Some(Ok(mut raw)) => {
+                    // Every line is fed with a line end (the source strips
+                    // them; an unterminated last line gets one too).
+                    raw.push(b'\n');
+                    self.layered.push(&raw);
                 }
-                p.push(&raw);
-                self.held.push_back((self.file_line, offset, raw));
-                if self.bytes_read > PROBE_BYTES as u64 {
-                    self.decide(false);
-                }
-                continue;
             }
-            self.take(self.file_line, offset, &raw);
         }
     }
 }
@@ -215,6 +156,7 @@ impl Program {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use gcz_gcode::layers::PROBE_BYTES;
 
     fn prog(text: &str, start: StartAt) -> Vec<(u64, u32, String)> {
         let raw = lines_from_reader(io::Cursor::new(text.as_bytes().to_vec()));

@@ -36,6 +36,8 @@ proptest! {
         pipeline in any::<bool>(),
         meatpack in any::<bool>(),
         no_spaces in any::<bool>(),
+        // Marlin's NO_TIMEOUTS: `wait` after this long idle, or never.
+        idle_wait_ms in proptest::option::of(20u64..200),
     ) {
         let mut text = String::from("G28 ; home\nM83\n");
         for i in 0..42 {
@@ -53,6 +55,7 @@ proptest! {
             advanced_ok,
             meatpack,
             exec_time: Duration::from_micros(200),
+            idle_wait: idle_wait_ms.map(Duration::from_millis),
             faults,
             ..EmuConfig::default()
         };
