@@ -14,9 +14,14 @@
 //!   `ok N<line> P<planner> B<buffer>`).
 //! * `Resend: N` / `rs N` are served from a bounded history, with or without
 //!   the extra `ok` Marlin 1.x sends after a resend; `echo:busy:` extends the
-//!   timeout; `wait` counts as a prompt; a timeout sends `M105`; a non-line
-//!   `Error:` (halt, thermal runaway) or too many resends of one line stop
-//!   with a [`SendError`] naming the line and what the printer said.
+//!   timeout; `wait` counts as a prompt to go on, never as a confirmation; a
+//!   timeout sends `M105`; a non-line `Error:` (halt, thermal runaway), too
+//!   many resends of one line, or no confirmed line for
+//!   [`Config::stall_timeout`] stop with a [`SendError`] naming the line and
+//!   what the printer said.
+//! * Lines longer than the firmware's command buffer ([`Config::max_line`],
+//!   Marlin's `MAX_CMD_SIZE`) are refused, by [`check_lines`] before the
+//!   print and again before each line is sent.
 //! * Optional MeatPack packing ([`meatpack`]), switched on only when the
 //!   firmware reports `[MP] ... ON`.
 //!
