@@ -14,9 +14,14 @@
 //!   `ok N<line> P<planner> B<buffer>`).
 //! * `Resend: N` / `rs N` are served from a bounded history, with or without
 //!   the extra `ok` Marlin 1.x sends after a resend; `echo:busy:` extends the
-//!   timeout; `wait` counts as a prompt; a timeout sends `M105`; a non-line
-//!   `Error:` (halt, thermal runaway) or too many resends of one line stop
-//!   with a [`SendError`] naming the line and what the printer said.
+//!   timeout; `wait` counts as a prompt to go on, never as a confirmation; a
+//!   timeout sends `M105`; a non-line `Error:` (halt, thermal runaway), too
+//!   many resends of one line, or no confirmed line for
+//!   [`Config::stall_timeout`] stop with a [`SendError`] naming the line and
+//!   what the printer said.
+//! * Lines longer than the firmware's command buffer ([`Config::max_line`],
+//!   Marlin's `MAX_CMD_SIZE`) are refused, by [`check_lines`] before the
+//!   print and again before each line is sent.
 //! * Optional MeatPack packing ([`meatpack`]), switched on only when the
 //!   firmware reports `[MP] ... ON`.
 //!
@@ -47,7 +52,7 @@ mod reply;
 mod source;
 
 pub use gcz_gcode::layers::LayerRule;
-pub use host::{send, Config, Host, Observer, Quiet, Report, SendError};
+pub use host::{check_lines, send, Config, Host, Observer, Quiet, Report, SendError, MAX_CMD_SIZE};
 pub use line::{checksum, clean_line, frame};
 pub use reply::{parse_reply, Reply};
 pub use serialport;
