@@ -27,7 +27,8 @@ use alloc::{boxed::Box, vec, vec::Vec};
 /// two candidate probabilities loaded before its bit is known: more
 /// instructions, a shorter dependency chain; `IntModel`), else one decision
 /// at a time (the compact model, whose decoder measured fewer instructions
-/// that way). The coded bits are the same either way.
+/// that way; its mantissa pair is then two plain decisions too). The
+/// coded bits are the same either way.
 #[derive(Clone, Copy, Debug)]
 pub struct IntCtx<const M: usize, const TREE: bool = true> {
     nonzero: BitModel,
@@ -108,12 +109,17 @@ impl<const M: usize, const TREE: bool> IntCtx<M, TREE> {
             0 => 1,
             1 => 2 | c.bit(&mut self.m1[ki], mag_in & 1 != 0) as u64,
             _ => {
-                let (b1, b2) = c.bit_pair(
-                    &mut self.m1[ki],
-                    &mut self.m2[ki],
-                    (mag_in >> (k - 1)) & 1 != 0,
-                    (mag_in >> (k - 2)) & 1 != 0,
-                );
+                let (x1, x2) = ((mag_in >> (k - 1)) & 1 != 0, (mag_in >> (k - 2)) & 1 != 0);
+                let (b1, b2) = if TREE {
+                    // The host's decoder loads both candidate models of the
+                    // second bit before the first is decided.
+                    c.bit_pair(&mut self.m1[ki], &mut self.m2[ki], x1, x2)
+                } else {
+                    // The board's configuration: two plain decisions, fewer
+                    // instructions on an in-order core. Same bits.
+                    let b1 = c.bit(&mut self.m1[ki], x1);
+                    (b1, c.bit(&mut self.m2[ki][b1 as usize], x2))
+                };
                 let mag = 4 | (b1 as u64) << 1 | b2 as u64;
                 if k > 2 {
                     let n = k - 2;
