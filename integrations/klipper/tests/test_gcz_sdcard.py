@@ -359,4 +359,6 @@ class KlipperBatchTest(unittest.TestCase):
 
 
 if __name__ == "__main__":
+    if not KLIPPER_DIR:  # run as a script (CI): a missing Klipper fails
+        sys.exit("KLIPPER_DIR is not set: name a Klipper host tree")
     unittest.main(verbosity=2)
