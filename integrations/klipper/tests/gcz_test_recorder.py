@@ -42,9 +42,14 @@ class GczTestRecorder:
         if self.was_active and not active:
             self.stops += 1
             status = self.vsd.get_status(eventtime)
+            # klippy's peak resident memory so far (KiB), for the README.
+            with open("/proc/self/status") as st:
+                hwm = [int(l.split()[1]) for l in st
+                       if l.startswith("VmHWM:")][0]
             with open(self.output + ".tmp", "w") as f:
                 json.dump({"lines": self.lines, "responses": self.responses,
-                           "status": status, "stops": self.stops}, f)
+                           "status": status, "stops": self.stops,
+                           "vmhwm_kib": hwm}, f)
             import os
             os.replace(self.output + ".tmp", self.output)
             logging.info("gcz_test_recorder: print stopped, %d lines",

@@ -284,6 +284,9 @@ class KlipperBatchTest(unittest.TestCase):
         self.assertIn("Done printing file", packed["responses"])
         self.assertIn("File opened:part.gcode.gcz Size:%d"
                       % (len(self.plain),), packed["responses"])
+        sys.stderr.write("klippy peak RSS after the print: %d KiB for "
+                         "part.gcode, %d KiB for part.gcode.gcz\n"
+                         % (plain["vmhwm_kib"], packed["vmhwm_kib"]))
 
     def test_m26_resume_at_same_byte(self):
         lines = line_offsets(self.plain)
