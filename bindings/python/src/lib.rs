@@ -26,8 +26,9 @@ use pyo3::types::{PyBytes, PyDict};
 use gcz_codec::{EncodeOptions, Limits, ModelChoice};
 use gcz_stream::Decoder;
 
+// Named `gcz.GczError` (where users catch it), defined here.
 create_exception!(
-    _gcz,
+    gcz,
     GczError,
     PyValueError,
     "A .gcz file is damaged, truncated or not a .gcz, or a request is beyond what it holds."
