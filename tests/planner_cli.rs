@@ -198,7 +198,7 @@ fn composite_cells_base_and_shells_from_the_cli() {
             "--solid",
             "sphere",
             "--cells",
-            "composite:grid:4,random:30",
+            "composite:grid:4x4,random:30",
             "--layer-height",
             "4",
             "--base-layers",
@@ -279,7 +279,7 @@ fn a_mesh_without_a_closed_outline_is_refused_and_writes_nothing() {
     std::fs::write(&stl, &b).unwrap();
     let out = dir.path().join("plan");
     let st = gcz()
-        .args(["plan", "--cells", "grid:2", "--layer-height", "1", "-o"])
+        .args(["plan", "--cells", "grid:2x2", "--layer-height", "1", "-o"])
         .arg(&out)
         .arg("--stl")
         .arg(&stl)
@@ -330,7 +330,7 @@ fn open_pieces_beside_a_closed_outline_are_planned_with_a_warning() {
         .args([
             "plan",
             "--cells",
-            "grid:2",
+            "grid:2x2",
             "--layer-height",
             "1",
             "--no-gcode",

@@ -19,8 +19,10 @@ pub struct Args {
     /// Plan an STL mesh instead of a built-in solid (moved to the origin).
     #[arg(long, value_name = "FILE")]
     stl: Option<PathBuf>,
-    /// Cells: random:N (3D sites), grid:N or grid:NXxNY (vertical prisms),
-    /// composite:A,B (A in the left half of the box, B in the right).
+    /// Cells: random:N (3D sites), grid:AxB (vertical prisms, A columns
+    /// along X by B rows along Y), grid:N (about N prisms in the part's X:Y
+    /// aspect, as the thesis counts: grid:104 on the holed block is 13x8),
+    /// composite:P,Q (P in the left half of the box, Q in the right).
     #[arg(long, default_value = "random:100")]
     cells: String,
     /// Seed of the random sites.
@@ -263,7 +265,10 @@ pub fn run(a: Args) -> CliResult {
         return Err(CliError::input("-o writes one plan; drop --compare or -o"));
     }
     let solid = load_solid(&a)?;
-    let cells = CellSpec::parse(&a.cells, a.seed).map_err(|e| CliError::input(e.to_string()))?;
+    let bb = solid.bbox();
+    let xy = [bb.max[0] - bb.min[0], bb.max[1] - bb.min[1]];
+    let cells =
+        CellSpec::parse(&a.cells, a.seed, xy).map_err(|e| CliError::input(e.to_string()))?;
     let case = format!(
         "{} {}",
         a.stl
@@ -286,7 +291,9 @@ pub fn run(a: Args) -> CliResult {
     };
     let base_spec = if a.base_layers > 0 {
         Some(match &a.base_cells {
-            Some(s) => CellSpec::parse(s, a.seed).map_err(|e| CliError::input(e.to_string()))?,
+            Some(s) => {
+                CellSpec::parse(s, a.seed, xy).map_err(|e| CliError::input(e.to_string()))?
+            }
             None => {
                 let b = solid.bbox();
                 let n = |k: usize| ((b.max[k] - b.min[k]).ceil() as usize).clamp(1, 1000);

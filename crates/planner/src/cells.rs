@@ -66,17 +66,23 @@ pub enum CellSpec {
 }
 
 impl CellSpec {
-    /// Parses `random:N`, `grid:N`, `grid:NXxNY` or `composite:A,B` (A in
-    /// the left half, B in the right; A and B are random or grid). `seed` is
+    /// Parses `random:N`, `grid:AxB`, `grid:N` or `composite:P,Q` (P in
+    /// the left half, Q in the right; P and Q are random or grid). `seed` is
     /// used by random (the right half of a composite uses `seed + 1`).
-    pub fn parse(s: &str, seed: u64) -> Result<CellSpec, PlanError> {
+    ///
+    /// `grid:AxB` is A columns (along X) by B rows (along Y). `grid:N` is
+    /// about N cells in the shape of the box the cells are laid over:
+    /// `size` is that box's X and Y extent, mm (a composite's halves are
+    /// each half as wide); see [`grid_about`] for the rule.
+    pub fn parse(s: &str, seed: u64, size: [f64; 2]) -> Result<CellSpec, PlanError> {
         let bad = |m: &str| PlanError::Cells(format!("`{s}`: {m}"));
         if let Some(rest) = s.strip_prefix("composite:") {
             let (a, b) = rest.split_once(',').ok_or_else(|| {
-                bad("expected composite:A,B (for instance composite:grid:4,random:50)")
+                bad("expected composite:P,Q (for instance composite:grid:4x4,random:50)")
             })?;
-            let left = CellSpec::parse(a, seed)?;
-            let right = CellSpec::parse(b, seed.wrapping_add(1))?;
+            let half = [size[0] / 2.0, size[1]];
+            let left = CellSpec::parse(a, seed, half)?;
+            let right = CellSpec::parse(b, seed.wrapping_add(1), half)?;
             if matches!(left, CellSpec::Composite { .. })
                 || matches!(right, CellSpec::Composite { .. })
             {
@@ -89,7 +95,7 @@ impl CellSpec {
         }
         let (kind, arg) = s
             .split_once(':')
-            .ok_or_else(|| bad("expected random:N, grid:N or grid:NXxNY"))?;
+            .ok_or_else(|| bad("expected random:N, grid:AxB or grid:N"))?;
         let num = |t: &str| -> Result<usize, PlanError> {
             t.trim()
                 .parse::<usize>()
@@ -108,7 +114,10 @@ impl CellSpec {
                     Some((a, b)) => (num(a)?, num(b)?),
                     None => {
                         let n = num(arg)?;
-                        (n, n)
+                        if n == 0 || n > MAX_GRID_CELLS {
+                            return Err(bad(&format!("grid:N takes 1..={MAX_GRID_CELLS} cells")));
+                        }
+                        grid_about(n, size[0] / size[1])
                     }
                 };
                 if nx == 0 || ny == 0 || nx > MAX_GRID || ny > MAX_GRID {
@@ -126,7 +135,6 @@ impl CellSpec {
     pub fn describe(&self) -> String {
         match self {
             CellSpec::Random { count, .. } => format!("random:{count}"),
-            CellSpec::Grid { nx, ny } if nx == ny => format!("grid:{nx}"),
             CellSpec::Grid { nx, ny } => format!("grid:{nx}x{ny}"),
             CellSpec::Composite { left, right } => {
                 format!("composite:{},{}", left.describe(), right.describe())
@@ -142,6 +150,60 @@ impl CellSpec {
             CellSpec::Composite { left, right } => left.count() + right.count(),
         }
     }
+}
+
+/// The grid of `grid:N`: A columns by B rows, about `n` cells in the
+/// box's aspect `aspect` = X / Y, as the seed thesis counts its grid cases
+/// (its "grid 104" on the 65 x 40 mm holed block is 13 x 8).
+///
+/// The rule: among A, B in 1..=[`MAX_GRID`] with A * B <= [`MAX_GRID_CELLS`],
+/// take the pair with the smallest
+/// `2 |ln(A B / n)| + |ln((A / B) / aspect)|`: the count off by a factor
+/// weighs twice a cell stretched by the same factor, so an exact count
+/// wins whenever one exists in a reasonable shape (for each B only
+/// A = floor(n / B) and ceil(n / B) can win). Ties go to the count
+/// closer to `n`, then to more columns. A zero, negative or non-finite
+/// `aspect` counts as 1 (a square box).
+///
+/// The thesis's eight grid cases: cube (1:1) 64 -> 8 x 8 and 441 -> 21 x 21;
+/// sphere (1:1) 81 -> 9 x 9 and 441 -> 21 x 21; holed block (65:40)
+/// 104 -> 13 x 8 and 416 -> 26 x 16; bunny (86.4:66.9) 80 -> 10 x 8 and
+/// 414 -> 23 x 18 (its text also calls that case 411; 411 gives 23 x 18
+/// too). A prime count is not a strip: 101 on a cube is 10 x 10.
+pub fn grid_about(n: usize, aspect: f64) -> (usize, usize) {
+    let aspect = if aspect.is_finite() && aspect > 0.0 {
+        aspect
+    } else {
+        1.0
+    };
+    let n = n.max(1);
+    let target = n as f64;
+    let mut best = (1usize, 1usize);
+    let mut best_key = (f64::INFINITY, usize::MAX);
+    for b in 1..=MAX_GRID.min(n) {
+        let lo = (n / b).max(1);
+        for a in [lo, lo + 1] {
+            if a > MAX_GRID || a * b > MAX_GRID_CELLS {
+                continue;
+            }
+            let count = (a * b) as f64;
+            let cost =
+                2.0 * (count / target).ln().abs() + ((a as f64 / b as f64) / aspect).ln().abs();
+            let key = (cost, (a * b).abs_diff(n));
+            // costs within 1e-9 are ties (ln rounding): the nearer count
+            // wins, then the earlier pair (fewer rows: more columns)
+            let better = if (key.0 - best_key.0).abs() <= 1e-9 {
+                key.1 < best_key.1
+            } else {
+                key.0 < best_key.0
+            };
+            if better {
+                best = (a, b);
+                best_key = key;
+            }
+        }
+    }
+    best
 }
 
 /// Neighbours kept per site, nearest first (memory stays `N * NEAR_KEEP`);
@@ -743,18 +805,25 @@ pub fn grid_diagram(xs: &[f64], ys: &[f64], outer: [Pt; 2]) -> Diagram {
 mod tests {
     use super::*;
 
+    const SQUARE: [f64; 2] = [30.0, 30.0];
+
     #[test]
     fn parse_specs() {
         assert_eq!(
-            CellSpec::parse("grid:21", 0).unwrap(),
+            CellSpec::parse("grid:21x21", 0, SQUARE).unwrap(),
             CellSpec::Grid { nx: 21, ny: 21 }
         );
         assert_eq!(
-            CellSpec::parse("grid:13x8", 0).unwrap(),
+            CellSpec::parse("grid:13x8", 0, SQUARE).unwrap(),
             CellSpec::Grid { nx: 13, ny: 8 }
         );
+        // grid:N counts cells: 441 on a square box is 21 x 21
         assert_eq!(
-            CellSpec::parse("random:100", 7).unwrap(),
+            CellSpec::parse("grid:441", 0, SQUARE).unwrap(),
+            CellSpec::Grid { nx: 21, ny: 21 }
+        );
+        assert_eq!(
+            CellSpec::parse("random:100", 7, SQUARE).unwrap(),
             CellSpec::Random {
                 count: 100,
                 seed: 7
@@ -767,9 +836,73 @@ mod tests {
             "random:99999999",
             "hex:3",
             "grid:3x",
+            "grid:0x4",
+            "grid:250001",
+            "grid:1001x1",
         ] {
-            assert!(CellSpec::parse(bad, 0).is_err(), "{bad}");
+            assert!(CellSpec::parse(bad, 0, SQUARE).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn grid_n_gives_the_thesis_cases() {
+        // (solid's X, Y extent in mm, the thesis's count, its grid)
+        let block = [65.0, 40.0];
+        let bunny = [86.4, 66.9];
+        for (size, n, grid) in [
+            (SQUARE, 64, (8, 8)),          // cube, Table 4.6
+            (SQUARE, 441, (21, 21)),       // cube, Table 4.7
+            ([40.0, 40.0], 81, (9, 9)),    // sphere, Table 4.10
+            ([40.0, 40.0], 441, (21, 21)), // sphere, Table 4.11
+            (block, 104, (13, 8)),         // holed block, Table 4.14
+            (block, 416, (26, 16)),        // holed block, Table 4.15
+            (bunny, 80, (10, 8)),          // bunny, Table 4.18
+            (bunny, 414, (23, 18)),        // bunny, Table 4.19
+            (bunny, 411, (23, 18)),        // the same case as its text counts it
+        ] {
+            let want = CellSpec::Grid {
+                nx: grid.0,
+                ny: grid.1,
+            };
+            let s = format!("grid:{n}");
+            assert_eq!(
+                CellSpec::parse(&s, 0, size).unwrap(),
+                want,
+                "{s} on {size:?}"
+            );
+            assert_eq!(grid_about(n, size[0] / size[1]), grid, "{s} on {size:?}");
+        }
+    }
+
+    #[test]
+    fn grid_n_follows_the_aspect_and_avoids_strips() {
+        assert_eq!(grid_about(101, 1.0), (10, 10)); // prime: not 101 x 1
+        assert_eq!(grid_about(1, 1.0), (1, 1));
+        assert_eq!(grid_about(2, 1.0), (2, 1));
+        assert_eq!(grid_about(100, 4.0), (20, 5));
+        assert_eq!(grid_about(100, 0.25), (5, 20));
+        assert_eq!(grid_about(64, f64::NAN), (8, 8));
+        assert_eq!(grid_about(64, 0.0), (8, 8));
+        // the largest count stays inside the limits
+        let (a, b) = grid_about(MAX_GRID_CELLS, 1000.0);
+        assert!(a <= MAX_GRID && b <= MAX_GRID && a * b <= MAX_GRID_CELLS);
+        // a composite's halves are each half as wide: grid:36 on the left
+        // half of a 60 x 30 box (30 x 30) is 6 x 6, not 9 x 4
+        match CellSpec::parse("composite:grid:36,grid:2x2", 0, [60.0, 30.0]).unwrap() {
+            CellSpec::Composite { left, .. } => {
+                assert_eq!(*left, CellSpec::Grid { nx: 6, ny: 6 })
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn describe_names_both_sides() {
+        // a square grid is named grid:NxN, never grid:N (which counts cells)
+        assert_eq!(CellSpec::Grid { nx: 8, ny: 8 }.describe(), "grid:8x8");
+        let g = CellSpec::parse("grid:104", 0, [65.0, 40.0]).unwrap();
+        assert_eq!(g.describe(), "grid:13x8");
+        assert_eq!(CellSpec::parse(&g.describe(), 0, SQUARE).unwrap(), g);
     }
 
     #[test]

@@ -584,11 +584,11 @@ mod tests {
     #[test]
     fn composite_cells_join_at_the_dividing_line() {
         for spec in [
-            "composite:grid:4,random:30",
+            "composite:grid:4x4,random:30",
             "composite:random:20,grid:3x5",
-            "composite:grid:2,grid:3",
+            "composite:grid:2x2,grid:3x3",
         ] {
-            let spec = CellSpec::parse(spec, 5).unwrap();
+            let spec = CellSpec::parse(spec, 5, [30.0, 30.0]).unwrap();
             for (solid, z) in [
                 (Solid::cube(30.0), 11.0),
                 (Solid::holed_block(), 2.0),
@@ -625,10 +625,10 @@ mod tests {
                 assert_eq!(pts.len(), g.nodes.len(), "{spec:?}");
             }
         }
-        // grid:2 left of grid:3 on the cube: left cells 7.5 wide, right 5
+        // grid:2x2 left of grid:3x3 on the cube: left cells 7.5 wide, right 5
         let g = layer(
             &Solid::cube(30.0),
-            &CellSpec::parse("composite:grid:2,grid:3", 0).unwrap(),
+            &CellSpec::parse("composite:grid:2x2,grid:3x3", 0, [30.0, 30.0]).unwrap(),
             1.0,
         );
         assert_eq!(g.cells.len(), 4 + 9);

@@ -171,12 +171,12 @@ pub fn table(reports: &[RunReport]) -> String {
 pub const THESIS_TIMES: [(&str, &str, f64, f64); 16] = [
     ("cube random:100", "4.4", 21.651, 19.688),
     ("cube random:400", "4.5", 63.777, 57.238),
-    ("cube grid:8 (64)", "4.6", 32.826, 25.091),
-    ("cube grid:21 (441)", "4.7", 452.468, 187.233),
+    ("cube grid:8x8 (64)", "4.6", 32.826, 25.091),
+    ("cube grid:21x21 (441)", "4.7", 452.468, 187.233),
     ("sphere random:100", "4.8", 104.161, 102.194),
     ("sphere random:400", "4.9", 282.767, 211.797),
-    ("sphere grid:9 (81)", "4.10", 100.098, 92.377),
-    ("sphere grid:21 (441)", "4.11", 392.131, 252.690),
+    ("sphere grid:9x9 (81)", "4.10", 100.098, 92.377),
+    ("sphere grid:21x21 (441)", "4.11", 392.131, 252.690),
     ("block random:100", "4.12", 44.338, 45.385),
     ("block random:400", "4.13", 97.060, 102.572),
     ("block grid:13x8 (104)", "4.14", 77.450, 56.299),
@@ -234,13 +234,13 @@ pub fn thesis_cases(bunny: Option<&Solid>, seed: u64) -> Vec<(String, Solid, Cel
     let mut v = vec![
         ("cube random:100".to_string(), Solid::cube(30.0), r(100)),
         ("cube random:400".into(), Solid::cube(30.0), r(400)),
-        ("cube grid:8 (64)".into(), Solid::cube(30.0), g(8, 8)),
-        ("cube grid:21 (441)".into(), Solid::cube(30.0), g(21, 21)),
+        ("cube grid:8x8 (64)".into(), Solid::cube(30.0), g(8, 8)),
+        ("cube grid:21x21 (441)".into(), Solid::cube(30.0), g(21, 21)),
         ("sphere random:100".into(), Solid::sphere(20.0), r(100)),
         ("sphere random:400".into(), Solid::sphere(20.0), r(400)),
-        ("sphere grid:9 (81)".into(), Solid::sphere(20.0), g(9, 9)),
+        ("sphere grid:9x9 (81)".into(), Solid::sphere(20.0), g(9, 9)),
         (
-            "sphere grid:21 (441)".into(),
+            "sphere grid:21x21 (441)".into(),
             Solid::sphere(20.0),
             g(21, 21),
         ),
@@ -289,7 +289,7 @@ mod tests {
         let (t, r) = thesis_ratio("bunny grid:10x8 (80)").unwrap();
         assert_eq!(t, "4.18");
         assert!((r - 1.3703).abs() < 1e-4, "{r}");
-        let (t, r) = thesis_ratio("cube grid:21 (441)").unwrap();
+        let (t, r) = thesis_ratio("cube grid:21x21 (441)").unwrap();
         assert_eq!(t, "4.7");
         assert!((r - 0.4138).abs() < 1e-4, "{r}");
     }
@@ -298,7 +298,7 @@ mod tests {
     fn the_summary_marks_the_target_and_names_the_table() {
         let s = ratio_summary(
             &[
-                ("cube grid:21 (441)".into(), 0.0025, 0.005),
+                ("cube grid:21x21 (441)".into(), 0.0025, 0.005),
                 ("bunny grid:10x8 (80)".into(), 0.030, 0.040),
                 ("my case".into(), 0.001, 0.0),
             ],

@@ -8,9 +8,9 @@
 # e.g. crates/traverse/measure/same_plans.sh target/release/gcz /work/ref/gcz-ref \
 #        ../shared/corpus/stl/stanford_bunny_JerryAZR.stl
 # Cases (the thesis's, see crates/planner/README.md): the bunny's grid:10x8,
-# grid:23x18 and random:100 (only with BUNNY_STL), the sphere's grid:21 and
+# grid:23x18 and random:100 (only with BUNNY_STL), the sphere's grid:21x21 and
 # random:400, the cube's random:400 and the holed block's grid:26x16, with
-# `proposed`; and modified-hierholzer on the sphere's grid:21. Exits 1 on
+# `proposed`; and modified-hierholzer on the sphere's grid:21x21. Exits 1 on
 # any difference.
 set -uo pipefail
 NEW=$1
@@ -19,11 +19,11 @@ BUNNY=${3:-}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 cases=(
-  "--solid sphere --cells grid:21 --algorithm proposed"
+  "--solid sphere --cells grid:21x21 --algorithm proposed"
   "--solid sphere --cells random:400 --algorithm proposed"
   "--solid cube --cells random:400 --algorithm proposed"
   "--solid holed-block --cells grid:26x16 --algorithm proposed"
-  "--solid sphere --cells grid:21 --algorithm modified-hierholzer"
+  "--solid sphere --cells grid:21x21 --algorithm modified-hierholzer"
 )
 if [ -n "$BUNNY" ]; then
   cases+=(
