@@ -285,7 +285,8 @@ fn a_mesh_without_a_closed_outline_is_refused_and_writes_nothing() {
         .arg(&stl)
         .output()
         .unwrap();
-    assert!(!st.status.success());
+    // the mesh is the input's fault: exit code 2, as every bad input
+    assert_eq!(st.status.code(), Some(2));
     let err = String::from_utf8_lossy(&st.stderr);
     assert!(
         err.contains("no layer has a closed outline") && err.contains("on 10 of 10 layers"),
@@ -349,4 +350,289 @@ fn open_pieces_beside_a_closed_outline_are_planned_with_a_warning() {
     let report: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
     assert_eq!(report[0]["totals"]["layers"], 10);
     assert_eq!(report[0]["open_outline"]["layers"], 10);
+}
+
+/// Runs `gcz plan ARGS`; returns (exit code, stderr, stdout).
+fn plan(args: &[&str]) -> (Option<i32>, String, Vec<u8>) {
+    let st = gcz().arg("plan").args(args).output().unwrap();
+    (
+        st.status.code(),
+        String::from_utf8_lossy(&st.stderr).into_owned(),
+        st.stdout,
+    )
+}
+
+/// The grid a `--json` run reports it planned (its `case`, e.g.
+/// `holed-block grid:13x8`).
+fn planned_case(args: &[&str]) -> String {
+    let mut all = vec!["--layer-height", "5", "--no-gcode", "--json"];
+    all.extend_from_slice(args);
+    let (code, err, out) = plan(&all);
+    assert_eq!(code, Some(0), "{args:?}: {err}");
+    let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
+    v[0]["case"].as_str().unwrap().to_string()
+}
+
+#[test]
+fn grid_n_counts_cells_in_the_parts_aspect_and_grid_axb_is_columns_by_rows() {
+    for (args, case) in [
+        // the thesis's cases: grid:N is about N cells, not N x N
+        (["--solid", "cube", "--cells", "grid:64"], "cube grid:8x8"),
+        (
+            ["--solid", "cube", "--cells", "grid:441"],
+            "cube grid:21x21",
+        ),
+        (
+            ["--solid", "sphere", "--cells", "grid:81"],
+            "sphere grid:9x9",
+        ),
+        (
+            ["--solid", "holed-block", "--cells", "grid:104"],
+            "holed-block grid:13x8",
+        ),
+        (
+            ["--solid", "holed-block", "--cells", "grid:416"],
+            "holed-block grid:26x16",
+        ),
+        // grid:AxB as typed; a small or prime count is not a strip
+        (
+            ["--solid", "holed-block", "--cells", "grid:13x8"],
+            "holed-block grid:13x8",
+        ),
+        (["--solid", "cube", "--cells", "grid:8x8"], "cube grid:8x8"),
+        (["--solid", "cube", "--cells", "grid:3x5"], "cube grid:3x5"),
+        (["--solid", "cube", "--cells", "grid:8"], "cube grid:3x3"),
+        (
+            ["--solid", "cube", "--cells", "grid:101"],
+            "cube grid:10x10",
+        ),
+    ] {
+        assert_eq!(planned_case(&args), case, "{args:?}");
+    }
+    // metrics.json records the grid and its count
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("plan");
+    let out_s = out.to_str().unwrap();
+    let (code, err, _) = plan(&[
+        "--solid",
+        "holed-block",
+        "--cells",
+        "grid:104",
+        "--layer-height",
+        "5",
+        "--no-gcode",
+        "-o",
+        out_s,
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(m["cells"]["spec"], "grid:13x8");
+    assert_eq!(m["cells"]["count"], 104);
+    // the bunny's two grid cases (86.4 x 66.9 mm box)
+    if let Some(stl) = bunny() {
+        let stl = stl.to_str().unwrap();
+        for (n, grid) in [("grid:80", "grid:10x8"), ("grid:414", "grid:23x18")] {
+            let case = planned_case(&["--stl", stl, "--cells", n]);
+            assert!(case.ends_with(grid), "{n}: {case}");
+        }
+    }
+}
+
+#[test]
+fn negative_numbers_reach_the_range_check() {
+    for (args, want) in [
+        (
+            ["--layer-height", "-0.1"],
+            "--layer-height -0.1 is out of range: it must be 0.01 to 10 mm",
+        ),
+        (
+            ["--size", "-5"],
+            "--size -5 is out of range: the cube's edge must be 1 to 1000 mm",
+        ),
+        (
+            ["--shells", "-1"],
+            "--shells -1 is out of range: it must be 0 to 50",
+        ),
+        (
+            ["--shell-spacing", "-0.5"],
+            "--shell-spacing -0.5 is out of range: it must be 0.1 to 10 mm",
+        ),
+        (
+            ["--threads", "-2"],
+            "--threads -2 is out of range: it must be 1 to 64",
+        ),
+        (["--flow", "-1"], "--flow -1 is out of range"),
+    ] {
+        let (code, err, _) = plan(&args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert!(!err.contains("unexpected argument"), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn values_out_of_range_are_refused_naming_the_option_value_and_range() {
+    for (args, want) in [
+        (
+            vec!["--size", "10000"],
+            "--size 10000 is out of range: the cube's edge must be 1 to 1000 mm",
+        ),
+        (
+            vec!["--solid", "sphere", "--size", "600"],
+            "--size 600 is out of range: the sphere's radius must be 0.5 to 500 mm",
+        ),
+        (
+            vec!["--solid", "holed-block", "--size", "50"],
+            "--size 50 does not apply to holed-block",
+        ),
+        (
+            vec!["--base-layers", "100000"],
+            "--base-layers 100000 is out of range: it must be 0 to 100",
+        ),
+        (
+            vec!["--shells", "1000"],
+            "--shells 1000 is out of range: it must be 0 to 50",
+        ),
+        (
+            vec!["--shells", "1", "--shell-spacing", "0"],
+            "--shell-spacing 0 is out of range: it must be 0.1 to 10 mm",
+        ),
+        (
+            vec!["--repeat", "0"],
+            "--repeat 0 is out of range: it must be 1 to 100",
+        ),
+        (
+            vec!["--threads", "0"],
+            "--threads 0 is out of range: it must be 1 to 64",
+        ),
+        (
+            vec!["--bench", "--threads", "0"],
+            "--threads 0 is out of range: it must be 1 to 64",
+        ),
+        (
+            vec!["--bench", "--repeat", "0"],
+            "--repeat 0 is out of range: it must be 1 to 100",
+        ),
+        (
+            vec!["--layer-height", "NaN"],
+            "--layer-height NaN is out of range",
+        ),
+        (vec!["--cells", "grid:0"], "grid:N takes 1..=250000 cells"),
+    ] {
+        let (code, err, _) = plan(&args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+    }
+    // the values at the ends of the ranges are accepted
+    for args in [
+        vec![
+            "--size",
+            "1",
+            "--cells",
+            "grid:2x2",
+            "--layer-height",
+            "0.5",
+        ],
+        vec![
+            "--shells",
+            "50",
+            "--shell-spacing",
+            "0.1",
+            "--cells",
+            "grid:2x2",
+            "--layer-height",
+            "10",
+        ],
+        vec![
+            "--base-layers",
+            "100",
+            "--cells",
+            "grid:2x2",
+            "--layer-height",
+            "10",
+        ],
+        vec![
+            "--repeat",
+            "1",
+            "--threads",
+            "64",
+            "--cells",
+            "grid:2x2",
+            "--layer-height",
+            "10",
+        ],
+    ] {
+        let mut all = args.clone();
+        all.extend(["--no-gcode", "--json"]);
+        let (code, err, _) = plan(&all);
+        assert_eq!(code, Some(0), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn stl_with_a_built_in_solid_or_size_is_refused() {
+    for extra in [["--solid", "sphere"], ["--size", "20"]] {
+        let mut args = vec!["--stl", "part.stl"];
+        args.extend(extra);
+        let (code, err, _) = plan(&args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(err.contains("cannot be used with"), "{args:?}: {err}");
+        assert!(err.contains(extra[0]), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn planner_limits_are_bad_input() {
+    // the node limit: 40,000 prisms over 300 layers
+    let (code, err, _) = plan(&["--cells", "grid:200x200", "--no-gcode"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("more than 10000000 nodes"), "{err}");
+    // the layer limit: 1000 mm at 0.01 mm is 100,000 layers
+    let (code, err, _) = plan(&["--size", "1000", "--layer-height", "0.01", "--no-gcode"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("layers is too many (at most 20000)"), "{err}");
+}
+
+#[test]
+fn an_existing_output_is_refused_before_planning() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("plan");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("metrics.json"), b"mine").unwrap();
+    let out_s = out.to_str().unwrap();
+    // a case the planner would refuse at its node limit: refused for the
+    // existing file first, so the planner never ran
+    let t0 = std::time::Instant::now();
+    let (code, err, _) = plan(&["--cells", "grid:200x200", "--no-gcode", "-o", out_s]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("metrics.json already exists; use -f to overwrite it"),
+        "{err}"
+    );
+    assert!(!err.contains("nodes"), "{err}");
+    assert!(t0.elapsed().as_secs() < 30);
+    // nothing else written, no temporary file left
+    let names: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    assert_eq!(names, ["metrics.json"]);
+    assert_eq!(std::fs::read(out.join("metrics.json")).unwrap(), b"mine");
+    // a second plan into a finished output is refused the same way; -f
+    // replaces it
+    let small = ["--cells", "grid:2x2", "--layer-height", "10", "-o", out_s];
+    let (code, err, _) = plan(&[&small[..], &["-f"]].concat());
+    assert_eq!(code, Some(0), "{err}");
+    let (code, err, _) = plan(&small);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("already exists"), "{err}");
+    // an output path that is a file is bad input
+    let file = dir.path().join("file");
+    std::fs::write(&file, b"x").unwrap();
+    let (code, err, _) = plan(&["--cells", "grid:2x2", "-o", file.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("is not a directory"), "{err}");
 }

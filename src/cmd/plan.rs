@@ -8,13 +8,26 @@ use gcz_planner::{CellSpec, Mesh, Solid};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+/// Ranges of the options (stated in `--help`; a value outside is refused
+/// with exit code 2, naming the option, the value and the range).
+const CUBE_EDGE_MM: (f64, f64) = (1.0, 1000.0);
+const SPHERE_RADIUS_MM: (f64, f64) = (0.5, 500.0);
+const LAYER_HEIGHT_MM: (f64, f64) = (0.01, 10.0);
+const BASE_LAYERS: (i64, i64) = (0, 100);
+const SHELLS: (i64, i64) = (0, 50);
+const SHELL_SPACING_MM: (f64, f64) = (0.1, 10.0);
+const REPEAT: (i64, i64) = (1, 100);
+const THREADS: (i64, i64) = (1, 64);
+
 #[derive(clap::Args)]
 pub struct Args {
-    /// Built-in solid: cube, sphere or holed-block (65 x 40 x 35 mm, 20 mm hole).
-    #[arg(long, default_value = "cube")]
-    solid: String,
-    /// Cube edge or sphere radius, mm (defaults: cube 30, sphere 20).
-    #[arg(long)]
+    /// Built-in solid: cube (default), sphere or holed-block (65 x 40 x 35
+    /// mm, 20 mm hole). Not with --stl.
+    #[arg(long, conflicts_with = "stl")]
+    solid: Option<String>,
+    /// Cube edge, 1 to 1000 mm (default 30), or sphere radius, 0.5 to 500
+    /// mm (default 20). Not with holed-block (fixed size) or --stl.
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "stl")]
     size: Option<f64>,
     /// Plan an STL mesh instead of a built-in solid (moved to the origin).
     #[arg(long, value_name = "FILE")]
@@ -26,10 +39,10 @@ pub struct Args {
     #[arg(long, default_value = "random:100")]
     cells: String,
     /// Seed of the random sites.
-    #[arg(long, default_value_t = 7)]
+    #[arg(long, default_value_t = 7, allow_negative_numbers = true)]
     seed: u64,
-    /// Layer height, mm.
-    #[arg(long, default_value_t = 0.1)]
+    /// Layer height, 0.01 to 10 mm (and at most 20000 layers).
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
     layer_height: f64,
     /// Traversal algorithm (naive, improved-naive, yaman, hierholzer,
     /// modified-hierholzer, converter, proposed).
@@ -38,7 +51,8 @@ pub struct Args {
     /// Output directory (created if missing).
     #[arg(short, long, value_name = "OUTDIR")]
     output: Option<PathBuf>,
-    /// Overwrite existing output files.
+    /// Overwrite existing output files (without it, existing files are
+    /// refused before planning).
     #[arg(short, long)]
     force: bool,
     /// Run every algorithm on this case and print the table.
@@ -55,50 +69,117 @@ pub struct Args {
     /// Print the report as JSON.
     #[arg(long)]
     json: bool,
-    /// Solid base (thesis 4.7.2): print the first N layers with --base-cells.
-    #[arg(long, default_value_t = 0)]
-    base_layers: usize,
+    /// Solid base (thesis 4.7.2): print the first N layers, 0 to 100, with
+    /// --base-cells (a base taller than the part makes all of it base).
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
+    base_layers: i64,
     /// Cells of the base layers (default: a grid of about 1 mm squares).
     #[arg(long)]
     base_cells: Option<String>,
-    /// Perimeter shells (thesis 4.7.3): closed loops inside the outline.
-    #[arg(long, default_value_t = 0)]
-    shells: usize,
-    /// Distance between shells (and from the outline to the first), mm.
-    #[arg(long, default_value_t = 0.5)]
+    /// Perimeter shells (thesis 4.7.3): closed loops inside the outline,
+    /// 0 to 50.
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
+    shells: i64,
+    /// Distance between shells (and from the outline to the first), 0.1 to
+    /// 10 mm.
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     shell_spacing: f64,
     /// Do not generate G-code (no plan.gcode, no G-code size column).
     #[arg(long)]
     no_gcode: bool,
-    /// Time each traversal this many times and report the fastest
-    /// (default: 3 with --bench, 1 otherwise).
-    #[arg(long)]
-    repeat: Option<usize>,
-    /// Worker threads for --bench (cases run in parallel).
-    #[arg(long, default_value_t = 2)]
-    threads: usize,
+    /// Time each traversal this many times, 1 to 100, and report the
+    /// fastest (default: 3 with --bench, 1 otherwise).
+    #[arg(long, allow_negative_numbers = true)]
+    repeat: Option<i64>,
+    /// Worker threads for --bench (cases run in parallel), 1 to 64.
+    #[arg(long, default_value_t = 2, allow_negative_numbers = true)]
+    threads: i64,
     /// Fraction of the target line volume each pass deposits (every edge is
-    /// printed twice).
-    #[arg(long, default_value_t = 0.5)]
+    /// printed twice), more than 0 and at most 2.
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     flow: f64,
+}
+
+/// Refuses `value` of option `name` outside `[lo, hi]` (exit code 2).
+fn check_range<T: PartialOrd + std::fmt::Display>(
+    name: &str,
+    value: T,
+    (lo, hi): (T, T),
+    unit: &str,
+) -> CliResult<T> {
+    // (written so that NaN is refused too)
+    if value >= lo && value <= hi {
+        Ok(value)
+    } else {
+        Err(CliError::input(format!(
+            "{name} {value} is out of range: it must be {lo} to {hi}{unit}"
+        )))
+    }
+}
+
+/// A planner error: the inputs' (exit code 2) or the planner's own (1).
+fn plan_error(e: gcz_planner::PlanError) -> CliError {
+    if e.is_input() {
+        CliError::input(e.to_string())
+    } else {
+        CliError::other(e.to_string())
+    }
+}
+
+/// The files `gcz plan -o DIR` writes.
+fn output_files(dir: &Path, gcode: bool) -> Vec<PathBuf> {
+    let mut v = vec![dir.join("paths.txt"), dir.join("corners.txt")];
+    if gcode {
+        v.push(dir.join("plan.gcode"));
+        v.push(dir.join("plan.gcode.gcz"));
+    }
+    v.push(dir.join("metrics.json"));
+    v
+}
+
+/// Refuses, before any planning, an output directory that is a file or
+/// that already holds an output file (without `-f`).
+fn check_output(dir: &Path, force: bool, gcode: bool) -> CliResult {
+    if dir.exists() && !dir.is_dir() {
+        return Err(CliError::input(format!(
+            "-o {} is not a directory",
+            dir.display()
+        )));
+    }
+    if !force {
+        if let Some(f) = output_files(dir, gcode).iter().find(|f| f.exists()) {
+            return Err(CliError::other(format!(
+                "{} already exists; use -f to overwrite it",
+                f.display()
+            )));
+        }
+    }
+    Ok(())
 }
 
 fn load_solid(a: &Args) -> CliResult<Solid> {
     if let Some(p) = &a.stl {
         return load_stl(p);
     }
-    let size = a.size;
-    if let Some(s) = size {
-        if !(s.is_finite() && s > 0.0 && s <= 10_000.0) {
-            return Err(CliError::input(format!(
-                "--size {s} must be in (0, 10000] mm"
-            )));
+    let name = a.solid.as_deref().unwrap_or("cube");
+    let size = |(lo, hi): (f64, f64), what: &str, default: f64| -> CliResult<f64> {
+        match a.size {
+            Some(s) if !(s >= lo && s <= hi) => Err(CliError::input(format!(
+                "--size {s} is out of range: the {name}'s {what} must be {lo} to {hi} mm"
+            ))),
+            Some(s) => Ok(s),
+            None => Ok(default),
         }
-    }
-    match a.solid.as_str() {
-        "cube" => Ok(Solid::cube(size.unwrap_or(30.0))),
-        "sphere" => Ok(Solid::sphere(size.unwrap_or(20.0))),
-        "holed-block" => Ok(Solid::holed_block()),
+    };
+    match name {
+        "cube" => Ok(Solid::cube(size(CUBE_EDGE_MM, "edge", 30.0)?)),
+        "sphere" => Ok(Solid::sphere(size(SPHERE_RADIUS_MM, "radius", 20.0)?)),
+        "holed-block" => match a.size {
+            Some(s) => Err(CliError::input(format!(
+                "--size {s} does not apply to holed-block (its size is fixed: 65 x 40 x 35 mm)"
+            ))),
+            None => Ok(Solid::holed_block()),
+        },
         other => Err(CliError::input(format!(
             "unknown solid {other:?} (cube, sphere, holed-block, or --stl FILE)"
         ))),
@@ -140,10 +221,10 @@ fn run_parallel(
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
     let next = AtomicUsize::new(0);
-    type Slot = Option<Result<Vec<RunReport>, String>>;
-    let out: Mutex<Vec<Slot>> = Mutex::new(vec![None; cases.len()]);
+    type Slot = Option<Result<Vec<RunReport>, CliError>>;
+    let out: Mutex<Vec<Slot>> = Mutex::new((0..cases.len()).map(|_| None).collect());
     std::thread::scope(|s| {
-        for _ in 0..threads.clamp(1, 64) {
+        for _ in 0..threads {
             s.spawn(|| loop {
                 let i = next.fetch_add(1, Ordering::SeqCst);
                 let Some((name, solid, cells)) = cases.get(i) else {
@@ -158,7 +239,13 @@ fn run_parallel(
                 };
                 let r = run_case(name, solid, cells, algs, &opts)
                     .map(|(reports, _)| reports)
-                    .map_err(|e| format!("{name}: {e}"));
+                    .map_err(|e| {
+                        let e = plan_error(e);
+                        CliError {
+                            message: format!("{name}: {}", e.message),
+                            code: e.code,
+                        }
+                    });
                 if let Ok(mut o) = out.lock() {
                     o[i] = Some(r);
                 }
@@ -171,7 +258,7 @@ fn run_parallel(
     out.into_iter()
         .map(|r| match r {
             Some(Ok(v)) => Ok(v),
-            Some(Err(e)) => Err(CliError::other(e)),
+            Some(Err(e)) => Err(e),
             None => Err(CliError::other("a benchmark case did not run")),
         })
         .collect()
@@ -189,18 +276,21 @@ fn print_reports(reports: &[RunReport], json: bool) -> CliResult {
 }
 
 pub fn run(a: Args) -> CliResult {
-    if !(a.layer_height.is_finite() && a.layer_height >= 0.01 && a.layer_height <= 10.0) {
-        return Err(CliError::input(format!(
-            "--layer-height {} must be in [0.01, 10] mm",
-            a.layer_height
-        )));
-    }
+    check_range("--layer-height", a.layer_height, LAYER_HEIGHT_MM, " mm")?;
     if !(a.flow.is_finite() && a.flow > 0.0 && a.flow <= 2.0) {
         return Err(CliError::input(format!(
-            "--flow {} must be in (0, 2]",
+            "--flow {} is out of range: it must be more than 0 and at most 2",
             a.flow
         )));
     }
+    let base_layers = check_range("--base-layers", a.base_layers, BASE_LAYERS, "")? as usize;
+    let shells = check_range("--shells", a.shells, SHELLS, "")? as usize;
+    let shell_spacing = check_range("--shell-spacing", a.shell_spacing, SHELL_SPACING_MM, " mm")?;
+    let repeat = match a.repeat {
+        Some(r) => Some(check_range("--repeat", r, REPEAT, "")? as usize),
+        None => None,
+    };
+    let threads = check_range("--threads", a.threads, THREADS, "")? as usize;
     let flow = a.flow;
     let gcode = move |pf: &gcz_paths::PathFile| gcode_of(pf, flow);
     let has_gcode = !a.no_gcode;
@@ -218,8 +308,8 @@ pub fn run(a: Args) -> CliResult {
         };
         let t0 = Instant::now();
         let cases = thesis_cases(bunny.as_ref(), a.seed);
-        let repeats = a.repeat.unwrap_or(3).clamp(1, 100);
-        let results = run_parallel(&cases, a.threads, a.layer_height, &algs, gfn, repeats)?;
+        let repeats = repeat.unwrap_or(3);
+        let results = run_parallel(&cases, threads, a.layer_height, &algs, gfn, repeats)?;
         let wall = t0.elapsed().as_secs_f64();
         let mut all = Vec::new();
         let mut ratios = Vec::new();
@@ -256,13 +346,16 @@ pub fn run(a: Args) -> CliResult {
                 "{} cases x {} algorithms: wall {wall:.2} s on {} threads (geometry {geo:.2} s, traversal {plan:.2} s, the rest is G-code and file writing)",
                 all.len() / algs.len().max(1),
                 algs.len(),
-                a.threads
+                threads
             );
         }
         return Ok(());
     }
     if a.compare && a.output.is_some() {
         return Err(CliError::input("-o writes one plan; drop --compare or -o"));
+    }
+    if let Some(dir) = &a.output {
+        check_output(dir, a.force, has_gcode)?;
     }
     let solid = load_solid(&a)?;
     let bb = solid.bbox();
@@ -289,15 +382,20 @@ pub fn run(a: Args) -> CliResult {
         }
         vec![a.algorithm.as_str()]
     };
-    let base_spec = if a.base_layers > 0 {
+    let base_spec = if base_layers > 0 {
         Some(match &a.base_cells {
             Some(s) => {
                 CellSpec::parse(s, a.seed, xy).map_err(|e| CliError::input(e.to_string()))?
             }
             None => {
-                let b = solid.bbox();
-                let n = |k: usize| ((b.max[k] - b.min[k]).ceil() as usize).clamp(1, 1000);
-                CellSpec::Grid { nx: n(0), ny: n(1) }
+                // about 1 mm squares, at most the grid limit (a part over
+                // 500 x 500 mm gets larger squares)
+                let mm2 = (xy[0].ceil().max(1.0) * xy[1].ceil().max(1.0)) as usize;
+                let (nx, ny) = gcz_planner::cells::grid_about(
+                    mm2.clamp(1, gcz_planner::cells::MAX_GRID_CELLS),
+                    xy[0] / xy[1],
+                );
+                CellSpec::Grid { nx, ny }
             }
         })
     } else {
@@ -305,17 +403,16 @@ pub fn run(a: Args) -> CliResult {
     };
     let opts = RunOptions {
         geom: gcz_planner::plan::GeomOptions {
-            base: base_spec.as_ref().map(|s| (a.base_layers, s)),
-            shells: a.shells,
-            shell_spacing: a.shell_spacing,
+            base: base_spec.as_ref().map(|s| (base_layers, s)),
+            shells,
+            shell_spacing,
         },
         layer_height: a.layer_height,
         gcode: gfn,
         keep_plans: a.output.is_some(),
-        repeats: a.repeat.unwrap_or(1).clamp(1, 100),
+        repeats: repeat.unwrap_or(1),
     };
-    let (reports, plans) = run_case(&case, &solid, &cells, &chosen, &opts)
-        .map_err(|e| CliError::other(e.to_string()))?;
+    let (reports, plans) = run_case(&case, &solid, &cells, &chosen, &opts).map_err(plan_error)?;
     if let Some(o) = reports.first().and_then(|r| r.open_outline) {
         eprintln!(
             "gcz plan: warning: the mesh is not a closed surface: {} layers had outline pieces that do not close, and those pieces were left out (the first at z={:.3})",
@@ -344,6 +441,7 @@ pub fn run(a: Args) -> CliResult {
             .collect();
         let m = serde_json::json!({
             "report": reports[0],
+            "cells": {"spec": cells.describe(), "count": cells.count()},
             "layer_height": a.layer_height,
             "seed": a.seed,
             "layers": per_layer,

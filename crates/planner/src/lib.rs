@@ -55,6 +55,20 @@ pub enum PlanError {
     Stl(String),
     #[error("cells {0}")]
     Cells(String),
+    /// The inputs cannot be planned as given (layer height, layer count,
+    /// shell spacing, the node limit, a mesh with no closed outline): the
+    /// caller's to change, as opposed to [`PlanError::Invalid`].
+    #[error("{0}")]
+    Input(String),
+    /// An internal inconsistency (a bug, refused rather than trusted).
     #[error("{0}")]
     Invalid(String),
+}
+
+impl PlanError {
+    /// Is this error the inputs' (a bad STL, cells, sizes or limits) rather
+    /// than the planner's own?
+    pub fn is_input(&self) -> bool {
+        !matches!(self, PlanError::Invalid(_))
+    }
 }

@@ -72,6 +72,11 @@ pub fn build_geometry(
 /// kept in memory (about 100 bytes a node), so this bounds memory near 1 GB.
 pub const MAX_TOTAL_NODES: usize = 10_000_000;
 
+/// Most layers a print may have: 1000 mm (a large printer's build height)
+/// at 0.05 mm. Every layer's section is held at once, so this bounds the
+/// memory of the slicing as [`MAX_TOTAL_NODES`] bounds that of the graphs.
+pub const MAX_LAYERS: usize = 20_000;
+
 /// Options of [`build_geometry_with`].
 #[derive(Clone, Copy, Debug, Default)]
 pub struct GeomOptions<'a> {
@@ -118,14 +123,14 @@ pub fn build_geometry_noting(
 ) -> Result<(Vec<LayerGeom>, Option<OpenOutline>), PlanError> {
     let base = opts.base;
     if !(layer_height.is_finite() && layer_height > 0.0) {
-        return Err(PlanError::Invalid(format!(
+        return Err(PlanError::Input(format!(
             "layer height {layer_height} must be > 0"
         )));
     }
     let heights = layer_heights(solid, layer_height);
-    if heights.len() > 100_000 {
-        return Err(PlanError::Invalid(format!(
-            "{} layers is too many (at most 100000)",
+    if heights.len() > MAX_LAYERS {
+        return Err(PlanError::Input(format!(
+            "{} layers is too many (at most {MAX_LAYERS}): use thicker layers or a smaller part",
             heights.len()
         )));
     }
@@ -139,7 +144,7 @@ pub fn build_geometry_noting(
     let mut sections = solid.sections(&cuts);
     if opts.shells > 0 {
         if !(opts.shell_spacing.is_finite() && opts.shell_spacing > 0.0) {
-            return Err(PlanError::Invalid(format!(
+            return Err(PlanError::Input(format!(
                 "shell spacing {} must be > 0",
                 opts.shell_spacing
             )));
@@ -193,7 +198,7 @@ pub fn build_geometry_noting(
             total_nodes
         };
         if total_nodes.max(estimate) > MAX_TOTAL_NODES {
-            return Err(PlanError::Invalid(format!(
+            return Err(PlanError::Input(format!(
                 "the print would have more than {MAX_TOTAL_NODES} nodes over its layers (reached at z={z:.3}); use fewer cells or thicker layers"
             )));
         }
@@ -217,7 +222,7 @@ pub fn build_geometry_noting(
         });
     if out.is_empty() {
         if let Some(OpenOutline { layers, first_z }) = open {
-            return Err(PlanError::Invalid(format!(
+            return Err(PlanError::Input(format!(
                 "no layer has a closed outline: the mesh is not a closed surface (it has holes, or edges of more than two triangles; open outline pieces on {layers} of {} layers, the first at z={:.3})",
                 sections.len(),
                 first_z
