@@ -388,13 +388,16 @@ pub fn run(a: Args) -> CliResult {
                 CellSpec::parse(s, a.seed, xy).map_err(|e| CliError::input(e.to_string()))?
             }
             None => {
-                // about 1 mm squares, at most the grid limit (a part over
-                // 500 x 500 mm gets larger squares)
-                let mm2 = (xy[0].ceil().max(1.0) * xy[1].ceil().max(1.0)) as usize;
-                let (nx, ny) = gcz_planner::cells::grid_about(
-                    mm2.clamp(1, gcz_planner::cells::MAX_GRID_CELLS),
-                    xy[0] / xy[1],
-                );
+                // about 1 mm squares; a part over 500 x 500 mm gets larger
+                // ones, at most the grid limit
+                let n = |k: usize| (xy[k].ceil() as usize).clamp(1, 1000);
+                let (mut nx, mut ny) = (n(0), n(1));
+                if nx * ny > gcz_planner::cells::MAX_GRID_CELLS {
+                    (nx, ny) = gcz_planner::cells::grid_about(
+                        gcz_planner::cells::MAX_GRID_CELLS,
+                        xy[0] / xy[1],
+                    );
+                }
                 CellSpec::Grid { nx, ny }
             }
         })
