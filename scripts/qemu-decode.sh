@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# Decodes a .gcz on an emulated Cortex-M4 (QEMU mps2-an386) with gcz-core,
+# the way a printer's board would: firmware/qemu-decode, built for
+# thumbv7em-none-eabihf, reads the file through gcz-core's ReadAt from a
+# memory region standing for the SD card (loaded there by QEMU's
+# -device loader) and writes the decoded G-code, line by line, to stdout
+# through semihosting.
+#
+#   scripts/qemu-decode.sh FILE.gcz [--from-layer N] [--report] [--quiet]
+#   scripts/qemu-decode.sh --calibrate N
+#
+# stdout: the decoded G-code (from the first line of layer N with
+# --from-layer, as `gcz cat --from-layer N` prints it). Exit status 0 when
+# the whole file was decoded and checked; non-zero on any decode error (the
+# message on stderr), a panic or fault on the board, or the time limit
+# (GCZ_QEMU_TIMEOUT seconds, 120 by default; 124 then).
+# --report: the board's numbers on stderr (stack high-water mark, heap
+# peak, card reads, instructions spent, under -icount shift=0).
+# --quiet: decode and check without writing the G-code (for --report).
+# --calibrate N: run a 2-instruction loop N times instead (checks the
+# instruction count of --report).
+# GCZ_QEMU_ELF: the firmware to run (default: build firmware/qemu-decode).
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+usage() { echo "usage: $0 FILE.gcz [--from-layer N] [--report] [--quiet] | --calibrate N" >&2; exit 2; }
+
+file="" mode=0 arg=0 flags=0
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --from-layer) [ $# -ge 2 ] || usage; mode=1 arg="$2"; shift 2 ;;
+    --calibrate) [ $# -ge 2 ] || usage; mode=2 arg="$2"; shift 2 ;;
+    --report) flags=$((flags | 2)); shift ;;
+    --quiet) flags=$((flags | 1)); shift ;;
+    -h|--help) usage ;;
+    -*) echo "$0: unknown option $1" >&2; usage ;;
+    *) [ -z "$file" ] || usage; file="$1"; shift ;;
+  esac
+done
+case "$arg" in ''|*[!0-9]*) echo "$0: not a number: $arg" >&2; exit 2 ;; esac
+if [ "$mode" = 2 ]; then
+  file=/dev/null
+elif [ -z "$file" ]; then
+  usage
+elif [ ! -f "$file" ]; then
+  echo "$0: no such file: $file" >&2; exit 2
+fi
+size=$(stat -c %s "$file")
+if [ "$size" -gt $((15 << 20)) ]; then
+  echo "$0: $file is larger than the 15 MiB card region" >&2; exit 2
+fi
+
+elf="${GCZ_QEMU_ELF:-}"
+if [ -z "$elf" ]; then
+  (cd "$root/firmware" && cargo build --release --quiet -p qemu-decode) >&2
+  elf="$root/firmware/target/thumbv7em-none-eabihf/release/qemu-decode"
+fi
+
+loader=(
+  -device "loader,addr=0x21000000,data=0x515a4347,data-len=4"
+  -device "loader,addr=0x21000004,data=$size,data-len=4"
+  -device "loader,addr=0x21000008,data=$mode,data-len=4"
+  -device "loader,addr=0x2100000c,data=$arg,data-len=4"
+  -device "loader,addr=0x21000010,data=$flags,data-len=4"
+)
+if [ "$size" -gt 0 ]; then
+  loader+=(-device "loader,file=$file,addr=0x21000100,force-raw=on")
+fi
+exec timeout "${GCZ_QEMU_TIMEOUT:-120}" qemu-system-arm -M mps2-an386 \
+  -display none -monitor none -serial null -nic none \
+  -icount shift=0 \
+  -semihosting-config enable=on,target=native \
+  -kernel "$elf" "${loader[@]}"
