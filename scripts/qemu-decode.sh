@@ -65,8 +65,19 @@ loader=(
 if [ "$size" -gt 0 ]; then
   loader+=(-device "loader,file=$file,addr=0x21000100,force-raw=on")
 fi
-exec timeout "${GCZ_QEMU_TIMEOUT:-120}" qemu-system-arm -M mps2-an386 \
-  -display none -monitor none -serial null -nic none \
+# (The board's Ethernet chip has no network here; QEMU's warning about it is
+# dropped from stderr.)
+err=$(mktemp)
+trap 'rm -f "$err"' EXIT
+timeout="${GCZ_QEMU_TIMEOUT:-120}"
+rc=0
+timeout "$timeout" qemu-system-arm -M mps2-an386 \
+  -display none -monitor none -serial null \
   -icount shift=0 \
   -semihosting-config enable=on,target=native \
-  -kernel "$elf" "${loader[@]}"
+  -kernel "$elf" "${loader[@]}" 2>"$err" || rc=$?
+grep -v 'nic lan9118.0 has no peer' "$err" >&2 || true
+if [ "$rc" = 124 ]; then
+  echo "$0: QEMU did not finish within ${timeout} s" >&2
+fi
+exit "$rc"
