@@ -226,6 +226,7 @@ impl Out {
 enum Fail {
     Gcz(Error),
     Request(&'static str),
+    #[cfg_attr(not(feature = "seek"), allow(dead_code))]
     NoLayer(u64),
     Host,
 }
@@ -286,7 +287,30 @@ fn run(
         let bufs = (&mut input[..], &mut model, &mut line[..]);
         return decode_from(&mut src, card, seq, 0, bufs, out);
     }
-    let layer = u64::from(arg);
+    seek_and_decode(&mut src, card, u64::from(arg), (input, model, line), out)
+}
+
+#[cfg(not(feature = "seek"))]
+fn seek_and_decode(
+    _: &mut GczSource<Card>,
+    _: Card,
+    _: u64,
+    _: (alloc::vec::Vec<u8>, Model, &mut [u8; SEEK_LINE]),
+    _: &mut Out,
+) -> Result<(), Fail> {
+    Err(Fail::Request("built without the layer seek (feature seek)"))
+}
+
+/// From the first line of `layer` to the end of the file.
+#[cfg(feature = "seek")]
+fn seek_and_decode(
+    src: &mut GczSource<Card>,
+    card: Card,
+    layer: u64,
+    (mut input, mut model, line): (alloc::vec::Vec<u8>, Model, &mut [u8; SEEK_LINE]),
+    out: &mut Out,
+) -> Result<(), Fail> {
+    let count = src.block_count();
     let Some(mut s) = src.seek_layer(layer, &mut input, &mut model, line)? else {
         return Err(Fail::NoLayer(layer));
     };
@@ -308,7 +332,7 @@ fn run(
     let mut seq = Sequencer::resume(&src.header, next as u64, &e);
     seq.expect_index(src.footer.index_offset, count as u64);
     decode_from(
-        &mut src,
+        src,
         card,
         seq,
         next,
