@@ -8,6 +8,17 @@
 #
 #   scripts/qemu-decode.sh FILE.gcz [--from-layer N] [--report] [--quiet]
 #   scripts/qemu-decode.sh --calibrate N
+#   scripts/qemu-decode.sh --c FILE.gcz [--from-layer N | --from-offset N |
+#       --from-line N | --resume-after N | --resume-line-after N] [--getc]
+#       [--report] [--quiet]
+#
+# --c runs the C firmware instead (firmware/c-decode/main.c, compiled with
+# arm-none-eabi-gcc and linked against gcz-core's C ABI, the static library
+# firmware/gcz-core-capi): --from-offset / --from-line seek to a decoded
+# byte / line; --resume-after N prints N lines, saves gcz_core_tell's
+# position, reopens and seeks there with gcz_core_seek_offset
+# (--resume-line-after: gcz_core_seek_line) and prints the rest, so the
+# output is the whole file again; --getc reads byte by byte.
 #
 # stdout: the decoded G-code (from the first line of layer N with
 # --from-layer, as `gcz cat --from-layer N` prints it). Exit status 0 when
@@ -22,11 +33,17 @@
 # GCZ_QEMU_ELF: the firmware to run (default: build firmware/qemu-decode).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
-usage() { echo "usage: $0 FILE.gcz [--from-layer N] [--report] [--quiet] | --calibrate N" >&2; exit 2; }
+usage() { echo "usage: $0 [--c] FILE.gcz [--from-layer N | --from-offset N | --from-line N | --resume-after N | --resume-line-after N] [--getc] [--report] [--quiet] | --calibrate N" >&2; exit 2; }
 
-file="" mode=0 arg=0 flags=0
+file="" mode=0 arg=0 flags=0 c=0
 while [ $# -gt 0 ]; do
   case "$1" in
+    --c) c=1; shift ;;
+    --from-offset) [ $# -ge 2 ] || usage; mode=3 arg="$2"; shift 2 ;;
+    --from-line) [ $# -ge 2 ] || usage; mode=4 arg="$2"; shift 2 ;;
+    --resume-after) [ $# -ge 2 ] || usage; mode=5 arg="$2"; shift 2 ;;
+    --resume-line-after) [ $# -ge 2 ] || usage; mode=6 arg="$2"; shift 2 ;;
+    --getc) flags=$((flags | 4)); shift ;;
     --from-layer) [ $# -ge 2 ] || usage; mode=1 arg="$2"; shift 2 ;;
     --calibrate) [ $# -ge 2 ] || usage; mode=2 arg="$2"; shift 2 ;;
     --report) flags=$((flags | 2)); shift ;;
@@ -49,10 +66,18 @@ if [ "$size" -gt $((15 << 20)) ]; then
   echo "$0: $file is larger than the 15 MiB card region" >&2; exit 2
 fi
 
-elf="${GCZ_QEMU_ELF:-}"
-if [ -z "$elf" ]; then
-  (cd "$root/firmware" && cargo build --release --quiet -p qemu-decode) >&2
-  elf="$root/firmware/target/thumbv7em-none-eabihf/release/qemu-decode"
+if [ "$mode" -ge 3 ] && [ "$c" = 0 ]; then
+  echo "$0: --from-offset, --from-line and --resume-* are the C example's (--c)" >&2; exit 2
+fi
+if [ "$c" = 1 ]; then
+  elf="${GCZ_QEMU_C_ELF:-}"
+  [ -n "$elf" ] || elf=$("$root/firmware/c-decode/build.sh")
+else
+  elf="${GCZ_QEMU_ELF:-}"
+  if [ -z "$elf" ]; then
+    (cd "$root/firmware" && cargo build --release --quiet -p qemu-decode) >&2
+    elf="$root/firmware/target/thumbv7em-none-eabihf/release/qemu-decode"
+  fi
 fi
 
 loader=(
