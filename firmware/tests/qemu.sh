@@ -9,6 +9,10 @@
 #   * the heap's peak on the board is within the documented budget;
 # and damaged, truncated and foreign files exit non-zero with a message;
 # the instruction count of the report is checked on a known loop.
+# The same for the C program linked against gcz-core's C ABI
+# (scripts/qemu-decode.sh --c): whole files line by line and byte by byte,
+# a "power loss" resumed by offset and by line, seeks to layers, decoded
+# offsets and lines (against gcz cat and tail), damaged files.
 #   firmware/tests/qemu.sh [GCZ_BINARY]    (default target/debug/gcz)
 set -uo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
@@ -16,6 +20,8 @@ gcz="${1:-$root/target/debug/gcz}"
 [ -x "$gcz" ] || { echo "no gcz binary at $gcz (cargo build --bin gcz)" >&2; exit 2; }
 (cd "$root/firmware" && cargo build --release --quiet -p qemu-decode) || exit 1
 export GCZ_QEMU_ELF="$root/firmware/target/thumbv7em-none-eabihf/release/qemu-decode"
+GCZ_QEMU_C_ELF=$("$root/firmware/c-decode/build.sh") || exit 1
+export GCZ_QEMU_C_ELF
 run="$root/scripts/qemu-decode.sh"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
@@ -58,6 +64,45 @@ for g in "$root"/testdata/*.gcode; do
   done
 done
 
+# The C program through the C ABI.
+for g in "$root"/testdata/*.gcode; do
+  b=$(basename "$g" .gcode)
+  z="$work/$b.gcz"
+  size=$(stat -c %s "$g")
+  lines=$(wc -l < "$g")
+  for how in "" "--getc" "--resume-after $((lines / 2))" "--resume-line-after $((lines / 3))" "--resume-after $((lines / 4)) --getc"; do
+    # shellcheck disable=SC2086
+    if "$run" --c "$z" $how --report >"$work/out" 2>"$work/err" && cmp -s "$work/out" "$g"; then
+      ok
+    else
+      bad "$b: C ${how:-whole file} differs from the original ($(cat "$work/err"))"
+    fi
+    [ -n "$how" ] || echo "$b (C): $(grep -o 'insns=[0-9]*\|stack_peak=[0-9]*\|arena_peak=[0-9]*' "$work/err" | tr '\n' ' ')"
+  done
+  for n in 0 1 $((size / 3)) $((size - 1)) "$size" $((size + 1)); do
+    "$run" --c "$z" --from-offset "$n" >"$work/got" 2>"$work/err"; grc=$?
+    if [ "$n" -le "$size" ]; then
+      tail -c +$((n + 1)) "$g" >"$work/want"
+      if [ "$grc" = 0 ] && cmp -s "$work/got" "$work/want"; then ok; else bad "$b: C --from-offset $n ($(cat "$work/err"))"; fi
+    elif [ "$grc" != 0 ] && grep -q 'no byte' "$work/err"; then ok; else bad "$b: C --from-offset $n past the end gave $grc"; fi
+  done
+  for n in 0 1 $((lines / 2)) $((lines - 1)) "$lines" $((lines + 1)); do
+    "$run" --c "$z" --from-line "$n" >"$work/got" 2>"$work/err"; grc=$?
+    if [ "$n" -le "$lines" ]; then
+      tail -n +$((n + 1)) "$g" >"$work/want"
+      if [ "$grc" = 0 ] && cmp -s "$work/got" "$work/want"; then ok; else bad "$b: C --from-line $n ($(cat "$work/err"))"; fi
+    elif [ "$grc" != 0 ] && grep -q 'no line' "$work/err"; then ok; else bad "$b: C --from-line $n past the end gave $grc"; fi
+  done
+  layers=$("$gcz" info --json --no-blocks "$z" | python3 -c 'import json,sys; print(json.load(sys.stdin)["layers"])')
+  for layer in 0 1 2 $((layers / 2)) "$layers" $((layers + 1)); do
+    "$gcz" cat --from-layer "$layer" "$z" >"$work/want" 2>/dev/null; wrc=$?
+    "$run" --c "$z" --from-layer "$layer" >"$work/got" 2>"$work/err"; grc=$?
+    if [ "$wrc" = 0 ]; then
+      if [ "$grc" = 0 ] && cmp -s "$work/got" "$work/want"; then ok; else bad "$b: C --from-layer $layer ($(cat "$work/err"))"; fi
+    elif [ "$grc" != 0 ] && grep -q 'no layer' "$work/err"; then ok; else bad "$b: C --from-layer $layer: gcz cat fails, C gave $grc"; fi
+  done
+done
+
 # Damage: a flipped byte in a block, the index, a truncated file, not a
 # .gcz, an empty file: non-zero and a message, never a panic or a fault.
 z="$work/slic3r_pyramid.gcz"
@@ -75,12 +120,15 @@ put("empty", b"")
 put("trailing", d + b"\0")
 PY
 for d in block footer truncated cut_in_half foreign empty trailing; do
-  "$run" "$work/$d.gcz" >/dev/null 2>"$work/err"; rc=$?
-  if [ "$rc" != 0 ] && grep -q '^qemu-decode: error: ' "$work/err" && ! grep -q 'panic\|fault' "$work/err"; then
-    ok; echo "damaged ($d): $(cat "$work/err")"
-  else
-    bad "damaged file ($d): exit $rc, stderr: $(cat "$work/err")"
-  fi
+  for prog in qemu-decode c-decode; do
+    flag=(); [ "$prog" = c-decode ] && flag=(--c)
+    "$run" "${flag[@]}" "$work/$d.gcz" >/dev/null 2>"$work/err"; rc=$?
+    if [ "$rc" != 0 ] && grep -q "^$prog: error: " "$work/err" && ! grep -q 'panic\|fault\|fatal' "$work/err"; then
+      ok; echo "damaged ($d, $prog): $(cat "$work/err")"
+    else
+      bad "damaged file ($d, $prog): exit $rc, stderr: $(cat "$work/err")"
+    fi
+  done
 done
 
 echo "qemu: $passed passed, $failed failed"
