@@ -7,7 +7,7 @@ set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 fw="$here/.."
 (cd "$fw" && cargo build --release --quiet -p gcz-core-capi) >&2
-lib="$fw/target/thumbv7em-none-eabihf/release/libgcz_core.a"
+lib="$fw/target/thumbv7em-none-eabihf/release/libgcz_core_capi.a"
 out="$fw/target/c-decode.elf"
 arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 \
   -O2 -g -std=c11 -Wall -Wextra -Werror -ffunction-sections -fdata-sections \

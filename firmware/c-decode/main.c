@@ -1,5 +1,5 @@
 /*
- * A C firmware decoding a .gcz with gcz-core's C ABI (libgcz_core.a,
+ * A C firmware decoding a .gcz with gcz-core's C ABI (libgcz_core_capi.a,
  * include/gcz_core.h) on QEMU's mps2-an386, the way a card reader would:
  * the file is read through a read-at callback from a memory region that
  * stands for the SD card, line by line (or byte by byte) into a small
