@@ -182,7 +182,7 @@ impl FileHeader {
         b[12..16].copy_from_slice(&self.block_size.to_le_bytes());
         b[16..24].copy_from_slice(&self.original_size.to_le_bytes());
         // 24..28 reserved (zero)
-        let crc = crc32fast::hash(&b[0..28]);
+        let crc = crate::crc::hash(&b[0..28]);
         b[28..32].copy_from_slice(&crc.to_le_bytes());
         b
     }
@@ -215,7 +215,7 @@ impl FileHeader {
             });
         }
         let crc = u32::from_le_bytes([b[28], b[29], b[30], b[31]]);
-        if crc32fast::hash(&b[0..28]) != crc {
+        if crate::crc::hash(&b[0..28]) != crc {
             return Err(Error::Checksum {
                 place: Place::Header,
                 what: "header CRC32",
@@ -408,7 +408,7 @@ pub fn frame_block(header: &[u8], payload: &[&[u8]]) -> Vec<u8> {
     for p in payload {
         b.extend_from_slice(p);
     }
-    let crc = crc32fast::hash(&b);
+    let crc = crate::crc::hash(&b);
     b.extend_from_slice(&crc.to_le_bytes());
     b
 }
@@ -504,7 +504,7 @@ pub fn index_bytes(entries: &[IndexEntry]) -> Vec<u8> {
     for e in entries {
         e.write(&mut b);
     }
-    let crc = crc32fast::hash(&b);
+    let crc = crate::crc::hash(&b);
     b.extend_from_slice(&crc.to_le_bytes());
     b
 }
@@ -525,7 +525,7 @@ pub fn parse_index(b: &[u8], offset: u64, limits: &Limits) -> Result<Vec<IndexEn
         return Err(Error::Truncated { place });
     }
     let crc = u32::from_le_bytes([b[body], b[body + 1], b[body + 2], b[body + 3]]);
-    if crc32fast::hash(&b[..body]) != crc {
+    if crate::crc::hash(&b[..body]) != crc {
         return Err(Error::Checksum {
             place,
             what: "index CRC32",
@@ -558,7 +558,7 @@ impl Footer {
         b[8..16].copy_from_slice(&self.original_size.to_le_bytes());
         b[16..24].copy_from_slice(&self.content_xxh3.to_le_bytes());
         b[24..28].copy_from_slice(&self.blocks.to_le_bytes());
-        let crc = crc32fast::hash(&b[0..28]);
+        let crc = crate::crc::hash(&b[0..28]);
         b[28..32].copy_from_slice(&crc.to_le_bytes());
         b[32..40].copy_from_slice(&END_MAGIC);
         b
@@ -581,7 +581,7 @@ impl Footer {
         let content_xxh3 = c.u64()?;
         let blocks = c.u32()?;
         let crc = c.u32()?;
-        if crc32fast::hash(&b[0..28]) != crc {
+        if crate::crc::hash(&b[0..28]) != crc {
             return Err(Error::Checksum {
                 place,
                 what: "footer CRC32",

@@ -335,7 +335,7 @@ impl Sequencer {
         if !self.whole {
             return Ok(None);
         }
-        let mut crc = crc32fast::Hasher::new();
+        let mut crc = crate::crc::Hasher::new();
         crc.update(&INDEX_MAGIC);
         let mut c = [0u8; 4];
         read_exact_at(src, &mut c, place)?;

@@ -184,7 +184,7 @@ impl<'a> RawBlock<'a> {
             .ok_or(Error::Truncated { place })?;
         let end = stored.len() - 4;
         let crc = u32::from_le_bytes([s[end], s[end + 1], s[end + 2], s[end + 3]]);
-        if crc32fast::hash(&stored[..end]) != crc {
+        if crate::crc::hash(&stored[..end]) != crc {
             return Err(Error::Checksum {
                 place,
                 what: "block CRC32",

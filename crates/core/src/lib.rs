@@ -70,6 +70,7 @@ extern crate alloc;
 
 pub mod compact;
 pub mod container;
+mod crc;
 pub mod engine;
 mod error;
 pub mod file;

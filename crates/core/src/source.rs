@@ -177,7 +177,7 @@ impl<R: ReadAt> GczSource<R> {
             ));
         }
         // CRC32 of magic, count and entries, in pieces.
-        let mut crc = crc32fast::Hasher::new();
+        let mut crc = crate::crc::Hasher::new();
         crc.update(&h8);
         let mut at = io + 8;
         let body_end = end - 4;
