@@ -115,7 +115,12 @@ type GenLayer = (Vec<(u8, u8)>, Vec<bool>);
 
 fn layer() -> impl Strategy<Value = GenLayer> {
     (
-        prop::collection::vec((0u8..8, 0u8..8), 2..10),
+        // A printed layer extrudes somewhere: at least two consecutive
+        // points differ (a layer of one repeated point is only zero-length
+        // moves, which to-paths rightly refuses as nothing to convert).
+        prop::collection::vec((0u8..8, 0u8..8), 2..10).prop_filter("a layer with a move", |v| {
+            v.windows(2).any(|w| w[0] != w[1])
+        }),
         prop::collection::vec(any::<bool>(), 10),
     )
 }
@@ -207,7 +212,21 @@ proptest! {
         prop_assert!(read.layers.iter().all(|l| l.z.value() > 0.0), "\n{}", src);
         // A purge before Z is set is dropped and counted, never a layer.
         if s.1 == 0 && s.4 == 0 && !s.0 && !s.6 {
-            prop_assert!(report.purge_moves >= s.5.iter().filter(|q| q.2.is_none()).count() as u64);
+            // The purge extrusions before any Z word (a purge with a Z
+            // word sets the height: what follows is kept) that go somewhere
+            // (one back to where the nozzle is is a zero-length move,
+            // counted as such); the nozzle starts at X0 Y0.
+            let mut at = (0i32, 0i32);
+            let mut moving = 0u64;
+            for &(x, y, z) in &s.5 {
+                if z.is_some() {
+                    break;
+                }
+                let p = (i32::from(x), -i32::from(y));
+                moving += u64::from(p != at);
+                at = p;
+            }
+            prop_assert!(report.purge_moves >= moving, "\n{}", src);
         }
         for settings in [
             PrintSettings::default(),
