@@ -582,6 +582,45 @@ impl PathFile {
         Ok(())
     }
 
+    /// The model moved by `(dx, dy)` mm in X/Y (z, paths and node numbers
+    /// unchanged): each coordinate keeps its own number of decimals, so
+    /// the shift is rounded to them. Layers that shared a node table still
+    /// share one (2.5D lines stay 2.5D). `None` when a shifted value is not
+    /// finite.
+    pub fn translated(&self, dx: f64, dy: f64) -> Option<PathFile> {
+        let shift = |c: &Coord, d: f64| Coord::from_f64(c.value() + d, c.decimals());
+        let mut layers: Vec<Layer> = Vec::with_capacity(self.layers.len());
+        for (i, layer) in self.layers.iter().enumerate() {
+            let same = i > 0 && Arc::ptr_eq(&self.layers[i - 1].geometry, &layer.geometry);
+            let geometry = match (same, layers.last()) {
+                (true, Some(prev)) => Arc::clone(&prev.geometry),
+                _ => {
+                    let g = &layer.geometry;
+                    let nodes = g
+                        .nodes
+                        .iter()
+                        .map(|p| match p {
+                            None => Some(None),
+                            Some(p) => Some(Some(Point {
+                                x: shift(&p.x, dx)?,
+                                y: shift(&p.y, dy)?,
+                            })),
+                        })
+                        .collect::<Option<Vec<_>>>()?;
+                    Arc::new(Geometry {
+                        path: g.path.clone(),
+                        nodes,
+                    })
+                }
+            };
+            layers.push(Layer {
+                geometry,
+                z: layer.z.clone(),
+            });
+        }
+        Some(PathFile { layers })
+    }
+
     /// True when layer `i` is written as a 2.5D line: same path and same
     /// node table (text-exact) as layer `i - 1`.
     pub fn is_repeat(&self, i: usize) -> bool {
@@ -677,6 +716,24 @@ mod tests {
             assert!(Coord::parse(bad).is_err(), "{bad:?} accepted");
         }
         assert_eq!(Coord::parse(&"9".repeat(400)), Err(CoordError::Overflow));
+    }
+
+    #[test]
+    fn translated_moves_xy_keeps_decimals_and_2_5d() {
+        let pf = PathFile::read(
+            b"1 2 0 2 1 G 3 2 3\n\n",
+            b"1.25,2.75 2.25,3.50 1.75,2.00 3.00,1.50 5.00\n5.10\n",
+        )
+        .unwrap();
+        let t = pf.translated(95.0, -1.0).unwrap();
+        let (p, c) = t.write().unwrap();
+        assert_eq!(p, b"1 2 0 2 1 G 3 2 3\n\n");
+        assert_eq!(
+            String::from_utf8(c).unwrap(),
+            "96.25,1.75 97.25,2.50 96.75,1.00 98.00,0.50 5.00\n5.10\n"
+        );
+        assert!(Arc::ptr_eq(&t.layers[0].geometry, &t.layers[1].geometry));
+        assert!(pf.translated(f64::INFINITY, 0.0).is_none());
     }
 
     #[test]

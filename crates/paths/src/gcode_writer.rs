@@ -56,10 +56,16 @@ pub struct PrintSettings {
     pub fan_speed: u8,
     /// First layer (0-based) with the fan on.
     pub fan_layer: usize,
-    /// Print a purge line at the front left of the bed before the part.
-    /// Note: converted back with to-paths, it is an extra layer (or part of
-    /// the first one).
+    /// Print a purge line along the bed's front edge before the part
+    /// ([`PrintSettings::prime_line_box`]). Note: converted back with
+    /// to-paths, it is an extra layer (or part of the first one).
     pub prime_line: bool,
+    /// Bed size, X (width) by Y (depth), mm, with the origin at its front
+    /// left corner: where the prime line goes, and what `gcz plan` centres
+    /// the part on and refuses a part that does not fit.
+    pub bed: [f64; 2],
+    /// The printer's Z height, mm: `gcz plan` refuses a taller part.
+    pub max_z: f64,
     /// Write `;GCZ_NODES:` comments where to-paths would number a layer's
     /// nodes differently, so the paths/corners files come back unchanged.
     pub node_comments: bool,
@@ -90,6 +96,8 @@ impl Default for PrintSettings {
             fan_speed: 255,
             fan_layer: 1,
             prime_line: false,
+            bed: [220.0, 220.0],
+            max_z: 250.0,
             node_comments: true,
             start_gcode: None,
             end_gcode: None,
@@ -110,7 +118,26 @@ pub enum SettingsError {
     Toml(String),
 }
 
+/// Range of each side of [`PrintSettings::bed`], mm (the prime line needs
+/// 10 mm either side of it).
+pub const BED_MM: (f64, f64) = (50.0, 10_000.0);
+/// Range of [`PrintSettings::max_z`], mm.
+pub const MAX_Z_MM: (f64, f64) = (1.0, 10_000.0);
+
+/// The prime line's height, mm.
+const PRIME_Z: f64 = 0.3;
+
 impl PrintSettings {
+    /// The prime line's two passes, `(x0, x1, y0, y1)`: from `x0` to `x1`
+    /// at `y0`, back at `y1 = y0 + 0.4`, 10 mm from the bed's left side and
+    /// 5 mm from its front edge, at most 100 mm long (`bed` width - 20
+    /// below 120 mm). The extrusion spans half a line width more on every
+    /// side.
+    pub fn prime_line_box(&self) -> (f64, f64, f64, f64) {
+        let len = (self.bed[0] - 20.0).min(100.0);
+        (10.0, 10.0 + len, 5.0, 5.4)
+    }
+
     /// Reads settings from TOML text (any subset of the keys; unknown keys
     /// are an error, so typos do not go unnoticed).
     pub fn from_toml(text: &str) -> Result<PrintSettings, SettingsError> {
@@ -127,7 +154,7 @@ impl PrintSettings {
 
     /// Checks every number is in a sane range.
     pub fn validate(&self) -> Result<(), SettingsError> {
-        let checks: [(&'static str, f64, f64, f64); 14] = [
+        let checks: [(&'static str, f64, f64, f64); 17] = [
             ("filament_diameter", self.filament_diameter, 0.1, 10.0),
             ("line_width", self.line_width, 0.01, 10.0),
             (
@@ -147,6 +174,9 @@ impl PrintSettings {
             ("nozzle_temp", self.nozzle_temp, 0.0, 500.0),
             ("bed_temp", self.bed_temp, 0.0, 200.0),
             ("fan_layer", self.fan_layer as f64, 0.0, 1e12),
+            ("bed (width)", self.bed[0], BED_MM.0, BED_MM.1),
+            ("bed (depth)", self.bed[1], BED_MM.0, BED_MM.1),
+            ("max_z", self.max_z, MAX_Z_MM.0, MAX_Z_MM.1),
         ];
         for (key, value, lo, hi) in checks {
             if !(value >= lo && value <= hi) {
@@ -427,18 +457,26 @@ impl GcodeWriter {
         });
         c.out.push_str("G92 E0\n");
         if s.prime_line {
-            // Two lines along Y at x 5 and 5.4, z 0.3.
-            let e = |len: f64| (s.line_width * 0.3 * len / area * E_SCALE).round() as i64;
-            c.out
-                .push_str(";PRIME_LINE\nG1 Z0.3 F600\nG0 X5 Y10 F6000\nG1 Y110");
+            // Two passes along the front edge, z 0.3.
+            let (x0, x1, y0, y1) = s.prime_line_box();
+            let len = x1 - x0;
+            let e = (s.line_width * PRIME_Z * len / area * E_SCALE).round() as i64;
+            let _ = write!(
+                c.out,
+                ";PRIME_LINE\nG1 Z{} F600\nG0 X{} Y{} F6000\nG1 X{}",
+                fmt_mm(PRIME_Z),
+                fmt_mm(x0),
+                fmt_mm(y0),
+                fmt_mm(x1)
+            );
             c.feed = None;
-            self.e_word(&mut c, e(100.0));
+            self.e_word(&mut c, e);
             Self::feed(&mut c, 20.0);
-            c.out.push_str("\nG0 X5.4\nG1 Y10");
-            self.e_word(&mut c, e(100.0));
+            let _ = write!(c.out, "\nG0 Y{}\nG1 X{}", fmt_mm(y1), fmt_mm(x0));
+            self.e_word(&mut c, e);
             c.out.push('\n');
-            c.xy = Some((5.4, 10.0));
-            c.z = Some(0.3);
+            c.xy = Some((x0, y1));
+            c.z = Some(PRIME_Z);
             c.extruded = true;
         }
         let _ = writeln!(c.out, ";LAYER_COUNT:{}", pf.layers.len());
@@ -632,6 +670,29 @@ mod tests {
         assert_eq!(e.to_string(), "setting filament_diameter = 0: too small");
         let d = PrintSettings::default();
         assert_eq!(PrintSettings::from_toml(&d.to_toml()).unwrap(), d);
+    }
+
+    #[test]
+    fn prime_line_on_the_front_edge_of_the_bed() {
+        let s = PrintSettings::from_toml("prime_line = true\nbed = [180, 180]\nmax_z = 180\n")
+            .unwrap();
+        assert_eq!((s.bed, s.max_z), ([180.0, 180.0], 180.0));
+        assert_eq!(s.prime_line_box(), (10.0, 110.0, 5.0, 5.4));
+        let g = String::from_utf8(GcodeWriter::new(s).unwrap().write(&thesis()).unwrap()).unwrap();
+        // 100 mm at 0.45 x 0.3 mm: 13.5 mm^3 / 2.40528 mm^2 = 5.61265 mm of filament
+        assert!(
+            g.contains(";PRIME_LINE\nG1 Z0.3 F600\nG0 X10 Y5 F6000\nG1 X110 E5.61265 F1200\nG0 Y5.4\nG1 X10 E11.22530\n"),
+            "{g}"
+        );
+        // a small bed: 10 mm from either side
+        let s = PrintSettings {
+            bed: [60.0, 60.0],
+            ..PrintSettings::default()
+        };
+        assert_eq!(s.prime_line_box(), (10.0, 50.0, 5.0, 5.4));
+        let e = PrintSettings::from_toml("bed = [40, 200]\n").unwrap_err();
+        assert_eq!(e.to_string(), "setting bed (width) = 40: too small");
+        assert!(PrintSettings::from_toml("bed = 220\n").is_err());
     }
 
     #[test]
