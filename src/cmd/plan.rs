@@ -4,7 +4,7 @@
 
 use crate::util::{write_output, CliError, CliResult};
 use gcz_planner::report::{run_case, table, thesis_cases, RunOptions, RunReport};
-use gcz_planner::{CellSpec, Mesh, Solid};
+use gcz_planner::{place, CellSpec, Mesh, Solid};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -98,6 +98,28 @@ pub struct Args {
     /// printed twice), more than 0 and at most 2.
     #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     flow: f64,
+    /// Printer settings for plan.gcode: the TOML file of `gcz from-paths
+    /// --config` (its bed and max_z too; --flow multiplies its
+    /// extrusion_multiplier; its prime_line is for from-paths: gcz plan
+    /// primes unless --no-prime).
+    #[arg(long, value_name = "FILE", conflicts_with = "bench")]
+    config: Option<PathBuf>,
+    /// Bed size WxH in mm, X by Y, 50 to 10000 each (default 220x220, or
+    /// `bed` of --config). The part is centred on it unless --offset.
+    #[arg(long, value_name = "WxH", conflicts_with = "bench")]
+    bed: Option<String>,
+    /// Put the part's min X/Y corner at X,Y mm on the bed instead of
+    /// centring it.
+    #[arg(long, value_name = "X,Y", allow_hyphen_values = true, conflicts_with = "bench")]
+    offset: Option<String>,
+    /// The printer's Z height, 1 to 10000 mm (default 250, or `max_z` of
+    /// --config): a taller part is refused.
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "bench")]
+    max_z: Option<f64>,
+    /// Leave out the prime line (a purge along the bed's front edge before
+    /// the first layer).
+    #[arg(long, conflicts_with = "bench")]
+    no_prime: bool,
 }
 
 /// Refuses `value` of option `name` outside `[lo, hi]` (exit code 2).
@@ -195,16 +217,46 @@ fn load_stl(p: &Path) -> CliResult<Solid> {
     Ok(Solid::Mesh(m))
 }
 
-/// G-code of a plan (gcz-paths' generator, as `gcz from-paths`).
-/// Each edge is printed twice, so by default each pass deposits half the
-/// target volume (`flow` = 0.5 on the extrusion multiplier).
-fn gcode_of(pf: &gcz_paths::PathFile, flow: f64) -> Result<Vec<u8>, String> {
-    let settings = gcz_paths::PrintSettings {
-        extrusion_multiplier: flow,
-        ..Default::default()
+/// Parses `A<sep>B` of option `name` into two numbers.
+fn pair(name: &str, text: &str, sep: char, form: &str) -> CliResult<[f64; 2]> {
+    let bad = || CliError::input(format!("{name} {text:?} is not {form}"));
+    let (a, b) = text.split_once(sep).ok_or_else(bad)?;
+    let num = |t: &str| t.trim().parse::<f64>().ok().filter(|v| v.is_finite());
+    match (num(a), num(b)) {
+        (Some(a), Some(b)) => Ok([a, b]),
+        _ => Err(bad()),
+    }
+}
+
+/// The printer settings of plan.gcode: defaults, then --config, then the
+/// flags. Each edge is printed twice, so by default each pass deposits
+/// half the target volume (`flow` = 0.5 on the extrusion multiplier).
+fn printer(a: &Args) -> CliResult<gcz_paths::PrintSettings> {
+    let mut s = match &a.config {
+        Some(p) => {
+            let t = std::fs::read_to_string(p)
+                .map_err(|e| CliError::input(format!("cannot read {}: {e}", p.display())))?;
+            gcz_paths::PrintSettings::from_toml(&t)
+                .map_err(|e| CliError::input(format!("{}: {e}", p.display())))?
+        }
+        None => gcz_paths::PrintSettings::default(),
     };
-    let w = gcz_paths::GcodeWriter::new(settings).map_err(|e| e.to_string())?;
-    w.write(pf).map_err(|e| e.to_string())
+    s.extrusion_multiplier *= a.flow;
+    if let Some(b) = &a.bed {
+        let [w, h] = pair("--bed", b, 'x', "WxH in mm (e.g. 220x220)")?;
+        let (lo, hi) = gcz_paths::BED_MM;
+        for v in [w, h] {
+            check_range("--bed", v, (lo, hi), " mm on each side")?;
+        }
+        s.bed = [w, h];
+    }
+    if let Some(z) = a.max_z {
+        check_range("--max-z", z, gcz_paths::MAX_Z_MM, " mm")?;
+        s.max_z = z;
+    }
+    s.prime_line = !a.no_prime;
+    s.validate().map_err(|e| CliError::input(e.to_string()))?;
+    Ok(s)
 }
 
 type Case = (String, Solid, CellSpec);
@@ -291,12 +343,18 @@ pub fn run(a: Args) -> CliResult {
         None => None,
     };
     let threads = check_range("--threads", a.threads, THREADS, "")? as usize;
-    let flow = a.flow;
-    let gcode = move |pf: &gcz_paths::PathFile| gcode_of(pf, flow);
     let has_gcode = !a.no_gcode;
-    let gfn: Option<gcz_planner::report::GcodeFn<'_>> = if has_gcode { Some(&gcode) } else { None };
     let algs = gcz_planner::plan::algorithms();
     if a.bench {
+        // the thesis's cases as the thesis prints them: at the solids' own
+        // coordinates, no prime line, default printer
+        let bench_settings = gcz_paths::PrintSettings {
+            extrusion_multiplier: a.flow,
+            ..Default::default()
+        };
+        let gcode = |pf: &gcz_paths::PathFile| place::write_gcode(pf, &bench_settings, [0.0; 2]);
+        let gfn: Option<gcz_planner::report::GcodeFn<'_>> =
+            if has_gcode { Some(&gcode) } else { None };
         let bunny = match &a.bunny {
             Some(p) => Some(load_stl(p)?),
             None => {
@@ -357,8 +415,20 @@ pub fn run(a: Args) -> CliResult {
     if let Some(dir) = &a.output {
         check_output(dir, a.force, has_gcode)?;
     }
+    let settings = printer(&a)?;
+    let offset = match &a.offset {
+        Some(o) => Some(pair("--offset", o, ',', "X,Y in mm (e.g. 10,20)")?),
+        None => None,
+    };
     let solid = load_solid(&a)?;
     let bb = solid.bbox();
+    let placement = place::place(&bb, &settings, offset).map_err(plan_error)?;
+    if settings.prime_line {
+        place::check_prime_line(&placement, &settings).map_err(plan_error)?;
+    }
+    let shift = placement.shift;
+    let gcode = |pf: &gcz_paths::PathFile| place::write_gcode(pf, &settings, shift);
+    let gfn: Option<gcz_planner::report::GcodeFn<'_>> = if has_gcode { Some(&gcode) } else { None };
     let xy = [bb.max[0] - bb.min[0], bb.max[1] - bb.min[1]];
     let cells =
         CellSpec::parse(&a.cells, a.seed, xy).map_err(|e| CliError::input(e.to_string()))?;
@@ -431,7 +501,7 @@ pub fn run(a: Args) -> CliResult {
         write_output(&dir.join("paths.txt"), a.force, &p)?;
         write_output(&dir.join("corners.txt"), a.force, &c)?;
         if has_gcode {
-            let g = gcode_of(pf, flow).map_err(CliError::other)?;
+            let g = gcode(pf).map_err(CliError::other)?;
             write_output(&dir.join("plan.gcode"), a.force, &g)?;
             let z = gcz_codec::encode(&g, &gcz_codec::EncodeOptions::default())
                 .map_err(|e| CliError::other(format!("encoding plan.gcode: {e}")))?;
@@ -447,6 +517,14 @@ pub fn run(a: Args) -> CliResult {
             "cells": {"spec": cells.describe(), "count": cells.count()},
             "layer_height": a.layer_height,
             "seed": a.seed,
+            "placement": {
+                "bed": settings.bed,
+                "max_z": settings.max_z,
+                "shift": placement.shift,
+                "min": placement.min,
+                "max": placement.max,
+                "prime_line": settings.prime_line,
+            },
             "layers": per_layer,
         });
         let s = serde_json::to_vec_pretty(&m)

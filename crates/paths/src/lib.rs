@@ -50,7 +50,9 @@ pub use from_gcode::{
     gcode_to_paths, gcode_to_paths_streaming, ConvertError, ConvertOptions, ConvertReport,
     MAX_CHORDS, NODES_COMMENT,
 };
-pub use gcode_writer::{GcodeWriter, PrintSettings, SettingsError, WriteError, WriteStats};
+pub use gcode_writer::{
+    GcodeWriter, PrintSettings, SettingsError, WriteError, WriteStats, BED_MM, MAX_Z_MM,
+};
 
 /// The README's Rust examples, compiled and run as doc tests.
 #[cfg(doctest)]

@@ -33,12 +33,14 @@
 //!
 //! Also here: orchestration ([`plan`]: layer heights, numbering, walks via
 //! gcz-traverse, the paths.txt/corners.txt model), reports and the thesis's
-//! 16 cases ([`report`]), and an SVG drawing of a layer ([`svg`]). See
+//! 16 cases ([`report`]), placement on the printer's bed ([`place`]), and an
+//! SVG drawing of a layer ([`svg`]). See
 //! crates/planner/README.md for the design and measured numbers.
 
 pub mod cells;
 pub mod geom;
 pub mod layer;
+pub mod place;
 pub mod plan;
 pub mod report;
 pub mod solid;
