@@ -50,6 +50,11 @@ fn bunny_plan_gives_valid_gcode_and_gcz() {
             "--layer-height",
             "2",
             "--json",
+            // at the mesh's own coordinates and without the prime line, so
+            // that every extruding move is a corner of corners.txt as written
+            "--offset",
+            "0,0",
+            "--no-prime",
             "-o",
         ])
         .arg(&out)
@@ -635,4 +640,187 @@ fn an_existing_output_is_refused_before_planning() {
     let (code, err, _) = plan(&["--cells", "grid:2x2", "-o", file.to_str().unwrap()]);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("is not a directory"), "{err}");
+}
+
+/// Extruding X/Y moves of a G-code file, `(from, to, before_layers)`:
+/// `before_layers` for the moves before `;LAYER_COUNT` (the prime line).
+fn extruding_moves(gcode: &[u8]) -> Vec<([f64; 2], [f64; 2], bool)> {
+    let mut parser = gcz_gcode::Parser::new();
+    let mut state = gcz_gcode::MachineState::new();
+    let mut before = true;
+    let mut out = Vec::new();
+    for line in gcz_gcode::lines(gcode) {
+        if line.text.starts_with(b";LAYER_COUNT") {
+            before = false;
+        }
+        let toks = parser.parse(line.text);
+        if let Some(m) = state.apply(line.text, toks) {
+            if m.extrudes && m.moves_xy() {
+                out.push(([m.from[0], m.from[1]], [m.to[0], m.to[1]], before));
+            }
+        }
+    }
+    out
+}
+
+/// The X/Y box `(min, max)` of the part's extruding moves (not the prime
+/// line's).
+fn part_box(moves: &[([f64; 2], [f64; 2], bool)]) -> ([f64; 2], [f64; 2]) {
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for (a, b, before) in moves {
+        if !before {
+            for p in [a, b] {
+                for k in 0..2 {
+                    lo[k] = lo[k].min(p[k]);
+                    hi[k] = hi[k].max(p[k]);
+                }
+            }
+        }
+    }
+    (lo, hi)
+}
+
+/// Plans into a fresh directory; returns plan.gcode and metrics.json.
+fn plan_gcode(args: &[&str]) -> (Vec<u8>, serde_json::Value) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("plan");
+    let mut all = args.to_vec();
+    all.extend(["-o", out.to_str().unwrap()]);
+    let (code, err, _) = plan(&all);
+    assert_eq!(code, Some(0), "{args:?}: {err}");
+    let m = serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
+    (std::fs::read(out.join("plan.gcode")).unwrap(), m)
+}
+
+const LINE_WIDTH: f64 = 0.45;
+
+#[test]
+fn the_default_cube_is_centred_on_the_bed_after_a_prime_line() {
+    let (g, m) = plan_gcode(&[]);
+    let moves = extruding_moves(&g);
+    assert!(moves.len() > 1000);
+    for (a, b, _) in &moves {
+        for p in [a, b] {
+            assert!(
+                (0.0..=220.0).contains(&p[0]) && (0.0..=220.0).contains(&p[1]),
+                "extruding move to {p:?} outside the 220 x 220 mm bed"
+            );
+        }
+    }
+    let (lo, hi) = part_box(&moves);
+    for k in 0..2 {
+        let centre = (lo[k] + hi[k]) / 2.0;
+        assert!((centre - 110.0).abs() <= LINE_WIDTH, "{lo:?} {hi:?}");
+        assert!((hi[k] - lo[k] - 30.0).abs() <= LINE_WIDTH, "{lo:?} {hi:?}");
+    }
+    // the prime line: extrusion before the first layer, along the front edge
+    let prime: Vec<_> = moves.iter().filter(|m| m.2).collect();
+    assert_eq!(prime.len(), 2, "{prime:?}");
+    for (a, b, _) in prime {
+        assert!(a[1] <= 6.0 && b[1] <= 6.0 && (b[0] - a[0]).abs() >= 50.0);
+    }
+    let text = String::from_utf8(g).unwrap();
+    assert!(text.contains(";PRIME_LINE\n"));
+    assert!(text.find(";PRIME_LINE").unwrap() < text.find(";LAYER:0").unwrap());
+    assert_eq!(m["placement"]["shift"], serde_json::json!([95.0, 95.0]));
+    assert_eq!(m["placement"]["prime_line"], true);
+}
+
+#[test]
+fn offset_places_the_min_corner_and_no_prime_drops_the_prime_line() {
+    let small = ["--cells", "grid:4x4", "--layer-height", "1"];
+    let (g, m) = plan_gcode(&[&small[..], &["--offset", "10,50"]].concat());
+    let (lo, hi) = part_box(&extruding_moves(&g));
+    for (k, want) in [10.0, 50.0].into_iter().enumerate() {
+        assert!((lo[k] - want).abs() <= LINE_WIDTH, "{lo:?}");
+        assert!((hi[k] - want - 30.0).abs() <= LINE_WIDTH, "{hi:?}");
+    }
+    assert_eq!(m["placement"]["min"], serde_json::json!([10.0, 50.0]));
+    assert!(String::from_utf8_lossy(&g).contains(";PRIME_LINE"));
+    // --no-prime: no extrusion before the first layer
+    let (g, m) = plan_gcode(&[&small[..], &["--no-prime"]].concat());
+    let moves = extruding_moves(&g);
+    assert!(!moves.is_empty() && moves.iter().all(|m| !m.2));
+    assert!(!String::from_utf8_lossy(&g).contains("PRIME"));
+    assert_eq!(m["placement"]["prime_line"], false);
+    // the bed of a printer config; paths/corners keep the solid's
+    // coordinates whatever the placement
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("printer.toml");
+    std::fs::write(&cfg, "bed = [300, 200]\nmax_z = 300\n").unwrap();
+    let (g, m) = plan_gcode(&[&small[..], &["--config", cfg.to_str().unwrap()]].concat());
+    let (lo, hi) = part_box(&extruding_moves(&g));
+    assert!(
+        ((lo[0] + hi[0]) / 2.0 - 150.0).abs() <= LINE_WIDTH,
+        "{lo:?} {hi:?}"
+    );
+    assert!(
+        ((lo[1] + hi[1]) / 2.0 - 100.0).abs() <= LINE_WIDTH,
+        "{lo:?} {hi:?}"
+    );
+    assert_eq!(m["placement"]["bed"], serde_json::json!([300.0, 200.0]));
+}
+
+#[test]
+fn a_part_off_the_bed_or_too_tall_is_refused() {
+    let small = ["--cells", "grid:4x4", "--layer-height", "5"];
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("printer.toml");
+    std::fs::write(&cfg, "bed = [100, 100]\n").unwrap();
+    let cfg = cfg.to_str().unwrap();
+    let out = dir.path().join("plan");
+    let out_s = out.to_str().unwrap();
+    for (args, want) in [
+        (
+            vec!["--size", "300"],
+            "gcz: the part is 300 mm tall and does not fit under the printer's Z height of 250 mm (--max-z)",
+        ),
+        (
+            vec!["--size", "40", "--max-z", "35"],
+            "gcz: the part is 40 mm tall and does not fit under the printer's Z height of 35 mm (--max-z)",
+        ),
+        (
+            vec!["--size", "240", "--max-z", "300"],
+            "gcz: the part is 240 x 240 mm (X x Y) and does not fit the 220 x 220 mm bed (--bed)",
+        ),
+        (
+            vec!["--offset", "200,0"],
+            "gcz: the part, 30 x 30 mm at --offset 200,0, spans X 200 to 230 and Y 0 to 30 mm, outside the 220 x 220 mm bed (--bed)",
+        ),
+        (
+            vec!["--offset", "-5,10"],
+            "gcz: the part, 30 x 30 mm at --offset -5,10, spans X -5 to 25 and Y 10 to 40 mm, outside the 220 x 220 mm bed (--bed)",
+        ),
+        (
+            vec!["--bed", "200x150", "--solid", "holed-block", "--offset", "0,120"],
+            "gcz: the part, 65 x 40 mm at --offset 0,120, spans X 0 to 65 and Y 120 to 160 mm, outside the 200 x 150 mm bed (--bed)",
+        ),
+        (
+            vec!["--config", cfg, "--size", "120"],
+            "gcz: the part is 120 x 120 mm (X x Y) and does not fit the 100 x 100 mm bed (--bed)",
+        ),
+        (
+            vec!["--offset", "0,0"],
+            "gcz: the part at X 0 to 30 and Y 0 to 30 mm comes within 2 mm of the prime line on the bed's front edge (X 10 to 110, Y 5 to 5.4 mm): place it with --offset or leave the prime line out with --no-prime",
+        ),
+        (vec!["--bed", "220"], "gcz: --bed \"220\" is not WxH in mm (e.g. 220x220)"),
+        (vec!["--offset", "5"], "gcz: --offset \"5\" is not X,Y in mm (e.g. 10,20)"),
+        (
+            vec!["--bed", "20x220"],
+            "gcz: --bed 20 is out of range: it must be 50 to 10000 mm on each side",
+        ),
+    ] {
+        let mut all = small.to_vec();
+        all.extend(&args);
+        all.extend(["-o", out_s]);
+        let (code, err, _) = plan(&all);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end(), want, "{args:?}");
+        assert!(!out.exists(), "{args:?}: output written");
+    }
+    // at the prime line's corner without the prime line: fits
+    let (code, err, _) =
+        plan(&[&small[..], &["--offset", "0,0", "--no-prime", "-o", out_s]].concat());
+    assert_eq!(code, Some(0), "{err}");
 }

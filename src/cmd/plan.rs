@@ -110,7 +110,12 @@ pub struct Args {
     bed: Option<String>,
     /// Put the part's min X/Y corner at X,Y mm on the bed instead of
     /// centring it.
-    #[arg(long, value_name = "X,Y", allow_hyphen_values = true, conflicts_with = "bench")]
+    #[arg(
+        long,
+        value_name = "X,Y",
+        allow_hyphen_values = true,
+        conflicts_with = "bench"
+    )]
     offset: Option<String>,
     /// The printer's Z height, 1 to 10000 mm (default 250, or `max_z` of
     /// --config): a taller part is refused.
@@ -422,11 +427,18 @@ pub fn run(a: Args) -> CliResult {
     };
     let solid = load_solid(&a)?;
     let bb = solid.bbox();
-    let placement = place::place(&bb, &settings, offset).map_err(plan_error)?;
-    if settings.prime_line {
-        place::check_prime_line(&placement, &settings).map_err(plan_error)?;
-    }
-    let shift = placement.shift;
+    // placement is the G-code's: without G-code nothing is printed, and
+    // paths.txt / corners.txt keep the solid's coordinates either way
+    let placement = if has_gcode {
+        let p = place::place(&bb, &settings, offset).map_err(plan_error)?;
+        if settings.prime_line {
+            place::check_prime_line(&p, &settings).map_err(plan_error)?;
+        }
+        Some(p)
+    } else {
+        None
+    };
+    let shift = placement.map_or([0.0; 2], |p| p.shift);
     let gcode = |pf: &gcz_paths::PathFile| place::write_gcode(pf, &settings, shift);
     let gfn: Option<gcz_planner::report::GcodeFn<'_>> = if has_gcode { Some(&gcode) } else { None };
     let xy = [bb.max[0] - bb.min[0], bb.max[1] - bb.min[1]];
@@ -517,14 +529,14 @@ pub fn run(a: Args) -> CliResult {
             "cells": {"spec": cells.describe(), "count": cells.count()},
             "layer_height": a.layer_height,
             "seed": a.seed,
-            "placement": {
+            "placement": placement.map(|p| serde_json::json!({
                 "bed": settings.bed,
                 "max_z": settings.max_z,
-                "shift": placement.shift,
-                "min": placement.min,
-                "max": placement.max,
+                "shift": p.shift,
+                "min": p.min,
+                "max": p.max,
                 "prime_line": settings.prime_line,
-            },
+            })),
             "layers": per_layer,
         });
         let s = serde_json::to_vec_pretty(&m)

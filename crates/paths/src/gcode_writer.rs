@@ -674,8 +674,8 @@ mod tests {
 
     #[test]
     fn prime_line_on_the_front_edge_of_the_bed() {
-        let s = PrintSettings::from_toml("prime_line = true\nbed = [180, 180]\nmax_z = 180\n")
-            .unwrap();
+        let s =
+            PrintSettings::from_toml("prime_line = true\nbed = [180, 180]\nmax_z = 180\n").unwrap();
         assert_eq!((s.bed, s.max_z), ([180.0, 180.0], 180.0));
         assert_eq!(s.prime_line_box(), (10.0, 110.0, 5.0, 5.4));
         let g = String::from_utf8(GcodeWriter::new(s).unwrap().write(&thesis()).unwrap()).unwrap();

@@ -42,7 +42,11 @@ fn round3(v: f64) -> f64 {
 /// Places the part of box `bb` on the bed of `s` (`s.bed`, `s.max_z`):
 /// centred, or with its min corner at `offset`. Refuses (an input error)
 /// a part taller than `s.max_z` or outside the bed.
-pub fn place(bb: &Bbox3, s: &PrintSettings, offset: Option<[f64; 2]>) -> Result<Placement, PlanError> {
+pub fn place(
+    bb: &Bbox3,
+    s: &PrintSettings,
+    offset: Option<[f64; 2]>,
+) -> Result<Placement, PlanError> {
     let ext = [bb.max[0] - bb.min[0], bb.max[1] - bb.min[1]];
     let height = bb.max[2] - bb.min[2];
     let bed = s.bed;
@@ -98,7 +102,8 @@ pub const PRIME_CLEARANCE_MM: f64 = 2.0;
 pub fn check_prime_line(p: &Placement, s: &PrintSettings) -> Result<(), PlanError> {
     let (x0, x1, y0, y1) = s.prime_line_box();
     let m = s.line_width + PRIME_CLEARANCE_MM;
-    let apart = p.max[0] + m <= x0 || p.min[0] - m >= x1 || p.max[1] + m <= y0 || p.min[1] - m >= y1;
+    let apart =
+        p.max[0] + m <= x0 || p.min[0] - m >= x1 || p.max[1] + m <= y0 || p.min[1] - m >= y1;
     if apart {
         return Ok(());
     }
@@ -165,8 +170,13 @@ mod tests {
             ..s.clone()
         };
         let e = place(&cube(300.0), &s2, None).unwrap_err().to_string();
-        assert_eq!(e, "the part is 300 x 300 mm (X x Y) and does not fit the 220 x 220 mm bed (--bed)");
-        let e = place(&cube(30.0), &s, Some([200.0, -1.0])).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "the part is 300 x 300 mm (X x Y) and does not fit the 220 x 220 mm bed (--bed)"
+        );
+        let e = place(&cube(30.0), &s, Some([200.0, -1.0]))
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "the part, 30 x 30 mm at --offset 200,-1, spans X 200 to 230 and Y -1 to 29 mm, outside the 220 x 220 mm bed (--bed)");
         // exactly the bed: fits
         assert!(place(&cube(220.0), &s, None).is_ok());
