@@ -50,11 +50,12 @@ fn bunny_plan_gives_valid_gcode_and_gcz() {
             "--layer-height",
             "2",
             "--json",
-            // at the mesh's own coordinates and without the prime line, so
+            // at the mesh's own coordinates, without prime line and skirt, so
             // that every extruding move is a corner of corners.txt as written
             "--offset",
             "0,0",
             "--no-prime",
+            "--no-skirt",
             "-o",
         ])
         .arg(&out)
@@ -642,34 +643,36 @@ fn an_existing_output_is_refused_before_planning() {
     assert!(err.contains("is not a directory"), "{err}");
 }
 
-/// Extruding X/Y moves of a G-code file, `(from, to, before_layers)`:
-/// `before_layers` for the moves before `;LAYER_COUNT` (the prime line).
-fn extruding_moves(gcode: &[u8]) -> Vec<([f64; 2], [f64; 2], bool)> {
+/// Extruding X/Y moves of a G-code file, `(from, to, layer)`: the layer
+/// of its `;LAYER:n` comment, `None` before the first (the prime line).
+type Moves = Vec<([f64; 2], [f64; 2], Option<usize>)>;
+
+fn extruding_moves(gcode: &[u8]) -> Moves {
     let mut parser = gcz_gcode::Parser::new();
     let mut state = gcz_gcode::MachineState::new();
-    let mut before = true;
+    let mut layer = None;
     let mut out = Vec::new();
     for line in gcz_gcode::lines(gcode) {
-        if line.text.starts_with(b";LAYER_COUNT") {
-            before = false;
+        if let Some(n) = line.text.strip_prefix(b";LAYER:") {
+            layer = std::str::from_utf8(n).ok().and_then(|n| n.parse().ok());
         }
         let toks = parser.parse(line.text);
         if let Some(m) = state.apply(line.text, toks) {
             if m.extrudes && m.moves_xy() {
-                out.push(([m.from[0], m.from[1]], [m.to[0], m.to[1]], before));
+                out.push(([m.from[0], m.from[1]], [m.to[0], m.to[1]], layer));
             }
         }
     }
     out
 }
 
-/// The X/Y box `(min, max)` of the part's extruding moves (not the prime
-/// line's).
-fn part_box(moves: &[([f64; 2], [f64; 2], bool)]) -> ([f64; 2], [f64; 2]) {
+/// The X/Y box `(min, max)` of the extruding moves of the layers `which`
+/// selects.
+fn moves_box(moves: &Moves, which: impl Fn(Option<usize>) -> bool) -> ([f64; 2], [f64; 2]) {
     let mut lo = [f64::INFINITY; 2];
     let mut hi = [f64::NEG_INFINITY; 2];
-    for (a, b, before) in moves {
-        if !before {
+    for (a, b, l) in moves {
+        if which(*l) {
             for p in [a, b] {
                 for k in 0..2 {
                     lo[k] = lo[k].min(p[k]);
@@ -679,6 +682,11 @@ fn part_box(moves: &[([f64; 2], [f64; 2], bool)]) -> ([f64; 2], [f64; 2]) {
         }
     }
     (lo, hi)
+}
+
+/// The box of the part: the layers above the first (which has the skirt).
+fn part_box(moves: &Moves) -> ([f64; 2], [f64; 2]) {
+    moves_box(moves, |l| l.is_some_and(|l| l >= 1))
 }
 
 /// Plans into a fresh directory; returns plan.gcode and metrics.json.
@@ -714,8 +722,14 @@ fn the_default_cube_is_centred_on_the_bed_after_a_prime_line() {
         assert!((centre - 110.0).abs() <= LINE_WIDTH, "{lo:?} {hi:?}");
         assert!((hi[k] - lo[k] - 30.0).abs() <= LINE_WIDTH, "{lo:?} {hi:?}");
     }
+    // the skirt: the first layer reaches 3 mm further on every side
+    let (lo, hi) = moves_box(&moves, |l| l == Some(0));
+    for k in 0..2 {
+        assert!((lo[k] - 92.0).abs() <= LINE_WIDTH, "{lo:?}");
+        assert!((hi[k] - 128.0).abs() <= LINE_WIDTH, "{hi:?}");
+    }
     // the prime line: extrusion before the first layer, along the front edge
-    let prime: Vec<_> = moves.iter().filter(|m| m.2).collect();
+    let prime: Vec<_> = moves.iter().filter(|m| m.2.is_none()).collect();
     assert_eq!(prime.len(), 2, "{prime:?}");
     for (a, b, _) in prime {
         assert!(a[1] <= 6.0 && b[1] <= 6.0 && (b[0] - a[0]).abs() >= 50.0);
@@ -725,6 +739,7 @@ fn the_default_cube_is_centred_on_the_bed_after_a_prime_line() {
     assert!(text.find(";PRIME_LINE").unwrap() < text.find(";LAYER:0").unwrap());
     assert_eq!(m["placement"]["shift"], serde_json::json!([95.0, 95.0]));
     assert_eq!(m["placement"]["prime_line"], true);
+    assert_eq!(m["placement"]["skirt_mm"], 3.0);
 }
 
 #[test]
@@ -741,9 +756,17 @@ fn offset_places_the_min_corner_and_no_prime_drops_the_prime_line() {
     // --no-prime: no extrusion before the first layer
     let (g, m) = plan_gcode(&[&small[..], &["--no-prime"]].concat());
     let moves = extruding_moves(&g);
-    assert!(!moves.is_empty() && moves.iter().all(|m| !m.2));
+    assert!(!moves.is_empty() && moves.iter().all(|m| m.2.is_some()));
     assert!(!String::from_utf8_lossy(&g).contains("PRIME"));
     assert_eq!(m["placement"]["prime_line"], false);
+    // --no-skirt: the first layer is the part's box
+    let (g, m) = plan_gcode(&[&small[..], &["--no-skirt"]].concat());
+    let moves = extruding_moves(&g);
+    assert_eq!(moves_box(&moves, |l| l == Some(0)), part_box(&moves));
+    assert!(m["placement"]["skirt_mm"].is_null());
+    let (g, _) = plan_gcode(&[&small[..], &["--skirt-distance", "10"]].concat());
+    let (lo, _) = moves_box(&extruding_moves(&g), |l| l == Some(0));
+    assert!((lo[0] - 85.0).abs() <= LINE_WIDTH, "{lo:?}");
     // the bed of a printer config; paths/corners keep the solid's
     // coordinates whatever the placement
     let dir = tempfile::tempdir().unwrap();
@@ -804,6 +827,14 @@ fn a_part_off_the_bed_or_too_tall_is_refused() {
             vec!["--offset", "0,0"],
             "gcz: the part at X 0 to 30 and Y 0 to 30 mm comes within 2 mm of the prime line on the bed's front edge (X 10 to 110, Y 5 to 5.4 mm): place it with --offset or leave the prime line out with --no-prime",
         ),
+        (
+            vec!["--offset", "1,100"],
+            "gcz: the skirt 3 mm around the part, X -2 to 34 and Y 97 to 133 mm, is not on the 220 x 220 mm bed (--bed): place the part with --offset or leave the skirt out with --no-skirt",
+        ),
+        (
+            vec!["--skirt-distance", "0.1"],
+            "gcz: --skirt-distance 0.1 is out of range: it must be 0.5 to 50 mm",
+        ),
         (vec!["--bed", "220"], "gcz: --bed \"220\" is not WxH in mm (e.g. 220x220)"),
         (vec!["--offset", "5"], "gcz: --offset \"5\" is not X,Y in mm (e.g. 10,20)"),
         (
@@ -820,7 +851,12 @@ fn a_part_off_the_bed_or_too_tall_is_refused() {
         assert!(!out.exists(), "{args:?}: output written");
     }
     // at the prime line's corner without the prime line: fits
-    let (code, err, _) =
-        plan(&[&small[..], &["--offset", "0,0", "--no-prime", "-o", out_s]].concat());
+    let (code, err, _) = plan(
+        &[
+            &small[..],
+            &["--offset", "0,0", "--no-prime", "--no-skirt", "-o", out_s],
+        ]
+        .concat(),
+    );
     assert_eq!(code, Some(0), "{err}");
 }

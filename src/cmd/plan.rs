@@ -125,6 +125,13 @@ pub struct Args {
     /// the first layer).
     #[arg(long, conflicts_with = "bench")]
     no_prime: bool,
+    /// Leave out the skirt (one loop around the first layer's convex hull,
+    /// printed first on that layer).
+    #[arg(long, conflicts_with = "bench")]
+    no_skirt: bool,
+    /// Distance of the skirt from the first layer, 0.5 to 50 mm.
+    #[arg(long, default_value_t = gcz_planner::place::SKIRT_DISTANCE_MM, allow_negative_numbers = true, conflicts_with_all = ["bench", "no_skirt"])]
+    skirt_distance: f64,
 }
 
 /// Refuses `value` of option `name` outside `[lo, hi]` (exit code 2).
@@ -357,7 +364,8 @@ pub fn run(a: Args) -> CliResult {
             extrusion_multiplier: a.flow,
             ..Default::default()
         };
-        let gcode = |pf: &gcz_paths::PathFile| place::write_gcode(pf, &bench_settings, [0.0; 2]);
+        let gcode =
+            |pf: &gcz_paths::PathFile| place::write_gcode(pf, &bench_settings, [0.0; 2], None);
         let gfn: Option<gcz_planner::report::GcodeFn<'_>> =
             if has_gcode { Some(&gcode) } else { None };
         let bunny = match &a.bunny {
@@ -421,6 +429,16 @@ pub fn run(a: Args) -> CliResult {
         check_output(dir, a.force, has_gcode)?;
     }
     let settings = printer(&a)?;
+    let skirt = if a.no_skirt {
+        None
+    } else {
+        Some(check_range(
+            "--skirt-distance",
+            a.skirt_distance,
+            place::SKIRT_RANGE_MM,
+            " mm",
+        )?)
+    };
     let offset = match &a.offset {
         Some(o) => Some(pair("--offset", o, ',', "X,Y in mm (e.g. 10,20)")?),
         None => None,
@@ -434,12 +452,15 @@ pub fn run(a: Args) -> CliResult {
         if settings.prime_line {
             place::check_prime_line(&p, &settings).map_err(plan_error)?;
         }
+        if let Some(d) = skirt {
+            place::check_skirt(&p, &settings, d, settings.prime_line).map_err(plan_error)?;
+        }
         Some(p)
     } else {
         None
     };
     let shift = placement.map_or([0.0; 2], |p| p.shift);
-    let gcode = |pf: &gcz_paths::PathFile| place::write_gcode(pf, &settings, shift);
+    let gcode = |pf: &gcz_paths::PathFile| place::write_gcode(pf, &settings, shift, skirt);
     let gfn: Option<gcz_planner::report::GcodeFn<'_>> = if has_gcode { Some(&gcode) } else { None };
     let xy = [bb.max[0] - bb.min[0], bb.max[1] - bb.min[1]];
     let cells =
@@ -536,6 +557,7 @@ pub fn run(a: Args) -> CliResult {
                 "min": p.min,
                 "max": p.max,
                 "prime_line": settings.prime_line,
+                "skirt_mm": skirt,
             })),
             "layers": per_layer,
         });

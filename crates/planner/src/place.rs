@@ -121,10 +121,20 @@ pub fn check_prime_line(p: &Placement, s: &PrintSettings) -> Result<(), PlanErro
     )))
 }
 
-/// The G-code of `pf` moved by `shift` (gcz-paths' generator, as `gcz
-/// from-paths`, with `s`).
-pub fn write_gcode(pf: &PathFile, s: &PrintSettings, shift: [f64; 2]) -> Result<Vec<u8>, String> {
+/// The G-code of `pf` with a skirt at `skirt` mm (see [`with_skirt`]),
+/// moved by `shift` (gcz-paths' generator, as `gcz from-paths`, with `s`).
+pub fn write_gcode(
+    pf: &PathFile,
+    s: &PrintSettings,
+    shift: [f64; 2],
+    skirt: Option<f64>,
+) -> Result<Vec<u8>, String> {
     let w = GcodeWriter::new(s.clone()).map_err(|e| e.to_string())?;
+    let skirted = match skirt {
+        Some(d) => with_skirt(pf, d),
+        None => None,
+    };
+    let pf = skirted.as_ref().unwrap_or(pf);
     if shift == [0.0, 0.0] {
         return w.write(pf).map_err(|e| e.to_string());
     }
@@ -132,6 +142,164 @@ pub fn write_gcode(pf: &PathFile, s: &PrintSettings, shift: [f64; 2]) -> Result<
         .translated(shift[0], shift[1])
         .ok_or_else(|| "the placed plan has a coordinate that is not finite".to_string())?;
     w.write(&moved).map_err(|e| e.to_string())
+}
+
+/// Default distance of the skirt from the first layer, mm.
+pub const SKIRT_DISTANCE_MM: f64 = 3.0;
+/// Range of the skirt distance, mm.
+pub const SKIRT_RANGE_MM: (f64, f64) = (0.5, 50.0);
+
+/// Refuses, before planning, a skirt at `distance` around the part's X/Y
+/// box that would leave the bed or come within [`PRIME_CLEARANCE_MM`] of
+/// the prime line (`prime`). The skirt goes round the first layer, which
+/// is inside the box, so the check is on the safe side.
+pub fn check_skirt(
+    p: &Placement,
+    s: &PrintSettings,
+    distance: f64,
+    prime: bool,
+) -> Result<(), PlanError> {
+    let grown = Placement {
+        shift: p.shift,
+        min: [p.min[0] - distance, p.min[1] - distance],
+        max: [p.max[0] + distance, p.max[1] + distance],
+    };
+    let off = grown.min[0] < 0.0
+        || grown.min[1] < 0.0
+        || grown.max[0] > s.bed[0]
+        || grown.max[1] > s.bed[1];
+    let near_prime = prime && check_prime_line(&grown, s).is_err();
+    if !off && !near_prime {
+        return Ok(());
+    }
+    Err(PlanError::Input(format!(
+        "the skirt {} mm around the part, X {} to {} and Y {} to {} mm, {}: place the part with --offset or leave the skirt out with --no-skirt",
+        mm(distance),
+        mm(grown.min[0]),
+        mm(grown.max[0]),
+        mm(grown.min[1]),
+        mm(grown.max[1]),
+        if off {
+            format!("is not on the {} x {} mm bed (--bed)", mm(s.bed[0]), mm(s.bed[1]))
+        } else {
+            format!("comes within {} mm of the prime line", mm(PRIME_CLEARANCE_MM))
+        }
+    )))
+}
+
+fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+}
+
+/// The convex hull of `pts`, counter-clockwise, without collinear points
+/// (Andrew's monotone chain); 1 or 2 points for degenerate input.
+pub fn convex_hull(pts: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut v: Vec<[f64; 2]> = pts
+        .iter()
+        .copied()
+        .filter(|p| p[0].is_finite() && p[1].is_finite())
+        .collect();
+    v.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    v.dedup();
+    if v.len() < 3 {
+        return v;
+    }
+    let mut h: Vec<[f64; 2]> = Vec::with_capacity(2 * v.len());
+    for pass in 0..2 {
+        let start = h.len();
+        let iter: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 {
+            Box::new(v.iter())
+        } else {
+            Box::new(v.iter().rev())
+        };
+        for &p in iter {
+            while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], p) <= 0.0 {
+                h.pop();
+            }
+            h.push(p);
+        }
+        h.pop();
+    }
+    h
+}
+
+/// A closed loop at `distance` outside the convex hull of `pts` (the hull
+/// grown by a disc: straight sides joined by arcs of at most 15 degrees),
+/// counter-clockwise, the first point not repeated.
+pub fn skirt_loop(pts: &[[f64; 2]], distance: f64) -> Vec<[f64; 2]> {
+    let h = convex_hull(pts);
+    let step = 15f64.to_radians();
+    let arc = |out: &mut Vec<[f64; 2]>, c: [f64; 2], a0: f64, sweep: f64| {
+        let n = (sweep / step).ceil().max(1.0) as usize;
+        for k in 0..=n {
+            let a = a0 + sweep * k as f64 / n as f64;
+            out.push([c[0] + distance * a.cos(), c[1] + distance * a.sin()]);
+        }
+    };
+    let mut out = Vec::new();
+    match h.len() {
+        0 => {}
+        1 => {
+            arc(&mut out, h[0], 0.0, std::f64::consts::TAU);
+            out.pop();
+        }
+        n => {
+            // outward normal angle of edge i (h[i] -> h[i+1]) of a CCW polygon
+            let normal = |i: usize| {
+                let (a, b) = (h[i], h[(i + 1) % n]);
+                (-(b[0] - a[0])).atan2(b[1] - a[1])
+            };
+            for (i, &v) in h.iter().enumerate() {
+                let (a0, a1) = (normal((i + n - 1) % n), normal(i));
+                let sweep = (a1 - a0).rem_euclid(std::f64::consts::TAU);
+                arc(&mut out, v, a0, sweep);
+            }
+        }
+    }
+    out
+}
+
+/// `pf` with a skirt printed first on its first printed layer: one loop at
+/// `distance` around the convex hull of that layer's nodes, starting at
+/// the loop's point nearest to the layer's first node, then a travel to
+/// the part. The skirt's nodes get numbers after the layer's own (3
+/// decimals). `None` when `pf` prints nothing.
+pub fn with_skirt(pf: &PathFile, distance: f64) -> Option<PathFile> {
+    use gcz_paths::{Coord, Geometry, Point, Step};
+    let i = pf.layers.iter().position(|l| !l.geometry.path.is_empty())?;
+    let g = &pf.layers[i].geometry;
+    let xy = |p: &Point| [p.x.value(), p.y.value()];
+    let pts: Vec<[f64; 2]> = g
+        .path
+        .iter()
+        .filter_map(|s| match s {
+            Step::Node(n) => g.node(*n).map(xy),
+            Step::Travel => None,
+        })
+        .collect();
+    let first = *pts.first()?;
+    let lp = skirt_loop(&pts, distance);
+    let start = (0..lp.len()).min_by(|&a, &b| {
+        let d = |k: usize| (lp[k][0] - first[0]).hypot(lp[k][1] - first[1]);
+        d(a).total_cmp(&d(b))
+    })?;
+    let base = g.nodes.len() as u32;
+    let mut nodes = g.nodes.clone();
+    for p in &lp {
+        nodes.push(Some(Point {
+            x: Coord::from_f64(p[0], 3)?,
+            y: Coord::from_f64(p[1], 3)?,
+        }));
+    }
+    let k = lp.len();
+    let mut path: Vec<Step> = (0..=k)
+        .map(|j| Step::Node(base + ((start + j) % k) as u32))
+        .collect();
+    path.push(Step::Travel);
+    path.extend_from_slice(&g.path);
+    let mut out = pf.clone();
+    out.layers[i].geometry = std::sync::Arc::new(Geometry { path, nodes });
+    Some(out)
 }
 
 #[cfg(test)]
@@ -196,5 +364,65 @@ mod tests {
         assert!(check_prime_line(&above, &s).is_ok());
         let right = place(&cube(30.0), &s, Some([112.5, 0.0])).unwrap();
         assert!(check_prime_line(&right, &s).is_ok());
+    }
+
+    #[test]
+    fn skirt_goes_round_the_first_layer_at_its_distance() {
+        let sq = [
+            [0.0, 0.0],
+            [30.0, 0.0],
+            [30.0, 30.0],
+            [0.0, 30.0],
+            [15.0, 15.0],
+            [10.0, 0.0],
+        ];
+        assert_eq!(
+            convex_hull(&sq),
+            vec![[0.0, 0.0], [30.0, 0.0], [30.0, 30.0], [0.0, 30.0]]
+        );
+        let lp = skirt_loop(&sq, 3.0);
+        // 4 quarter arcs of 6 steps (7 points each)
+        assert_eq!(lp.len(), 28);
+        for p in &lp {
+            let dx = (p[0] - 15.0).abs() - 15.0;
+            let dy = (p[1] - 15.0).abs() - 15.0;
+            let d = dx.max(0.0).hypot(dy.max(0.0));
+            assert!(
+                (d - 3.0).abs() < 1e-9 || (dx.max(dy) - 3.0).abs() < 1e-9,
+                "{p:?}"
+            );
+            assert!(d <= 3.0 + 1e-9);
+        }
+        assert_eq!(skirt_loop(&[[1.0, 1.0]], 2.0).len(), 24);
+        assert_eq!(skirt_loop(&[[0.0, 0.0], [5.0, 0.0]], 2.0).len(), 2 * 13);
+        // into a plan: printed first, then a travel to the part
+        let pf = PathFile::read(b"0 1 2 3 0\n\n", b"0,0 30,0 30,30 0,30 0.2\n0.4\n").unwrap();
+        let sk = with_skirt(&pf, 3.0).unwrap();
+        let path = sk.layers[0].path();
+        assert_eq!(path.len(), 28 + 1 + 1 + 5);
+        assert_eq!(path[0], path[28]);
+        assert_eq!(path[29], gcz_paths::Step::Travel);
+        assert_eq!(&path[30..], pf.layers[0].path());
+        assert_eq!(sk.layers[1], pf.layers[1]);
+        let g = String::from_utf8(
+            write_gcode(&pf, &PrintSettings::default(), [95.0, 95.0], Some(3.0)).unwrap(),
+        )
+        .unwrap();
+        assert!(g.contains("G1 X92.000 Y95.000 E"), "{g}");
+    }
+
+    #[test]
+    fn a_skirt_off_the_bed_or_near_the_prime_line_is_refused() {
+        let s = PrintSettings::default();
+        let p = place(&cube(30.0), &s, Some([1.0, 100.0])).unwrap();
+        let e = check_skirt(&p, &s, 3.0, true).unwrap_err().to_string();
+        assert_eq!(e, "the skirt 3 mm around the part, X -2 to 34 and Y 97 to 133 mm, is not on the 220 x 220 mm bed (--bed): place the part with --offset or leave the skirt out with --no-skirt");
+        let p = place(&cube(30.0), &s, Some([5.0, 9.0])).unwrap();
+        assert!(check_prime_line(&p, &s).is_ok());
+        let e = check_skirt(&p, &s, 3.0, true).unwrap_err().to_string();
+        assert!(e.ends_with("comes within 2 mm of the prime line: place the part with --offset or leave the skirt out with --no-skirt"), "{e}");
+        assert!(check_skirt(&p, &s, 3.0, false).is_ok());
+        let p = place(&cube(30.0), &s, None).unwrap();
+        assert!(check_skirt(&p, &s, 3.0, true).is_ok());
     }
 }
