@@ -67,7 +67,7 @@
 use alloc::collections::VecDeque;
 use alloc::vec::Vec;
 
-use crate::{MachineState, Parser};
+use crate::MachineState;
 
 /// How many bytes at the start of a file decide its [`LayerMode`] (and, in
 /// Z mode, where layer 1 starts): 2 MiB, the `.gcz` encoder's default block
@@ -227,7 +227,6 @@ pub struct Probe {
     carry: Vec<u8>,
     carry_long: bool,
     marker: bool,
-    parser: Parser,
     state: MachineState,
     last_z_move: Option<u64>,
     layer1_at: Option<u64>,
@@ -323,8 +322,10 @@ impl Probe {
         if let Some(t) = text.strip_suffix(b"\r") {
             text = t;
         }
-        let tokens = self.parser.parse(text);
-        if let Some(m) = self.state.apply(text, tokens) {
+        // Token by token: no token list, however many tokens the line has.
+        let mut apply = self.state.line();
+        crate::tokenize_into(text, &mut apply);
+        if let Some(m) = apply.finish() {
             if m.extrudes && m.moves_xy() {
                 self.layer1_at = Some(self.last_z_move.unwrap_or(start));
             }

@@ -72,11 +72,11 @@ pub use lines::{lines, Ending, Line, Lines, DEFAULT_MAX_LINE};
 #[cfg(feature = "std")]
 pub use lines::{Error, LineReader};
 pub use number::{Number, POW10};
-pub use state::{ArcParams, HeightTracker, Layer, MachineState, Motion, MotionKind};
+pub use state::{ArcParams, HeightTracker, Layer, LineApply, MachineState, Motion, MotionKind};
 pub use thumbnail::{thumbnail_marker, ThumbnailMarker};
 pub use token::{
-    checksum, command, extended_command, extended_param, param, verify_checksum, Parser, Token,
-    TokenKind,
+    checksum, command, extended_command, extended_param, param, tokenize_into, verify_checksum,
+    Parser, Token, TokenKind, TokenSink,
 };
 
 /// The README's examples, compiled and run as doc tests.

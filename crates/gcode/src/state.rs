@@ -1,6 +1,6 @@
 //! Machine state (modes and position) and layer tracking.
 
-use crate::{Token, TokenKind};
+use crate::{Token, TokenKind, TokenSink};
 
 /// Kind of a motion command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -146,137 +146,31 @@ impl MachineState {
     /// command but no axis word (`G1 F1800`) update the feed and return `None`.
     pub fn apply(&mut self, text: &[u8], tokens: &[Token]) -> Option<Motion> {
         let _ = text;
-        let mut motion: Option<MotionKind> = None;
-        let mut other_cmd = false;
-        let (mut g28, mut g92) = (false, false);
-        let mut axes: [Option<f64>; 4] = [None; 4];
-        let mut home = [false; 3];
-        let (mut f, mut ai, mut aj, mut ar) = (None, None, None, None);
-        for t in tokens {
-            match t.kind {
-                TokenKind::Word => {
-                    let Some(n) = t.number else { continue };
-                    match t.upper() {
-                        b'G' => match n.scaled(1) {
-                            Some(0) => motion = Some(MotionKind::Rapid),
-                            Some(10) => motion = Some(MotionKind::Linear),
-                            Some(20) => motion = Some(MotionKind::ArcCw),
-                            Some(30) => motion = Some(MotionKind::ArcCcw),
-                            Some(200) => self.inches = true,
-                            Some(210) => self.inches = false,
-                            Some(900) => {
-                                self.relative_xyz = false;
-                                if self.g90_sets_e {
-                                    self.relative_e = false;
-                                }
-                            }
-                            Some(910) => {
-                                self.relative_xyz = true;
-                                if self.g90_sets_e {
-                                    self.relative_e = true;
-                                }
-                            }
-                            Some(280) => g28 = true,
-                            Some(920) => g92 = true,
-                            _ => other_cmd = true,
-                        },
-                        b'M' => match n.as_int() {
-                            Some(82) => self.relative_e = false,
-                            Some(83) => self.relative_e = true,
-                            _ => other_cmd = true,
-                        },
-                        b'T' => {
-                            other_cmd = true;
-                            if let Some(v) = n.as_int() {
-                                self.tool = Some(v);
-                            }
-                        }
-                        b'X' => axes[0] = Some(n.value()),
-                        b'Y' => axes[1] = Some(n.value()),
-                        b'Z' => axes[2] = Some(n.value()),
-                        b'E' => axes[3] = Some(n.value()),
-                        b'F' => f = Some(n.value()),
-                        b'I' => ai = Some(n.value()),
-                        b'J' => aj = Some(n.value()),
-                        b'R' => ar = Some(n.value()),
-                        _ => {}
-                    }
-                }
-                TokenKind::Letter => match t.upper() {
-                    b'X' => home[0] = true,
-                    b'Y' => home[1] = true,
-                    b'Z' => home[2] = true,
-                    _ => {}
-                },
-                _ => {}
-            }
+        let mut line = self.line();
+        for &t in tokens {
+            line.token(t);
         }
-        let unit = if self.inches { INCH } else { 1.0 };
-        if g92 {
-            if axes.iter().all(Option::is_none) {
-                self.pos = [0.0; 4];
-            } else {
-                for (p, a) in self.pos.iter_mut().zip(axes) {
-                    if let Some(v) = a {
-                        *p = v * unit;
-                    }
-                }
-            }
-            return None;
+        line.finish()
+    }
+
+    /// Applies one line token by token, as [`crate::tokenize_into`] hands
+    /// them over: feed every token of the line to the returned
+    /// [`LineApply`], then [`LineApply::finish`] gives what
+    /// [`MachineState::apply`] gives, without a token list.
+    pub fn line(&mut self) -> LineApply<'_> {
+        LineApply {
+            state: self,
+            motion: None,
+            other_cmd: false,
+            g28: false,
+            g92: false,
+            axes: [None; 4],
+            home: [false; 3],
+            f: None,
+            ai: None,
+            aj: None,
+            ar: None,
         }
-        if g28 {
-            for (k, h) in home.iter_mut().enumerate() {
-                *h |= axes[k].is_some();
-            }
-            if !home.iter().any(|&h| h) {
-                home = [true; 3];
-            }
-            for (p, h) in self.pos.iter_mut().zip(home) {
-                if h {
-                    *p = 0.0;
-                }
-            }
-            return None;
-        }
-        let kind = match motion {
-            Some(k) => {
-                self.motion_mode = Some(k);
-                k
-            }
-            None if !other_cmd => self.motion_mode?,
-            None => return None,
-        };
-        if let Some(f) = f {
-            self.feed = Some(f * unit);
-        }
-        let is_arc = matches!(kind, MotionKind::ArcCw | MotionKind::ArcCcw);
-        let arc_words = ai.is_some() || aj.is_some() || ar.is_some();
-        if axes.iter().all(Option::is_none) && !(is_arc && arc_words) {
-            return None;
-        }
-        let from = self.pos;
-        let rel_e = self.relative_e();
-        for (k, a) in axes.iter().enumerate() {
-            if let Some(v) = a {
-                let rel = if k == 3 { rel_e } else { self.relative_xyz };
-                let v = v * unit;
-                self.pos[k] = if rel { self.pos[k] + v } else { v };
-            }
-        }
-        let to = self.pos;
-        Some(Motion {
-            kind,
-            from,
-            to,
-            extrudes: to[3] > from[3],
-            retract: to[3] < from[3],
-            feed: self.feed,
-            arc: is_arc.then(|| ArcParams {
-                i: ai.unwrap_or(0.0) * unit,
-                j: aj.unwrap_or(0.0) * unit,
-                r: ar.map(|r| r * unit),
-            }),
-        })
     }
 }
 
@@ -287,6 +181,159 @@ pub struct Layer {
     pub index: usize,
     /// Z height of the layer, mm.
     pub z: f64,
+}
+
+/// One line being applied to a [`MachineState`] (see [`MachineState::line`]).
+#[derive(Debug)]
+pub struct LineApply<'s> {
+    state: &'s mut MachineState,
+    motion: Option<MotionKind>,
+    other_cmd: bool,
+    g28: bool,
+    g92: bool,
+    axes: [Option<f64>; 4],
+    home: [bool; 3],
+    f: Option<f64>,
+    ai: Option<f64>,
+    aj: Option<f64>,
+    ar: Option<f64>,
+}
+
+impl TokenSink for LineApply<'_> {
+    #[inline]
+    fn token(&mut self, t: Token) {
+        match t.kind {
+            TokenKind::Word => {
+                let Some(n) = t.number else { return };
+                match t.upper() {
+                    b'G' => match n.scaled(1) {
+                        Some(0) => self.motion = Some(MotionKind::Rapid),
+                        Some(10) => self.motion = Some(MotionKind::Linear),
+                        Some(20) => self.motion = Some(MotionKind::ArcCw),
+                        Some(30) => self.motion = Some(MotionKind::ArcCcw),
+                        Some(200) => self.state.inches = true,
+                        Some(210) => self.state.inches = false,
+                        Some(900) => {
+                            self.state.relative_xyz = false;
+                            if self.state.g90_sets_e {
+                                self.state.relative_e = false;
+                            }
+                        }
+                        Some(910) => {
+                            self.state.relative_xyz = true;
+                            if self.state.g90_sets_e {
+                                self.state.relative_e = true;
+                            }
+                        }
+                        Some(280) => self.g28 = true,
+                        Some(920) => self.g92 = true,
+                        _ => self.other_cmd = true,
+                    },
+                    b'M' => match n.as_int() {
+                        Some(82) => self.state.relative_e = false,
+                        Some(83) => self.state.relative_e = true,
+                        _ => self.other_cmd = true,
+                    },
+                    b'T' => {
+                        self.other_cmd = true;
+                        if let Some(v) = n.as_int() {
+                            self.state.tool = Some(v);
+                        }
+                    }
+                    b'X' => self.axes[0] = Some(n.value()),
+                    b'Y' => self.axes[1] = Some(n.value()),
+                    b'Z' => self.axes[2] = Some(n.value()),
+                    b'E' => self.axes[3] = Some(n.value()),
+                    b'F' => self.f = Some(n.value()),
+                    b'I' => self.ai = Some(n.value()),
+                    b'J' => self.aj = Some(n.value()),
+                    b'R' => self.ar = Some(n.value()),
+                    _ => {}
+                }
+            }
+            TokenKind::Letter => match t.upper() {
+                b'X' => self.home[0] = true,
+                b'Y' => self.home[1] = true,
+                b'Z' => self.home[2] = true,
+                _ => {}
+            },
+            _ => {}
+        }
+    }
+}
+
+impl LineApply<'_> {
+    /// The move the line makes, if any (the state is updated).
+    pub fn finish(self) -> Option<Motion> {
+        let st = self.state;
+        let mut home = self.home;
+        let unit = if st.inches { INCH } else { 1.0 };
+        if self.g92 {
+            if self.axes.iter().all(Option::is_none) {
+                st.pos = [0.0; 4];
+            } else {
+                for (p, a) in st.pos.iter_mut().zip(self.axes) {
+                    if let Some(v) = a {
+                        *p = v * unit;
+                    }
+                }
+            }
+            return None;
+        }
+        if self.g28 {
+            for (k, h) in home.iter_mut().enumerate() {
+                *h |= self.axes[k].is_some();
+            }
+            if !home.iter().any(|&h| h) {
+                home = [true; 3];
+            }
+            for (p, h) in st.pos.iter_mut().zip(home) {
+                if h {
+                    *p = 0.0;
+                }
+            }
+            return None;
+        }
+        let kind = match self.motion {
+            Some(k) => {
+                st.motion_mode = Some(k);
+                k
+            }
+            None if !self.other_cmd => st.motion_mode?,
+            None => return None,
+        };
+        if let Some(f) = self.f {
+            st.feed = Some(f * unit);
+        }
+        let is_arc = matches!(kind, MotionKind::ArcCw | MotionKind::ArcCcw);
+        let arc_words = self.ai.is_some() || self.aj.is_some() || self.ar.is_some();
+        if self.axes.iter().all(Option::is_none) && !(is_arc && arc_words) {
+            return None;
+        }
+        let from = st.pos;
+        let rel_e = st.relative_e();
+        for (k, a) in self.axes.iter().enumerate() {
+            if let Some(v) = a {
+                let rel = if k == 3 { rel_e } else { st.relative_xyz };
+                let v = v * unit;
+                st.pos[k] = if rel { st.pos[k] + v } else { v };
+            }
+        }
+        let to = st.pos;
+        Some(Motion {
+            kind,
+            from,
+            to,
+            extrudes: to[3] > from[3],
+            retract: to[3] < from[3],
+            feed: st.feed,
+            arc: is_arc.then(|| ArcParams {
+                i: self.ai.unwrap_or(0.0) * unit,
+                j: self.aj.unwrap_or(0.0) * unit,
+                r: self.ar.map(|r| r * unit),
+            }),
+        })
+    }
 }
 
 /// Detects layer changes from a stream of [`Motion`]s: a new layer starts

@@ -129,6 +129,50 @@ impl Parser {
         &self.tokens
     }
 
+    /// Tokenize one line (without its terminator).
+    ///
+    /// The spans of the returned tokens are contiguous and cover `text`
+    /// exactly. A line longer than [`Parser::MAX_LINE`] gives no tokens
+    /// (treat it verbatim).
+    pub fn parse<'p>(&'p mut self, text: &[u8]) -> &'p [Token] {
+        self.tokens.clear();
+        tokenize_into(text, &mut self.tokens);
+        &self.tokens
+    }
+}
+
+/// Receives the tokens of one line, in order, from [`tokenize_into`].
+pub trait TokenSink {
+    /// The next token of the line.
+    fn token(&mut self, t: Token);
+}
+
+impl TokenSink for Vec<Token> {
+    #[inline]
+    fn token(&mut self, t: Token) {
+        self.push(t);
+    }
+}
+
+/// Tokenizes one line (without its terminator) into `sink`, token by
+/// token: the same tokens as [`Parser::parse`], without keeping them (a
+/// reader that needs only what the words say, such as a layer probe, holds
+/// no token list however long the line). A line longer than
+/// [`Parser::MAX_LINE`] gives no tokens.
+#[inline]
+pub fn tokenize_into<S: TokenSink>(text: &[u8], sink: &mut S) {
+    if text.len() > Parser::MAX_LINE {
+        return;
+    }
+    Lexer { sink }.run(text);
+}
+
+/// One line's tokenizer, handing each token to its sink.
+struct Lexer<'s, S: TokenSink> {
+    sink: &'s mut S,
+}
+
+impl<S: TokenSink> Lexer<'_, S> {
     #[inline]
     fn push(
         &mut self,
@@ -138,7 +182,7 @@ impl Parser {
         letter: u8,
         number: Option<Number>,
     ) {
-        self.tokens.push(Token {
+        self.sink.token(Token {
             kind,
             start: start as u32,
             end: end as u32,
@@ -147,16 +191,7 @@ impl Parser {
         });
     }
 
-    /// Tokenize one line (without its terminator).
-    ///
-    /// The spans of the returned tokens are contiguous and cover `text`
-    /// exactly. A line longer than [`Parser::MAX_LINE`] gives no tokens
-    /// (treat it verbatim).
-    pub fn parse<'p>(&'p mut self, text: &[u8]) -> &'p [Token] {
-        self.tokens.clear();
-        if text.len() > Self::MAX_LINE {
-            return &self.tokens;
-        }
+    fn run(&mut self, text: &[u8]) {
         let n = text.len();
         let mut i = 0;
         // still at the command position (only blanks and a line number so far)
@@ -213,7 +248,7 @@ impl Parser {
                     let next = text.get(i + 1).copied().unwrap_or(b' ');
                     if first && (next.is_ascii_alphabetic() || next == b'_' || c == b'_') {
                         self.extended(text, i);
-                        return &self.tokens;
+                        return;
                     }
                     if let Some((num, len)) = Number::parse(&text[i + 1..]) {
                         let e = i + 1 + len;
@@ -229,7 +264,7 @@ impl Parser {
                             match num.as_int() {
                                 Some(m) if is_string_mcode(m) => {
                                     self.string_arg(text, i, numbered);
-                                    return &self.tokens;
+                                    return;
                                 }
                                 Some(0 | 1) => message_ok = true,
                                 _ => {}
@@ -238,7 +273,7 @@ impl Parser {
                         first = false;
                     } else if message_ok && !is_num_char(next) {
                         self.string_arg(text, i, numbered);
-                        return &self.tokens;
+                        return;
                     } else if is_num_char(next) {
                         // a number we cannot reproduce exactly: keep verbatim
                         let mut e = i + 1;
@@ -271,7 +306,7 @@ impl Parser {
                 _ => {
                     if message_ok {
                         self.string_arg(text, i, numbered);
-                        return &self.tokens;
+                        return;
                     }
                     // a quoted string (RepRapFirmware `M550 P"my printer"`) stays one token
                     let e = if c == b'"' {
@@ -285,7 +320,6 @@ impl Parser {
                 }
             }
         }
-        &self.tokens
     }
 
     /// End of an `Other` run starting at `i`: up to the next blank, `;` or `(`.

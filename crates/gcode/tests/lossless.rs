@@ -2,7 +2,8 @@
 //! ../shared/corpus) and on hand-made hard inputs.
 
 use gcz_gcode::{
-    lines, Ending, HeightTracker, LineReader, MachineState, Number, Parser, TokenKind,
+    lines, tokenize_into, Ending, HeightTracker, LineReader, MachineState, Number, Parser, Token,
+    TokenKind,
 };
 use std::path::{Path, PathBuf};
 
@@ -11,6 +12,9 @@ fn check(name: &str, data: &[u8]) -> usize {
     let mut out = Vec::with_capacity(data.len());
     let mut p = Parser::new();
     let mut st = MachineState::new();
+    // the same state, fed token by token without a token list
+    let mut st_stream = MachineState::new();
+    let mut streamed: Vec<Token> = Vec::new();
     let mut lt = HeightTracker::new();
     let mut n = 0;
     let mut reader = LineReader::new(std::io::BufReader::with_capacity(4096, data));
@@ -52,7 +56,16 @@ fn check(name: &str, data: &[u8]) -> usize {
         }
         assert_eq!(pos as usize, l.text.len(), "{name}: line {n} not covered");
         out.extend_from_slice(l.ending.as_bytes());
-        if let Some(m) = st.apply(l.text, toks) {
+        streamed.clear();
+        tokenize_into(l.text, &mut streamed);
+        assert_eq!(streamed.as_slice(), toks, "{name}: line {n} tokenize_into");
+        let mut apply = st_stream.line();
+        tokenize_into(l.text, &mut apply);
+        let m_stream = apply.finish();
+        let m = st.apply(l.text, toks);
+        assert_eq!(m_stream, m, "{name}: line {n} MachineState::line");
+        assert_eq!(st_stream, st, "{name}: line {n} state after MachineState::line");
+        if let Some(m) = m {
             lt.feed(&m);
         }
     }
