@@ -103,6 +103,27 @@ for g in "$root"/testdata/*.gcode; do
   done
 done
 
+# A hostile start: a 2,000-token line in layer 0 of a Z-mode file. A layer
+# seek runs the layer rule's probe over it, which holds no token list: the
+# seeks come out as gcz cat's within the whole-file heap budget (Rust) and
+# the arena (C).
+python3 -c 'print("G28\nG1 Z0.2 F3000\nG1 " + "X1"*2000); [print(f"G1 X{i} Y{i} E{i/10:.3f}") for i in range(200)]; [print(f"G1 Z{z/5:.1f}\nG1 X1 Y{z} E1") for z in range(2, 30)]' >"$work/longtok.gcode"
+"$gcz" encode --profile embedded "$work/longtok.gcode" -o "$work/longtok.gcz" >/dev/null 2>&1 || bad "longtok: encode"
+for layer in 0 1 2 10 28 29; do
+  "$gcz" cat --from-layer "$layer" "$work/longtok.gcz" >"$work/want" 2>/dev/null || { bad "longtok: gcz cat --from-layer $layer"; continue; }
+  for prog in qemu-decode c-decode; do
+    flag=(); [ "$prog" = c-decode ] && flag=(--c)
+    "$run" "${flag[@]}" "$work/longtok.gcz" --from-layer "$layer" --report >"$work/got" 2>"$work/err"; grc=$?
+    peak=$(report "$work/err" heap_peak)$(report "$work/err" arena_peak)
+    limit=32064; [ "$prog" = c-decode ] && limit=40960
+    if [ "$grc" = 0 ] && cmp -s "$work/got" "$work/want" && [ -n "$peak" ] && [ "$peak" -le "$limit" ]; then
+      ok
+    else
+      bad "longtok ($prog): --from-layer $layer: exit $grc, peak ${peak:-?} (limit $limit), $(cat "$work/err")"
+    fi
+  done
+done
+
 # Damage: a flipped byte in a block, the index, a truncated file, not a
 # .gcz, an empty file: non-zero and a message, never a panic or a fault.
 z="$work/slic3r_pyramid.gcz"

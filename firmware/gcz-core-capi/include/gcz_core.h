@@ -188,11 +188,9 @@ int gcz_core_seek_line(struct gcz_core *d, uint64_t line);
  --from-layer N` prints; layer 0 is the start). See
  `gcz_core_seek_offset`.
 
- Known limit: in a Z-mode file, a layer that begins in layer 0's blocks
- is found by the layer rule's probe over the first 2 MiB, whose token
- list grows with the longest line it examines; a line of thousands of
- tokens there exhausts the arena and ends in `gcz_core_fatal` (see
- crates/core/README.md, "On a board").
+ In a Z-mode file, a layer that begins in layer 0's blocks is found by
+ the layer rule's probe over the first 2 MiB; it allocates nothing per
+ token, so the arena's peak is the same as for reading.
 
  # Safety
  `d` from `gcz_core_open`.

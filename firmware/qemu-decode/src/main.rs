@@ -43,9 +43,9 @@ use gcz_core::{Error, GczSource, Limits, ReadAt, SEEK_LINE};
 // ---------------------------------------------------------------- memory
 
 /// The heap: model 3's tables and one stored block (the documented
-/// 32,064 bytes; 32,056 on this 32-bit target), with room for the Z-mode
-/// layer probe's token list (peak 32,440) and the allocator's rounding.
-/// Measured: 32,128 bytes decode whole files, the Z-mode seek needs 32,512.
+/// 32,064 bytes; 32,056 on this 32-bit target), with room for the
+/// allocator's rounding (the Z-mode layer probe allocates nothing more).
+/// Measured: 32,128 bytes decode whole files and seek.
 const HEAP_ARENA: usize = 33 * 1024;
 
 struct Counting {
