@@ -295,7 +295,9 @@ fn a_mesh_without_a_closed_outline_is_refused_and_writes_nothing() {
     assert_eq!(st.status.code(), Some(2));
     let err = String::from_utf8_lossy(&st.stderr);
     assert!(
-        err.contains("no layer has a closed outline") && err.contains("on 10 of 10 layers"),
+        err.contains("no layer has a closed outline")
+            && err.contains("on 8 of 10 layers")
+            && err.contains("the widest gap is 9.500 mm"),
         "{err}"
     );
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
@@ -349,13 +351,130 @@ fn open_pieces_beside_a_closed_outline_are_planned_with_a_warning() {
         .unwrap();
     let err = String::from_utf8_lossy(&st.stderr);
     assert!(st.status.success(), "{err}");
+    // the triangle's piece is 9.5 mm long at z = 0.5 and 0.5 mm at 9.5:
+    // the two layers where it is no longer than the closing radius (2 mm)
+    // drop it quietly, the other 8 warn, naming the first layer and where
     assert!(
-        err.contains("warning: the mesh is not a closed surface: 10 layers"),
+        err.contains("warning: the mesh is not a closed surface: 8 layers"),
+        "{err}"
+    );
+    assert!(
+        err.contains(
+            "the first is layer 1 (z=0.500), a piece from (20.250, 0.000) to (29.750, 0.000) mm"
+        ),
+        "{err}"
+    );
+    assert!(
+        err.contains("whose nearest start is 9.500 mm away"),
         "{err}"
     );
     let report: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
     assert_eq!(report[0]["totals"]["layers"], 10);
-    assert_eq!(report[0]["open_outline"]["layers"], 10);
+    assert_eq!(report[0]["open_outline"]["layers"], 8);
+    assert_eq!(report[0]["open_outline"]["first_layer"], 1);
+    // without closing, every layer of the triangle warns
+    let st = gcz()
+        .args(["plan", "--cells", "grid:2x2", "--layer-height", "1"])
+        .args(["--no-gcode", "--json", "--closing-radius", "0", "--stl"])
+        .arg(&stl)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(
+        err.contains("warning: the mesh is not a closed surface: 10 layers"),
+        "{err}"
+    );
+    assert!(!err.contains("note:"), "{err}");
+    // with the default radius, the note says what was left out quietly
+    let (_, err, _) = plan(&[
+        "--cells",
+        "grid:2x2",
+        "--layer-height",
+        "1",
+        "--no-gcode",
+        "--stl",
+        stl.to_str().unwrap(),
+    ]);
+    assert!(
+        err.contains("note: the mesh is not a closed surface: on 2 layers (the first at z=8.500), 2 pieces of outline no longer than the closing radius were left out (--closing-radius 2 mm)"),
+        "{err}"
+    );
+}
+
+/// The corpus bunny's binary STL without three triangles (the records
+/// deleted from the file's bytes; the same as crates/planner/tests/closing.rs).
+fn holed_bunny(dir: &std::path::Path) -> Option<PathBuf> {
+    let stl = std::fs::read(bunny()?).unwrap();
+    let n = u32::from_le_bytes(stl[80..84].try_into().unwrap()) as usize;
+    let del = [10_000usize, 30_000, 50_000];
+    let mut out = stl[..80].to_vec();
+    out.extend_from_slice(&((n - del.len()) as u32).to_le_bytes());
+    for i in (0..n).filter(|i| !del.contains(i)) {
+        out.extend_from_slice(&stl[84 + 50 * i..84 + 50 * (i + 1)]);
+    }
+    let p = dir.join("holed_bunny.stl");
+    std::fs::write(&p, out).unwrap();
+    Some(p)
+}
+
+#[test]
+fn a_bunny_with_three_missing_triangles_is_closed_by_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(stl) = holed_bunny(dir.path()) else {
+        return;
+    };
+    let run = |extra: &[&str]| {
+        let st = gcz()
+            .args(["plan", "--cells", "grid:10x8", "--layer-height", "0.5"])
+            .args(["--no-gcode", "--json"])
+            .args(extra)
+            .arg("--stl")
+            .arg(&stl)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&st.stderr).into_owned();
+        assert!(st.status.success(), "{err}");
+        let r: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+        (err, r)
+    };
+    let (err, r) = run(&[]);
+    assert!(!err.contains("warning"), "{err}");
+    assert!(
+        err.contains("note: the mesh is not a closed surface: ")
+            && err.contains("were closed by straight edges")
+            && err.contains("(--closing-radius 2 mm)"),
+        "{err}"
+    );
+    assert!(r[0]["open_outline"].is_null());
+    // 3 gaps on 2 of the 0.5 mm layers (2026-12-22)
+    let layers = r[0]["closed_gaps"]["layers"].as_u64().unwrap();
+    assert!(
+        r[0]["closed_gaps"]["gaps"].as_u64().unwrap() >= layers,
+        "{r}"
+    );
+    assert!(layers >= 1, "{r}");
+    let (err, r) = run(&["--closing-radius", "0"]);
+    assert!(
+        err.contains("warning: the mesh is not a closed surface"),
+        "{err}"
+    );
+    assert!(err.contains("--closing-radius 0 mm"), "{err}");
+    assert!(err.contains("would join every piece"), "{err}");
+    assert_eq!(r[0]["open_outline"]["layers"].as_u64(), Some(layers));
+    // out of range: exit 2, naming the option and the range
+    for bad in ["-0.1", "5.5", "nan"] {
+        let st = gcz()
+            .args(["plan", "--no-gcode", "--closing-radius", bad, "--stl"])
+            .arg(&stl)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&st.stderr);
+        assert_eq!(st.status.code(), Some(2), "{bad}: {err}");
+        assert!(
+            err.contains("--closing-radius") && err.contains("0 to 5 mm"),
+            "{err}"
+        );
+    }
 }
 
 /// Runs `gcz plan ARGS`; returns (exit code, stderr, stdout).

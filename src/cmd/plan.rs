@@ -32,6 +32,11 @@ pub struct Args {
     /// Plan an STL mesh instead of a built-in solid (moved to the origin).
     #[arg(long, value_name = "FILE")]
     stl: Option<PathBuf>,
+    /// Join open pieces of a mesh's outline (missing triangles, cracks)
+    /// across gaps up to this many mm, 0 to 5 (0: none), before the
+    /// pieces that still do not close are left out with a warning.
+    #[arg(long, value_name = "MM", default_value_t = gcz_planner::closing::DEFAULT_CLOSING_RADIUS_MM, allow_negative_numbers = true)]
+    closing_radius: f64,
     /// Cells: random:N (3D sites), grid:AxB (vertical prisms, A columns
     /// along X by B rows along Y), grid:N (about N prisms in the part's X:Y
     /// aspect, as the thesis counts: grid:104 on the holed block is 13x8),
@@ -193,7 +198,7 @@ fn check_output(dir: &Path, force: bool, gcode: bool) -> CliResult {
 
 fn load_solid(a: &Args) -> CliResult<Solid> {
     if let Some(p) = &a.stl {
-        return load_stl(p);
+        return load_stl(p, a.closing_radius);
     }
     let name = a.solid.as_deref().unwrap_or("cube");
     let size = |(lo, hi): (f64, f64), what: &str, default: f64| -> CliResult<f64> {
@@ -220,12 +225,13 @@ fn load_solid(a: &Args) -> CliResult<Solid> {
     }
 }
 
-fn load_stl(p: &Path) -> CliResult<Solid> {
+fn load_stl(p: &Path, closing_radius: f64) -> CliResult<Solid> {
     let bytes = std::fs::read(p)
         .map_err(|e| CliError::input(format!("cannot read {}: {e}", p.display())))?;
     let mut m = Mesh::from_stl_bytes(&bytes)
         .map_err(|e| CliError::input(format!("{}: {e}", p.display())))?;
     m.to_origin();
+    m.closing_radius = closing_radius;
     Ok(Solid::Mesh(m))
 }
 
@@ -328,6 +334,47 @@ fn run_parallel(
         .collect()
 }
 
+/// The warning about outline pieces left out and the note about gaps
+/// closed, on stderr.
+fn outline_notes(r: &RunReport, closing_radius: f64) {
+    if let Some(c) = r.closed_gaps {
+        let mut said = Vec::new();
+        if c.gaps > 0 {
+            said.push(format!(
+                "{} gaps in the outline were closed by straight edges, the widest {:.3} mm",
+                c.gaps, c.widest
+            ));
+        }
+        if c.slivers > 0 {
+            said.push(format!(
+                "{} pieces of outline no longer than the closing radius were left out",
+                c.slivers
+            ));
+        }
+        eprintln!(
+            "gcz plan: note: the mesh is not a closed surface: on {} layers (the first at z={:.3}), {} (--closing-radius {closing_radius} mm)",
+            c.layers,
+            c.first_z,
+            said.join(", and ")
+        );
+    }
+    if let Some(o) = r.open_outline {
+        let p = o.first_piece;
+        let hint = if o.widest_gap <= gcz_planner::closing::CLOSING_RADIUS_RANGE_MM.1 {
+            format!(
+                "; --closing-radius {:.3} would join every piece",
+                (o.widest_gap * 1000.0).ceil() / 1000.0
+            )
+        } else {
+            String::new()
+        };
+        eprintln!(
+            "gcz plan: warning: the mesh is not a closed surface: {} layers had outline pieces that do not close across gaps up to --closing-radius {closing_radius} mm, and those pieces were left out; the first is layer {} (z={:.3}), a piece from ({:.3}, {:.3}) to ({:.3}, {:.3}) mm (the mesh's coordinates moved to the origin) whose nearest start is {:.3} mm away{hint}",
+            o.layers, o.first_layer, o.first_z, p.start[0], p.start[1], p.end[0], p.end[1], p.gap
+        );
+    }
+}
+
 fn print_reports(reports: &[RunReport], json: bool) -> CliResult {
     if json {
         let s = serde_json::to_string_pretty(reports)
@@ -355,6 +402,12 @@ pub fn run(a: Args) -> CliResult {
         None => None,
     };
     let threads = check_range("--threads", a.threads, THREADS, "")? as usize;
+    check_range(
+        "--closing-radius",
+        a.closing_radius,
+        gcz_planner::closing::CLOSING_RADIUS_RANGE_MM,
+        " mm",
+    )?;
     let has_gcode = !a.no_gcode;
     let algs = gcz_planner::plan::algorithms();
     if a.bench {
@@ -369,7 +422,7 @@ pub fn run(a: Args) -> CliResult {
         let gfn: Option<gcz_planner::report::GcodeFn<'_>> =
             if has_gcode { Some(&gcode) } else { None };
         let bunny = match &a.bunny {
-            Some(p) => Some(load_stl(p)?),
+            Some(p) => Some(load_stl(p, a.closing_radius)?),
             None => {
                 eprintln!(
                     "gcz plan --bench: no --bunny FILE given: the 4 bunny cases are skipped (12 of the thesis's 16 cases run)"
@@ -519,11 +572,8 @@ pub fn run(a: Args) -> CliResult {
         repeats: repeat.unwrap_or(1),
     };
     let (reports, plans) = run_case(&case, &solid, &cells, &chosen, &opts).map_err(plan_error)?;
-    if let Some(o) = reports.first().and_then(|r| r.open_outline) {
-        eprintln!(
-            "gcz plan: warning: the mesh is not a closed surface: {} layers had outline pieces that do not close, and those pieces were left out (the first at z={:.3})",
-            o.layers, o.first_z
-        );
+    if let Some(r) = reports.first() {
+        outline_notes(r, a.closing_radius);
     }
     if let Some(dir) = &a.output {
         std::fs::create_dir_all(dir)

@@ -38,6 +38,7 @@
 //! crates/planner/README.md for the design and measured numbers.
 
 pub mod cells;
+pub mod closing;
 pub mod geom;
 pub mod layer;
 pub mod place;

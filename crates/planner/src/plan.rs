@@ -102,14 +102,15 @@ pub fn build_geometry_with(
     build_geometry_noting(solid, spec, layer_height, opts).map(|(g, _)| g)
 }
 
-/// Layers whose section had pieces of outline that do not close (a mesh
-/// that is not a closed surface): those pieces are left out of the plan.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
-pub struct OpenOutline {
-    /// How many layers had open pieces.
-    pub layers: usize,
-    /// The lowest of them (slicing height, mm).
-    pub first_z: f64,
+pub use crate::closing::{ClosedGaps, OpenOutline};
+
+/// What slicing did to a mesh's outline (see [`crate::closing`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct OutlineReport {
+    /// Layers that lost open pieces (None for a closed surface).
+    pub open: Option<OpenOutline>,
+    /// Layers whose open pieces were closed across gaps.
+    pub closed: Option<ClosedGaps>,
 }
 
 /// [`build_geometry_with`], and which layers lost open outline pieces
@@ -121,6 +122,17 @@ pub fn build_geometry_noting(
     layer_height: f64,
     opts: &GeomOptions<'_>,
 ) -> Result<(Vec<LayerGeom>, Option<OpenOutline>), PlanError> {
+    build_geometry_outline(solid, spec, layer_height, opts).map(|(g, o)| (g, o.open))
+}
+
+/// [`build_geometry_noting`], with the gaps of the outline that were
+/// closed too.
+pub fn build_geometry_outline(
+    solid: &Solid,
+    spec: &CellSpec,
+    layer_height: f64,
+    opts: &GeomOptions<'_>,
+) -> Result<(Vec<LayerGeom>, OutlineReport), PlanError> {
     let base = opts.base;
     if !(layer_height.is_finite() && layer_height > 0.0) {
         return Err(PlanError::Input(format!(
@@ -213,23 +225,27 @@ pub fn build_geometry_noting(
     }
     // a mesh whose outline never closes (holes, or edges shared by more
     // than two triangles) would otherwise give an empty plan without a word
-    let open = sections
-        .iter()
-        .find(|s| s.open_chains > 0)
-        .map(|first| OpenOutline {
-            layers: sections.iter().filter(|s| s.open_chains > 0).count(),
-            first_z: first.z,
-        });
+    let (open, closed) = crate::closing::summarize(&sections);
     if out.is_empty() {
-        if let Some(OpenOutline { layers, first_z }) = open {
+        if let Some(OpenOutline {
+            layers,
+            first_z,
+            widest_gap,
+            ..
+        }) = open
+        {
+            let r = match solid {
+                Solid::Mesh(m) => m.closing_radius,
+                _ => 0.0,
+            };
             return Err(PlanError::Input(format!(
-                "no layer has a closed outline: the mesh is not a closed surface (it has holes, or edges of more than two triangles; open outline pieces on {layers} of {} layers, the first at z={:.3})",
+                "no layer has a closed outline: the mesh is not a closed surface (it has holes, or edges of more than two triangles; open outline pieces on {layers} of {} layers, the first at z={:.3}, even with gaps up to {r} mm closed; the widest gap is {widest_gap:.3} mm)",
                 sections.len(),
                 first_z
             )));
         }
     }
-    Ok((out, open))
+    Ok((out, OutlineReport { open, closed }))
 }
 
 /// Per-layer numbers of a planned layer.

@@ -4,7 +4,7 @@
 
 use crate::cells::CellSpec;
 use crate::plan::{
-    build_geometry_noting, file_sizes, node_tables, plan_layers, to_path_file_with, FileSizes,
+    build_geometry_outline, file_sizes, node_tables, plan_layers, to_path_file_with, FileSizes,
     GeomOptions, Plan, Totals,
 };
 use crate::solid::Solid;
@@ -28,6 +28,9 @@ pub struct RunReport {
     /// Layers that lost open pieces of outline (the mesh is not a closed
     /// surface there).
     pub open_outline: Option<crate::plan::OpenOutline>,
+    /// Layers whose open pieces were closed across gaps up to the mesh's
+    /// closing radius.
+    pub closed_gaps: Option<crate::plan::ClosedGaps>,
 }
 
 /// A G-code generator for a finished plan (returns the G-code bytes).
@@ -73,7 +76,8 @@ pub fn run_case(
         geom,
     } = *opts;
     let t0 = Instant::now();
-    let (geoms, open_outline) = build_geometry_noting(solid, cells, layer_height, &geom)?;
+    let (geoms, outline) = build_geometry_outline(solid, cells, layer_height, &geom)?;
+    let (open_outline, closed_gaps) = (outline.open, outline.closed);
     let geometry_s = t0.elapsed().as_secs_f64();
     let tables = node_tables(&geoms, 3)?;
     let mut reports = Vec::new();
@@ -95,6 +99,7 @@ pub fn run_case(
             sizes,
             totals: plan.totals,
             open_outline,
+            closed_gaps,
         });
         if keep_plans {
             plans.push((plan, pf));

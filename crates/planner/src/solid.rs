@@ -38,9 +38,19 @@ impl Ring {
 pub struct Section {
     pub z: f64,
     pub rings: Vec<Ring>,
-    /// Slice chains of a mesh that did not close (mesh not watertight); they
-    /// are dropped and counted here.
+    /// Slice chains of a mesh that did not close (mesh not watertight),
+    /// even across gaps up to the mesh's closing radius; they are dropped
+    /// and counted here...
     pub open_chains: usize,
+    /// ... and listed here: where each runs and the gap it would need.
+    pub open_pieces: Vec<crate::closing::OpenPiece>,
+    /// Gaps of open chains closed by a straight edge (see [`crate::closing`]),
+    /// and the widest of them, mm.
+    pub gaps_closed: usize,
+    pub widest_gap: f64,
+    /// Open pieces no longer than the closing radius dropped quietly
+    /// ([`crate::closing::Closed::slivers`]).
+    pub slivers: usize,
     /// Perimeter shells (thesis 4.7.3): inward offsets of the outline,
     /// printed as extra closed loops inside it (see [`add_shells`]).
     pub shells: Vec<Ring>,
@@ -227,6 +237,10 @@ impl Solid {
             z,
             rings,
             open_chains: 0,
+            open_pieces: Vec::new(),
+            gaps_closed: 0,
+            widest_gap: 0.0,
+            slivers: 0,
             shells: Vec::new(),
         }
     }
@@ -280,6 +294,10 @@ pub struct Mesh {
     pub verts: Vec<[f64; 3]>,
     pub faces: Vec<[u32; 3]>,
     pub bbox: Bbox3,
+    /// Open outline pieces are joined across gaps up to this many mm
+    /// before the rest are dropped ([`crate::closing`]; default
+    /// [`crate::closing::DEFAULT_CLOSING_RADIUS_MM`], 0 joins none).
+    pub closing_radius: f64,
 }
 
 impl Mesh {
@@ -352,6 +370,7 @@ impl Mesh {
             verts,
             faces,
             bbox: Bbox3 { min, max },
+            closing_radius: crate::closing::DEFAULT_CLOSING_RADIUS_MM,
         }
     }
 
@@ -398,8 +417,8 @@ impl Mesh {
     /// plane downwards, applied per vertex so that every face agrees and no
     /// segment degenerates to a point.
     fn section_of(&self, h: f64, faces: &[u32]) -> Section {
-        // start edge key -> (end edge key, face, start point)
-        let mut next: HashMap<u64, (u64, u32, Pt)> =
+        // start edge key -> (end edge key, face, start point, end point)
+        let mut next: HashMap<u64, (u64, u32, Pt, Pt)> =
             HashMap::with_capacity_and_hasher(faces.len(), Default::default());
         for &fi in faces {
             let f = self.faces[fi as usize];
@@ -432,46 +451,78 @@ impl Mesh {
             let (Some(s), Some(e)) = (down, up) else {
                 continue;
             };
-            next.insert(s.0, (e.0, fi, s.1));
+            next.insert(s.0, (e.0, fi, s.1, e.1));
         }
         let mut rings = Vec::new();
-        let mut open = 0;
+        let mut pieces = Vec::new();
         let mut keys: Vec<u64> = next.keys().copied().collect();
         keys.sort_unstable();
         let mut used: HashMap<u64, bool> =
             HashMap::with_capacity_and_hasher(keys.len(), Default::default());
-        for &start in &keys {
+        // Open pieces first, from their heads (a start no segment ends
+        // at), so that each is found whole; then the closed rings.
+        let ends: rustc_hash::FxHashSet<u64> = next.values().map(|v| v.0).collect();
+        let heads = keys.iter().filter(|k| !ends.contains(k));
+        for &start in heads.chain(keys.iter()) {
             if used.contains_key(&start) {
                 continue;
             }
-            let mut ring = Ring {
+            let mut piece = crate::closing::Piece {
                 pts: Vec::new(),
                 vertex_ids: Vec::new(),
                 edge_ids: Vec::new(),
             };
             let mut cur = start;
+            let mut last: Option<Pt> = None;
             let closed = loop {
                 if used.insert(cur, true).is_some() {
                     break cur == start;
                 }
                 match next.get(&cur) {
-                    Some(&(nk, face, p)) => {
-                        ring.pts.push(p);
-                        ring.vertex_ids.push(cur);
-                        ring.edge_ids.push(face as u64);
+                    Some(&(nk, face, p, q)) => {
+                        piece.pts.push(p);
+                        piece.vertex_ids.push(cur);
+                        piece.edge_ids.push(face as u64);
+                        last = Some(q);
                         cur = nk;
                     }
                     None => break false,
                 }
             };
             if closed {
+                let mut ring = Ring {
+                    pts: piece.pts,
+                    vertex_ids: piece.vertex_ids,
+                    edge_ids: piece.edge_ids,
+                };
                 dedup_ring(&mut ring);
+                if ring.pts.len() >= 3 {
+                    rings.push(ring);
+                }
+            } else if let Some(q) = last {
+                // the piece's end point, on the mesh edge `cur` where no
+                // segment goes on
+                piece.pts.push(q);
+                piece.vertex_ids.push(cur);
+                pieces.push(piece);
             }
-            if closed && ring.pts.len() >= 3 {
-                rings.push(ring);
-            } else {
-                open += 1;
+        }
+        let mut gaps_closed = 0;
+        let mut slivers = 0;
+        let mut widest_gap = 0.0f64;
+        let mut open_pieces = Vec::new();
+        if !pieces.is_empty() {
+            let c = crate::closing::close_gaps(pieces, self.closing_radius);
+            for mut r in c.rings {
+                dedup_ring(&mut r);
+                if r.pts.len() >= 3 {
+                    rings.push(r);
+                }
             }
+            gaps_closed = c.gaps;
+            widest_gap = c.widest;
+            slivers = c.slivers;
+            open_pieces = c.open;
         }
         // A mesh with inward normals gives reversed rings: fix by the sign
         // of the largest ring.
@@ -491,7 +542,11 @@ impl Mesh {
         Section {
             z: h,
             rings,
-            open_chains: open,
+            open_chains: open_pieces.len(),
+            open_pieces,
+            gaps_closed,
+            widest_gap,
+            slivers,
             shells: Vec::new(),
         }
     }

@@ -6,7 +6,9 @@
 //! a section vertex at (30, 8.66...), exactly the grid's middle node, and
 //! the crossing rule then put that node inside the solid for one of its
 //! walls and outside for another (an edge to no node: index out of bounds).
-use gcz_planner::plan::{build_geometry, build_geometry_noting, plan_layers, GeomOptions};
+use gcz_planner::plan::{
+    build_geometry, build_geometry_noting, build_geometry_outline, plan_layers, GeomOptions,
+};
 use gcz_planner::{CellSpec, Mesh, Solid};
 use gcz_traverse::validate;
 
@@ -60,25 +62,28 @@ fn a_mesh_open_on_every_layer_is_refused_with_a_reason() {
     // no apex fans and every other triangle of the bands (face i of side
     // s is 6 s + k: k = 0, 1 the fans, 2-5 the bands): what is left is
     // 20 mm tall, and each of its 20 layers has its outline in pieces
+    // (gaps 10 mm wide: nothing to close)
     let stl = mesh(&[], 1.0, |i| i % 6 == 2 || i % 6 == 4);
-    let mut m = Mesh::from_stl_bytes(&stl).unwrap();
-    m.to_origin();
-    let e = build_geometry(&Solid::Mesh(m), &CellSpec::Grid { nx: 2, ny: 2 }, 1.0)
+    let open_mesh = |stl: &[u8], radius: f64| {
+        let mut m = Mesh::from_stl_bytes(stl).unwrap();
+        m.to_origin();
+        m.closing_radius = radius;
+        Solid::Mesh(m)
+    };
+    let e = build_geometry(&open_mesh(&stl, 0.0), &CellSpec::Grid { nx: 2, ny: 2 }, 1.0)
         .unwrap_err()
         .to_string();
     assert!(
         e.contains("not a closed surface") && e.contains("on 20 of 20 layers"),
         "{e}"
     );
+    assert!(e.contains("gaps up to 0 mm closed"), "{e}");
     // one triangle missing (face 2: side 0's band between z = 10 and 20):
-    // the outline of the ten layers it crosses is left out and reported,
-    // the rest is planned
+    // without closing, the outline of the ten layers it crosses is left
+    // out and reported, the rest is planned
     let stl = mesh(&[], 1.0, |i| i != 2);
-    assert_eq!(plan_ok(&stl, &CellSpec::Grid { nx: 2, ny: 2 }, 1.0), 30);
-    let mut m = Mesh::from_stl_bytes(&stl).unwrap();
-    m.to_origin();
     let (geoms, open) = build_geometry_noting(
-        &Solid::Mesh(m),
+        &open_mesh(&stl, 0.0),
         &CellSpec::Grid { nx: 2, ny: 2 },
         1.0,
         &GeomOptions::default(),
@@ -88,6 +93,32 @@ fn a_mesh_open_on_every_layer_is_refused_with_a_reason() {
     let open = open.expect("reported");
     assert_eq!(open.layers, 10);
     assert!((open.first_z - 10.5).abs() < 1e-9, "{}", open.first_z);
+    assert_eq!(open.first_layer, 11);
+    // the missing triangle's chord at z = 10.5 (the mesh's side is 10 mm;
+    // the triangle narrows to nothing at its top)
+    assert!(
+        open.first_piece.gap > 9.0 && open.first_piece.gap < 10.0,
+        "{open:?}"
+    );
+    // with the default closing radius (2 mm) the layers where the missing
+    // triangle is narrower than that are closed and planned: z = 18.5 and
+    // 19.5, where its chord is 1.5 and 0.5 mm
+    let (geoms, outline) = build_geometry_outline(
+        &open_mesh(&stl, 2.0),
+        &CellSpec::Grid { nx: 2, ny: 2 },
+        1.0,
+        &GeomOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(geoms.len(), 32);
+    assert_eq!(outline.open.map(|o| o.layers), Some(8));
+    let c = outline.closed.expect("closed");
+    assert_eq!((c.layers, c.gaps), (2, 2));
+    assert!(
+        (c.first_z - 18.5).abs() < 1e-9 && (c.widest - 1.5).abs() < 1e-3,
+        "{c:?}"
+    );
+    assert_eq!(plan_ok(&stl, &CellSpec::Grid { nx: 2, ny: 2 }, 1.0), 32);
     // a closed surface reports nothing
     let mut m = Mesh::from_stl_bytes(&closed_mesh(&[], 1.0)).unwrap();
     m.to_origin();
