@@ -40,6 +40,7 @@
 pub mod cells;
 pub mod closing;
 pub mod geom;
+pub mod html;
 pub mod layer;
 pub mod place;
 pub mod plan;
