@@ -33,8 +33,10 @@
 //!
 //! Also here: orchestration ([`plan`]: layer heights, numbering, walks via
 //! gcz-traverse, the paths.txt/corners.txt model), reports and the thesis's
-//! 16 cases ([`report`]), placement on the printer's bed ([`place`]), and an
-//! SVG drawing of a layer ([`svg`]). See
+//! 16 cases ([`report`]), placement on the printer's bed ([`place`]), the
+//! closing of an almost closed mesh's outline ([`closing`]), an SVG
+//! drawing of a layer ([`svg`]) and an HTML page of every layer
+//! ([`html`]). See
 //! crates/planner/README.md for the design and measured numbers.
 
 pub mod cells;
