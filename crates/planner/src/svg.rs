@@ -547,7 +547,7 @@ fn layer_parts(l: &Layout, g: &Geometry, s: &mut String) {
             Step::Travel => None,
         })
     };
-    if let Some(p) = nodes().last() {
+    if let Some(p) = nodes().next_back() {
         let _ = writeln!(
             s,
             r##"<rect id="end" x="{:.1}" y="{:.1}" width="16" height="16" fill="#000" stroke="#fff" stroke-width="1"><title>end</title></rect>"##,
