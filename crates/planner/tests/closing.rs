@@ -247,3 +247,37 @@ fn the_closed_mesh_plans_like_the_intact_one() {
         );
     }
 }
+
+#[path = "support/closed_mesh.rs"]
+mod support;
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+    /// The closed test mesh bent out of shape, with up to four triangles
+    /// deleted, planned with any closing radius: no panic, and every
+    /// planned layer's walk is valid (each wall exactly twice).
+    #[test]
+    fn meshes_with_missing_triangles_plan_soundly(
+        moves in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..24),
+        deleted in proptest::collection::vec(0usize..36, 1..5),
+        radius in 0.0f64..5.0,
+        scale in proptest::sample::select(vec![1.0f32, 0.1, 10.0]),
+    ) {
+        let stl = support::closed_mesh_stl(&moves, scale, |i| !deleted.contains(&i));
+        let Ok(mut m) = Mesh::from_stl_bytes(&stl) else {
+            return Ok(());
+        };
+        m.to_origin();
+        m.closing_radius = radius;
+        let h = m.bbox.max[2];
+        let solid = Solid::Mesh(m);
+        let cells = CellSpec::Grid { nx: 2, ny: 2 };
+        let Ok((geoms, _)) = build_geometry_outline(&solid, &cells, h / 8.0, &GeomOptions::default()) else {
+            return Ok(());
+        };
+        let plan = plan_layers(&geoms, "proposed").unwrap();
+        for l in &plan.layers {
+            gcz_traverse::validate(&l.graph, &l.walk).unwrap();
+        }
+    }
+}
