@@ -412,7 +412,7 @@ fn legend(l: &Layout, s: &mut String) {
     );
     let _ = writeln!(
         s,
-        r##"<text x="{:.1}" y="{:.1}">when the walk closes)</text><text x="{x:.1}" y="{:.1}" fill="#555">Each wall is printed twice, on</text><text x="{x:.1}" y="{:.1}" fill="#555">the wall's line; the passes are</text><text x="{x:.1}" y="{:.1}" fill="#555">drawn apart to show both.</text></g>"##,
+        r##"<text x="{:.1}" y="{:.1}">when the walk closes)</text><text x="{x:.1}" y="{:.1}" fill="#555">A wall printed twice (gcz plan</text><text x="{x:.1}" y="{:.1}" fill="#555">prints every wall so) shows both</text><text x="{x:.1}" y="{:.1}" fill="#555">passes, drawn apart.</text></g>"##,
         x + 40.0,
         y + 92.0 + 26.0 * 5.0 + 18.0,
         y + 262.0,
