@@ -64,7 +64,10 @@ fn check(name: &str, data: &[u8]) -> usize {
         let m_stream = apply.finish();
         let m = st.apply(l.text, toks);
         assert_eq!(m_stream, m, "{name}: line {n} MachineState::line");
-        assert_eq!(st_stream, st, "{name}: line {n} state after MachineState::line");
+        assert_eq!(
+            st_stream, st,
+            "{name}: line {n} state after MachineState::line"
+        );
         if let Some(m) = m {
             lt.feed(&m);
         }
