@@ -56,6 +56,8 @@ fn bunny_plan_gives_valid_gcode_and_gcz() {
             "0,0",
             "--no-prime",
             "--no-skirt",
+            // the thesis's lattice: no skin lines, which are not corners
+            "--lattice",
             "-o",
         ])
         .arg(&out)
@@ -159,6 +161,7 @@ fn compare_json_lists_every_algorithm() {
             "5",
             "--compare",
             "--json",
+            "--lattice",
         ])
         .output()
         .unwrap();
@@ -211,6 +214,11 @@ fn composite_cells_base_and_shells_from_the_cli() {
             "2",
             "--shells",
             "1",
+            // the base, not solid skins, on the first layers
+            "--bottom",
+            "0",
+            "--top",
+            "0",
             "--algorithm",
             "modified-hierholzer",
             "--json",

@@ -15,6 +15,8 @@ const SPHERE_RADIUS_MM: (f64, f64) = (0.5, 500.0);
 const LAYER_HEIGHT_MM: (f64, f64) = (0.01, 10.0);
 const BASE_LAYERS: (i64, i64) = (0, 100);
 const SHELLS: (i64, i64) = (0, 50);
+const SKIN_LAYERS: (i64, i64) = (0, 100);
+const SKIN_ANGLE: (f64, f64) = (-360.0, 360.0);
 const SHELL_SPACING_MM: (f64, f64) = (0.1, 10.0);
 const REPEAT: (i64, i64) = (1, 100);
 const THREADS: (i64, i64) = (1, 64);
@@ -77,13 +79,31 @@ pub struct Args {
     #[arg(long)]
     base_cells: Option<String>,
     /// Perimeter shells (thesis 4.7.3): closed loops inside the outline,
-    /// 0 to 50.
-    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
+    /// 0 to 50 (default 2, as PrusaSlicer's and Cura's 2 perimeters; the
+    /// outline itself is printed too).
+    #[arg(long, default_value_t = 2, allow_negative_numbers = true)]
     shells: i64,
     /// Distance between shells (and from the outline to the first), 0.1 to
-    /// 10 mm.
-    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
-    shell_spacing: f64,
+    /// 10 mm (default: the line width, 0.45 mm unless --config sets it; the
+    /// thesis used 0.5).
+    #[arg(long, allow_negative_numbers = true)]
+    shell_spacing: Option<f64>,
+    /// Solid top layers, 0 to 100: a layer within this many layers under a
+    /// surface facing up is filled with lines inside its shells.
+    #[arg(long, default_value_t = 3, allow_negative_numbers = true)]
+    top: i64,
+    /// Solid bottom layers, 0 to 100: the first layers of the part and
+    /// those over an overhang.
+    #[arg(long, default_value_t = 3, allow_negative_numbers = true)]
+    bottom: i64,
+    /// Direction of the solid lines on even layers, degrees from X, -360 to
+    /// 360; odd layers turn 90 degrees.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    skin_angle: f64,
+    /// The thesis's bare lattice: the outline and the cell walls only
+    /// (--shells 0 --top 0 --bottom 0), as its figures and tables are.
+    #[arg(long, conflicts_with_all = ["shells", "top", "bottom", "shell_spacing", "skin_angle"])]
+    lattice: bool,
     /// Do not generate G-code (no plan.gcode, no G-code size column).
     #[arg(long)]
     no_gcode: bool,
@@ -348,8 +368,19 @@ pub fn run(a: Args) -> CliResult {
         )));
     }
     let base_layers = check_range("--base-layers", a.base_layers, BASE_LAYERS, "")? as usize;
-    let shells = check_range("--shells", a.shells, SHELLS, "")? as usize;
-    let shell_spacing = check_range("--shell-spacing", a.shell_spacing, SHELL_SPACING_MM, " mm")?;
+    let (shells, top, bottom) = if a.lattice {
+        (0, 0, 0)
+    } else {
+        (
+            check_range("--shells", a.shells, SHELLS, "")? as usize,
+            check_range("--top", a.top, SKIN_LAYERS, "")? as usize,
+            check_range("--bottom", a.bottom, SKIN_LAYERS, "")? as usize,
+        )
+    };
+    let skin_angle = check_range("--skin-angle", a.skin_angle, SKIN_ANGLE, " degrees")?;
+    if let Some(sp) = a.shell_spacing {
+        check_range("--shell-spacing", sp, SHELL_SPACING_MM, " mm")?;
+    }
     let repeat = match a.repeat {
         Some(r) => Some(check_range("--repeat", r, REPEAT, "")? as usize),
         None => None,
@@ -364,8 +395,9 @@ pub fn run(a: Args) -> CliResult {
             extrusion_multiplier: a.flow,
             ..Default::default()
         };
-        let gcode =
-            |pf: &gcz_paths::PathFile| place::write_gcode(pf, &bench_settings, [0.0; 2], None);
+        let gcode = |pf: &gcz_paths::PathFile, _: &gcz_planner::plan::Plan| {
+            place::write_gcode(pf, &bench_settings, [0.0; 2], None, None)
+        };
         let gfn: Option<gcz_planner::report::GcodeFn<'_>> =
             if has_gcode { Some(&gcode) } else { None };
         let bunny = match &a.bunny {
@@ -429,6 +461,7 @@ pub fn run(a: Args) -> CliResult {
         check_output(dir, a.force, has_gcode)?;
     }
     let settings = printer(&a)?;
+    let shell_spacing = a.shell_spacing.unwrap_or(settings.line_width);
     let skirt = if a.no_skirt {
         None
     } else {
@@ -460,7 +493,13 @@ pub fn run(a: Args) -> CliResult {
         None
     };
     let shift = placement.map_or([0.0; 2], |p| p.shift);
-    let gcode = |pf: &gcz_paths::PathFile| place::write_gcode(pf, &settings, shift, skirt);
+    // the walk prints every edge twice at --flow each; the skins once, at
+    // the full volume of the settings
+    let skin_multiplier = settings.extrusion_multiplier / a.flow;
+    let gcode = |pf: &gcz_paths::PathFile, plan: &gcz_planner::plan::Plan| {
+        let solid = place::solid_lines(plan, skin_multiplier);
+        place::write_gcode(pf, &settings, shift, skirt, solid.as_ref())
+    };
     let gfn: Option<gcz_planner::report::GcodeFn<'_>> = if has_gcode { Some(&gcode) } else { None };
     let xy = [bb.max[0] - bb.min[0], bb.max[1] - bb.min[1]];
     let cells =
@@ -512,6 +551,12 @@ pub fn run(a: Args) -> CliResult {
             base: base_spec.as_ref().map(|s| (base_layers, s)),
             shells,
             shell_spacing,
+            skin: Some(gcz_planner::skin::SkinOptions {
+                top,
+                bottom,
+                line_width: settings.line_width,
+                angle: skin_angle,
+            }),
         },
         layer_height: a.layer_height,
         gcode: gfn,
@@ -534,7 +579,7 @@ pub fn run(a: Args) -> CliResult {
         write_output(&dir.join("paths.txt"), a.force, &p)?;
         write_output(&dir.join("corners.txt"), a.force, &c)?;
         if has_gcode {
-            let g = gcode(pf).map_err(CliError::other)?;
+            let g = gcode(pf, plan).map_err(CliError::other)?;
             write_output(&dir.join("plan.gcode"), a.force, &g)?;
             let z = gcz_codec::encode(&g, &gcz_codec::EncodeOptions::default())
                 .map_err(|e| CliError::other(format!("encoding plan.gcode: {e}")))?;
@@ -559,6 +604,16 @@ pub fn run(a: Args) -> CliResult {
                 "prime_line": settings.prime_line,
                 "skirt_mm": skirt,
             })),
+            "shells": {"count": shells, "spacing_mm": shell_spacing},
+            "skin": {
+                "top": top,
+                "bottom": bottom,
+                "angle": skin_angle,
+                "layers": plan.layers.iter().filter(|l| !l.skin.is_empty()).count(),
+                "line_mm": plan.layers.iter().flat_map(|l| &l.skin).map(|l| {
+                    l.windows(2).map(|s| (s[1][0] - s[0][0]).hypot(s[1][1] - s[0][1])).sum::<f64>()
+                }).sum::<f64>(),
+            },
             "layers": per_layer,
         });
         let s = serde_json::to_vec_pretty(&m)

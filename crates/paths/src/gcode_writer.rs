@@ -208,6 +208,50 @@ pub enum WriteError {
     Settings(#[from] SettingsError),
     #[error("cannot write the G-code: {0}")]
     Io(String),
+    /// Solid lines that cannot be printed (see [`SolidLines`]).
+    #[error("solid lines: {0}")]
+    Solid(String),
+}
+
+/// Lines printed once each, at their own extrusion multiplier, after a
+/// layer's path (the planner's solid skins: its path prints every edge
+/// twice at half volume, these lines once at full volume). They are not
+/// part of the [`PathFile`]: converted back with to-paths, they come back
+/// as more edges of their layer.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SolidLines {
+    /// Factor on these lines' extrusion, in place of the settings'
+    /// `extrusion_multiplier` (0.01 to 10).
+    pub extrusion_multiplier: f64,
+    /// Per layer of the [`PathFile`] (by index; missing layers have none),
+    /// polylines in mm, each extruded from its first point to its last.
+    pub layers: Vec<Vec<Vec<[f64; 2]>>>,
+}
+
+impl SolidLines {
+    fn validate(&self, layers: usize) -> Result<(), WriteError> {
+        let m = self.extrusion_multiplier;
+        if !(0.01..=10.0).contains(&m) {
+            return Err(WriteError::Solid(format!(
+                "extrusion multiplier {m} is out of range (0.01 to 10)"
+            )));
+        }
+        if self.layers.len() > layers {
+            return Err(WriteError::Solid(format!(
+                "lines for {} layers, but the paths have {layers}",
+                self.layers.len()
+            )));
+        }
+        for (i, l) in self.layers.iter().enumerate() {
+            if l.iter().flatten().flatten().any(|v| !v.is_finite()) {
+                return Err(WriteError::Solid(format!(
+                    "layer {} (1-based) has a coordinate that is not finite",
+                    i + 1
+                )));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Writes G-code from a [`PathFile`] with [`PrintSettings`].
@@ -352,6 +396,34 @@ impl GcodeWriter {
         }
     }
 
+    /// One solid polyline: a travel to its first point, then extrusion
+    /// (coordinates written with 3 decimals).
+    fn solid_line(&self, c: &mut Cursor, line: &[[f64; 2]], z: &Coord, per_mm: f64, speed: f64) {
+        let pt = |p: &[f64; 2]| {
+            Coord::from_f64(p[0], 3)
+                .zip(Coord::from_f64(p[1], 3))
+                .map(|(x, y)| Point { x, y })
+        };
+        let mut it = line.iter().filter_map(pt);
+        let Some(first) = it.next() else { return };
+        self.travel(c, &first, z);
+        for p in it {
+            let (x, y) = (p.x.value(), p.y.value());
+            let (cx, cy) = c.xy.unwrap_or((x, y));
+            let len = (x - cx).hypot(y - cy);
+            let units = ((len * per_mm * E_SCALE).round() as i64).max(1);
+            c.stats.edges += 1;
+            c.stats.print_mm += len;
+            c.stats.filament_mm += units as f64 / E_SCALE;
+            let _ = write!(c.out, "G1 X{} Y{}", p.x.text(), p.y.text());
+            self.e_word(c, units);
+            Self::feed(c, speed);
+            c.out.push('\n');
+            c.xy = Some((x, y));
+            c.extruded = true;
+        }
+    }
+
     fn placeholders(&self, t: &str) -> String {
         t.replace("{nozzle_temp}", &fmt_mm(self.s.nozzle_temp))
             .replace("{bed_temp}", &fmt_mm(self.s.bed_temp))
@@ -408,15 +480,41 @@ impl GcodeWriter {
         Ok((v, st))
     }
 
+    /// [`GcodeWriter::write_with_stats`] with `solid` lines printed after
+    /// each layer's path, under a `;TYPE:Solid infill` comment.
+    pub fn write_with_solid(
+        &self,
+        pf: &PathFile,
+        solid: &SolidLines,
+    ) -> Result<(Vec<u8>, WriteStats), WriteError> {
+        let mut v = Vec::new();
+        let st = self.write_solid_to(pf, Some(solid), &mut v)?;
+        Ok((v, st))
+    }
+
     /// Streams the G-code to `out` (memory stays small however many 2.5D
     /// layers expand). The model is checked before the first byte is
     /// written, so a [`WriteError`] other than `Io` means nothing was.
     pub fn write_to<W: std::io::Write>(
         &self,
         pf: &PathFile,
+        out: W,
+    ) -> Result<WriteStats, WriteError> {
+        self.write_solid_to(pf, None, out)
+    }
+
+    /// [`GcodeWriter::write_to`] with optional solid lines (see
+    /// [`GcodeWriter::write_with_solid`]).
+    pub fn write_solid_to<W: std::io::Write>(
+        &self,
+        pf: &PathFile,
+        solid: Option<&SolidLines>,
         mut out: W,
     ) -> Result<WriteStats, WriteError> {
         pf.validate()?;
+        if let Some(sl) = solid {
+            sl.validate(pf.layers.len())?;
+        }
         for (i, l) in pf.layers.iter().enumerate() {
             if l.z.value() <= 0.0 && !l.geometry.path.is_empty() {
                 return Err(WriteError::NonPositiveZ {
@@ -555,6 +653,18 @@ impl GcodeWriter {
                 c.out.push('\n');
                 c.xy = Some((x, y));
                 c.extruded = true;
+            }
+            let lines = solid.and_then(|sl| sl.layers.get(i).map(|l| (sl, l)));
+            if let Some((sl, lines)) = lines.filter(|(_, l)| !l.is_empty()) {
+                c.out.push_str(";TYPE:Solid infill\n");
+                let per_mm = s.line_width * thickness / area * sl.extrusion_multiplier;
+                for line in lines {
+                    self.solid_line(&mut c, line, &layer.z, per_mm, speed);
+                    if c.out.len() >= 1 << 16 {
+                        out.write_all(c.out.as_bytes()).map_err(io)?;
+                        c.out.clear();
+                    }
+                }
             }
         }
         c.out.push_str(&self.end_gcode());

@@ -37,6 +37,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod doubled;
 mod format;
 mod from_gcode;
 mod gcode_writer;
@@ -51,7 +52,7 @@ pub use from_gcode::{
     MAX_CHORDS, NODES_COMMENT,
 };
 pub use gcode_writer::{
-    GcodeWriter, PrintSettings, SettingsError, WriteError, WriteStats, BED_MM, MAX_Z_MM,
+    GcodeWriter, PrintSettings, SettingsError, SolidLines, WriteError, WriteStats, BED_MM, MAX_Z_MM,
 };
 
 /// The README's Rust examples, compiled and run as doc tests.

@@ -663,6 +663,8 @@ mod tests {
                 z,
                 numbers: (0..g.nodes.len() as u32).collect(),
                 graph: g,
+                skin: Vec::new(),
+                skin_full: false,
             };
             let tg = geom.to_graph().unwrap();
             let alg = gcz_traverse::by_name("modified-hierholzer").unwrap();

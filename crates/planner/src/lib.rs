@@ -43,6 +43,7 @@ pub mod layer;
 pub mod place;
 pub mod plan;
 pub mod report;
+pub mod skin;
 pub mod solid;
 pub mod svg;
 

@@ -10,9 +10,10 @@
 //! printer's Z height is refused, and so is one that would be printed over
 //! the prime line.
 
+use crate::plan::Plan;
 use crate::solid::Bbox3;
 use crate::PlanError;
-use gcz_paths::{GcodeWriter, PathFile, PrintSettings};
+use gcz_paths::{GcodeWriter, PathFile, PrintSettings, SolidLines};
 
 /// Where the part goes.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -121,13 +122,15 @@ pub fn check_prime_line(p: &Placement, s: &PrintSettings) -> Result<(), PlanErro
     )))
 }
 
-/// The G-code of `pf` with a skirt at `skirt` mm (see [`with_skirt`]),
-/// moved by `shift` (gcz-paths' generator, as `gcz from-paths`, with `s`).
+/// The G-code of `pf` with a skirt at `skirt` mm (see [`with_skirt`]) and
+/// the `solid` lines (skins) after each layer's path, moved by `shift`
+/// (gcz-paths' generator, as `gcz from-paths`, with `s`).
 pub fn write_gcode(
     pf: &PathFile,
     s: &PrintSettings,
     shift: [f64; 2],
     skirt: Option<f64>,
+    solid: Option<&SolidLines>,
 ) -> Result<Vec<u8>, String> {
     let w = GcodeWriter::new(s.clone()).map_err(|e| e.to_string())?;
     let skirted = match skirt {
@@ -135,13 +138,48 @@ pub fn write_gcode(
         None => None,
     };
     let pf = skirted.as_ref().unwrap_or(pf);
+    let write = |pf: &PathFile, solid: Option<&SolidLines>| {
+        let mut out = Vec::new();
+        w.write_solid_to(pf, solid, &mut out)
+            .map(|_| out)
+            .map_err(|e| e.to_string())
+    };
     if shift == [0.0, 0.0] {
-        return w.write(pf).map_err(|e| e.to_string());
+        return write(pf, solid);
     }
     let moved = pf
         .translated(shift[0], shift[1])
         .ok_or_else(|| "the placed plan has a coordinate that is not finite".to_string())?;
-    w.write(&moved).map_err(|e| e.to_string())
+    let moved_solid = solid.map(|sl| SolidLines {
+        extrusion_multiplier: sl.extrusion_multiplier,
+        layers: sl
+            .layers
+            .iter()
+            .map(|l| {
+                l.iter()
+                    .map(|line| {
+                        line.iter()
+                            .map(|p| [p[0] + shift[0], p[1] + shift[1]])
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect(),
+    });
+    write(&moved, moved_solid.as_ref())
+}
+
+/// The skin lines of `plan` for [`write_gcode`], extruded at
+/// `extrusion_multiplier` (once each, full volume), or `None` when the
+/// plan has none.
+pub fn solid_lines(plan: &Plan, extrusion_multiplier: f64) -> Option<SolidLines> {
+    if plan.layers.iter().all(|l| l.skin.is_empty()) {
+        return None;
+    }
+    Some(SolidLines {
+        extrusion_multiplier,
+        layers: plan.layers.iter().map(|l| l.skin.clone()).collect(),
+    })
 }
 
 /// Default distance of the skirt from the first layer, mm.
@@ -405,7 +443,14 @@ mod tests {
         assert_eq!(&path[30..], pf.layers[0].path());
         assert_eq!(sk.layers[1], pf.layers[1]);
         let g = String::from_utf8(
-            write_gcode(&pf, &PrintSettings::default(), [95.0, 95.0], Some(3.0)).unwrap(),
+            write_gcode(
+                &pf,
+                &PrintSettings::default(),
+                [95.0, 95.0],
+                Some(3.0),
+                None,
+            )
+            .unwrap(),
         )
         .unwrap();
         assert!(g.contains("G1 X92.000 Y95.000 E"), "{g}");

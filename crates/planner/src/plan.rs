@@ -18,7 +18,16 @@ pub struct LayerGeom {
     pub graph: LayerGraph,
     /// Print-wide node number of each `graph.nodes[i]`.
     pub numbers: Vec<u32>,
+    /// Solid skin lines of the layer (see [`crate::skin`]), printed once
+    /// each after the walk; empty without skin.
+    pub skin: SkinLines,
+    /// The whole inner area is skin: the graph has the outline and the
+    /// shells but no cell walls.
+    pub skin_full: bool,
 }
+
+/// One layer's skin lines: polylines in the solid's coordinates, mm.
+pub type SkinLines = Vec<Vec<[f64; 2]>>;
 
 impl LayerGeom {
     /// The layer as a plain traversal graph (node ids = node numbers).
@@ -86,6 +95,8 @@ pub struct GeomOptions<'a> {
     pub shells: usize,
     /// ... this far apart (mm; the thesis used 0.5).
     pub shell_spacing: f64,
+    /// Solid bottom and top layers ([`crate::skin`]); `None`: none.
+    pub skin: Option<crate::skin::SkinOptions>,
 }
 
 /// [`build_geometry`] with options: a solid base (thesis 4.7.2: the first
@@ -153,16 +164,33 @@ pub fn build_geometry_noting(
             crate::solid::add_shells(s, opts.shells, opts.shell_spacing);
         }
     }
+    let skins = match opts.skin {
+        Some(so) if so.top + so.bottom > 0 => {
+            if !(so.line_width.is_finite() && so.line_width > 0.0) {
+                return Err(PlanError::Input(format!(
+                    "skin line width {} must be > 0",
+                    so.line_width
+                )));
+            }
+            crate::skin::skins(&sections, opts.shells, opts.shell_spacing, &so)
+        }
+        _ => Vec::new(),
+    };
+    let no_walls = crate::cells::Diagram {
+        verts: Vec::new(),
+        edges: Vec::new(),
+    };
     let mut numbering = Numbering::new();
     let mut out = Vec::with_capacity(heights.len());
     // one cached graph per pattern for prisms with grid cells
     let mut first: [Option<LayerGraph>; 2] = [None, None];
     let mut printed = 0usize;
     let mut total_nodes = 0usize;
-    for (sec, &(z_cut, z)) in sections.iter().zip(&heights) {
+    for (li, (sec, &(z_cut, z))) in sections.iter().zip(&heights).enumerate() {
         if sec.rings.is_empty() {
             continue;
         }
+        let skin = skins.get(li).filter(|s| !s.is_empty());
         let in_base = printed < base_layers;
         if printed == base_layers && base_layers > 0 {
             // every node changes here: start the numbers afresh, so the
@@ -176,23 +204,32 @@ pub fn build_geometry_noting(
             _ => (&main, 1),
         };
         let same_every_layer = solid.is_prism() && matches!(cells.spec, CellSpec::Grid { .. });
-        let graph = match (&first[slot], same_every_layer) {
-            (Some(g), true) => {
-                let mut g = g.clone();
-                g.z = z_cut;
+        let graph = match skin {
+            // all skin: the outline and the shells, no cell walls
+            Some(sk) if sk.full => layer::build(sec, &no_walls, cells)?,
+            Some(sk) => {
+                let mut g = layer::build(sec, &cells.diagram(z_cut), cells)?;
+                crate::skin::trim_walls(&mut g, &sk.region);
                 g
             }
-            _ => {
-                let g = layer::build(sec, &cells.diagram(z_cut), cells)?;
-                if same_every_layer {
-                    first[slot] = Some(g.clone());
+            None => match (&first[slot], same_every_layer) {
+                (Some(g), true) => {
+                    let mut g = g.clone();
+                    g.z = z_cut;
+                    g
                 }
-                g
-            }
+                _ => {
+                    let g = layer::build(sec, &cells.diagram(z_cut), cells)?;
+                    if same_every_layer {
+                        first[slot] = Some(g.clone());
+                    }
+                    g
+                }
+            },
         };
         total_nodes += graph.nodes.len();
         // a prism's layers are all alike: refuse early from the first one
-        let estimate = if solid.is_prism() && base_layers == 0 {
+        let estimate = if solid.is_prism() && base_layers == 0 && skin.is_none() {
             graph.nodes.len().saturating_mul(heights.len())
         } else {
             total_nodes
@@ -209,6 +246,8 @@ pub fn build_geometry_noting(
             z,
             graph,
             numbers,
+            skin: skin.map(|s| s.lines.clone()).unwrap_or_default(),
+            skin_full: skin.is_some_and(|s| s.full),
         });
     }
     // a mesh whose outline never closes (holes, or edges shared by more
@@ -248,6 +287,8 @@ pub struct LayerMetrics {
 #[derive(Clone, Debug)]
 pub struct PlannedLayer {
     pub z: f64,
+    /// The layer's skin lines (printed after the walk).
+    pub skin: SkinLines,
     pub graph: Graph,
     pub walk: Walk,
     pub metrics: LayerMetrics,
@@ -339,6 +380,7 @@ pub fn plan_layers(geoms: &[LayerGeom], algorithm: &str) -> Result<Plan, PlanErr
         };
         layers.push(PlannedLayer {
             z: geom.z,
+            skin: geom.skin.clone(),
             graph,
             walk,
             metrics,

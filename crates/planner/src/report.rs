@@ -30,8 +30,9 @@ pub struct RunReport {
     pub open_outline: Option<crate::plan::OpenOutline>,
 }
 
-/// A G-code generator for a finished plan (returns the G-code bytes).
-pub type GcodeFn<'a> = &'a (dyn Fn(&gcz_paths::PathFile) -> Result<Vec<u8>, String> + Sync);
+/// A G-code generator for a finished plan, given as its paths model and
+/// the plan itself (for its skin lines); returns the G-code bytes.
+pub type GcodeFn<'a> = &'a (dyn Fn(&gcz_paths::PathFile, &Plan) -> Result<Vec<u8>, String> + Sync);
 
 /// How [`run_case`] runs.
 #[derive(Clone, Copy)]
@@ -83,7 +84,7 @@ pub fn run_case(
         let pf = to_path_file_with(&plan, &tables)?;
         let (sizes, _, _) = file_sizes(&pf)?;
         let gcode_bytes = match gcode {
-            Some(f) => Some(f(&pf).map_err(PlanError::Invalid)?.len()),
+            Some(f) => Some(f(&pf, &plan).map_err(PlanError::Invalid)?.len()),
             None => None,
         };
         reports.push(RunReport {

@@ -85,6 +85,12 @@ pub fn add_shells(sec: &mut Section, count: usize, spacing: f64) {
     }
 }
 
+/// Which shell (1 = the outermost) `ring` of [`Section::shells`] is.
+pub fn shell_number(ring: &Ring) -> Option<usize> {
+    let id = *ring.vertex_ids.first()?;
+    (id & SHELL_TAG != 0).then_some(((id & !SHELL_TAG) >> 40) as usize)
+}
+
 /// Axis-aligned 3D box `[min, max]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bbox3 {
