@@ -353,3 +353,77 @@ fn mk3_intro_line_without_z_converts_both_ways() {
     );
     assert!(!e.contains("panicked") && !out.exists(), "{e}");
 }
+
+/// The filament `gcz from-paths` reports on stderr, mm.
+fn filament_mm(err: &str) -> f64 {
+    let i = err.find(" mm of filament").expect("a summary line");
+    let head = &err[..i];
+    head[head.rfind(' ').unwrap() + 1..].parse().unwrap()
+}
+
+#[test]
+fn a_doubled_plan_prints_at_half_volume_unless_told() {
+    let tmp = tempfile::tempdir().unwrap();
+    let plan = tmp.path().join("plan");
+    // the bare lattice at the cube's own coordinates: plan.gcode is what
+    // from-paths makes of the plan's own paths.txt at half volume
+    let o = run(&[
+        "plan",
+        "--size",
+        "10",
+        "--cells",
+        "grid:3x3",
+        "--layer-height",
+        "1",
+        "--lattice",
+        "--offset",
+        "0,0",
+        "--no-prime",
+        "--no-skirt",
+        "-o",
+        s(&plan),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let g = tmp.path().join("g.gcode");
+    let o = run(&["from-paths", s(&plan), "-o", s(&g)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("every edge is printed twice") && err.contains("--extrusion-multiplier 0.5"),
+        "{err}"
+    );
+    assert_eq!(read(&g), read(&plan.join("plan.gcode")));
+    let half = filament_mm(&err);
+    // told otherwise, by the flag or the config file: full volume, no note
+    let conf = tmp.path().join("p.toml");
+    std::fs::write(&conf, "extrusion_multiplier = 1.0\n").unwrap();
+    for extra in [
+        vec!["--extrusion-multiplier", "1"],
+        vec!["--config", s(&conf)],
+    ] {
+        let mut args = vec!["from-paths", s(&plan), "-o", s(&g), "-f"];
+        args.extend(extra.iter());
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let err = stderr(&o);
+        assert!(!err.contains("twice"), "{extra:?}: {err}");
+        let full = filament_mm(&err);
+        assert!(
+            (full / half - 2.0).abs() < 0.02,
+            "{extra:?}: {full} vs {half}"
+        );
+    }
+    // a slicer's file, converted: most edges once, no note, full volume
+    let sliced = tmp.path().join("sliced");
+    let o = run(&[
+        "to-paths",
+        s(&root().join("testdata/prusa_box10_grid.gcode")),
+        "-o",
+        s(&sliced),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(&["from-paths", s(&sliced), "-o", s(&g), "-f"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("twice"), "{}", stderr(&o));
+}

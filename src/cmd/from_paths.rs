@@ -45,7 +45,8 @@ pub struct Args {
     /// Extrusion line width, mm [0.45].
     #[arg(long, value_name = "MM")]
     pub line_width: Option<f64>,
-    /// Flow factor on all extrusion [1.0].
+    /// Flow factor on all extrusion [1.0; 0.5 for a doubled plan, whose
+    /// every edge is printed twice, as gcz plan's paths.txt].
     #[arg(long, value_name = "F")]
     pub extrusion_multiplier: Option<f64>,
     /// Print speed, mm/s [40].
@@ -111,10 +112,17 @@ fn read_text(p: &Path, what: &str) -> CliResult<String> {
         .map_err(|_| CliError::input(format!("{what} {} is not UTF-8 text", p.display())))
 }
 
-fn settings(a: &Args) -> CliResult<PrintSettings> {
+/// The settings, and whether the extrusion multiplier was given (by the
+/// flag or the config file).
+fn settings(a: &Args) -> CliResult<(PrintSettings, bool)> {
+    let mut multiplier_given = a.extrusion_multiplier.is_some();
     let mut s = match &a.config {
-        Some(p) => PrintSettings::from_toml(&read_text(p, "config file")?)
-            .map_err(|e| CliError::input(format!("{}: {e}", p.display())))?,
+        Some(p) => {
+            let text = read_text(p, "config file")?;
+            multiplier_given |= PrintSettings::toml_sets(&text, "extrusion_multiplier");
+            PrintSettings::from_toml(&text)
+                .map_err(|e| CliError::input(format!("{}: {e}", p.display())))?
+        }
         None => PrintSettings::default(),
     };
     macro_rules! set {
@@ -156,11 +164,11 @@ fn settings(a: &Args) -> CliResult<PrintSettings> {
         s.end_gcode = Some(read_text(p, "end G-code")?);
     }
     s.validate().map_err(|e| CliError::input(e.to_string()))?;
-    Ok(s)
+    Ok((s, multiplier_given))
 }
 
 pub fn run(a: Args) -> CliResult {
-    let s = settings(&a)?;
+    let (mut s, multiplier_given) = settings(&a)?;
     if a.print_config {
         print!("{}", s.to_toml());
         return Ok(());
@@ -181,6 +189,16 @@ pub fn run(a: Args) -> CliResult {
     let (paths, corners) = (read("paths.txt")?, read("corners.txt")?);
     let pf = PathFile::read(&paths, &corners)
         .map_err(|e| CliError::input(format!("{}: {e}", dir.display())))?;
+    if !multiplier_given && pf.is_doubled() {
+        s.extrusion_multiplier *= 0.5;
+        if !a.quiet {
+            eprintln!(
+                "gcz from-paths: {}: every edge is printed twice (a planned path): each pass at half volume (--extrusion-multiplier {}; give --extrusion-multiplier 1 for full volume)",
+                dir.display(),
+                s.extrusion_multiplier
+            );
+        }
+    }
     let writer = GcodeWriter::new(s).map_err(|e| CliError::input(e.to_string()))?;
     let mut out = AtomicOutput::create(output, a.force)?;
     let st = writer.write_to(&pf, &mut out).map_err(|e| match e {

@@ -147,6 +147,12 @@ impl PrintSettings {
         Ok(s)
     }
 
+    /// Does TOML text `text` set `key` (at its top level)? False for text
+    /// that does not parse ([`PrintSettings::from_toml`] reports that).
+    pub fn toml_sets(text: &str, key: &str) -> bool {
+        toml::from_str::<toml::Table>(text).is_ok_and(|t| t.contains_key(key))
+    }
+
     /// The settings as TOML (every key).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).unwrap_or_default()
@@ -780,6 +786,15 @@ mod tests {
         assert_eq!(e.to_string(), "setting filament_diameter = 0: too small");
         let d = PrintSettings::default();
         assert_eq!(PrintSettings::from_toml(&d.to_toml()).unwrap(), d);
+        assert!(PrintSettings::toml_sets(
+            "extrusion_multiplier = 1\n",
+            "extrusion_multiplier"
+        ));
+        assert!(!PrintSettings::toml_sets(
+            "line_width = 0.5\n",
+            "extrusion_multiplier"
+        ));
+        assert!(!PrintSettings::toml_sets("[x\n", "extrusion_multiplier"));
     }
 
     #[test]
