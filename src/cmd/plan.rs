@@ -588,7 +588,14 @@ pub fn run(a: Args) -> CliResult {
         let per_layer: Vec<_> = plan
             .layers
             .iter()
-            .map(|l| serde_json::json!({"z": l.z, "metrics": l.metrics}))
+            .map(|l| {
+                let skin = match (l.skin.is_empty(), l.skin_full) {
+                    (true, _) => "none",
+                    (false, true) => "full",
+                    (false, false) => "part",
+                };
+                serde_json::json!({"z": l.z, "skin": skin, "metrics": l.metrics})
+            })
             .collect();
         let m = serde_json::json!({
             "report": reports[0],

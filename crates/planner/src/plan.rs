@@ -289,6 +289,8 @@ pub struct PlannedLayer {
     pub z: f64,
     /// The layer's skin lines (printed after the walk).
     pub skin: SkinLines,
+    /// The whole inner area is skin (no cell walls).
+    pub skin_full: bool,
     pub graph: Graph,
     pub walk: Walk,
     pub metrics: LayerMetrics,
@@ -381,6 +383,7 @@ pub fn plan_layers(geoms: &[LayerGeom], algorithm: &str) -> Result<Plan, PlanErr
         layers.push(PlannedLayer {
             z: geom.z,
             skin: geom.skin.clone(),
+            skin_full: geom.skin_full,
             graph,
             walk,
             metrics,
