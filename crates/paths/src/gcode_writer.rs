@@ -831,6 +831,60 @@ mod tests {
     }
 
     #[test]
+    fn solid_lines_after_the_path_at_their_own_multiplier() {
+        let s = PrintSettings {
+            extrusion_multiplier: 0.5,
+            node_comments: false,
+            ..PrintSettings::default()
+        };
+        let w = GcodeWriter::new(s).unwrap();
+        let pf = PathFile::read(b"0 1 0\n0 1 0\n", b"0,0 10,0 0.2\n0,0 10,0 0.4\n").unwrap();
+        let solid = SolidLines {
+            extrusion_multiplier: 1.0,
+            layers: vec![vec![vec![[0.0, 1.0], [10.0, 1.0], [10.0, 1.5]]]],
+        };
+        let (g, st) = w.write_with_solid(&pf, &solid).unwrap();
+        let g = String::from_utf8(g).unwrap();
+        // layer 1: the path's two passes of 10 mm at half of 0.45 * 0.2 /
+        // 2.40528 = 0.037418 per mm (0.18709 each), then the solid line at
+        // full volume: 10 mm = 0.37418, 0.5 mm = 0.01871 (the 1 mm travel
+        // to it retracts, as any travel of retract_min_travel)
+        let want = "G1 X10 Y0 E0.18709 F1200\nG1 X0 Y0 E0.37418\n;TYPE:Solid infill\n\
+                    G1 E-0.42582 F2100\nG0 X0.000 Y1.000 F9000\nG1 E0.37418 F2100\n\
+                    G1 X10.000 Y1.000 E0.74836 F1200\nG1 X10.000 Y1.500 E0.76707\n";
+        assert!(g.contains(want), "{g}");
+        // only layer 1 has solid lines
+        assert_eq!(g.matches(";TYPE:Solid infill").count(), 1);
+        assert_eq!((st.edges, st.travels), (4 + 2, 2 + 1));
+        // refused: lines for more layers than the paths, a bad multiplier
+        let more = SolidLines {
+            extrusion_multiplier: 1.0,
+            layers: vec![vec![]; 3],
+        };
+        assert!(matches!(
+            w.write_with_solid(&pf, &more),
+            Err(WriteError::Solid(_))
+        ));
+        let bad = SolidLines {
+            extrusion_multiplier: 0.0,
+            layers: vec![],
+        };
+        assert!(matches!(
+            w.write_with_solid(&pf, &bad),
+            Err(WriteError::Solid(_))
+        ));
+        let nan = SolidLines {
+            extrusion_multiplier: 1.0,
+            layers: vec![vec![vec![[f64::NAN, 0.0]]]],
+        };
+        let e = w.write_with_solid(&pf, &nan).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "solid lines: layer 1 (1-based) has a coordinate that is not finite"
+        );
+    }
+
+    #[test]
     fn tiny_edges_still_extrude() {
         let w = GcodeWriter::new(PrintSettings::default()).unwrap();
         let pf = PathFile::read(b"0 1\n", b"0,0 0.000001,0 0.2\n").unwrap();
