@@ -79,8 +79,8 @@ pub struct Args {
     #[arg(long)]
     base_cells: Option<String>,
     /// Perimeter shells (thesis 4.7.3): closed loops inside the outline,
-    /// 0 to 50 (default 2, as PrusaSlicer's and Cura's 2 perimeters; the
-    /// outline itself is printed too).
+    /// 0 to 50 (2, as PrusaSlicer's and Cura's 2 perimeters; the outline
+    /// itself is printed too).
     #[arg(long, default_value_t = 2, allow_negative_numbers = true)]
     shells: i64,
     /// Distance between shells (and from the outline to the first), 0.1 to
