@@ -575,6 +575,10 @@ mod tests {
                 edge_ids: vec![0, 1, 2, 3],
             }],
             open_chains: 0,
+            open_pieces: Vec::new(),
+            gaps_closed: 0,
+            widest_gap: 0.0,
+            slivers: 0,
             shells: Vec::new(),
         };
         let secs: Vec<_> = zs
