@@ -1,7 +1,7 @@
 //! FORMAT.md is exact enough for a second decoder of the default profile:
 //! a Python decoder that follows the text and nothing else
 //! (`crates/core/tests/spec_decoder_default.py`: range coder, integer and
-//! stream models, static rANS, stream codings 0-3, models 0, 1 and 2,
+//! stream models, static rANS, stream codings 0-4, models 0, 1 and 2,
 //! container) decodes what `gcz encode` writes by default, byte for byte:
 //! every testdata file, a mix of G-code, random bytes and odd numbers,
 //! small corpus files (PrusaSlicer, CuraEngine, thumbnails, relative E,
@@ -56,6 +56,7 @@ fn to_model1(gcz: &[u8], data: &[u8]) -> Option<Vec<u8>> {
     let so = StreamOptions {
         zstd_level: 3,
         zstd_level_ints: 3,
+        lzma: None,
     };
     let mut out = FileHeader { version: 1, ..fh }.to_bytes().to_vec();
     let mut entries = Vec::new();
@@ -116,6 +117,8 @@ struct Run<'a> {
     secs: f64,
     bytes: usize,
     files: usize,
+    /// What the decoder said of each file (blocks, models, codings).
+    said: Vec<String>,
 }
 
 impl Run<'_> {
@@ -144,6 +147,7 @@ impl Run<'_> {
             data.len(),
             msg.trim()
         );
+        self.said.push(msg.trim().to_string());
         self.secs += secs;
         self.bytes += data.len();
         self.files += 1;
@@ -291,6 +295,7 @@ fn python_decoder_from_the_spec_decodes_the_default_profile() {
         secs: 0.0,
         bytes: 0,
         files: 0,
+        said: Vec::new(),
     };
     let mut files = Vec::new();
     files_under(&root.join("testdata"), &mut files);
@@ -356,6 +361,18 @@ fn python_decoder_from_the_spec_decodes_the_default_profile() {
         if let Some(p) = gcz_testkit::corpus_file("default_spec", f) {
             run.all(f, &std::fs::read(p).unwrap(), None);
         }
+    }
+    // Every stream coding was read by the spec decoder somewhere (coding 4,
+    // LZMA2, in the text streams of the corpus files and of odd G-code).
+    for c in 0..=4 {
+        assert!(
+            run.said.iter().any(|m| {
+                let codings = m.split("codings [").nth(1).unwrap_or("");
+                let list = codings.split(']').next().unwrap_or("");
+                list.split(", ").any(|x| x == c.to_string())
+            }),
+            "no file used coding {c}"
+        );
     }
     eprintln!(
         "python decoder: {} files, {:.1} MB in {:.1} s",

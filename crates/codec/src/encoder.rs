@@ -17,7 +17,7 @@ use crate::layers::{
     header_flags_for, LayerMode, LayerRule, LayerTracker, MAX_RULE_LINE, PROBE_BYTES,
 };
 use crate::model::{self, RawStream, MODEL_VERBATIM};
-use crate::streams::{encode_stream, StreamOptions};
+use crate::streams::{encode_stream, StreamOptions, LZMA_PRESET_VERBATIM};
 use crate::{Error, Result};
 
 /// Largest block size the encoder accepts (decoders allow 64 MiB by default).
@@ -461,13 +461,21 @@ fn code_block(opts: &EncodeOptions, data: &[u8]) -> CodedBlock {
     } else {
         TEXT_ZSTD_LEVEL
     };
+    // LZMA2 is tried on a verbatim block's stream, except in the zstd
+    // baseline (`ModelChoice::Verbatim`); not on the text streams of model
+    // 2 (measured on the corpus, 2026-12-22: 0.11 % smaller in total, 1-3.5 %
+    // on files under 1 MB, for 8 % more encode and 3 % more decode CPU
+    // time; docs/codec-measurements.md).
+    let lzma = opts.model != ModelChoice::Verbatim;
     let so_text = StreamOptions {
         zstd_level: opts.zstd_level.max(text_level),
         zstd_level_ints: opts.zstd_level,
+        lzma: None,
     };
     let so = StreamOptions {
         zstd_level: opts.zstd_level,
         zstd_level_ints: opts.zstd_level,
+        lzma: lzma.then_some(LZMA_PRESET_VERBATIM),
     };
     let verbatim = || model::verbatim::encode(data);
     let (model_id, streams): (u8, Vec<RawStream>) = match opts.model {
@@ -484,10 +492,18 @@ fn code_block(opts: &EncodeOptions, data: &[u8]) -> CodedBlock {
     };
     if model_id != MODEL_VERBATIM {
         let size: usize = coded.iter().map(|(_, b)| b.len()).sum();
-        // Keep verbatim if the model did not pay (random bytes, tiny blocks).
-        // (Small blocks always: trying is cheap and the X/Y predictors
-        // can bring the columnar size under half without beating zstd.)
-        if size > data.len() / 2 || data.len() < 1 << 16 {
+        // Keep verbatim if the model did not pay (random bytes, tiny blocks,
+        // G-code the model does not understand). Small blocks are always
+        // tried: it is cheap, and the X/Y predictors can bring the columnar
+        // size under half without beating a byte compressor. Larger ones
+        // when zstd's fastest level, estimated on the block's middle 128 KiB,
+        // comes within 1.4x of the model: on the corpus, slicer output is
+        // 1.5-3.7x smaller by the model than that estimate, a BambuStudio
+        // file of hand-written start G-code and repeated layers 1.24x, and
+        // there LZMA2 of the block (about 0.7x zstd -1) beats the model
+        // (FORMAT.md section 7.0).
+        if size > data.len() / 2 || data.len() < 1 << 16 || zstd_fast_estimate(data) * 5 < size * 7
+        {
             let v = code_streams(&verbatim(), &so);
             let vs: usize = v.iter().map(|(_, b)| b.len()).sum();
             if vs < size {
@@ -496,6 +512,23 @@ fn code_block(opts: &EncodeOptions, data: &[u8]) -> CodedBlock {
         }
     }
     (model_id, coded)
+}
+
+/// Bytes of input that [`zstd_fast_estimate`] compresses.
+const ESTIMATE_SAMPLE: usize = 128 << 10;
+
+/// zstd level 1's length for `data`, estimated from its middle
+/// [`ESTIMATE_SAMPLE`] bytes (all of it if shorter) and scaled to its
+/// length: what a byte compressor finds in the block, at a small share of
+/// the encode's time.
+fn zstd_fast_estimate(data: &[u8]) -> usize {
+    let (a, b) = if data.len() <= ESTIMATE_SAMPLE {
+        (0, data.len())
+    } else {
+        let a = data.len() / 2 - ESTIMATE_SAMPLE / 2;
+        (a, a + ESTIMATE_SAMPLE)
+    };
+    zstd::bulk::compress(&data[a..b], 1).map_or(usize::MAX, |z| z.len() * data.len() / (b - a))
 }
 
 fn code_streams(streams: &[RawStream], so: &StreamOptions) -> Vec<(StreamEntry, Vec<u8>)> {

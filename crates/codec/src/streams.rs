@@ -19,6 +19,9 @@ pub enum Coding {
     Adaptive = 2,
     /// Varint stream: count, then gcz-entropy's static rANS (`encode_ints_static`).
     Rans = 3,
+    /// A raw LZMA2 stream (no `.xz` container) whose dictionary is
+    /// [`lzma_dict_size`] of the stream's length.
+    Lzma2 = 4,
 }
 
 impl Coding {
@@ -28,6 +31,7 @@ impl Coding {
             1 => Some(Coding::Zstd),
             2 => Some(Coding::Adaptive),
             3 => Some(Coding::Rans),
+            4 => Some(Coding::Lzma2),
             _ => None,
         }
     }
@@ -38,6 +42,7 @@ impl Coding {
             1 => "zstd",
             2 => "adaptive",
             3 => "rans",
+            4 => "lzma2",
             _ => "unknown",
         }
     }
@@ -50,6 +55,21 @@ pub struct StreamOptions {
     pub zstd_level: i32,
     /// zstd level tried on integer streams (0 = do not try zstd on them).
     pub zstd_level_ints: i32,
+    /// Also try LZMA2 on byte streams at this xz preset (kept only where it
+    /// is smaller than zstd by more than [`LZMA_MIN_GAIN`]); `None`: not.
+    pub lzma: Option<u32>,
+}
+
+/// LZMA2 decodes several times slower than zstd: a byte stream is stored
+/// as LZMA2 only when that saves more than 1/64 (1.6 %) of zstd's size.
+pub const LZMA_MIN_GAIN: usize = 64;
+
+/// The LZMA2 dictionary size of a stream of `raw_len` bytes: the length
+/// itself, at least 4 KiB (liblzma's minimum). No match reaches further back
+/// than the stream's start, so a decoder that uses this size holds the
+/// whole stream and no more.
+pub fn lzma_dict_size(raw_len: u64) -> u32 {
+    raw_len.clamp(4096, u32::MAX as u64) as u32
 }
 
 /// Codes one stream; returns the coding chosen and the stored bytes.
@@ -65,7 +85,21 @@ pub fn encode_stream(raw: &[u8], kind: Kind, opt: &StreamOptions) -> (Coding, Ve
         }
     };
     match kind {
-        Kind::Bytes => consider(Coding::Zstd, zstd_compress(raw, opt.zstd_level)),
+        Kind::Bytes => {
+            let z = zstd_compress(raw, opt.zstd_level);
+            // (Not where zstd finds almost nothing: random or already
+            // compressed bytes, on which LZMA2 spends 0.4 s per MB to gain
+            // as little.)
+            let compressible = z.len() < raw.len() - raw.len() / 16;
+            if let (Some(preset), true) = (opt.lzma, compressible) {
+                if let Some(l) = lzma2_compress(raw, preset) {
+                    if l.len() + z.len() / LZMA_MIN_GAIN < z.len() {
+                        consider(Coding::Lzma2, l);
+                    }
+                }
+            }
+            consider(Coding::Zstd, z);
+        }
         Kind::Coded => {}
         Kind::Ints => {
             if let Some(vals) = parse_ints(raw) {
@@ -116,6 +150,74 @@ fn zstd_compress(raw: &[u8], level: i32) -> Vec<u8> {
     let _ = c.set_parameter(CParameter::ChecksumFlag(false));
     let _ = c.set_parameter(CParameter::DictIdFlag(false));
     c.compress(raw).unwrap_or_else(|_| raw.to_vec())
+}
+
+/// xz's preset for a verbatim block's stream (tried where the model coded
+/// the block poorly or the block is small): preset 9 with the extreme flag
+/// (on temp_plate_1, 148 KB of BambuStudio G-code, 17,765 bytes against
+/// 17,964 at preset 6 or 9).
+pub const LZMA_PRESET_VERBATIM: u32 = 9 | liblzma::stream::PRESET_EXTREME;
+
+/// LZMA2 as FORMAT.md section 4 specifies it: xz's `preset`, then literal
+/// context bits 3, literal position bits 0, position bits 0 (text has no
+/// alignment), the dictionary of [`lzma_dict_size`].
+#[cfg(feature = "encode")]
+fn lzma2_compress(raw: &[u8], preset: u32) -> Option<Vec<u8>> {
+    use liblzma::stream::{Action, Filters, LzmaOptions, Status, Stream};
+    let mut o = LzmaOptions::new_preset(preset).ok()?;
+    o.dict_size(lzma_dict_size(raw.len() as u64))
+        .literal_context_bits(3)
+        .literal_position_bits(0)
+        .position_bits(0);
+    let mut f = Filters::new();
+    f.lzma2(&o);
+    let mut s = Stream::new_raw_encoder(&f).ok()?;
+    let mut out = Vec::with_capacity(raw.len() / 2 + 64);
+    loop {
+        let before = s.total_in() as usize;
+        match s
+            .process_vec(&raw[before..], &mut out, Action::Finish)
+            .ok()?
+        {
+            Status::StreamEnd => return Some(out),
+            _ => out.reserve(out.capacity().max(4096)),
+        }
+    }
+}
+
+/// Decodes a raw LZMA2 stream that must give exactly `n` bytes and end
+/// exactly at the end of `coded`.
+fn lzma2_decompress(coded: &[u8], n: usize) -> std::result::Result<Vec<u8>, String> {
+    use liblzma::stream::{Action, Filters, LzmaOptions, Status, Stream};
+    let mut o = LzmaOptions::new();
+    o.dict_size(lzma_dict_size(n as u64));
+    let mut f = Filters::new();
+    f.lzma2(&o);
+    let mut s = Stream::new_raw_decoder(&f).map_err(|e| e.to_string())?;
+    // One byte more than the table says, so a longer stream is seen.
+    let mut out = Vec::with_capacity(n + 1);
+    loop {
+        let at = s.total_in() as usize;
+        let before = (at, out.len());
+        match s
+            .process_vec(&coded[at..], &mut out, Action::Finish)
+            .map_err(|e| e.to_string())?
+        {
+            Status::StreamEnd => break,
+            _ if out.len() > n => return Err("decodes to more bytes than its table entry".into()),
+            _ if (s.total_in() as usize, out.len()) == before => {
+                return Err("ends before its end marker".into())
+            }
+            _ => {}
+        }
+    }
+    if s.total_in() as usize != coded.len() {
+        return Err("bytes after its end marker".into());
+    }
+    if out.len() != n {
+        return Err("decoded length differs from its table entry".into());
+    }
+    Ok(out)
 }
 
 /// Decodes one stream of `raw_len` bytes (already checked against the
@@ -169,6 +271,7 @@ pub fn decode_stream_capped(
             }
             Ok(out)
         }
+        Some(Coding::Lzma2) => lzma2_decompress(coded, n).map_err(|e| bad(&format!("lzma2: {e}"))),
         Some(c @ (Coding::Adaptive | Coding::Rans)) => {
             let mut cur = Cursor::new(coded, place);
             // Every value takes at least one varint byte: the count is bounded by raw_len.
@@ -203,6 +306,7 @@ mod tests {
         let opt = StreamOptions {
             zstd_level: 3,
             zstd_level_ints: 3,
+            lzma: None,
         };
         let raw: Vec<u8> = b"G1 X10 Y20\n".repeat(100);
         let (c, b) = encode_stream(&raw, Kind::Bytes, &opt);
@@ -217,6 +321,50 @@ mod tests {
     }
 
     #[test]
+    fn lzma2_roundtrip_and_damage() {
+        let p = Place::Block { n: 0, offset: 0 };
+        let mut raw = Vec::new();
+        for i in 0..4000u32 {
+            raw.extend_from_slice(format!("; note {} of {}\n", i % 37, i % 11).as_bytes());
+        }
+        let l = lzma2_compress(&raw, 6).unwrap();
+        let n = raw.len() as u64;
+        let dec = |b: &[u8], n: u64| decode_stream(4, b, n, p, 2, &Limits::DEFAULT);
+        assert_eq!(dec(&l, n).unwrap(), raw);
+        // shorter or longer than the table says, cut, trailing bytes: errors
+        // that name the stream
+        let e = dec(&l, n - 1).unwrap_err().to_string();
+        assert!(e.contains("stream 2: lzma2"), "{e}");
+        assert!(dec(&l, n + 1).is_err());
+        assert!(dec(&l[..l.len() - 1], n).is_err());
+        assert!(dec(&l[..l.len() / 2], n).is_err());
+        let mut t = l.clone();
+        t.push(0);
+        assert!(dec(&t, n).is_err());
+        assert!(dec(&[], 0).is_err());
+        // the empty stream as the encoder writes it
+        assert_eq!(dec(&lzma2_compress(b"", 9).unwrap(), 0).unwrap(), b"");
+        // the encoder keeps LZMA2 only where it beats zstd by 1/64
+        let opt = StreamOptions {
+            zstd_level: 12,
+            zstd_level_ints: 0,
+            lzma: Some(6),
+        };
+        let (c, b) = encode_stream(&raw, Kind::Bytes, &opt);
+        let z = zstd_compress(&raw, 12);
+        if c == Coding::Lzma2 {
+            assert!(b.len() + z.len() / LZMA_MIN_GAIN < z.len());
+        } else {
+            assert_eq!((c, b.len()), (Coding::Zstd, z.len()));
+            assert!(l.len() + z.len() / LZMA_MIN_GAIN >= z.len());
+        }
+        assert_eq!(
+            decode_stream(c as u8, &b, n, p, 2, &Limits::DEFAULT).unwrap(),
+            raw
+        );
+    }
+
+    #[test]
     fn int_codings_roundtrip() {
         let p = Place::Block { n: 0, offset: 0 };
         let mut raw = Vec::new();
@@ -226,6 +374,7 @@ mod tests {
         let opt = StreamOptions {
             zstd_level: 3,
             zstd_level_ints: 0,
+            lzma: None,
         };
         let (c, b) = encode_stream(&raw, Kind::Ints, &opt);
         assert!(matches!(c, Coding::Adaptive | Coding::Rans), "{c:?}");

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """A second decoder of .gcz files as `gcz encode` writes them by default
-(models 0, 1 and 2, stream codings 0-3), following FORMAT.md (sections
+(models 0, 1 and 2, stream codings 0-4), following FORMAT.md (sections
 2-5, 4.1-4.4 and 7.0-7.2) step by step and using nothing the text does not
 state (where it needed something the text did not say, the text was
 completed); it shares no code with the Rust crates. Model 3 blocks (the
@@ -18,6 +18,7 @@ range coder ends exactly, and the sizes; xxh3 is not checked (not in the
 standard library): the test compares the output with the original.
 """
 import base64
+import lzma
 import math
 import os
 import re
@@ -378,6 +379,18 @@ def decode_stream(coding, coded, raw_len, max_values):
         out = zstandard.ZstdDecompressor().decompress(coded)
         if len(out) != raw_len:
             raise Bad("zstd stream length")
+        return out
+    if coding == 4:
+        d = lzma.LZMADecompressor(
+            format=lzma.FORMAT_RAW,
+            filters=[{"id": lzma.FILTER_LZMA2, "dict_size": max(raw_len, 4096)}],
+        )
+        try:
+            out = d.decompress(coded, raw_len + 1)
+        except lzma.LZMAError as e:
+            raise Bad("lzma2 stream: %s" % e)
+        if not d.eof or d.unused_data or len(out) != raw_len:
+            raise Bad("lzma2 stream length")
         return out
     if coding in (2, 3):
         count, p = varint(coded, 0)
