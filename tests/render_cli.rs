@@ -325,3 +325,29 @@ fn bad_render_input_is_exit_2() {
         "{err}"
     );
 }
+
+#[test]
+fn a_solid_layer_says_its_skin_lines_are_not_drawn() {
+    // the default plan is a closed part: layers 1-3 and 8-10 of the two
+    // 10-layer cubes are solid (metrics.json's "skin": "full")
+    let dir = tempfile::tempdir().unwrap();
+    let out = plan(dir.path());
+    let title = |layer: &str| {
+        let (code, svg, err) = render(&["--layer", layer], &out);
+        assert_eq!(code, Some(0), "{err}");
+        let doc = roxmltree::Document::parse(&svg).expect("XML");
+        text_of(by_id(&doc, "title"))
+    };
+    let note = "solid layer: its skin lines are in plan.gcode, not drawn";
+    for l in ["1", "3", "8", "10"] {
+        assert!(title(l).contains(note), "layer {l}: {}", title(l));
+    }
+    for l in ["4", "7"] {
+        assert!(!title(l).contains("skin"), "layer {l}: {}", title(l));
+    }
+    // the bare lattice has no skin and no note
+    let lat = tempfile::tempdir().unwrap();
+    let out = plan_with(lat.path(), &["--lattice"]);
+    let (_, svg, _) = render(&["--layer", "1"], &out);
+    assert!(!svg.contains(note));
+}

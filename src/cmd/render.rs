@@ -36,7 +36,7 @@ type Bed = Option<(([f64; 2], [f64; 2]), [f64; 2])>;
 
 /// The title's algorithm and, with `want_bed`, the bed rectangle (in the
 /// plan's own coordinates) and the placement's shift, from metrics.json.
-fn metrics(dir: &Path, want_bed: bool) -> CliResult<(Option<String>, Bed)> {
+fn metrics(dir: &Path, want_bed: bool) -> CliResult<(Option<String>, Bed, Vec<String>)> {
     let p = dir.join("metrics.json");
     if !p.is_file() {
         if want_bed {
@@ -45,12 +45,20 @@ fn metrics(dir: &Path, want_bed: bool) -> CliResult<(Option<String>, Bed)> {
                 p.display()
             )));
         }
-        return Ok((None, None));
+        return Ok((None, None, Vec::new()));
     }
     let bytes = read_input(&p)?;
     let v: serde_json::Value = serde_json::from_slice(&bytes)
         .map_err(|e| CliError::input(format!("{}: {e}", p.display())))?;
     let alg = v["report"]["algorithm"].as_str().map(str::to_string);
+    let skin = v["layers"]
+        .as_array()
+        .map(|ls| {
+            ls.iter()
+                .map(|l| l["skin"].as_str().unwrap_or("").to_string())
+                .collect()
+        })
+        .unwrap_or_default();
     let bed = if want_bed {
         let pl = &v["placement"];
         let num = |x: &serde_json::Value| x.as_f64().filter(|f| f.is_finite());
@@ -73,7 +81,7 @@ fn metrics(dir: &Path, want_bed: bool) -> CliResult<(Option<String>, Bed)> {
     } else {
         None
     };
-    Ok((alg, bed))
+    Ok((alg, bed, skin))
 }
 
 pub fn run(a: Args) -> CliResult {
@@ -84,7 +92,7 @@ pub fn run(a: Args) -> CliResult {
     if a.layer == 0 {
         return Err(CliError::input("--layer counts from 1"));
     }
-    let (algorithm, bed) = metrics(&a.dir, a.bed)?;
+    let (algorithm, bed, skin) = metrics(&a.dir, a.bed)?;
     let file = a
         .dir
         .canonicalize()
@@ -96,6 +104,7 @@ pub fn run(a: Args) -> CliResult {
         algorithm,
         bed: bed.map(|b| b.0),
         axis_shift: bed.map_or([0.0; 2], |b| b.1),
+        skin,
     };
     if a.all {
         let page = gcz_planner::html::render_html(&pf, &opts)

@@ -32,6 +32,10 @@ pub struct RenderOptions {
     /// Added to the plan's coordinates on the axes (the placement's shift,
     /// so that the axes read the printer's coordinates, as in plan.gcode).
     pub axis_shift: [f64; 2],
+    /// Per layer, whether it has solid skin lines (metrics.json's `"skin"`:
+    /// `"full"`, `"part"` or `"none"`; empty when unknown). The pictures draw
+    /// the walk only, and the title says where a layer's skin lines are.
+    pub skin: Vec<String>,
 }
 
 /// The counts the title gives for a layer.
@@ -434,10 +438,15 @@ pub(crate) fn title_lines(
     } else {
         opts.file.clone()
     };
+    let skin = match opts.skin.get(index).map(String::as_str) {
+        Some("full") => " \u{b7} solid layer: its skin lines are in plan.gcode, not drawn",
+        Some("part") => " \u{b7} skin in part: its skin lines are in plan.gcode, not drawn",
+        _ => "",
+    };
     (
         format!("{file}: layer {} of {total}, Z = {z} mm", index + 1),
         format!(
-            "algorithm: {} \u{b7} nodes: {} \u{b7} edges: {} \u{b7} travels: {} \u{b7} U-turns: {}",
+            "algorithm: {} \u{b7} nodes: {} \u{b7} edges: {} \u{b7} travels: {} \u{b7} U-turns: {}{skin}",
             opts.algorithm.as_deref().unwrap_or("unknown"),
             c.nodes,
             c.edges,
