@@ -174,8 +174,23 @@ fn encode_one(
         size.unwrap_or(0),
         a.quiet || a.inputs.len() > 1,
     );
-    let res =
-        gcz_codec::encode_reader_threads(reader, &mut out, opts, size, threads, |n| bar.update(n));
+    // A Prusa binary G-code (GCDE magic) is read whole and split into its
+    // G-code text and a skeleton (FORMAT.md section 10).
+    let mut reader = io::BufReader::with_capacity(1 << 16, reader);
+    let head = io::BufRead::fill_buf(&mut reader)
+        .map_err(|e| CliError::other(format!("cannot read {}: {e}", show(input))))?;
+    let res = if gcz_bgcode::is_bgcode(head) {
+        let mut all = Vec::with_capacity(size.unwrap_or(0) as usize);
+        io::Read::read_to_end(&mut reader, &mut all)
+            .map_err(|e| CliError::other(format!("cannot read {}: {e}", show(input))))?;
+        let r = gcz_codec::encode_auto(&all, &mut out, opts, threads);
+        if let Ok((_, outcome)) = &r {
+            bgcode_note(input, outcome, a.quiet);
+        }
+        r.map(|(st, _)| st)
+    } else {
+        gcz_codec::encode_reader_threads(reader, &mut out, opts, size, threads, |n| bar.update(n))
+    };
     bar.finish();
     let stats = res.map_err(|e| match e {
         gcz_codec::Error::Io(e) => {
@@ -197,6 +212,31 @@ fn encode_one(
         );
     }
     Ok(())
+}
+
+/// What became of a `.bgcode` input, on stderr (a damaged one always).
+fn bgcode_note(input: &Path, outcome: &gcz_codec::BgcodeOutcome, quiet: bool) {
+    match outcome {
+        gcz_codec::BgcodeOutcome::Split(r) if !quiet => {
+            let kept = r.gcode_kept + r.other_kept;
+            eprintln!(
+                "gcz: {}: Prusa binary G-code: {} G-code blocks as text, {} other blocks; {}",
+                show(input),
+                r.gcode_rebuilt + r.gcode_kept,
+                r.other_rebuilt + r.other_kept,
+                if kept == 0 {
+                    "every block rebuilds from its content".to_string()
+                } else {
+                    format!("{kept} blocks kept as their bytes (they do not rebuild)")
+                }
+            );
+        }
+        gcz_codec::BgcodeOutcome::Bytes(why) => eprintln!(
+            "gcz: {}: stored as bytes, exactly as it is (not split into G-code text): {why}",
+            show(input)
+        ),
+        _ => {}
+    }
 }
 
 pub fn run(a: Args) -> CliResult {

@@ -171,16 +171,30 @@ pub struct Reader<R: Read> {
     blocks: Blocks<IoRead<R>, HostDecoder>,
     /// The file header.
     pub header: FileHeader,
+    /// A bgcode file's skeleton section (FORMAT.md section 10).
+    pub section: Option<crate::bgcode::Section>,
 }
 
 impl<R: Read> Reader<R> {
     /// Reads and checks the file header.
     pub fn new(r: R, limits: Limits) -> Result<Self> {
         let mut src = IoRead::new(r);
-        let header =
-            gcz_core::engine::read_file_header(&mut src).map_err(|e| src.error(e.into()))?;
+        let (header, skeleton) = gcz_core::engine::read_file_header_and_skeleton(&mut src, &limits)
+            .map_err(|e| src.error(e.into()))?;
+        let section = if header.is_bgcode() {
+            Some(crate::bgcode::parse_section(
+                &skeleton,
+                limits.max_block_stored,
+            )?)
+        } else {
+            None
+        };
         let blocks = Blocks::with_header(src, HostDecoder { limits }, limits, header.clone());
-        Ok(Reader { blocks, header })
+        Ok(Reader {
+            blocks,
+            header,
+            section,
+        })
     }
 
     /// Number of blocks read so far.
@@ -248,13 +262,24 @@ pub struct DecodeStats {
 
 /// Decodes a whole `.gcz` stream from `r` to `w`, one block at a time.
 /// `progress` gets the number of `.gcz` bytes consumed so far.
+///
+/// A bgcode file (FORMAT.md section 10) decodes to the `.bgcode` it was
+/// made from: its G-code text is held in memory and the file rebuilt from
+/// the skeleton, then written. [`decode_text_to_threads`] gives the text.
 pub fn decode_to<R: Read, W: Write>(
     r: R,
-    mut w: W,
+    w: W,
     limits: &Limits,
+    progress: impl FnMut(u64),
+) -> Result<DecodeStats> {
+    decode_to_threads(r, w, limits, 1, progress)
+}
+
+fn text_to<R: Read, W: Write>(
+    mut rd: Reader<R>,
+    mut w: W,
     mut progress: impl FnMut(u64),
 ) -> Result<DecodeStats> {
-    let mut rd = Reader::new(r, *limits)?;
     let mut st = DecodeStats::default();
     while let Some(b) = rd.next_block()? {
         w.write_all(&b.data)?;
@@ -281,12 +306,51 @@ pub fn decode_to_threads<R: Read, W: Write>(
     mut w: W,
     limits: &Limits,
     threads: usize,
+    progress: impl FnMut(u64),
+) -> Result<DecodeStats> {
+    let mut rd = Reader::new(r, *limits)?;
+    match rd.section.take() {
+        None => text_threads(rd, w, limits, threads, progress),
+        Some(sec) => {
+            let mut text = Vec::new();
+            text_threads(rd, &mut text, limits, threads, progress)?;
+            let bgcode = sec.rebuild(&text)?;
+            w.write_all(&bgcode)?;
+            w.flush()?;
+            Ok(DecodeStats {
+                original_size: bgcode.len() as u64,
+                blocks: sec.skeleton.blocks.len() as u64,
+            })
+        }
+    }
+}
+
+/// The content as stored, with up to `threads` blocks decoded at once: for
+/// a bgcode file its G-code text, with the section (to convert the text
+/// with [`crate::bgcode::Section::to_ascii`]); for any other file what
+/// [`decode_to_threads`] writes.
+pub fn decode_text_to_threads<R: Read, W: Write>(
+    r: R,
+    w: W,
+    limits: &Limits,
+    threads: usize,
+    progress: impl FnMut(u64),
+) -> Result<(DecodeStats, Option<crate::bgcode::Section>)> {
+    let mut rd = Reader::new(r, *limits)?;
+    let sec = rd.section.take();
+    Ok((text_threads(rd, w, limits, threads, progress)?, sec))
+}
+
+fn text_threads<R: Read, W: Write>(
+    mut rd: Reader<R>,
+    mut w: W,
+    limits: &Limits,
+    threads: usize,
     mut progress: impl FnMut(u64),
 ) -> Result<DecodeStats> {
     if threads <= 1 {
-        return decode_to(r, w, limits, progress);
+        return text_to(rd, w, progress);
     }
-    let mut rd = Reader::new(r, *limits)?;
     // The blocks are decoded out of the engine: the content is hashed here.
     rd.blocks.sequencer_mut().defer_content();
     let mut hasher = Xxh3::new();
@@ -356,6 +420,18 @@ pub fn decode(gcz: &[u8]) -> Result<Vec<u8>> {
     let mut out = Vec::new();
     decode_to(gcz, &mut out, &Limits::DEFAULT, |_| {})?;
     Ok(out)
+}
+
+/// The skeleton section of a bgcode file held in memory (`None` for any
+/// other `.gcz`).
+pub fn read_section(gcz: &[u8], limits: &Limits) -> Result<Option<crate::bgcode::Section>> {
+    let mut src = IoRead::new(gcz);
+    let (header, skeleton) = gcz_core::engine::read_file_header_and_skeleton(&mut src, limits)
+        .map_err(|e| src.error(e.into()))?;
+    if !header.is_bgcode() {
+        return Ok(None);
+    }
+    crate::bgcode::parse_section(&skeleton, limits.max_block_stored).map(Some)
 }
 
 /// Header, footer and index of a `.gcz` held in memory (for random access).

@@ -8,6 +8,7 @@ use std::io::{Read, Write};
 
 use xxhash_rust::xxh3::{xxh3_64, Xxh3};
 
+use crate::bgcode::BgcodeOutcome;
 use crate::container::{
     frame_block, index_bytes, BlockHeader, FileHeader, Footer, IndexEntry, StreamEntry,
     BLOCK_LAYER1, BLOCK_LAYER_START, BLOCK_MARKER_RUN, BLOCK_MID_LINE, HEADER_LEN, SIZE_UNKNOWN,
@@ -135,6 +136,8 @@ pub struct Encoder<W: Write> {
     /// Decoded offset where the next block will be cut (ahead of `decoded`
     /// while cut blocks wait to be coded).
     cut_at: u64,
+    /// A bgcode file's skeleton section, until the header is written.
+    skeleton: Vec<u8>,
 }
 
 /// A block cut from the input and not yet written.
@@ -161,6 +164,7 @@ impl<W: Write> Encoder<W> {
             flags: 0,
             block_size: opts.block_size as u32,
             original_size: original_size.unwrap_or(SIZE_UNKNOWN),
+            skeleton_len: 0,
         };
         Ok(Encoder {
             w,
@@ -178,7 +182,20 @@ impl<W: Write> Encoder<W> {
             compact: gcz_core::compact::Model::new(),
             threads: 1,
             cut_at: 0,
+            skeleton: Vec::new(),
         })
+    }
+
+    /// Makes the file a bgcode file (FORMAT.md section 10): version 3, the
+    /// header's bgcode flag, and `section` (a skeleton section) between the
+    /// header and block 0. Before any input.
+    pub fn with_skeleton(&mut self, section: Vec<u8>) {
+        if let Some(h) = self.header.as_mut() {
+            h.version = crate::container::VERSION_BGCODE;
+            h.skeleton_len = section.len() as u32;
+            self.offset = HEADER_LEN as u64 + section.len() as u64;
+            self.skeleton = section;
+        }
     }
 
     /// Codes up to `threads` blocks at once (model 2 and verbatim blocks;
@@ -195,7 +212,11 @@ impl<W: Write> Encoder<W> {
         if let Some(mut h) = self.header.take() {
             let rule = LayerRule::detect(head, eof);
             h.flags = header_flags_for(rule.mode);
+            if h.skeleton_len > 0 {
+                h.flags |= crate::container::HEADER_BGCODE;
+            }
             self.w.write_all(&h.to_bytes())?;
+            self.w.write_all(&std::mem::take(&mut self.skeleton))?;
             self.tracker = LayerTracker::new(rule);
         }
         Ok(())
@@ -532,6 +553,42 @@ pub fn encode_to_threads<W: Write>(
     e.set_threads(threads);
     e.push(input, true)?;
     Ok(e.finish()?.1)
+}
+
+/// Encodes a whole buffer to `w` as [`encode_to_threads`] does, except a
+/// `.bgcode` (`GCDE` magic): that is split into its G-code text, encoded as
+/// the content, and a skeleton section from which `gcz decode` rebuilds the
+/// exact file (FORMAT.md section 10). A `.bgcode` that is damaged (a CRC
+/// mismatch, a truncated block) or that does not read is encoded as bytes,
+/// exactly as it is: the outcome says which and why.
+pub fn encode_auto<W: Write>(
+    input: &[u8],
+    w: W,
+    opts: &EncodeOptions,
+    threads: usize,
+) -> Result<(EncodeStats, BgcodeOutcome)> {
+    if !gcz_bgcode::is_bgcode(input) {
+        return Ok((
+            encode_to_threads(input, w, opts, threads)?,
+            BgcodeOutcome::NotBgcode,
+        ));
+    }
+    let (skeleton, text) = match gcz_bgcode::split(input) {
+        Ok(st) => st,
+        Err(e) => {
+            let stats = encode_to_threads(input, w, opts, threads)?;
+            return Ok((stats, BgcodeOutcome::Bytes(e.to_string())));
+        }
+    };
+    let report = skeleton.report();
+    let section = crate::bgcode::section_bytes(&skeleton, input);
+    let mut e = Encoder::new(w, *opts, Some(text.len() as u64))?;
+    e.set_threads(threads);
+    e.with_skeleton(section);
+    e.push(&text, true)?;
+    let (_, mut stats) = e.finish()?;
+    stats.original_size = input.len() as u64;
+    Ok((stats, BgcodeOutcome::Split(report)))
 }
 
 /// Encodes a whole buffer to a new vector.

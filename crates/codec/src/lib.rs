@@ -35,6 +35,7 @@
 // `cargo clippy --workspace` checks) warns about dead code as usual.
 #![cfg_attr(not(feature = "encode"), allow(dead_code, unused_imports))]
 
+pub mod bgcode;
 // Integer writing and reading of the streams.
 mod bytes;
 pub mod container;
@@ -66,14 +67,15 @@ pub mod internals {
     pub use crate::streams::{encode_stream, StreamOptions};
 }
 
+pub use bgcode::BgcodeOutcome;
 pub use decoder::{
-    decode, decode_block_at, decode_to, decode_to_threads, read_index, salvage, Block, DecodeStats,
-    FileIndex, Reader, SalvageReport,
+    decode, decode_block_at, decode_text_to_threads, decode_to, decode_to_threads, read_index,
+    read_section, salvage, Block, DecodeStats, FileIndex, Reader, SalvageReport,
 };
 #[cfg(feature = "encode")]
 pub use encoder::{
-    encode, encode_reader, encode_reader_threads, encode_to, encode_to_threads, EncodeOptions,
-    EncodeStats, Encoder, ModelChoice,
+    encode, encode_auto, encode_reader, encode_reader_threads, encode_to, encode_to_threads,
+    EncodeOptions, EncodeStats, Encoder, ModelChoice,
 };
 pub use error::{Error, Place, Result};
 pub use info::{inspect, FileInfo};

@@ -120,6 +120,11 @@ impl<'a> Cursor<'a> {
 pub const MAGIC: [u8; 8] = *b"\x89GCZ\r\n\x1a\n";
 /// The format version this crate writes (2: model 2 exists).
 pub const VERSION: u16 = 2;
+/// The version of files whose content is rebuilt into a Prusa `.bgcode`
+/// from a skeleton section after the header (FORMAT.md section 10): version
+/// 2 otherwise, so that decoders that predate it refuse such a file instead
+/// of giving its G-code text as the original.
+pub const VERSION_BGCODE: u16 = 3;
 /// The oldest format version this crate reads (version 1 files have
 /// models 0 and 1 only; everything else is the same).
 pub const MIN_VERSION: u16 = 1;
@@ -159,6 +164,9 @@ pub const HEADER_LAYERS_MASK: u16 = 0b11;
 pub const HEADER_LAYERS_MARKERS: u16 = 1;
 /// Layer bits: Z mode (moves to a new highest Z start layers).
 pub const HEADER_LAYERS_Z: u16 = 2;
+/// Header flag (version 3 only, and always set there): the content is the
+/// G-code text of a `.bgcode`, which the skeleton section rebuilds.
+pub const HEADER_BGCODE: u16 = 4;
 
 /// The fixed file header.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -170,10 +178,24 @@ pub struct FileHeader {
     /// The encoder's nominal block size (decoded bytes), informational.
     pub block_size: u32,
     /// Size of the original, or [`SIZE_UNKNOWN`] when encoding a stream.
+    /// In a bgcode file (version 3): of the G-code text.
     pub original_size: u64,
+    /// Bytes 24..28: reserved (0) in versions 1 and 2; in version 3 the
+    /// length of the skeleton section between the header and block 0.
+    pub skeleton_len: u32,
 }
 
 impl FileHeader {
+    /// File offset of block 0 (after the skeleton section, if any).
+    pub fn blocks_offset(&self) -> u64 {
+        HEADER_LEN as u64 + u64::from(self.skeleton_len)
+    }
+
+    /// The content is a `.bgcode`'s G-code text (version 3).
+    pub fn is_bgcode(&self) -> bool {
+        self.version == VERSION_BGCODE
+    }
+
     pub fn to_bytes(&self) -> [u8; HEADER_LEN] {
         let mut b = [0u8; HEADER_LEN];
         b[0..8].copy_from_slice(&MAGIC);
@@ -181,7 +203,7 @@ impl FileHeader {
         b[10..12].copy_from_slice(&self.flags.to_le_bytes());
         b[12..16].copy_from_slice(&self.block_size.to_le_bytes());
         b[16..24].copy_from_slice(&self.original_size.to_le_bytes());
-        // 24..28 reserved (zero)
+        b[24..28].copy_from_slice(&self.skeleton_len.to_le_bytes());
         let crc = crate::crc::hash(&b[0..28]);
         b[28..32].copy_from_slice(&crc.to_le_bytes());
         b
@@ -203,10 +225,10 @@ impl FileHeader {
             });
         }
         let version = u16::from_le_bytes([b[8], b[9]]);
-        if !(MIN_VERSION..=VERSION).contains(&version) {
+        if !(MIN_VERSION..=VERSION_BGCODE).contains(&version) {
             return Err(Error::UnsupportedVersion {
                 found: version,
-                supported: VERSION,
+                supported: VERSION_BGCODE,
             });
         }
         if b.len() < HEADER_LEN {
@@ -225,14 +247,22 @@ impl FileHeader {
         let flags = c.u16()?;
         let block_size = c.u32()?;
         let original_size = c.u64()?;
-        if c.u32()? != 0 {
+        let skeleton_len = c.u32()?;
+        if version < VERSION_BGCODE && skeleton_len != 0 {
             return Err(Error::corrupt(Place::Header, "reserved field is not zero"));
+        }
+        if version == VERSION_BGCODE && (flags & HEADER_BGCODE == 0 || skeleton_len == 0) {
+            return Err(Error::corrupt(
+                Place::Header,
+                "a version 3 file without its bgcode skeleton",
+            ));
         }
         Ok(FileHeader {
             version,
             flags,
             block_size,
             original_size,
+            skeleton_len,
         })
     }
 }
@@ -608,6 +638,7 @@ mod tests {
             flags: 0,
             block_size: 1 << 20,
             original_size: 12345,
+            skeleton_len: 0,
         };
         let b = h.to_bytes();
         assert_eq!(FileHeader::parse(&b).unwrap(), h);

@@ -168,7 +168,42 @@ pub fn read_stored_block<'b, S: SeqRead>(
 /// Reads and checks the file header at the start of `src` (fewer than 32
 /// bytes in a short input: [`FileHeader::parse`] tells a truncated header
 /// from one that is not a `.gcz`).
+///
+/// The skeleton section of a bgcode file (version 3, FORMAT.md section 10)
+/// is read past, so that `src` stands at block 0: readers of the G-code
+/// text need nothing else ([`read_file_header_and_skeleton`] keeps it).
 pub fn read_file_header<S: SeqRead>(src: &mut S) -> Result<FileHeader> {
+    let h = read_header_only(src)?;
+    let mut rest = u64::from(h.skeleton_len);
+    let mut buf = [0u8; 256];
+    while rest > 0 {
+        let n = rest.min(buf.len() as u64) as usize;
+        read_exact_at(src, &mut buf[..n], Place::Header)?;
+        rest -= n as u64;
+    }
+    Ok(h)
+}
+
+/// [`read_file_header`], keeping the skeleton section's bytes (empty
+/// unless version 3); its length is checked against the limits' stored
+/// block size first.
+pub fn read_file_header_and_skeleton<S: SeqRead>(
+    src: &mut S,
+    limits: &Limits,
+) -> Result<(FileHeader, Vec<u8>)> {
+    let h = read_header_only(src)?;
+    if u64::from(h.skeleton_len) > limits.max_block_stored {
+        return Err(Error::corrupt(
+            Place::Header,
+            "bgcode skeleton section over the limit",
+        ));
+    }
+    let mut v = Vec::new();
+    read_append(src, &mut v, u64::from(h.skeleton_len), Place::Header)?;
+    Ok((h, v))
+}
+
+fn read_header_only<S: SeqRead>(src: &mut S) -> Result<FileHeader> {
     let mut b = [0u8; HEADER_LEN];
     let mut got = 0;
     while got < HEADER_LEN {
@@ -207,7 +242,7 @@ impl Sequencer {
         Sequencer {
             header_size: header.original_size,
             next_n: 0,
-            offset: HEADER_LEN as u64,
+            offset: header.blocks_offset(),
             decoded: 0,
             lines: 0,
             whole: true,
@@ -726,6 +761,7 @@ pub mod tests {
             flags: 0,
             block_size: 4,
             original_size: blocks.iter().map(|b| b.len() as u64).sum(),
+            skeleton_len: 0,
         };
         let mut out = h.to_bytes().to_vec();
         let (mut index, mut dec, mut lines) = (Vec::new(), 0u64, 0u64);
