@@ -45,6 +45,8 @@ enum Command {
     PlanGraph(cmd::plan_graph::Args),
     /// Draw one layer of a plan or a paths/corners pair as SVG.
     Render(cmd::render::Args),
+    /// Convert Prusa binary G-code (.bgcode) to plain G-code, or plain G-code to .bgcode.
+    Convert(cmd::convert::Args),
     /// Stream the G-code of a .gcz to standard output, optionally from a layer.
     Cat(cmd::cat::Args),
     /// Stream G-code or .gcz to a printer over the Marlin serial protocol.
@@ -82,6 +84,7 @@ fn main() -> ExitCode {
         Command::PlanGraph(a) => cmd::plan_graph::run(a),
         Command::Render(a) => cmd::render::run(a),
         Command::Cat(a) => cmd::cat::run(a),
+        Command::Convert(a) => cmd::convert::run(a),
         Command::Send(a) => cmd::send::run(a),
     };
     match result {

@@ -31,6 +31,10 @@ pub struct Args {
     /// about two blocks of memory). The output does not depend on it.
     #[arg(short = 'T', long)]
     pub threads: Option<usize>,
+    /// `gcode`: write a .bgcode-derived .gcz as plain G-code (libbgcode's
+    /// binary-to-ascii) instead of the .bgcode.
+    #[arg(long, value_parser = ["gcode"])]
+    pub to: Option<String>,
 }
 
 fn default_output(input: &Path) -> CliResult<PathBuf> {
@@ -50,8 +54,19 @@ fn default_output(input: &Path) -> CliResult<PathBuf> {
 pub fn run(a: Args) -> CliResult {
     let output = match &a.output {
         Some(o) => o.clone(),
+        None if a.to.is_some() => {
+            let o = default_output(&a.input)?;
+            let s = o.to_string_lossy();
+            PathBuf::from(match s.strip_suffix(".bgcode") {
+                Some(stem) => format!("{stem}.gcode"),
+                None => format!("{s}.gcode"),
+            })
+        }
         None => default_output(&a.input)?,
     };
+    if a.to.is_some() {
+        return to_gcode(&a, &output);
+    }
     if a.salvage {
         return salvage(&a, &output);
     }
@@ -92,6 +107,29 @@ pub fn run(a: Args) -> CliResult {
     })?;
     out.commit()?;
     Ok(())
+}
+
+/// `--to gcode`: the G-code text, written as libbgcode's binary-to-ascii.
+fn to_gcode(a: &Args, output: &Path) -> CliResult {
+    let data = read_input(&a.input)?;
+    let mut text = Vec::new();
+    let (_, section) =
+        gcz_codec::decode_text_to_threads(&data[..], &mut text, &Limits::DEFAULT, 2, |_| {})
+            .map_err(|e| codec_error(&a.input, e))?;
+    let Some(section) = section else {
+        return Err(CliError::input(format!(
+            "{} was not made from a .bgcode: `gcz decode` gives its G-code",
+            show(&a.input)
+        )));
+    };
+    let ascii = section
+        .to_ascii(&text)
+        .map_err(|e| codec_error(&a.input, e))?;
+    let mut out = AtomicOutput::create(output, a.force)?;
+    out.write_all(&ascii)
+        .and_then(|()| out.flush())
+        .map_err(|e| CliError::other(format!("writing {}: {e}", show(output))))?;
+    out.commit()
 }
 
 fn salvage(a: &Args, output: &Path) -> CliResult {

@@ -32,6 +32,91 @@ fn emit(text: &str) -> CliResult {
     }
 }
 
+/// The `.bgcode` a bgcode file rebuilds: its blocks and metadata.
+fn bgcode_info(out: &mut String, sec: &gcz_codec::bgcode::Section, blocks: bool) {
+    use gcz_bgcode::{block_type, compression, encoding};
+    let sk = &sec.skeleton;
+    let r = sk.report();
+    let _ = writeln!(
+        out,
+        "bgcode:     {} bytes, version {}, {}; {} blocks ({} G-code), {} kept as bytes; skeleton {} bytes stored",
+        sec.bgcode_size,
+        sk.version,
+        if sk.checksum_type == 1 { "CRC32" } else { "no checksum" },
+        sk.blocks.len(),
+        r.gcode_rebuilt + r.gcode_kept,
+        r.gcode_kept + r.other_kept,
+        sec.stored_len
+    );
+    let view = sk.view();
+    let pairs = |kind: u16| {
+        view.iter()
+            .filter(|b| b.kind == kind)
+            .filter_map(|b| b.data.as_deref())
+            .flat_map(gcz_bgcode::ini_pairs)
+            .collect::<Vec<_>>()
+    };
+    for (kind, title) in [
+        (block_type::FILE_METADATA, "file metadata"),
+        (block_type::PRINTER_METADATA, "printer metadata"),
+        (block_type::PRINT_METADATA, "print metadata"),
+    ] {
+        let p = pairs(kind);
+        if !p.is_empty() {
+            let _ = writeln!(out, "{title}:");
+            for (k, v) in p {
+                let _ = writeln!(out, "  {k} = {v}");
+            }
+        }
+    }
+    if !blocks {
+        return;
+    }
+    out.push('\n');
+    let _ = writeln!(
+        out,
+        "{:>5}  {:<17} {:<16} {:<24} {:>10}  stored as",
+        "bgcode", "type", "compression", "encoding / image", "content"
+    );
+    for (i, b) in view.iter().enumerate() {
+        let p0 = b
+            .params
+            .get(..2)
+            .map_or(0, |p| u16::from_le_bytes([p[0], p[1]]));
+        let params = match b.kind {
+            block_type::GCODE => encoding::name(p0).to_string(),
+            block_type::THUMBNAIL if b.params.len() == 6 => format!(
+                "{} {}x{}",
+                ["PNG", "JPG", "QOI"].get(usize::from(p0)).unwrap_or(&"?"),
+                u16::from_le_bytes([b.params[2], b.params[3]]),
+                u16::from_le_bytes([b.params[4], b.params[5]])
+            ),
+            _ => if p0 == 0 { "INI" } else { "?" }.to_string(),
+        };
+        let content = if b.kind == block_type::GCODE {
+            b.text_len
+        } else {
+            b.data.as_ref().map_or(0, |d| d.len() as u64)
+        };
+        let _ = writeln!(
+            out,
+            "{:>6}  {:<17} {:<16} {:<24} {:>10}  {}",
+            i,
+            block_type::name(b.kind),
+            compression::name(b.compression),
+            params,
+            content,
+            match (b.kind == block_type::GCODE, b.kept) {
+                (true, false) => "text, rebuilt".to_string(),
+                (true, true) => format!("text + its {} bytes", b.stored_len.unwrap_or(0)),
+                (false, false) => "content, rebuilt".to_string(),
+                (false, true) => format!("its {} bytes", b.stored_len.unwrap_or(0)),
+            }
+        );
+    }
+    let _ = writeln!(out, "(content: bytes of G-code text, or of decoded data)");
+}
+
 pub fn run(a: Args) -> CliResult {
     let mut out = String::new();
     let data = read_input(&a.input)?;
@@ -71,6 +156,11 @@ pub fn run(a: Args) -> CliResult {
     );
     let _ = writeln!(out, "xxh3:       {}", info.content_xxh3);
     let _ = writeln!(out, "blocks:     {}", info.blocks);
+    if let Some(sec) =
+        gcz_codec::read_section(&data, &Limits::DEFAULT).map_err(|e| codec_error(&a.input, e))?
+    {
+        bgcode_info(&mut out, &sec, !a.no_blocks);
+    }
     out.push('\n');
     let _ = writeln!(
         out,

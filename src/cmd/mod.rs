@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod cat;
+pub mod convert;
 pub mod decode;
 pub mod encode;
 pub mod from_paths;

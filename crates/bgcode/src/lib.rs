@@ -31,7 +31,7 @@ pub mod ascii;
 pub mod heatshrink;
 pub mod meatpack;
 pub mod skeleton;
-mod write;
+pub mod write;
 
 pub use skeleton::{rebuild, split, Skeleton, SkeletonBlock, SplitReport};
 pub use write::{write_gcode, Config};

@@ -133,3 +133,100 @@ pub fn write_with(
     flush(&mut out, &gcode[start..]);
     out
 }
+
+/// Printer metadata keys libbgcode takes from a PrusaSlicer file (those
+/// present are written, in this order).
+const PRINTER_KEYS: [&str; 14] = [
+    "printer_model",
+    "filament_type",
+    "nozzle_diameter",
+    "bed_temperature",
+    "brim_width",
+    "fill_density",
+    "layer_height",
+    "temperature",
+    "ironing",
+    "support_material",
+    "max_layer_z",
+    "extruder_colour",
+    "filament used [mm]",
+    "filament used [cm3]",
+];
+const PRINTER_TAIL: [&str; 3] = [
+    "filament used [g]",
+    "filament cost",
+    "estimated printing time (normal mode)",
+];
+
+fn comment_pair(line: &[u8]) -> Option<(String, String)> {
+    let s = std::str::from_utf8(line)
+        .ok()?
+        .trim_end_matches(['\n', '\r']);
+    let s = s.strip_prefix("; ")?;
+    let (k, v) = s.split_once(" = ")?;
+    Some((k.to_string(), v.to_string()))
+}
+
+/// A `.bgcode` of a plain G-code file, laid out as libbgcode lays out a
+/// PrusaSlicer file: the `; prusaslicer_config` block becomes the slicer
+/// metadata, the `; key = value` lines after the G-code (filament used,
+/// estimated time) the print metadata, the keys of [`PRINTER_KEYS`] found
+/// in either the printer metadata; the file metadata names gcz as producer.
+/// Thumbnails stay in the G-code as comments.
+pub fn from_gcode(gcode: &[u8], cfg: &Config) -> Vec<u8> {
+    let mut body = Vec::with_capacity(gcode.len());
+    let mut config: Vec<(String, String)> = Vec::new();
+    let mut print: Vec<(String, String)> = Vec::new();
+    let mut in_config = false;
+    for line in gcode.split_inclusive(|&c| c == b'\n') {
+        let t = line.strip_suffix(b"\n").unwrap_or(line);
+        if t == b"; prusaslicer_config = begin" {
+            in_config = true;
+            continue;
+        }
+        if t == b"; prusaslicer_config = end" {
+            in_config = false;
+            continue;
+        }
+        match comment_pair(t) {
+            Some(p) if in_config => config.push(p),
+            Some(p)
+                if p.0.contains("filament used")
+                    || p.0.contains("filament cost")
+                    || p.0.starts_with("estimated printing time") =>
+            {
+                print.push(p);
+                body.extend_from_slice(line);
+            }
+            _ if in_config => {}
+            _ => body.extend_from_slice(line),
+        }
+    }
+    let get = |k: &str| {
+        print
+            .iter()
+            .chain(config.iter())
+            .find(|(key, _)| key == k || key.ends_with(&format!(" {k}")))
+            .map(|(_, v)| v.clone())
+    };
+    let mut printer: Vec<(String, String)> = Vec::new();
+    for k in PRINTER_KEYS.iter().chain(PRINTER_TAIL.iter()) {
+        if let Some(v) = get(k) {
+            printer.push((k.to_string(), v));
+        }
+    }
+    let ini_of = |v: &[(String, String)]| {
+        let pairs: Vec<(&str, &str)> = v.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+        ini(&pairs)
+    };
+    let producer = format!("gcz {}", env!("CARGO_PKG_VERSION"));
+    write_with(
+        &body,
+        &ini(&[("Producer", producer.as_str())]),
+        &ini_of(&printer),
+        &[],
+        &ini_of(&print),
+        &ini_of(&config),
+        cfg,
+    )
+}
