@@ -11,7 +11,7 @@ fn gcz() -> Command {
     Command::new(env!("CARGO_BIN_EXE_gcz"))
 }
 
-fn run(args: &[&std::ffi::OsStr]) -> (bool, Vec<u8>, String) {
+fn run(args: &[&str]) -> (bool, Vec<u8>, String) {
     let o = gcz().args(args).output().unwrap();
     (
         o.status.success(),
@@ -43,8 +43,8 @@ fn files() -> Vec<(PathBuf, PathBuf)> {
     v
 }
 
-fn os(p: &Path) -> &std::ffi::OsStr {
-    p.as_os_str()
+fn os(p: &Path) -> &str {
+    p.to_str().expect("UTF-8 test paths")
 }
 
 #[test]
@@ -54,7 +54,7 @@ fn bgcode_round_trips_byte_for_byte_and_converts_as_libbgcode() {
         let name = src.file_name().unwrap();
         let b = tmp.path().join(name);
         std::fs::copy(&src, &b).unwrap();
-        let (ok, _, err) = run(&[os(Path::new("encode")), os(&b)]);
+        let (ok, _, err) = run(&["encode", os(&b)]);
         assert!(ok, "{err}");
         assert!(
             err.contains("every block rebuilds from its content"),
@@ -73,26 +73,14 @@ fn bgcode_round_trips_byte_for_byte_and_converts_as_libbgcode() {
             orig.len()
         );
         // decode: the .bgcode, byte for byte
-        let (ok, out, err) = run(&[
-            os(Path::new("decode")),
-            os(&gz),
-            os(Path::new("-o")),
-            os(Path::new("-")),
-        ]);
+        let (ok, out, err) = run(&["decode", os(&gz), "-o", "-"]);
         assert!(ok, "{err}");
         assert!(out == orig, "{}: decode differs", src.display());
-        let (ok, _, err) = run(&[os(Path::new("verify")), os(&gz)]);
+        let (ok, _, err) = run(&["verify", os(&gz)]);
         assert!(ok, "{err}");
         // --to gcode and convert: libbgcode's binary-to-ascii
         let want = std::fs::read(&ascii).unwrap();
-        let (ok, out, err) = run(&[
-            os(Path::new("decode")),
-            os(Path::new("--to")),
-            os(Path::new("gcode")),
-            os(&gz),
-            os(Path::new("-o")),
-            os(Path::new("-")),
-        ]);
+        let (ok, out, err) = run(&["decode", "--to", "gcode", os(&gz), "-o", "-"]);
         assert!(ok, "{err}");
         assert!(
             out == want,
@@ -100,13 +88,7 @@ fn bgcode_round_trips_byte_for_byte_and_converts_as_libbgcode() {
             src.display()
         );
         let g = tmp.path().join("out.gcode");
-        let (ok, _, err) = run(&[
-            os(Path::new("convert")),
-            os(&b),
-            os(Path::new("-o")),
-            os(&g),
-            os(Path::new("-f")),
-        ]);
+        let (ok, _, err) = run(&["convert", os(&b), "-o", os(&g), "-f"]);
         assert!(ok, "{err}");
         assert!(
             std::fs::read(&g).unwrap() == want,
@@ -114,11 +96,11 @@ fn bgcode_round_trips_byte_for_byte_and_converts_as_libbgcode() {
             src.display()
         );
         // cat gives the G-code text
-        let (ok, out, err) = run(&[os(Path::new("cat")), os(&gz)]);
+        let (ok, out, err) = run(&["cat", os(&gz)]);
         assert!(ok, "{err}");
         assert!(out.windows(3).any(|w| w == b"G1 "), "{}", src.display());
         // info shows the bgcode blocks and metadata
-        let (ok, out, err) = run(&[os(Path::new("info")), os(&gz)]);
+        let (ok, out, err) = run(&["info", os(&gz)]);
         assert!(ok, "{err}");
         let info = String::from_utf8_lossy(&out);
         assert!(info.contains("bgcode:"), "{info}");
@@ -142,19 +124,14 @@ fn damaged_bgcode_is_stored_as_bytes_with_a_note() {
     for (name, bytes, why) in cases {
         let p = tmp.path().join(name);
         std::fs::write(&p, &bytes).unwrap();
-        let (ok, _, err) = run(&[os(Path::new("encode")), os(&p)]);
+        let (ok, _, err) = run(&["encode", os(&p)]);
         assert!(ok, "{err}");
         assert!(
             err.contains("stored as bytes") && err.contains(why),
             "{name}: {err}"
         );
         let gz = PathBuf::from(format!("{}.gcz", p.display()));
-        let (ok, out, err) = run(&[
-            os(Path::new("decode")),
-            os(&gz),
-            os(Path::new("-o")),
-            os(Path::new("-")),
-        ]);
+        let (ok, out, err) = run(&["decode", os(&gz), "-o", "-"]);
         assert!(ok, "{err}");
         assert!(out == bytes, "{name}: not given back as it was");
         // not made from a .bgcode: --to gcode refuses (exit 2)
@@ -217,25 +194,15 @@ fn gcode_converts_to_a_bgcode_and_back() {
     let tmp = tempfile::tempdir().unwrap();
     let src = gcz_testkit::workspace().join("testdata/prusa_box10_grid.gcode");
     let b = tmp.path().join("box.bgcode");
-    let (ok, _, err) = run(&[
-        os(Path::new("convert")),
-        os(&src),
-        os(Path::new("-o")),
-        os(&b),
-    ]);
+    let (ok, _, err) = run(&["convert", os(&src), "-o", os(&b)]);
     assert!(ok, "{err}");
     let bytes = std::fs::read(&b).unwrap();
     assert_eq!(&bytes[..4], b"GCDE");
     // gcz reads back what it wrote, and every block of it rebuilds
-    let (ok, _, err) = run(&[os(Path::new("encode")), os(&b)]);
+    let (ok, _, err) = run(&["encode", os(&b)]);
     assert!(ok && err.contains("every block rebuilds"), "{err}");
     let g = tmp.path().join("box.gcode");
-    let (ok, _, err) = run(&[
-        os(Path::new("convert")),
-        os(&b),
-        os(Path::new("-o")),
-        os(&g),
-    ]);
+    let (ok, _, err) = run(&["convert", os(&b), "-o", os(&g)]);
     assert!(ok, "{err}");
     let back = std::fs::read_to_string(&g).unwrap();
     assert!(back.contains("G1 X96.039 Y96.039"), "moves kept");

@@ -10,44 +10,17 @@
 //! state report such as `[MP] PV01 ON ESP`. In "no spaces" mode the space's
 //! code stands for `E` instead, and the host must send lines without spaces.
 //!
-//! [`pack_line`] is the host side; [`Unpacker`] is a port of Marlin's
+//! [`pack_line`] is the host side; [`Unpacker`] is Marlin's
 //! `MeatPack::handle_rx_char` state machine (used by the emulator, and
-//! tested against the packer).
+//! tested against the packer). The table, the pair packing and the
+//! byte-level decoder are gcz-bgcode's (`gcz_bgcode::meatpack`), which
+//! bgcode's MeatPack block encoding shares.
 
-/// The two bytes that announce a command.
-pub const SIGNAL: [u8; 2] = [0xFF, 0xFF];
-/// Command: start unpacking.
-pub const CMD_ENABLE: u8 = 0xFB;
-/// Command: stop unpacking.
-pub const CMD_DISABLE: u8 = 0xFA;
-/// Command: reset to the power-on state (off, spaces kept).
-pub const CMD_RESET: u8 = 0xF9;
-/// Command: report the state only.
-pub const CMD_QUERY: u8 = 0xF8;
-/// Command: the space code stands for `E` (host strips spaces).
-pub const CMD_NO_SPACES_ON: u8 = 0xF7;
-/// Command: the space code stands for a space again.
-pub const CMD_NO_SPACES_OFF: u8 = 0xF6;
-
-const TABLE: [u8; 15] = [
-    b'0', b'1', b'2', b'3', b'4', b'5', b'6', b'7', b'8', b'9', b'.', b' ', b'\n', b'G', b'X',
-];
-const SPACE_IDX: usize = 11;
-
-/// The three bytes that send one command.
-pub fn command(cmd: u8) -> [u8; 3] {
-    [SIGNAL[0], SIGNAL[1], cmd]
-}
-
-fn code(c: u8, no_spaces: bool) -> Option<u8> {
-    if no_spaces && c == b'E' {
-        return Some(SPACE_IDX as u8);
-    }
-    if no_spaces && c == b' ' {
-        return None;
-    }
-    TABLE.iter().position(|&t| t == c).map(|p| p as u8)
-}
+use gcz_bgcode::meatpack::{code, pack_pair, Unpack};
+pub use gcz_bgcode::meatpack::{
+    command, CMD_DISABLE, CMD_ENABLE, CMD_NO_SPACES_OFF, CMD_NO_SPACES_ON, CMD_QUERY, CMD_RESET,
+    SIGNAL,
+};
 
 /// Why a line cannot be packed.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -86,22 +59,7 @@ pub fn pack_line(line: &[u8], no_spaces: bool) -> Result<Vec<u8>, PackError> {
     let mut out = Vec::with_capacity(chars.len());
     for pair in chars.chunks_exact(2) {
         let (a, b) = (pair[0], pair[1]);
-        match (code(a, no_spaces), code(b, no_spaces)) {
-            (Some(ca), Some(cb)) => out.push(ca | (cb << 4)),
-            (Some(ca), None) => {
-                out.push(ca | 0xF0);
-                out.push(b);
-            }
-            (None, Some(cb)) => {
-                out.push(0x0F | (cb << 4));
-                out.push(a);
-            }
-            (None, None) => {
-                out.push(0xFF);
-                out.push(a);
-                out.push(b);
-            }
-        }
+        pack_pair(a, code(a, no_spaces), b, code(b, no_spaces), &mut out);
     }
     Ok(out)
 }
@@ -110,24 +68,19 @@ pub fn pack_line(line: &[u8], no_spaces: bool) -> Result<Vec<u8>, PackError> {
 /// bytes in, G-code bytes out, commands handled in band.
 #[derive(Debug, Clone, Default)]
 pub struct Unpacker {
-    active: bool,
-    no_spaces: bool,
-    cmd_is_next: bool,
-    cmd_count: u8,
-    full_char_count: u8,
-    second_char: u8,
+    state: Unpack,
     reports: Vec<String>,
 }
 
 impl Unpacker {
     /// Whether packing is on.
     pub fn active(&self) -> bool {
-        self.active
+        self.state.active
     }
 
     /// Whether no-spaces mode is on.
     pub fn no_spaces(&self) -> bool {
-        self.no_spaces
+        self.state.no_spaces
     }
 
     /// State reports produced by commands since the last call, as the
@@ -136,100 +89,28 @@ impl Unpacker {
         std::mem::take(&mut self.reports)
     }
 
-    fn report(&mut self) {
-        self.reports.push(format!(
-            "[MP] PV01 {} {}",
-            if self.active { "ON" } else { "OFF" },
-            if self.no_spaces { "NSP" } else { "ESP" }
-        ));
-    }
-
-    fn lookup(&self, nibble: u8) -> u8 {
-        let idx = usize::from(nibble & 0x0F);
-        if idx == SPACE_IDX && self.no_spaces {
-            b'E'
-        } else {
-            TABLE.get(idx).copied().unwrap_or(0)
-        }
-    }
-
     fn handle_command(&mut self, c: u8) {
+        let s = &mut self.state;
         match c {
-            CMD_ENABLE => self.active = true,
-            CMD_DISABLE => self.active = false,
-            CMD_RESET => {
-                self.active = false;
-                self.no_spaces = false;
-                self.cmd_is_next = false;
-                self.second_char = 0;
-                self.cmd_count = 0;
-                self.full_char_count = 0;
-            }
-            CMD_NO_SPACES_ON => self.no_spaces = true,
-            CMD_NO_SPACES_OFF => self.no_spaces = false,
+            CMD_ENABLE => s.active = true,
+            CMD_DISABLE => s.active = false,
+            CMD_RESET => s.reset(),
+            CMD_NO_SPACES_ON => s.no_spaces = true,
+            CMD_NO_SPACES_OFF => s.no_spaces = false,
             _ => {}
         }
-        self.report();
-    }
-
-    fn inner(&mut self, c: u8, out: &mut Vec<u8>) {
-        if !self.active {
-            out.push(c);
-            return;
-        }
-        if self.full_char_count == 0 {
-            let first_literal = c & 0x0F == 0x0F;
-            let second_literal = c & 0xF0 == 0xF0;
-            let first = self.lookup(c);
-            let second = self.lookup(c >> 4);
-            if first_literal {
-                self.full_char_count += 1;
-                if second_literal {
-                    self.full_char_count += 1;
-                } else {
-                    self.second_char = second;
-                }
-            } else {
-                out.push(first);
-                if first != b'\n' {
-                    if second_literal {
-                        self.full_char_count += 1;
-                    } else {
-                        out.push(second);
-                    }
-                }
-            }
-        } else {
-            out.push(c);
-            if self.second_char != 0 {
-                out.push(self.second_char);
-                self.second_char = 0;
-            }
-            self.full_char_count -= 1;
-        }
+        self.reports.push(format!(
+            "[MP] PV01 {} {}",
+            if s.active { "ON" } else { "OFF" },
+            if s.no_spaces { "NSP" } else { "ESP" }
+        ));
     }
 
     /// Feeds one received byte; decoded bytes are appended to `out`.
     pub fn push(&mut self, c: u8, out: &mut Vec<u8>) {
-        if c == 0xFF {
-            if self.cmd_count > 0 {
-                self.cmd_is_next = true;
-                self.cmd_count = 0;
-            } else {
-                self.cmd_count += 1;
-            }
-            return;
+        if let Some(cmd) = self.state.push(c, out) {
+            self.handle_command(cmd);
         }
-        if self.cmd_is_next {
-            self.handle_command(c);
-            self.cmd_is_next = false;
-            return;
-        }
-        if self.cmd_count > 0 {
-            self.inner(0xFF, out);
-            self.cmd_count = 0;
-        }
-        self.inner(c, out);
     }
 }
 
