@@ -64,7 +64,7 @@ pub fn base64(data: &[u8]) -> Vec<u8> {
     out
 }
 
-fn data_of<'a>(v: &'a BlockView) -> Result<&'a [u8], AsciiError> {
+fn data_of(v: &BlockView) -> Result<&[u8], AsciiError> {
     v.data.as_deref().ok_or(AsciiError::Undecodable)
 }
 
