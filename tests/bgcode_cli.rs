@@ -215,3 +215,29 @@ fn gcode_converts_to_a_bgcode_and_back() {
         "slicer metadata kept"
     );
 }
+
+#[test]
+fn salvage_of_a_bgcode_gcz_gives_its_text_and_says_so() {
+    let tmp = tempfile::tempdir().unwrap();
+    let src = gcz_testkit::workspace().join("testdata/bgcode/prusa_torus_gyroid.bgcode");
+    let p = tmp.path().join("t.bgcode");
+    std::fs::copy(&src, &p).unwrap();
+    assert!(gcz()
+        .arg("encode")
+        .arg("-q")
+        .arg(&p)
+        .status()
+        .unwrap()
+        .success());
+    let gz = tmp.path().join("t.bgcode.gcz");
+    let text = gcz().arg("cat").arg(&gz).output().unwrap().stdout;
+    let o = gcz()
+        .args(["decode", "--salvage"])
+        .arg(&gz)
+        .args(["-o", "-"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert_eq!(o.stdout, text);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("its G-code text, not the .bgcode"));
+}

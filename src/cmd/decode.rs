@@ -140,6 +140,13 @@ fn salvage(a: &Args, output: &Path) -> CliResult {
     out.flush()
         .map_err(|e| CliError::other(format!("writing {}: {e}", show(output))))?;
     out.commit()?;
+    // A .gcz of a .bgcode (version 3): the blocks hold its G-code text.
+    if data.len() >= 10 && data[8..10] == [3, 0] {
+        eprintln!(
+            "gcz: {}: made from a .bgcode: what is salvaged is its G-code text, not the .bgcode",
+            show(&a.input)
+        );
+    }
     if rep.lost.is_empty() {
         eprintln!(
             "gcz: {}: all {} blocks intact, {} bytes written",

@@ -10,7 +10,13 @@ use proptest::prelude::*;
 /// libbgcode's MeatPack may not give back as they were).
 fn gcode(wild: bool) -> impl Strategy<Value = Vec<u8>> {
     let line = prop_oneof![
-        (0u8..4, proptest::collection::vec((proptest::sample::select(b"XYZEF".to_vec()), -5000i32..5000), 0..4))
+        (
+            0u8..4,
+            proptest::collection::vec(
+                (proptest::sample::select(b"XYZEF".to_vec()), -5000i32..5000),
+                0..4
+            )
+        )
             .prop_map(|(g, ws)| {
                 let mut s = format!("G{g}");
                 for (l, n) in ws {
