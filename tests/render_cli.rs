@@ -44,10 +44,13 @@ fn two_cubes(dir: &Path) -> PathBuf {
 }
 
 /// Plans the two cubes (random cells, 1 mm layers: 10 layers) into DIR/plan.
-fn plan(dir: &Path) -> PathBuf {
+/// Plans the two cubes (a closed part by default; `extra` adds options).
+fn plan_with(dir: &Path, extra: &[&str]) -> PathBuf {
     let out = dir.join("plan");
     let st = gcz()
-        .args(["plan", "--cells", "random:40", "--layer-height", "1", "-o"])
+        .args(["plan", "--cells", "random:40", "--layer-height", "1"])
+        .args(extra)
+        .arg("-o")
         .arg(&out)
         .arg("--stl")
         .arg(two_cubes(dir))
@@ -59,6 +62,10 @@ fn plan(dir: &Path) -> PathBuf {
         String::from_utf8_lossy(&st.stderr)
     );
     out
+}
+
+fn plan(dir: &Path) -> PathBuf {
+    plan_with(dir, &[])
 }
 
 fn render(args: &[&str], dir: &Path) -> (Option<i32>, String, String) {
@@ -95,7 +102,9 @@ fn layer_metrics(plan: &Path, k: usize) -> serde_json::Value {
 #[test]
 fn a_layer_svg_has_title_axes_scale_bar_legend_and_markers() {
     let dir = tempfile::tempdir().unwrap();
-    let out = plan(dir.path());
+    // the bare lattice: the thesis's one travel between the two islands
+    // (a closed part's skin layers add the skin's own travels)
+    let out = plan_with(dir.path(), &["--lattice"]);
     let (code, svg3, err) = render(&["--layer", "3"], &out);
     assert_eq!(code, Some(0), "{err}");
     let (code, svg9, _) = render(&["--layer", "9"], &out);
