@@ -3,6 +3,8 @@
 use std::path::PathBuf;
 use std::process::Command;
 
+mod common;
+
 fn gcz() -> Command {
     Command::new(env!("CARGO_BIN_EXE_gcz"))
 }
@@ -281,15 +283,7 @@ fn a_mesh_without_a_closed_outline_is_refused_and_writes_nothing() {
     // piece of outline
     let dir = tempfile::tempdir().unwrap();
     let stl = dir.path().join("open.stl");
-    let mut b = vec![0u8; 80];
-    b.extend_from_slice(&1u32.to_le_bytes());
-    b.extend_from_slice(&[0u8; 12]);
-    for v in [[0.0f32, 0.0, 0.0], [10.0, 0.0, 0.0], [5.0, 0.0, 10.0]] {
-        for c in v {
-            b.extend_from_slice(&c.to_le_bytes());
-        }
-    }
-    b.extend_from_slice(&[0u8; 2]);
+    let b = common::binary_stl(&[[[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [5.0, 0.0, 10.0]]]);
     std::fs::write(&stl, &b).unwrap();
     let out = dir.path().join("plan");
     let st = gcz()
@@ -329,17 +323,7 @@ fn open_pieces_beside_a_closed_outline_are_planned_with_a_warning() {
         tris.push([a, cc, d]);
     }
     tris.push([[20.0, 0.0, 0.0], [30.0, 0.0, 0.0], [25.0, 0.0, 10.0]]);
-    let mut b = vec![0u8; 80];
-    b.extend_from_slice(&(tris.len() as u32).to_le_bytes());
-    for t in &tris {
-        b.extend_from_slice(&[0u8; 12]);
-        for v in t {
-            for x in v {
-                b.extend_from_slice(&x.to_le_bytes());
-            }
-        }
-        b.extend_from_slice(&[0u8; 2]);
-    }
+    let b = common::binary_stl(&tris);
     let dir = tempfile::tempdir().unwrap();
     let stl = dir.path().join("cube_and_triangle.stl");
     std::fs::write(&stl, &b).unwrap();

@@ -5,6 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+
 fn gcz() -> Command {
     Command::new(env!("CARGO_BIN_EXE_gcz"))
 }
@@ -27,17 +29,7 @@ fn two_cubes(dir: &Path) -> PathBuf {
             tris.push([a, cc, d]);
         }
     }
-    let mut b = vec![0u8; 80];
-    b.extend_from_slice(&(tris.len() as u32).to_le_bytes());
-    for t in &tris {
-        b.extend_from_slice(&[0u8; 12]);
-        for v in t {
-            for x in v {
-                b.extend_from_slice(&x.to_le_bytes());
-            }
-        }
-        b.extend_from_slice(&[0u8; 2]);
-    }
+    let b = common::binary_stl(&tris);
     let p = dir.join("two_cubes.stl");
     std::fs::write(&p, b).unwrap();
     p

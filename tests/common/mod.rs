@@ -93,3 +93,20 @@ pub fn core_decode(gcz: &[u8], buf: usize) -> Result<Vec<u8>, gcz_core::Error> {
         out.extend_from_slice(&b[..n]);
     }
 }
+
+/// A binary STL of `tris` (80-byte header, count, per triangle a zero
+/// normal, three vertices and a zero attribute word), as slicers read it.
+pub fn binary_stl(tris: &[[[f32; 3]; 3]]) -> Vec<u8> {
+    let mut b = vec![0u8; 80];
+    b.extend_from_slice(&(tris.len() as u32).to_le_bytes());
+    for t in tris {
+        b.extend_from_slice(&[0u8; 12]);
+        for v in t {
+            for x in v {
+                b.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+        b.extend_from_slice(&[0u8; 2]);
+    }
+    b
+}
