@@ -91,7 +91,7 @@ pub fn encode_stream(raw: &[u8], kind: Kind, opt: &StreamOptions) -> (Coding, Ve
             // compressed bytes, on which LZMA2 spends 0.4 s per MB to gain
             // as little.)
             let compressible = z.len() < raw.len() - raw.len() / 16;
-            if let (Some(preset), true) = (opt.lzma, compressible) {
+            if let (Some(preset), true) = (opt.lzma, compressible && lzma_may_pay(raw, opt)) {
                 if let Some(l) = lzma2_compress(raw, preset) {
                     if l.len() + z.len() / LZMA_MIN_GAIN < z.len() {
                         consider(Coding::Lzma2, l);
@@ -118,6 +118,31 @@ pub fn encode_stream(raw: &[u8], kind: Kind, opt: &StreamOptions) -> (Coding, Ve
         }
     }
     best
+}
+
+/// Streams longer than this try LZMA2 only if it pays on their middle
+/// [`LZMA_SAMPLE`] bytes first ([`lzma_may_pay`]).
+pub const LZMA_SAMPLE_ABOVE: usize = 256 << 10;
+/// Bytes of a long stream that LZMA2 and zstd are tried on first.
+pub const LZMA_SAMPLE: usize = 64 << 10;
+
+/// For a stream over [`LZMA_SAMPLE_ABOVE`] bytes: whether LZMA2 beats zstd
+/// (at `opt.zstd_level`) by more than [`LZMA_MIN_GAIN`] on the stream's
+/// middle [`LZMA_SAMPLE`] bytes, so that the full LZMA2 run (0.1-0.5 s per
+/// MB) is spent only where it may pay: on 20 MB of base64 text, where zstd
+/// wins, it cost 16 times the encode's time. Shorter streams: always.
+#[cfg(feature = "encode")]
+fn lzma_may_pay(raw: &[u8], opt: &StreamOptions) -> bool {
+    if raw.len() <= LZMA_SAMPLE_ABOVE {
+        return true;
+    }
+    let a = raw.len() / 2 - LZMA_SAMPLE / 2;
+    let sample = &raw[a..a + LZMA_SAMPLE];
+    let z = zstd_compress(sample, opt.zstd_level).len();
+    match (opt.lzma, opt.lzma.and_then(|p| lzma2_compress(sample, p))) {
+        (Some(_), Some(l)) => l.len() + z / LZMA_MIN_GAIN < z,
+        _ => false,
+    }
 }
 
 /// The values of a zigzag varint stream.
@@ -362,6 +387,50 @@ mod tests {
             decode_stream(c as u8, &b, n, p, 2, &Limits::DEFAULT).unwrap(),
             raw
         );
+    }
+
+    #[test]
+    fn long_streams_try_lzma2_on_a_sample_first() {
+        let p = Place::Block { n: 0, offset: 0 };
+        let opt = StreamOptions {
+            zstd_level: 3,
+            zstd_level_ints: 0,
+            lzma: Some(9),
+        };
+        // pseudo-random base64 lines (zstd's entropy coder is as good as
+        // LZMA2 there) and repetitive notes (LZMA2 wins)
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        let abc = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        let mut b64 = Vec::new();
+        while b64.len() < 300 << 10 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            b64.push(abc[(x % 64) as usize]);
+            if b64.len() % 77 == 76 {
+                b64.push(b'\n');
+            }
+        }
+        let mut notes = Vec::new();
+        for i in 0..30000u32 {
+            notes.extend_from_slice(format!("; note {} of {}\n", i % 37, i % 11).as_bytes());
+        }
+        assert!(notes.len() > LZMA_SAMPLE_ABOVE);
+        for raw in [&b64, &notes] {
+            let pays = lzma_may_pay(raw, &opt);
+            let (c, b) = encode_stream(raw, Kind::Bytes, &opt);
+            if !pays {
+                assert_ne!(c, Coding::Lzma2);
+            }
+            let n = raw.len() as u64;
+            assert_eq!(
+                &decode_stream(c as u8, &b, n, p, 0, &Limits::DEFAULT).unwrap(),
+                raw
+            );
+        }
+        assert!(!lzma_may_pay(&b64, &opt), "base64: zstd is as good");
+        assert!(lzma_may_pay(&notes, &opt), "repetitive text: LZMA2 wins");
+        assert!(lzma_may_pay(&notes[..LZMA_SAMPLE_ABOVE], &opt));
     }
 
     #[test]
