@@ -231,6 +231,32 @@ fn info_json_parses() {
         v["block_list"].as_array().unwrap().len() as u64,
         v["blocks"].as_u64().unwrap()
     );
+    // each stream's codings are the set its blocks use
+    for st in v["streams"].as_array().unwrap() {
+        let name = st["name"].as_str().unwrap();
+        let mut used: Vec<&str> = Vec::new();
+        for b in v["block_list"].as_array().unwrap() {
+            for bs in b["streams"].as_array().unwrap() {
+                let full = format!(
+                    "{}/{}",
+                    b["model"].as_str().unwrap(),
+                    bs["name"].as_str().unwrap()
+                );
+                let c = bs["coding"].as_str().unwrap();
+                if full == name && !used.contains(&c) {
+                    used.push(c);
+                }
+            }
+        }
+        let listed: Vec<&str> = st["codings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c.as_str().unwrap())
+            .collect();
+        assert!(!listed.is_empty(), "{name}");
+        assert_eq!(listed, used, "{name}");
+    }
     let t = gcz()
         .arg("info")
         .arg(d.path().join("i.gcode.gcz"))

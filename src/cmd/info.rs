@@ -164,17 +164,18 @@ pub fn run(a: Args) -> CliResult {
     out.push('\n');
     let _ = writeln!(
         out,
-        "{:<28} {:>12} {:>12} {:>7}",
+        "{:<28} {:>12} {:>12} {:>7}  coding",
         "stream", "raw", "stored", "%file"
     );
     for s in &info.streams {
         let _ = writeln!(
             out,
-            "{:<28} {:>12} {:>12} {:>6.1}%",
+            "{:<28} {:>12} {:>12} {:>6.1}%  {}",
             s.name,
             s.raw_bytes,
             s.stored_bytes,
-            100.0 * s.stored_bytes as f64 / info.stored_bytes.max(1) as f64
+            100.0 * s.stored_bytes as f64 / info.stored_bytes.max(1) as f64,
+            s.codings.join("+")
         );
     }
     if !a.no_blocks {

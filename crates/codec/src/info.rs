@@ -46,6 +46,10 @@ pub struct StreamTotal {
     pub name: String,
     pub raw_bytes: u64,
     pub stored_bytes: u64,
+    /// The codings the stream is stored with, in the order the blocks first
+    /// use them (FORMAT.md section 4: `stored`, `zstd`, `adaptive`, `rans`,
+    /// `lzma2`).
+    pub codings: Vec<&'static str>,
 }
 
 /// A whole file.
@@ -233,11 +237,15 @@ pub fn inspect(gcz: &[u8], limits: &Limits) -> Result<FileInfo> {
                 Some(t) => {
                     t.raw_bytes += s.raw_bytes;
                     t.stored_bytes += s.stored_bytes;
+                    if !t.codings.contains(&s.coding) {
+                        t.codings.push(s.coding);
+                    }
                 }
                 None => totals.push(StreamTotal {
                     name,
                     raw_bytes: s.raw_bytes,
                     stored_bytes: s.stored_bytes,
+                    codings: vec![s.coding],
                 }),
             }
         }
