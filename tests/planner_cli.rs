@@ -67,11 +67,7 @@ fn bunny_plan_gives_valid_gcode_and_gcz() {
         .arg(&stl)
         .output()
         .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    common::assert_ok(&st);
     let report: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
     assert_eq!(report[0]["totals"]["u_turns"], 0);
     let layers = report[0]["totals"]["layers"].as_u64().unwrap() as usize;
@@ -139,11 +135,7 @@ fn bunny_plan_gives_valid_gcode_and_gcz() {
         .arg(&svg)
         .output()
         .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    common::assert_ok(&st);
     let s = std::fs::read_to_string(&svg).unwrap();
     assert!(s.starts_with("<svg") && s.contains("<!-- u-turns: 0 -->"));
     // two islands at the ears (z = 81 mm): one travel, drawn dashed
@@ -167,11 +159,7 @@ fn compare_json_lists_every_algorithm() {
         ])
         .output()
         .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    common::assert_ok(&st);
     let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
     let names: Vec<&str> = v
         .as_array()
@@ -228,11 +216,7 @@ fn composite_cells_base_and_shells_from_the_cli() {
         ])
         .output()
         .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    common::assert_ok(&st);
     let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
     assert_eq!(v[0]["totals"]["layers"], 10);
     assert_eq!(v[0]["totals"]["u_turns"], 0);

@@ -48,11 +48,7 @@ fn plan_with(dir: &Path, extra: &[&str]) -> PathBuf {
         .arg(two_cubes(dir))
         .output()
         .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    common::assert_ok(&st);
     out
 }
 
@@ -219,11 +215,7 @@ fn the_html_page_has_every_layer_in_one_frame_and_no_network() {
         .arg(&html_path)
         .output()
         .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    common::assert_ok(&st);
     let html = std::fs::read_to_string(&html_path).unwrap();
     assert!(html.starts_with("<!DOCTYPE html>"));
     let doc = roxmltree::Document::parse_with_options(

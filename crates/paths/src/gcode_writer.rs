@@ -311,7 +311,9 @@ fn fmt_e(units: i64) -> String {
     format!("{sign}{}.{:05}", a / 100_000, a % 100_000)
 }
 
-fn fmt_mm(v: f64) -> String {
+/// A length in mm as G-code writes it: at most 3 decimals, no trailing
+/// zeros, no `-0`.
+pub fn fmt_mm(v: f64) -> String {
     let t = format!("{v:.3}");
     let t = t.trim_end_matches('0').trim_end_matches('.');
     if t == "-0" {

@@ -52,7 +52,8 @@ pub use from_gcode::{
     MAX_CHORDS, NODES_COMMENT,
 };
 pub use gcode_writer::{
-    GcodeWriter, PrintSettings, SettingsError, SolidLines, WriteError, WriteStats, BED_MM, MAX_Z_MM,
+    fmt_mm, GcodeWriter, PrintSettings, SettingsError, SolidLines, WriteError, WriteStats, BED_MM,
+    MAX_Z_MM,
 };
 
 /// The README's Rust examples, compiled and run as doc tests.

@@ -13,7 +13,7 @@
 use crate::plan::Plan;
 use crate::solid::Bbox3;
 use crate::PlanError;
-use gcz_paths::{GcodeWriter, PathFile, PrintSettings, SolidLines};
+use gcz_paths::{fmt_mm as mm, GcodeWriter, PathFile, PrintSettings, SolidLines};
 
 /// Where the part goes.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -24,16 +24,6 @@ pub struct Placement {
     /// The part's X/Y box on the bed, mm.
     pub min: [f64; 2],
     pub max: [f64; 2],
-}
-
-fn mm(v: f64) -> String {
-    let t = format!("{v:.3}");
-    let t = t.trim_end_matches('0').trim_end_matches('.');
-    if t == "-0" {
-        "0".into()
-    } else {
-        t.to_string()
-    }
 }
 
 fn round3(v: f64) -> f64 {
