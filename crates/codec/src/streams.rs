@@ -91,10 +91,12 @@ pub fn encode_stream(raw: &[u8], kind: Kind, opt: &StreamOptions) -> (Coding, Ve
             // compressed bytes, on which LZMA2 spends 0.4 s per MB to gain
             // as little.)
             let compressible = z.len() < raw.len() - raw.len() / 16;
-            if let (Some(preset), true) = (opt.lzma, compressible && lzma_may_pay(raw, opt)) {
-                if let Some(l) = lzma2_compress(raw, preset) {
-                    if l.len() + z.len() / LZMA_MIN_GAIN < z.len() {
-                        consider(Coding::Lzma2, l);
+            if let Some(preset) = opt.lzma.filter(|_| compressible) {
+                if lzma_may_pay(raw, preset, opt.zstd_level) {
+                    if let Some(l) = lzma2_compress(raw, preset) {
+                        if lzma_pays(l.len(), z.len()) {
+                            consider(Coding::Lzma2, l);
+                        }
                     }
                 }
             }
@@ -127,22 +129,26 @@ pub const LZMA_SAMPLE_ABOVE: usize = 256 << 10;
 pub const LZMA_SAMPLE: usize = 64 << 10;
 
 /// For a stream over [`LZMA_SAMPLE_ABOVE`] bytes: whether LZMA2 beats zstd
-/// (at `opt.zstd_level`) by more than [`LZMA_MIN_GAIN`] on the stream's
+/// (at `zstd_level`) by more than [`LZMA_MIN_GAIN`] on the stream's
 /// middle [`LZMA_SAMPLE`] bytes, so that the full LZMA2 run (0.1-0.5 s per
 /// MB) is spent only where it may pay: on 20 MB of base64 text, where zstd
 /// wins, it cost 16 times the encode's time. Shorter streams: always.
 #[cfg(feature = "encode")]
-fn lzma_may_pay(raw: &[u8], opt: &StreamOptions) -> bool {
+fn lzma_may_pay(raw: &[u8], preset: u32, zstd_level: i32) -> bool {
     if raw.len() <= LZMA_SAMPLE_ABOVE {
         return true;
     }
     let a = raw.len() / 2 - LZMA_SAMPLE / 2;
     let sample = &raw[a..a + LZMA_SAMPLE];
-    let z = zstd_compress(sample, opt.zstd_level).len();
-    match (opt.lzma, opt.lzma.and_then(|p| lzma2_compress(sample, p))) {
-        (Some(_), Some(l)) => l.len() + z / LZMA_MIN_GAIN < z,
-        _ => false,
-    }
+    let z = zstd_compress(sample, zstd_level).len();
+    lzma2_compress(sample, preset).is_some_and(|l| lzma_pays(l.len(), z))
+}
+
+/// LZMA2 of `lzma` bytes is kept over zstd's `zstd` bytes: smaller by more
+/// than [`LZMA_MIN_GAIN`].
+#[cfg(feature = "encode")]
+fn lzma_pays(lzma: usize, zstd: usize) -> bool {
+    lzma + zstd / LZMA_MIN_GAIN < zstd
 }
 
 /// The values of a zigzag varint stream.
@@ -378,10 +384,10 @@ mod tests {
         let (c, b) = encode_stream(&raw, Kind::Bytes, &opt);
         let z = zstd_compress(&raw, 12);
         if c == Coding::Lzma2 {
-            assert!(b.len() + z.len() / LZMA_MIN_GAIN < z.len());
+            assert!(lzma_pays(b.len(), z.len()));
         } else {
             assert_eq!((c, b.len()), (Coding::Zstd, z.len()));
-            assert!(l.len() + z.len() / LZMA_MIN_GAIN >= z.len());
+            assert!(!lzma_pays(l.len(), z.len()));
         }
         assert_eq!(
             decode_stream(c as u8, &b, n, p, 2, &Limits::DEFAULT).unwrap(),
@@ -417,7 +423,7 @@ mod tests {
         }
         assert!(notes.len() > LZMA_SAMPLE_ABOVE);
         for raw in [&b64, &notes] {
-            let pays = lzma_may_pay(raw, &opt);
+            let pays = lzma_may_pay(raw, 9, opt.zstd_level);
             let (c, b) = encode_stream(raw, Kind::Bytes, &opt);
             if !pays {
                 assert_ne!(c, Coding::Lzma2);
@@ -428,9 +434,9 @@ mod tests {
                 raw
             );
         }
-        assert!(!lzma_may_pay(&b64, &opt), "base64: zstd is as good");
-        assert!(lzma_may_pay(&notes, &opt), "repetitive text: LZMA2 wins");
-        assert!(lzma_may_pay(&notes[..LZMA_SAMPLE_ABOVE], &opt));
+        assert!(!lzma_may_pay(&b64, 9, 3), "base64: zstd is as good");
+        assert!(lzma_may_pay(&notes, 9, 3), "repetitive text: LZMA2 wins");
+        assert!(lzma_may_pay(&notes[..LZMA_SAMPLE_ABOVE], 9, 3));
     }
 
     #[test]
