@@ -57,6 +57,7 @@ fn to_model1(gcz: &[u8], data: &[u8]) -> Option<Vec<u8>> {
         zstd_level: 3,
         zstd_level_ints: 3,
         lzma: None,
+        adaptive: true,
     };
     let mut out = FileHeader { version: 1, ..fh }.to_bytes().to_vec();
     let mut entries = Vec::new();

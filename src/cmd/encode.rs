@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
-use gcz_codec::{EncodeOptions, ModelChoice};
+use gcz_codec::{EncodeOptions, Level, ModelChoice};
 
 use crate::util::{show, AtomicOutput, CliError, CliResult};
 
@@ -33,9 +33,20 @@ pub struct Args {
     /// RAM (model 3, 8 KiB blocks, no zstd; FORMAT.md 7.3).
     #[arg(long, value_enum, default_value_t = Profile::Default, conflicts_with = "verbatim")]
     pub profile: Profile,
-    /// zstd level for the text streams (1..=22); 19 is ~3% smaller and ~4x slower.
-    #[arg(short = 'l', long, default_value_t = 3, value_parser = clap::value_parser!(i32).range(1..=22))]
-    pub level: i32,
+    /// Level (default profile): `fast` decodes about 3x faster for files
+    /// about 20% larger (model 1); `max` is about 2% smaller than `default`
+    /// at about its decode speed, with 8 MiB blocks.
+    #[arg(long, value_enum, conflicts_with_all = ["fast", "max"])]
+    pub level: Option<LevelArg>,
+    /// `--level fast`.
+    #[arg(short = '1', conflicts_with = "max")]
+    pub fast: bool,
+    /// `--level max`.
+    #[arg(short = '9')]
+    pub max: bool,
+    /// zstd level of the zstd-coded streams (1..=22; default: the level's).
+    #[arg(long, value_parser = clap::value_parser!(i32).range(1..=22))]
+    pub zstd_level: Option<i32>,
     /// Store every block verbatim through zstd (no G-code model): the baseline.
     #[arg(long)]
     pub verbatim: bool,
@@ -53,6 +64,28 @@ pub struct Args {
     /// No progress bar.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// `--level`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LevelArg {
+    /// Model 1: the fastest to decode.
+    Fast,
+    /// Model 2: the default.
+    Default,
+    /// Model 2, 8 MiB blocks, zstd 19, LZMA2 tried on text streams.
+    Max,
+}
+
+impl Args {
+    /// The level asked for (`--level`, `-1`, `-9`).
+    pub fn level(&self) -> Level {
+        match (self.level, self.fast, self.max) {
+            (Some(LevelArg::Fast), ..) | (None, true, _) => Level::Fast,
+            (Some(LevelArg::Max), ..) | (None, _, true) => Level::Max,
+            _ => Level::Default,
+        }
+    }
 }
 
 /// Encoder profile (`--profile`).
@@ -255,6 +288,11 @@ pub fn run(a: Args) -> CliResult {
             gcz_codec::encoder::EMBEDDED_BLOCK_SIZE >> 10
         )));
     }
+    if a.profile == Profile::Embedded && (a.level.is_some() || a.fast || a.max) {
+        return Err(CliError::input(
+            "--level, -1 and -9 choose among the default profile's models; --profile embedded has one",
+        ));
+    }
     let opts = match a.profile {
         Profile::Embedded => EncodeOptions {
             block_size: a
@@ -262,15 +300,19 @@ pub fn run(a: Args) -> CliResult {
                 .unwrap_or(gcz_codec::encoder::EMBEDDED_BLOCK_SIZE),
             ..EncodeOptions::embedded()
         },
-        Profile::Default => EncodeOptions {
-            block_size: a.block_size.unwrap_or(EncodeOptions::default().block_size),
-            zstd_level: a.level,
-            model: if a.verbatim {
-                ModelChoice::Verbatim
-            } else {
-                ModelChoice::Auto
-            },
-        },
+        Profile::Default => {
+            let l = EncodeOptions::level(a.level());
+            EncodeOptions {
+                block_size: a.block_size.unwrap_or(l.block_size),
+                zstd_level: a.zstd_level.unwrap_or(l.zstd_level),
+                model: if a.verbatim {
+                    ModelChoice::Verbatim
+                } else {
+                    ModelChoice::Auto
+                },
+                ..l
+            }
+        }
     };
     let jobs: Vec<(PathBuf, PathBuf)> = a
         .inputs

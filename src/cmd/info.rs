@@ -138,6 +138,12 @@ pub fn run(a: Args) -> CliResult {
         info.ratio,
         100.0 * info.stored_bytes as f64 / info.original_bytes.max(1) as f64
     );
+    let _ = writeln!(
+        out,
+        "level:      {}",
+        info.level
+            .unwrap_or("(not recorded: written before gcz recorded it)")
+    );
     let _ = writeln!(out, "lines:      {}", info.lines);
     let _ = writeln!(
         out,

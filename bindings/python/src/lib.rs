@@ -23,7 +23,7 @@ use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
-use gcz_codec::{EncodeOptions, Limits, ModelChoice};
+use gcz_codec::{EncodeOptions, Level, Limits, ModelChoice};
 use gcz_stream::Decoder;
 
 // Named `gcz.GczError` (where users catch it), defined here.
@@ -167,13 +167,13 @@ fn stats_dict<'py>(py: Python<'py>, items: &[(&str, u64)]) -> PyResult<Bound<'py
 
 /// Compresses the G-code file `src` to `dst` (see `gcz.encode`).
 #[pyfunction]
-#[pyo3(signature = (src, dst, profile = "default", level = 3, block_size = None, threads = None))]
+#[pyo3(signature = (src, dst, profile = "default", level = None, block_size = None, threads = None))]
 fn encode<'py>(
     py: Python<'py>,
     src: PathBuf,
     dst: PathBuf,
     profile: &str,
-    level: i32,
+    level: Option<i32>,
     block_size: Option<usize>,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
@@ -205,9 +205,11 @@ fn encode<'py>(
     )
 }
 
-fn options(profile: &str, level: i32, block_size: Option<usize>) -> PyResult<EncodeOptions> {
+fn options(profile: &str, level: Option<i32>, block_size: Option<usize>) -> PyResult<EncodeOptions> {
     let mut opts = match profile {
         "default" => EncodeOptions::default(),
+        "fast" => EncodeOptions::level(Level::Fast),
+        "max" => EncodeOptions::level(Level::Max),
         "embedded" => EncodeOptions::embedded(),
         "verbatim" => EncodeOptions {
             model: ModelChoice::Verbatim,
@@ -215,16 +217,18 @@ fn options(profile: &str, level: i32, block_size: Option<usize>) -> PyResult<Enc
         },
         other => {
             return Err(PyValueError::new_err(format!(
-                "profile must be 'default', 'embedded' or 'verbatim', not {other:?}"
+                "profile must be 'default', 'fast', 'max', 'embedded' or 'verbatim', not {other:?}"
             )))
         }
     };
-    if !(1..=22).contains(&level) {
-        return Err(PyValueError::new_err(format!(
-            "level must be between 1 and 22, not {level}"
-        )));
+    if let Some(level) = level {
+        if !(1..=22).contains(&level) {
+            return Err(PyValueError::new_err(format!(
+                "level must be between 1 and 22, not {level}"
+            )));
+        }
+        opts.zstd_level = level;
     }
-    opts.zstd_level = level;
     if let Some(b) = block_size {
         if b == 0 || b > gcz_codec::encoder::MAX_BLOCK_SIZE {
             return Err(PyValueError::new_err(format!(
@@ -308,12 +312,12 @@ fn info_json(py: Python<'_>, path: PathBuf) -> PyResult<String> {
 
 /// Compresses G-code held in memory (see `gcz.compress`).
 #[pyfunction]
-#[pyo3(signature = (data, profile = "default", level = 3, block_size = None))]
+#[pyo3(signature = (data, profile = "default", level = None, block_size = None))]
 fn compress<'py>(
     py: Python<'py>,
     data: &[u8],
     profile: &str,
-    level: i32,
+    level: Option<i32>,
     block_size: Option<usize>,
 ) -> PyResult<Bound<'py, PyBytes>> {
     let opts = options(profile, level, block_size)?;

@@ -64,7 +64,7 @@ def marker_offsets(data: bytes, marker: bytes) -> List[int]:
     return out
 
 
-@pytest.mark.parametrize("profile", ["default", "embedded", "verbatim"])
+@pytest.mark.parametrize("profile", ["default", "fast", "max", "embedded", "verbatim"])
 def test_round_trip_every_testdata_file(tmp_path: Path, profile: str) -> None:
     for src in sample_files():
         data = src.read_bytes()

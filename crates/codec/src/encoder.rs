@@ -54,6 +54,57 @@ pub enum ModelChoice {
     Compact,
 }
 
+/// Encoder level (`gcz encode --level`, `-1`, `-9`): what [`ModelChoice::Auto`]
+/// trades between size and speed. The level is recorded in the file
+/// header's flags (FORMAT.md section 2, informational).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Level {
+    /// Model 1 (per-letter residual streams, each stored, static rANS or
+    /// zstd): decodes about 3x faster than the default, files about 20%
+    /// larger (docs/codec-measurements.md).
+    Fast,
+    /// Model 2 (context-coded numbers), 2 MiB blocks.
+    #[default]
+    Default,
+    /// Model 2 with 8 MiB blocks (16 MiB of decoded block at most, which a
+    /// decoder must hold), zstd level 19 on every zstd stream and LZMA2
+    /// tried on the text streams too: about 2% smaller than the default,
+    /// decoding at about its speed.
+    Max,
+}
+
+impl Level {
+    /// Every level, fastest first.
+    pub const ALL: [Level; 3] = [Level::Fast, Level::Default, Level::Max];
+
+    /// The level's name (`fast`, `default`, `max`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Level::Fast => "fast",
+            Level::Default => "default",
+            Level::Max => "max",
+        }
+    }
+
+    /// The level of a name.
+    pub fn from_name(s: &str) -> Option<Level> {
+        Level::ALL.into_iter().find(|l| l.name() == s)
+    }
+}
+
+fn header_level_bits(opts: &EncodeOptions) -> u16 {
+    let v = match opts.model {
+        ModelChoice::Auto => match opts.level {
+            Level::Fast => 1,
+            Level::Default => 2,
+            Level::Max => 3,
+        },
+        ModelChoice::Compact => 4,
+        ModelChoice::Verbatim => 5,
+    };
+    v << crate::container::HEADER_LEVEL_SHIFT
+}
+
 /// Encoder settings. Same input + same options = same output bytes.
 #[derive(Debug, Clone, Copy)]
 pub struct EncodeOptions {
@@ -63,6 +114,8 @@ pub struct EncodeOptions {
     /// zstd level for the text streams.
     pub zstd_level: i32,
     pub model: ModelChoice,
+    /// With [`ModelChoice::Auto`]: which model and stream codings.
+    pub level: Level,
 }
 
 impl Default for EncodeOptions {
@@ -71,11 +124,28 @@ impl Default for EncodeOptions {
             block_size: 2 << 20,
             zstd_level: 3,
             model: ModelChoice::Auto,
+            level: Level::Default,
         }
     }
 }
 
 impl EncodeOptions {
+    /// The options of a level (block size, zstd level, model).
+    pub fn level(level: Level) -> Self {
+        match level {
+            Level::Max => EncodeOptions {
+                block_size: MAX_LEVEL_BLOCK_SIZE,
+                zstd_level: 19,
+                model: ModelChoice::Auto,
+                level,
+            },
+            _ => EncodeOptions {
+                level,
+                ..EncodeOptions::default()
+            },
+        }
+    }
+
     /// The embedded profile (`gcz encode --profile embedded`): model 3 and
     /// blocks of [`EMBEDDED_BLOCK_SIZE`] nominal bytes (at most twice that),
     /// so that every stored block, even a verbatim one, fits the
@@ -85,6 +155,7 @@ impl EncodeOptions {
             block_size: EMBEDDED_BLOCK_SIZE,
             zstd_level: 3,
             model: ModelChoice::Compact,
+            level: Level::Default,
         }
     }
 }
@@ -93,6 +164,10 @@ impl EncodeOptions {
 /// whose worst-case stored block still fits 32 KiB with the model; 6 KiB
 /// blocks cost 3.5% in size, 4 KiB 9%).
 pub const EMBEDDED_BLOCK_SIZE: usize = gcz_core::compact::EMBEDDED_BLOCK_SIZE;
+
+/// Nominal block size of [`Level::Max`] (8 MiB: measured 1.0-1.2% smaller
+/// than 2 MiB on the largest corpus files, 16 MiB 0.0-0.2% more).
+pub const MAX_LEVEL_BLOCK_SIZE: usize = 8 << 20;
 
 /// What an encode produced.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -211,7 +286,7 @@ impl<W: Write> Encoder<W> {
     fn start(&mut self, head: &[u8], eof: bool) -> Result<()> {
         if let Some(mut h) = self.header.take() {
             let rule = LayerRule::detect(head, eof);
-            h.flags = header_flags_for(rule.mode);
+            h.flags = header_flags_for(rule.mode) | header_level_bits(&self.opts);
             if h.skeleton_len > 0 {
                 h.flags |= crate::container::HEADER_BGCODE;
             }
@@ -488,19 +563,27 @@ fn code_block(opts: &EncodeOptions, data: &[u8]) -> CodedBlock {
     // on files under 1 MB, for 8 % more encode and 3 % more decode CPU
     // time; docs/codec-measurements.md).
     let lzma = opts.model != ModelChoice::Verbatim;
+    let max = opts.level == Level::Max;
+    let fast = opts.level == Level::Fast;
     let so_text = StreamOptions {
         zstd_level: opts.zstd_level.max(text_level),
         zstd_level_ints: opts.zstd_level,
-        lzma: None,
+        lzma: max.then_some(LZMA_PRESET_VERBATIM),
+        adaptive: !fast,
     };
     let so = StreamOptions {
         zstd_level: opts.zstd_level,
         zstd_level_ints: opts.zstd_level,
         lzma: lzma.then_some(LZMA_PRESET_VERBATIM),
+        adaptive: !fast,
     };
     let verbatim = || model::verbatim::encode(data);
     let (model_id, streams): (u8, Vec<RawStream>) = match opts.model {
         ModelChoice::Verbatim | ModelChoice::Compact => (MODEL_VERBATIM, verbatim()),
+        ModelChoice::Auto if fast => match model::columnar::encode_with(data, false) {
+            Some(s) => (model::MODEL_COLUMNAR, s),
+            None => (MODEL_VERBATIM, verbatim()),
+        },
         ModelChoice::Auto => match model::columnar_encode(data) {
             Some(ms) => ms,
             None => (MODEL_VERBATIM, verbatim()),

@@ -71,6 +71,10 @@ pub struct FileInfo {
     pub layers: u64,
     /// The file's layer rule: "markers", "z-moves" or "legacy".
     pub layer_mode: &'static str,
+    /// The level or profile the encoder recorded in the header: "fast",
+    /// "default", "max", "embedded", "verbatim"; `None` in files written
+    /// before it was recorded.
+    pub level: Option<&'static str>,
     pub generator: Option<String>,
     pub content_xxh3: String,
     pub streams: Vec<StreamTotal>,
@@ -287,6 +291,7 @@ pub fn inspect(gcz: &[u8], limits: &Limits) -> Result<FileInfo> {
         lines,
         layers,
         layer_mode: mode_name(mode),
+        level: crate::container::header_level_name(ix.header.flags),
         generator,
         content_xxh3: format!("{:016x}", ix.footer.content_xxh3),
         streams: totals,

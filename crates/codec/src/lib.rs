@@ -75,7 +75,7 @@ pub use decoder::{
 #[cfg(feature = "encode")]
 pub use encoder::{
     encode, encode_auto, encode_reader, encode_reader_threads, encode_to, encode_to_threads,
-    EncodeOptions, EncodeStats, Encoder, ModelChoice,
+    EncodeOptions, EncodeStats, Encoder, Level, ModelChoice,
 };
 pub use error::{Error, Place, Result};
 pub use info::{inspect, FileInfo};

@@ -58,6 +58,9 @@ pub struct StreamOptions {
     /// Also try LZMA2 on byte streams at this xz preset (kept only where it
     /// is smaller than zstd by more than [`LZMA_MIN_GAIN`]); `None`: not.
     pub lzma: Option<u32>,
+    /// Also try the adaptive integer coder on integer streams (else only
+    /// stored, static rANS and zstd, which decode faster).
+    pub adaptive: bool,
 }
 
 /// LZMA2 decodes several times slower than zstd: a byte stream is stored
@@ -107,9 +110,11 @@ pub fn encode_stream(raw: &[u8], kind: Kind, opt: &StreamOptions) -> (Coding, Ve
             if let Some(vals) = parse_ints(raw) {
                 let mut head = Vec::new();
                 put_varint(&mut head, vals.len() as u64);
-                let mut a = head.clone();
-                a.extend_from_slice(&gcz_entropy::encode_ints_adaptive(&vals));
-                consider(Coding::Adaptive, a);
+                if opt.adaptive {
+                    let mut a = head.clone();
+                    a.extend_from_slice(&gcz_entropy::encode_ints_adaptive(&vals));
+                    consider(Coding::Adaptive, a);
+                }
                 let mut r = head;
                 r.extend_from_slice(&gcz_entropy::encode_ints_static(&vals));
                 consider(Coding::Rans, r);
@@ -338,6 +343,7 @@ mod tests {
             zstd_level: 3,
             zstd_level_ints: 3,
             lzma: None,
+            adaptive: true,
         };
         let raw: Vec<u8> = b"G1 X10 Y20\n".repeat(100);
         let (c, b) = encode_stream(&raw, Kind::Bytes, &opt);
@@ -380,6 +386,7 @@ mod tests {
             zstd_level: 12,
             zstd_level_ints: 0,
             lzma: Some(6),
+            adaptive: true,
         };
         let (c, b) = encode_stream(&raw, Kind::Bytes, &opt);
         let z = zstd_compress(&raw, 12);
@@ -402,6 +409,7 @@ mod tests {
             zstd_level: 3,
             zstd_level_ints: 0,
             lzma: Some(9),
+            adaptive: true,
         };
         // pseudo-random base64 lines (zstd's entropy coder is as good as
         // LZMA2 there) and repetitive notes (LZMA2 wins)
@@ -450,6 +458,7 @@ mod tests {
             zstd_level: 3,
             zstd_level_ints: 0,
             lzma: None,
+            adaptive: true,
         };
         let (c, b) = encode_stream(&raw, Kind::Ints, &opt);
         assert!(matches!(c, Coding::Adaptive | Coding::Rans), "{c:?}");

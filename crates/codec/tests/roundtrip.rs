@@ -2,7 +2,7 @@
 //! and the shared corpus; damage (every flipped byte, every truncation) must
 //! give an error, never a panic or wrong output.
 
-use gcz_codec::{decode, encode, EncodeOptions, Limits, ModelChoice};
+use gcz_codec::{decode, encode, EncodeOptions, Level, Limits, ModelChoice};
 use proptest::prelude::*;
 use std::path::PathBuf;
 
@@ -11,6 +11,15 @@ fn opts(block: usize, model: ModelChoice) -> EncodeOptions {
         block_size: block,
         zstd_level: 3,
         model,
+        level: Level::Default,
+    }
+}
+
+/// A level's options with a small block size.
+fn level(block: usize, l: Level) -> EncodeOptions {
+    EncodeOptions {
+        block_size: block,
+        ..EncodeOptions::level(l)
     }
 }
 
@@ -71,6 +80,11 @@ proptest! {
         roundtrip(&data, &opts(block, ModelChoice::Auto));
         roundtrip(&data, &opts(block, ModelChoice::Verbatim));
     }
+
+    #[test]
+    fn every_level(data in gcode_text(), block in 16usize..5000, l in 0usize..3) {
+        roundtrip(&data, &level(block, Level::ALL[l]));
+    }
 }
 
 #[test]
@@ -126,7 +140,54 @@ fn testdata_and_corpus_roundtrip() {
         let gcz = encode(&data, &o).unwrap();
         let back = decode(&gcz).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         assert!(back == data, "{} does not round-trip", f.display());
+        // The other levels on the smaller files (all of testdata; this is a
+        // debug build, and the levels share the default's code but model
+        // 1's walk and the stream codings' choices).
+        if data.len() <= 600 << 10 {
+            for l in [Level::Fast, Level::Max] {
+                let gcz = encode(&data, &EncodeOptions::level(l)).unwrap();
+                let back = decode(&gcz).unwrap_or_else(|e| panic!("{} {l:?}: {e}", f.display()));
+                assert!(back == data, "{} does not round-trip at {l:?}", f.display());
+            }
+        }
     }
+}
+
+#[test]
+fn levels_are_recorded_and_trade_size() {
+    let path = workspace().join("testdata");
+    let mut files = Vec::new();
+    files_under(&path, &mut files);
+    let f = files
+        .iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "gcode"))
+        .max_by_key(|f| std::fs::metadata(f).map_or(0, |m| m.len()))
+        .expect("a G-code file in testdata");
+    let data = std::fs::read(f).unwrap();
+    let mut sizes = Vec::new();
+    for l in Level::ALL {
+        let gcz = encode(&data, &EncodeOptions::level(l)).unwrap();
+        let ix = gcz_codec::read_index(&gcz, &Limits::DEFAULT).unwrap();
+        assert_eq!(
+            gcz_core::container::header_level_name(ix.header.flags),
+            Some(l.name())
+        );
+        let info = gcz_codec::inspect(&gcz, &Limits::DEFAULT).unwrap();
+        let models: Vec<&str> = info.block_list.iter().map(|b| b.model).collect();
+        let want = if l == Level::Fast {
+            "columnar-v1"
+        } else {
+            "columnar"
+        };
+        assert!(models.iter().all(|m| *m == want), "{l:?}: {models:?}");
+        sizes.push(gcz.len());
+    }
+    // fast > default >= max on a slicer file.
+    assert!(
+        sizes[0] > sizes[1] && sizes[1] >= sizes[2],
+        "{} {sizes:?}",
+        f.display()
+    );
 }
 
 #[test]

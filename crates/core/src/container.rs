@@ -167,6 +167,26 @@ pub const HEADER_LAYERS_Z: u16 = 2;
 /// Header flag (version 3 only, and always set there): the content is the
 /// G-code text of a `.bgcode`, which the skeleton section rebuilds.
 pub const HEADER_BGCODE: u16 = 4;
+/// Header flags bits 3-5: how the encoder was set (FORMAT.md section 2;
+/// informational, decoders do not need it): 0 not recorded, 1 level fast,
+/// 2 level default, 3 level max, 4 the embedded profile, 5 the verbatim
+/// baseline.
+pub const HEADER_LEVEL_SHIFT: u16 = 3;
+/// Mask of the header's level bits.
+pub const HEADER_LEVEL_MASK: u16 = 7 << HEADER_LEVEL_SHIFT;
+
+/// The name of what the header's level bits record (`None`: not recorded,
+/// or a value this decoder does not know).
+pub fn header_level_name(flags: u16) -> Option<&'static str> {
+    match (flags & HEADER_LEVEL_MASK) >> HEADER_LEVEL_SHIFT {
+        1 => Some("fast"),
+        2 => Some("default"),
+        3 => Some("max"),
+        4 => Some("embedded"),
+        5 => Some("verbatim"),
+        _ => None,
+    }
+}
 
 /// The fixed file header.
 #[derive(Debug, Clone, PartialEq, Eq)]

@@ -188,6 +188,7 @@ fn gcz_of(orig: &[u8], block_size: usize, model: ModelChoice) -> Vec<u8> {
             block_size,
             zstd_level: 3,
             model,
+            level: Default::default(),
         },
     )
     .unwrap()

@@ -14,7 +14,7 @@ def encode(
     src: _Path,
     dst: _Path,
     profile: str = "default",
-    level: int = 3,
+    level: Optional[int] = None,
     block_size: Optional[int] = None,
     threads: Optional[int] = None,
 ) -> Dict[str, int]: ...
@@ -22,7 +22,7 @@ def decode(src: _Path, dst: _Path, threads: Optional[int] = None) -> Dict[str, i
 def verify(path: _Path, threads: Optional[int] = None) -> Dict[str, int]: ...
 def info_json(path: _Path) -> str: ...
 def compress(
-    data: bytes, profile: str = "default", level: int = 3, block_size: Optional[int] = None
+    data: bytes, profile: str = "default", level: Optional[int] = None, block_size: Optional[int] = None
 ) -> bytes: ...
 def decompress(data: bytes) -> bytes: ...
 
