@@ -132,7 +132,17 @@ fn bench_writes_the_frontier_as_a_table_json_and_svg() {
     for f in front {
         assert!(f["median_decode_mb_s"].as_f64().unwrap() > 0.0, "{f}");
     }
+    // --replot draws the same chart from the JSON alone.
+    let again = dir.path().join("again.svg");
+    assert_ok(&run(&[
+        "bench",
+        "--replot",
+        json.to_str().unwrap(),
+        "--svg",
+        again.to_str().unwrap(),
+    ]));
     let svg = std::fs::read_to_string(&svg).unwrap();
+    assert_eq!(std::fs::read_to_string(&again).unwrap(), svg);
     let doc = roxmltree::Document::parse(&svg).expect("well-formed SVG");
     assert_eq!(
         doc.descendants()
@@ -154,4 +164,17 @@ fn bench_refuses_unknown_methods_and_missing_paths() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("lz77 -9"));
     let o = run(&["bench", "/nonexistent/dir"]);
     assert_eq!(o.status.code(), Some(2));
+    let dir = tempfile::tempdir().unwrap();
+    let (bad, svg) = (dir.path().join("bad.json"), dir.path().join("x.svg"));
+    std::fs::write(&bad, "{\"not\": \"a report\"}").unwrap();
+    let o = run(&[
+        "bench",
+        "--replot",
+        bad.to_str().unwrap(),
+        "--svg",
+        svg.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not a gcz bench --json report"));
+    assert!(!svg.exists());
 }

@@ -8,9 +8,9 @@ use std::process::Stdio;
 mod common;
 use common::{assert_ok, gcz, inputs, layer_change_offsets, run, testdata};
 
-/// `gcz encode -l 3 --block-size BLOCK`.
+/// `gcz encode --zstd-level 3 --block-size BLOCK`.
 fn encode(src: &Path, dst: &Path, block: &str) {
-    common::encode(src, dst, &["-l", "3", "--block-size", block]);
+    common::encode(src, dst, &["--zstd-level", "3", "--block-size", block]);
 }
 
 #[test]

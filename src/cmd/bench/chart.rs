@@ -134,19 +134,38 @@ pub fn frontier_svg(frontier: &[Summary], machine: &str, date: &str) -> String {
         TOP + ph / 2.0,
         esc(&ylabel)
     );
-    for (i, &(name, x, y)) in pts.iter().enumerate() {
+    // Labels: the first of four places around the point (right above,
+    // right below, left above, left below) that overlaps no label placed
+    // before and no point; text width estimated at 6.2 px per character.
+    let centres: Vec<(f64, f64)> = pts.iter().map(|&(_, x, y)| (sx(x), sy(y))).collect();
+    let mut placed: Vec<[f64; 4]> = Vec::new();
+    for (&(name, x, y), &(px, py)) in pts.iter().zip(&centres) {
         let ours = name.starts_with("gcz");
         let colour = if ours { "#c0392b" } else { "#2c3e50" };
-        let (px, py) = (sx(x), sy(y));
-        // Labels alternate above and below the point, so that neighbours
-        // (a tool's levels) do not overwrite each other.
-        let dy = if i % 2 == 0 { -7.0 } else { 15.0 };
+        let w = name.chars().count() as f64 * 6.2;
+        let boxes = [
+            [px + 6.0, py - 17.0, w, 12.0],
+            [px + 6.0, py + 5.0, w, 12.0],
+            [px - 6.0 - w, py - 17.0, w, 12.0],
+            [px - 6.0 - w, py + 5.0, w, 12.0],
+        ];
+        let clear = |b: &[f64; 4]| {
+            let hit = |o: &[f64; 4]| {
+                b[0] < o[0] + o[2] && o[0] < b[0] + b[2] && b[1] < o[1] + o[3] && o[1] < b[1] + b[3]
+            };
+            !placed.iter().any(hit)
+                && !centres
+                    .iter()
+                    .any(|&(cx, cy)| hit(&[cx - 4.0, cy - 4.0, 8.0, 8.0]))
+        };
+        let b = *boxes.iter().find(|b| clear(b)).unwrap_or(&boxes[0]);
+        placed.push(b);
         let _ = writeln!(
             s,
             r#"<circle cx="{px:.1}" cy="{py:.1}" r="4" fill="{colour}"><title>{}: {y:.3}, {x:.1} MB/s</title></circle><text x="{:.1}" y="{:.1}" fill="{colour}" font-size="11">{}</text>"#,
             esc(name),
-            px + 5.0,
-            py + dy,
+            b[0],
+            b[1] + 10.0,
             esc(name)
         );
     }

@@ -15,7 +15,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::util::{CliError, CliResult};
 use methods::{Method, REFERENCE};
@@ -23,13 +23,14 @@ use methods::{Method, REFERENCE};
 #[derive(clap::Args)]
 pub struct Args {
     /// Directories (searched recursively) or files.
-    #[arg(required = true)]
+    #[arg(required_unless_present = "replot")]
     pub paths: Vec<PathBuf>,
     /// Only gcz's levels, no other tools (sizes relative to the input).
     #[arg(long)]
     pub no_external: bool,
     /// Methods to run, by the names the table prints, comma-separated
-    /// (e.g. `gcz default,xz -9e`); default: every installed one.
+    /// (e.g. `gcz default,xz -9e`); default: every installed one (`zpaq
+    /// -m5` runs at about 0.25 MB/s each way).
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
     /// CPU seconds after which a step is not repeated (each encode and
@@ -43,6 +44,9 @@ pub struct Args {
     /// Also draw the frontier (size ratio against decode speed) as SVG.
     #[arg(long)]
     pub svg: Option<PathBuf>,
+    /// Run nothing: draw `--svg` from the `--json` of an earlier run.
+    #[arg(long, requires = "svg", conflicts_with_all = ["paths", "json"])]
+    pub replot: Option<PathBuf>,
 }
 
 const EXTS: [&str; 8] = ["gcode", "gco", "g", "nc", "ngc", "tap", "cnc", "txt"];
@@ -71,7 +75,7 @@ fn collect(p: &Path, out: &mut Vec<PathBuf>) {
 }
 
 /// One method on one file.
-#[derive(Serialize, Clone, Copy)]
+#[derive(Serialize, Deserialize, Clone, Copy)]
 pub struct Run {
     /// Compressed bytes.
     pub size: u64,
@@ -81,7 +85,7 @@ pub struct Run {
     pub decode_cpu_s: Option<f64>,
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Deserialize)]
 struct FileResult {
     file: String,
     original: u64,
@@ -90,7 +94,7 @@ struct FileResult {
 }
 
 /// A method's medians over the files it ran on.
-#[derive(Serialize, Clone)]
+#[derive(Serialize, Deserialize, Clone)]
 pub struct Summary {
     pub method: String,
     pub files: usize,
@@ -105,7 +109,7 @@ pub struct Summary {
     pub median_decode_mb_s: Option<f64>,
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Deserialize)]
 struct Report {
     machine: String,
     date: String,
@@ -217,7 +221,24 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("n/a".into(), |x| format!("{x:.digits$}"))
 }
 
+/// `--replot`: the chart of a saved report.
+fn replot(json: &Path, svg: &Path) -> CliResult {
+    let text = std::fs::read(json)
+        .map_err(|e| CliError::other(format!("cannot read {}: {e}", json.display())))?;
+    let r: Report = serde_json::from_slice(&text).map_err(|e| {
+        CliError::input(format!(
+            "{} is not a gcz bench --json report: {e}",
+            json.display()
+        ))
+    })?;
+    let chart = chart::frontier_svg(&r.frontier, &r.machine, &r.date);
+    crate::util::write_output(svg, true, chart.as_bytes())
+}
+
 pub fn run(a: Args) -> CliResult {
+    if let (Some(j), Some(s)) = (&a.replot, &a.svg) {
+        return replot(j, s);
+    }
     let mut files = Vec::new();
     for p in &a.paths {
         if !p.exists() {
@@ -286,7 +307,16 @@ pub fn run(a: Args) -> CliResult {
     let report = Report {
         machine: machine(),
         date: today(),
-        command: std::env::args().collect::<Vec<_>>().join(" "),
+        command: std::env::args()
+            .map(|a| {
+                if a.contains(char::is_whitespace) {
+                    format!("'{a}'")
+                } else {
+                    a
+                }
+            })
+            .collect::<Vec<_>>()
+            .join(" "),
         files: results,
         methods: methods.iter().map(|m| m.name.clone()).collect(),
         frontier,
