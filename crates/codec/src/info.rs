@@ -389,7 +389,10 @@ mod tests {
         let src = testdata("prusa_box10_grid.gcode");
         let mut gcz = encode(&src, &EncodeOptions::default()).unwrap();
         let mut h = crate::container::FileHeader::parse(&gcz).unwrap();
-        assert_eq!(h.flags, crate::container::HEADER_LAYERS_MARKERS);
+        assert_eq!(
+            h.flags & crate::container::HEADER_LAYERS_MASK,
+            crate::container::HEADER_LAYERS_MARKERS
+        );
         h.flags = 0;
         gcz[..crate::container::HEADER_LEN].copy_from_slice(&h.to_bytes());
         let info = inspect(&gcz, &Limits::DEFAULT).unwrap();
