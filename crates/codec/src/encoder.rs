@@ -33,6 +33,10 @@ const TEXT_ZSTD_LEVEL: i32 = 12;
 /// 12 costs 0.06%.
 const SMALL_BLOCK: usize = 1 << 20;
 const SMALL_ZSTD_LEVEL: i32 = 16;
+/// Least zstd level of the text streams at level fast (measured on the
+/// corpus against the default's 12/16, 2026-12-22: 0.4% larger in total,
+/// median encode speed 16.9 -> 20.5 MB/s).
+const FAST_TEXT_ZSTD_LEVEL: i32 = 6;
 /// Input bytes gathered per thread before a batch of blocks is coded.
 const BATCH_BYTES: usize = 1 << 20;
 /// Blocks in a batch at most.
@@ -553,7 +557,9 @@ fn code_block(opts: &EncodeOptions, data: &[u8]) -> CodedBlock {
     // but a large share of the output: they get at least level
     // TEXT_ZSTD_LEVEL (measured: -9% on PrusaSlicer's comment stream at
     // about the same speed as level 3). Verbatim blocks keep the level.
-    let text_level = if data.len() <= SMALL_BLOCK {
+    let text_level = if opts.level == Level::Fast {
+        FAST_TEXT_ZSTD_LEVEL
+    } else if data.len() <= SMALL_BLOCK {
         SMALL_ZSTD_LEVEL
     } else {
         TEXT_ZSTD_LEVEL
