@@ -16,7 +16,10 @@ fuzz_target!(|data: &[u8]| {
     if let Ok((sk, text)) = gcz_bgcode::split(&input) {
         assert_eq!(gcz_bgcode::rebuild(&sk, &text).unwrap(), input);
         let _ = gcz_bgcode::ascii::to_ascii(&sk, &text);
-        assert_eq!(gcz_bgcode::Skeleton::from_bytes(&sk.to_bytes()).unwrap(), sk);
+        assert_eq!(
+            gcz_bgcode::Skeleton::from_bytes(&sk.to_bytes()).unwrap(),
+            sk
+        );
     }
     if let Ok(sk) = gcz_bgcode::Skeleton::from_bytes(data) {
         let _ = gcz_bgcode::rebuild(&sk, b"G1 X1\n");

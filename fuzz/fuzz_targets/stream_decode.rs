@@ -31,12 +31,17 @@ fuzz_target!(|data: &[u8]| {
         Err(_) => false,
     };
     if seq_ok {
-        let whole = gcz_codec::decode(data).expect("stream decoder accepted what the codec rejects");
+        let whole =
+            gcz_codec::decode(data).expect("stream decoder accepted what the codec rejects");
         assert_eq!(whole, lines);
     }
     // Seekable, with targets from the tail of the input.
     if let Ok(mut d) = gcz_stream::Decoder::open_seekable_with_limits(Cursor::new(data), limits) {
-        let t = data.iter().rev().take(8).fold(0u64, |a, b| (a << 8) | u64::from(*b));
+        let t = data
+            .iter()
+            .rev()
+            .take(8)
+            .fold(0u64, |a, b| (a << 8) | u64::from(*b));
         let _ = d.seek_to_layer(t % 64);
         let _ = d.position();
         let mut buf = [0u8; 4096];

@@ -205,7 +205,11 @@ fn encode<'py>(
     )
 }
 
-fn options(profile: &str, level: Option<i32>, block_size: Option<usize>) -> PyResult<EncodeOptions> {
+fn options(
+    profile: &str,
+    level: Option<i32>,
+    block_size: Option<usize>,
+) -> PyResult<EncodeOptions> {
     let mut opts = match profile {
         "default" => EncodeOptions::default(),
         "fast" => EncodeOptions::level(Level::Fast),
