@@ -33,8 +33,8 @@ pub struct Args {
     /// RAM (model 3, 8 KiB blocks, no zstd; FORMAT.md 7.3).
     #[arg(long, value_enum, default_value_t = Profile::Default, conflicts_with = "verbatim")]
     pub profile: Profile,
-    /// Level (default profile): `fast` decodes 2.6-2.9x faster for files
-    /// 12-23% larger (model 1); `max` is 1-2% smaller than `default`
+    /// Level (default profile): `fast` decodes 2.5-2.7x faster for files
+    /// 14-23% larger (model 1); `max` is 1-1.5% smaller than `default`
     /// at about its decode speed, with 8 MiB blocks.
     #[arg(long, value_enum, conflicts_with_all = ["fast", "max"])]
     pub level: Option<LevelArg>,

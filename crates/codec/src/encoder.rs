@@ -64,17 +64,17 @@ pub enum ModelChoice {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Level {
     /// Model 1 (per-letter residual streams, each stored, static rANS or
-    /// zstd): on the corpus, decodes 2.6-2.9x faster than the default,
-    /// files 12% (median) to 23% (total) larger (docs/codec-measurements.md).
+    /// zstd): on the corpus, decodes 2.5-2.7x faster than the default,
+    /// files 14% (median) to 23% (total) larger (docs/codec-measurements.md).
     Fast,
     /// Model 2 (context-coded numbers), 2 MiB blocks.
     #[default]
     Default,
     /// Model 2 with 8 MiB blocks (16 MiB of decoded block at most, which a
     /// decoder must hold), zstd level 19 on every zstd stream and LZMA2
-    /// tried on the text streams too: on the corpus 1.1% (median) to 1.7%
+    /// tried on the text streams too: on the corpus 1.1% (median) to 1.5%
     /// (total) smaller than the default, decoding at about its speed and
-    /// encoding at 0.6x its speed.
+    /// encoding at 0.56x its speed.
     Max,
 }
 
