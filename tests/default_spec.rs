@@ -16,7 +16,7 @@
 
 use gcz_codec::container::{frame_block, index_bytes, BlockHeader, FileHeader, Footer};
 use gcz_codec::internals::{encode_stream, StreamOptions};
-use gcz_codec::{EncodeOptions, Limits, Place};
+use gcz_codec::{EncodeOptions, Level, Limits, Place};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
@@ -155,7 +155,8 @@ impl Run<'_> {
     }
 
     /// The default encoding of `data` (also at `block` bytes per block
-    /// if given) and its model 1 rewrite.
+    /// if given), its model 1 rewrite, and its encodings at levels fast
+    /// and max.
     fn all(&mut self, name: &str, data: &[u8], block: Option<usize>) {
         let mut opts = vec![EncodeOptions::default()];
         if let Some(b) = block {
@@ -171,6 +172,12 @@ impl Run<'_> {
             if let Some(v1) = to_model1(&gcz, data) {
                 self.check(&format!("{name}{tag} as model 1"), data, &v1);
             }
+        }
+        // The other levels as the encoder writes them: model 1 with static
+        // rANS and zstd streams (fast), 8 MiB blocks with LZMA2 text (max).
+        for l in [Level::Fast, Level::Max] {
+            let gcz = gcz_codec::encode(data, &EncodeOptions::level(l)).unwrap();
+            self.check(&format!("{name} at level {}", l.name()), data, &gcz);
         }
     }
 }
