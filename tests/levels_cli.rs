@@ -81,8 +81,9 @@ fn bench_writes_the_frontier_as_a_table_json_and_svg() {
         std::fs::copy(testdata(f), files.join(f)).unwrap();
     }
     let (json, svg) = (dir.path().join("b.json"), dir.path().join("b.svg"));
-    // gzip and xz are on every machine the tests run on (CI installs them
-    // with the base system); the reference is xz -9e.
+    // gzip and xz must be installed (.ci/run installs them where they are
+    // missing; without them --only is refused and the test fails); the
+    // reference is xz -9e.
     let o = run(&[
         "bench",
         "--min-time",

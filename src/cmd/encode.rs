@@ -36,8 +36,8 @@ pub struct Args {
     /// Level (default profile): `fast` decodes 2.5-2.7x faster for files
     /// 14-23% larger (model 1); `max` is 1-1.5% smaller than `default`
     /// at about its decode speed, with 8 MiB blocks.
-    #[arg(long, value_enum, conflicts_with_all = ["fast", "max"])]
-    pub level: Option<LevelArg>,
+    #[arg(long, conflicts_with_all = ["fast", "max"], value_parser = parse_level())]
+    pub level: Option<Level>,
     /// `--level fast`.
     #[arg(short = '1', conflicts_with = "max")]
     pub fast: bool,
@@ -66,23 +66,21 @@ pub struct Args {
     pub quiet: bool,
 }
 
-/// `--level`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum LevelArg {
-    /// Model 1: the fastest to decode.
-    Fast,
-    /// Model 2: the default.
-    Default,
-    /// Model 2, 8 MiB blocks, zstd 19, LZMA2 tried on text streams.
-    Max,
+/// `--level NAME`: the names of [`Level::ALL`].
+fn parse_level() -> impl clap::builder::TypedValueParser<Value = Level> {
+    use clap::builder::TypedValueParser;
+    // The parser yields only the names it lists, each a level's.
+    clap::builder::PossibleValuesParser::new(Level::ALL.map(Level::name))
+        .map(|s: String| Level::from_name(&s).unwrap_or_default())
 }
 
 impl Args {
-    /// The level asked for (`--level`, `-1`, `-9`).
+    /// The level asked for (`--level`, `-1`, `-9`; they conflict).
     pub fn level(&self) -> Level {
         match (self.level, self.fast, self.max) {
-            (Some(LevelArg::Fast), ..) | (None, true, _) => Level::Fast,
-            (Some(LevelArg::Max), ..) | (None, _, true) => Level::Max,
+            (Some(l), ..) => l,
+            (None, true, _) => Level::Fast,
+            (None, _, true) => Level::Max,
             _ => Level::Default,
         }
     }

@@ -97,17 +97,13 @@ impl Level {
     }
 }
 
+/// The header's level bits for `opts` (FORMAT.md section 2).
 fn header_level_bits(opts: &EncodeOptions) -> u16 {
-    let v = match opts.model {
-        ModelChoice::Auto => match opts.level {
-            Level::Fast => 1,
-            Level::Default => 2,
-            Level::Max => 3,
-        },
-        ModelChoice::Compact => 4,
-        ModelChoice::Verbatim => 5,
-    };
-    v << crate::container::HEADER_LEVEL_SHIFT
+    crate::container::header_level_bits(match opts.model {
+        ModelChoice::Auto => opts.level.name(),
+        ModelChoice::Compact => "embedded",
+        ModelChoice::Verbatim => "verbatim",
+    })
 }
 
 /// Encoder settings. Same input + same options = same output bytes.
@@ -170,8 +166,9 @@ impl EncodeOptions {
 /// blocks cost 3.5% in size, 4 KiB 9%).
 pub const EMBEDDED_BLOCK_SIZE: usize = gcz_core::compact::EMBEDDED_BLOCK_SIZE;
 
-/// Nominal block size of [`Level::Max`] (8 MiB: measured 1.0-1.2% smaller
-/// than 2 MiB on the largest corpus files, 16 MiB 0.0-0.2% more).
+/// Nominal block size of [`Level::Max`] (8 MiB: 1.0-1.2% smaller than
+/// 2 MiB on the 12 MB Cura dragon and the 3 MB PrusaSlicer benchy of the
+/// corpus, 16 MiB 0.0-0.2% more; 2026-12-22).
 pub const MAX_LEVEL_BLOCK_SIZE: usize = 8 << 20;
 
 /// What an encode produced.

@@ -174,18 +174,24 @@ pub const HEADER_BGCODE: u16 = 4;
 pub const HEADER_LEVEL_SHIFT: u16 = 3;
 /// Mask of the header's level bits.
 pub const HEADER_LEVEL_MASK: u16 = 7 << HEADER_LEVEL_SHIFT;
+/// The values of the header's level bits, by what they record (index =
+/// value; 0, not recorded, and 6-7, reserved, have no name).
+pub const HEADER_LEVEL_NAMES: [&str; 6] = ["", "fast", "default", "max", "embedded", "verbatim"];
 
 /// The name of what the header's level bits record (`None`: not recorded,
 /// or a value this decoder does not know).
 pub fn header_level_name(flags: u16) -> Option<&'static str> {
-    match (flags & HEADER_LEVEL_MASK) >> HEADER_LEVEL_SHIFT {
-        1 => Some("fast"),
-        2 => Some("default"),
-        3 => Some("max"),
-        4 => Some("embedded"),
-        5 => Some("verbatim"),
-        _ => None,
-    }
+    let v = usize::from((flags & HEADER_LEVEL_MASK) >> HEADER_LEVEL_SHIFT);
+    HEADER_LEVEL_NAMES.get(v).copied().filter(|n| !n.is_empty())
+}
+
+/// The header's level bits recording `name` (one of [`HEADER_LEVEL_NAMES`]).
+pub fn header_level_bits(name: &str) -> u16 {
+    let v = HEADER_LEVEL_NAMES
+        .iter()
+        .position(|n| !n.is_empty() && *n == name)
+        .unwrap_or(0);
+    (v as u16) << HEADER_LEVEL_SHIFT
 }
 
 /// The fixed file header.
@@ -650,6 +656,21 @@ impl Footer {
 mod tests {
     use super::*;
     use alloc::vec;
+
+    #[test]
+    fn level_bits_round_trip_beside_the_other_flags() {
+        for name in ["fast", "default", "max", "embedded", "verbatim"] {
+            let flags = header_level_bits(name) | HEADER_LAYERS_Z | HEADER_BGCODE;
+            assert_eq!(header_level_name(flags), Some(name));
+            assert_eq!(flags & HEADER_LAYERS_MASK, HEADER_LAYERS_Z);
+        }
+        // Not recorded, reserved values, unknown names: no name.
+        assert_eq!(header_level_name(HEADER_LAYERS_MARKERS), None);
+        assert_eq!(header_level_name(6 << HEADER_LEVEL_SHIFT), None);
+        assert_eq!(header_level_name(7 << HEADER_LEVEL_SHIFT), None);
+        assert_eq!(header_level_bits("turbo"), 0);
+        assert_eq!(header_level_bits(""), 0);
+    }
 
     #[test]
     fn header_roundtrip_and_errors() {

@@ -4,7 +4,7 @@
 
 use std::fs::File;
 use std::io;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 
 use super::Run;
@@ -112,10 +112,10 @@ fn timed(step: &Step, dir: &Path, min_time: f64, prep: impl Fn()) -> io::Result<
 }
 
 impl Method {
-    /// Compresses and decompresses `data` in `dir`, checking the result:
-    /// the sizes and CPU times, `None` if an external tool failed.
+    /// Compresses and decompresses `dir/in` (which holds `data`), checking
+    /// the result: the sizes and CPU times, `None` if an external tool
+    /// failed.
     pub fn run(&self, dir: &Path, data: &[u8], min_time: f64) -> io::Result<Option<Run>> {
-        std::fs::write(dir.join("in"), data)?;
         let clean = |name: &str| {
             let _ = std::fs::remove_file(dir.join(name));
         };
@@ -152,12 +152,8 @@ impl Method {
 }
 
 fn on_path(program: &str) -> bool {
-    std::env::var_os("PATH").is_some_and(|p| {
-        std::env::split_paths(&p).any(|d| {
-            let f: PathBuf = d.join(program);
-            f.is_file()
-        })
-    })
+    std::env::var_os("PATH")
+        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(program).is_file()))
 }
 
 /// A stdin-to-stdout compressor and its decompressor.

@@ -284,6 +284,8 @@ pub fn run(a: Args) -> CliResult {
             .unwrap_or(f)
             .display()
             .to_string();
+        std::fs::write(work.path().join("in"), &data)
+            .map_err(|e| CliError::other(format!("cannot write a copy of {name}: {e}")))?;
         let mut runs = Vec::new();
         for m in &methods {
             runs.push(
